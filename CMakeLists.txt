@@ -1,0 +1,42 @@
+# goniobias: systematic elevation-bias estimation for goniometric sensors, as a Fast DDS service.
+# Layers (the folders are the dependency arrows): core/ (Eigen only) <- service/ (DDS, pool, config,
+# logging, CLI) <- the goniobias executable. tests/ and bench/ sit beside them.
+cmake_minimum_required(VERSION 3.25)
+project(goniobias VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(GONIOBIAS_BUILD_SERVICE "Build the DDS service and the goniobias executable" ON)
+option(GONIOBIAS_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(GONIOBIAS_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(GONIOBIAS_SANITIZE "Sanitizer set: '', 'address' (ASan+UBSan) or 'thread' (TSan)" "")
+
+set(GONIOBIAS_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+
+if(GONIOBIAS_SANITIZE STREQUAL "address")
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+elseif(GONIOBIAS_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+add_subdirectory(core)
+if(GONIOBIAS_BUILD_SERVICE)
+  add_subdirectory(service)
+endif()
+if(GONIOBIAS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(GONIOBIAS_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

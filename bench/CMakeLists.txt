@@ -1,0 +1,11 @@
+# Google Benchmark programs: measurements, not tests. Each bench/*_benchmark.cc is one program.
+find_package(benchmark REQUIRED)
+file(GLOB GONIOBIAS_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_benchmark.cc)
+foreach(src ${GONIOBIAS_BENCH_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE goniobias::core benchmark::benchmark)
+endforeach()
+if(GONIOBIAS_BUILD_SERVICE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/service/CMakeLists.txt)
+  add_subdirectory(service)
+endif()

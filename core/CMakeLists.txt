@@ -1,0 +1,12 @@
+# goniobias::core: the estimator. Depends on Eigen only: no DDS, no JSON, no logging, no exceptions
+# on data. Sources are globbed so that new numerics files need no edit here.
+file(GLOB GONIOBIAS_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+add_library(goniobias_core STATIC ${GONIOBIAS_CORE_SOURCES})
+add_library(goniobias::core ALIAS goniobias_core)
+target_include_directories(goniobias_core
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_compile_features(goniobias_core PUBLIC cxx_std_20)
+target_compile_options(goniobias_core PRIVATE ${GONIOBIAS_WARNINGS})
+target_link_libraries(goniobias_core PUBLIC Eigen3::Eigen)
+set_target_properties(goniobias_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

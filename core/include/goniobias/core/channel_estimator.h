@@ -1,0 +1,69 @@
+// Streaming form of the estimator for one channel: a bounded sliding window (by count and by time)
+// of accepted samples, and a cadence that says when to re-estimate.
+//
+// Thread safety: none. A channel belongs to exactly one worker (service/), which is what makes the
+// hot path lock-free. Memory is fixed at construction: Add() never allocates.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "goniobias/core/estimator.h"
+#include "goniobias/core/types.h"
+
+namespace goniobias::core {
+
+struct ChannelConfig {
+  std::size_t window_samples = 256;            // ring capacity: newest samples kept
+  std::int64_t window_ns = 0;                  // > 0: also drop samples older than newest - this
+  std::size_t min_samples = 12;                // no estimate below this many samples
+  std::uint32_t recompute_every_samples = 32;  // cadence by count (0 = off)
+  std::int64_t recompute_every_ns = 0;         // cadence by sample time (0 = off)
+  double default_sigma_beta_rad = 10.0 * kArcsecToRad;   // for samples whose sigma is 0
+  double default_sigma_alpha_rad = 10.0 * kArcsecToRad;  // for samples whose sigma is 0
+  EstimatorOptions estimator;
+};
+
+// Checks a configuration; returns false and names the first bad field in *field.
+bool IsValid(const ChannelConfig& config, const char** field);
+
+class ChannelEstimator {
+ public:
+  explicit ChannelEstimator(const ChannelConfig& config);
+
+  // Validates and stores one sample: alpha is normalised, zero sigmas take the defaults.
+  // Returns the reason when the sample is refused (kNonFinite, kBetaOutOfRange, kInvalidSigma,
+  // kTimeBackwards); the window is then unchanged. Never allocates.
+  std::optional<ErrorCode> Add(const Sample& sample);
+
+  // True when enough samples arrived since the last Estimate() (by count or by time).
+  [[nodiscard]] bool EstimateDue() const;
+
+  // Estimates from the current window (oldest to newest) and restarts the cadence. `scratch` is a
+  // buffer the caller owns (one per worker) so that channels do not each carry a copy.
+  BiasEstimate Estimate(std::vector<Sample>& scratch);
+
+  [[nodiscard]] std::size_t size() const { return size_; }
+  [[nodiscard]] std::uint64_t accepted() const { return accepted_; }
+  [[nodiscard]] std::int64_t last_t_ns() const { return last_t_ns_; }
+  [[nodiscard]] const ChannelConfig& config() const { return config_; }
+  // Bytes this channel holds on the heap (the ring).
+  [[nodiscard]] std::size_t heap_bytes() const { return ring_.capacity() * sizeof(Sample); }
+
+ private:
+  const Sample& at(std::size_t i) const { return ring_[(head_ + i) % ring_.size()]; }
+
+  ChannelConfig config_;
+  std::vector<Sample> ring_;
+  std::size_t head_ = 0;  // index of the oldest sample
+  std::size_t size_ = 0;
+  std::uint64_t accepted_ = 0;
+  std::int64_t last_t_ns_ = 0;
+  bool has_last_ = false;
+  std::uint32_t since_estimate_ = 0;
+  std::int64_t last_estimate_t_ns_ = 0;
+};
+
+}  // namespace goniobias::core

@@ -1,0 +1,151 @@
+// Window estimator by triples; the algorithm is described in window.h.
+#include "goniobias/core/window.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "goniobias/core/triple.h"
+
+namespace goniobias::core {
+namespace {
+
+// Median of a scratch vector (reorders it). Precondition: not empty.
+double Median(std::vector<double>& v) {
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  double m = v[mid];
+  if (v.size() % 2 == 0) m = (m + *std::max_element(v.begin(), v.begin() + mid)) / 2.0;
+  return m;
+}
+
+// 1.4826 * MAD is a consistent estimate of a normal sigma.
+constexpr double kMadToSigma = 1.4826;
+
+struct Candidate {
+  int first = 0;                    // index of the triple's first sample; others at +m, +2m
+  TripleRoots roots;
+  double s_rad = 0.0;               // chosen root
+  double sigma_rad = 0.0;           // delta-method sigma at the consensus value
+};
+
+}  // namespace
+
+Result<TripleWindowEstimate> EstimateByTriples(std::span<const Sample> samples,
+                                               const WindowOptions& options) {
+  const int n = static_cast<int>(samples.size());
+  if (n < 3) return Error{ErrorCode::kTooFewSamples, -1};
+  const int m = n / 3;
+  const int n_triples = std::min(m, std::max(1, options.max_triples));
+  const TripleOptions triple_options{options.max_abs_bias_rad};
+
+  TripleWindowEstimate out;
+  out.n_samples = n;
+  out.n_triples = n_triples;
+
+  std::vector<Candidate> cands;
+  cands.reserve(n_triples);
+  bool any_root_failure = false;
+  for (int t = 0; t < n_triples; ++t) {
+    // Spread the examined triples evenly over the m disjoint ones when capped.
+    const int first = static_cast<int>((static_cast<long long>(t) * m) / n_triples);
+    auto r = SolveTriple(samples[first], samples[first + m], samples[first + 2 * m],
+                         triple_options);
+    if (!r) {
+      ++out.n_triples_degenerate;
+      any_root_failure |= r.error().code == ErrorCode::kNoRootInBound;
+      continue;
+    }
+    cands.push_back({first, *r, 0.0, 0.0});
+  }
+  if (cands.empty()) {
+    return Error{any_root_failure ? ErrorCode::kNoRootInBound : ErrorCode::kDegenerateGeometry,
+                 -1};
+  }
+
+  // Consensus: the true root is common to all triples; spurious ones wander.
+  std::vector<double> vals;
+  vals.reserve(cands.size() * 3);
+  for (const Candidate& c : cands)
+    if (c.roots.count == 1) vals.push_back(c.roots.s_beta_rad[0]);
+  if (vals.empty()) {
+    for (const Candidate& c : cands)
+      for (int k = 0; k < c.roots.count; ++k) vals.push_back(c.roots.s_beta_rad[k]);
+  }
+  const double consensus = Median(vals);
+
+  std::vector<Candidate> kept;
+  kept.reserve(cands.size());
+  for (Candidate& c : cands) {
+    if (c.roots.count > 1) ++out.n_triples_ambiguous;
+    double best = c.roots.s_beta_rad[0];
+    for (int k = 1; k < c.roots.count; ++k) {
+      if (std::abs(c.roots.s_beta_rad[k] - consensus) < std::abs(best - consensus))
+        best = c.roots.s_beta_rad[k];
+    }
+    c.s_rad = best;
+    c.sigma_rad = TripleSigma(samples[c.first], samples[c.first + m], samples[c.first + 2 * m],
+                              consensus)
+                      .sigma_rad;
+    if (!std::isfinite(c.sigma_rad) || !(c.sigma_rad > 0.0)) {
+      ++out.n_triples_degenerate;
+      continue;
+    }
+    kept.push_back(c);
+  }
+  if (kept.empty()) return Error{ErrorCode::kDegenerateGeometry, -1};
+
+  // Ordered selection: standardised deviations from the median, scale from their MAD (never
+  // below 1, so honest noise is never over-rejected).
+  vals.clear();
+  for (const Candidate& c : kept) vals.push_back(c.s_rad);
+  const double med = Median(vals);
+  vals.clear();
+  for (const Candidate& c : kept) vals.push_back(std::abs(c.s_rad - med) / c.sigma_rad);
+  const double scale = std::max(1.0, kMadToSigma * Median(vals));
+  const double limit = options.outlier_threshold * scale;
+
+  double wsum = 0.0;
+  double wsx = 0.0;
+  for (Candidate& c : kept) {
+    if (std::abs(c.s_rad - med) / c.sigma_rad > limit) {
+      c.sigma_rad = 0.0;  // marks it rejected
+      ++out.n_triples_rejected;
+      continue;
+    }
+    const double w = 1.0 / (c.sigma_rad * c.sigma_rad);
+    wsum += w;
+    wsx += w * c.s_rad;
+  }
+  const double s_hat = wsx / wsum;
+
+  // Delta method over the raw samples for the combination S = sum w_r S_r / sum w_r: the
+  // gradient of each triple's root is accumulated per sample, so shared samples add coherently.
+  std::vector<double> grad(static_cast<std::size_t>(2 * n), 0.0);
+  for (const Candidate& c : kept) {
+    if (c.sigma_rad == 0.0) continue;
+    const int idx[3] = {c.first, c.first + m, c.first + 2 * m};
+    const TripleSensitivity sens =
+        TripleSigma(samples[idx[0]], samples[idx[1]], samples[idx[2]], c.s_rad);
+    const double w = 1.0 / (c.sigma_rad * c.sigma_rad) / wsum;
+    for (int q = 0; q < 3; ++q) {
+      grad[2 * idx[q]] += w * sens.ds_dm[2 * q];
+      grad[2 * idx[q] + 1] += w * sens.ds_dm[2 * q + 1];
+    }
+    ++out.n_triples_used;
+  }
+  double var = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double gb = grad[2 * i] * samples[i].sigma_beta_rad;
+    const double ga = grad[2 * i + 1] * samples[i].sigma_alpha_rad;
+    var += gb * gb + ga * ga;
+  }
+  out.s_beta_rad = s_hat;
+  out.sigma_s_beta_rad = std::sqrt(var);
+  if (!std::isfinite(out.s_beta_rad) || !std::isfinite(out.sigma_s_beta_rad)) {
+    return Error{ErrorCode::kDegenerateGeometry, -1};
+  }
+  return out;
+}
+
+}  // namespace goniobias::core
