@@ -45,6 +45,22 @@ int Quadratic(double a, double b, double c, double* out) {
   return 2;
 }
 
+// An upper bound on cbrt(v), v >= 0, accurate to a few ulps: a bit-level first guess and Newton
+// steps, which approach the root from above after the first (y^3 is convex for y > 0). Only the
+// starting point of the outer Newton iteration needs it, and that must lie outside the root, so
+// an over-estimate is exactly what is wanted. glibc's cbrt costs ~60 ns here; this ~10 ns.
+double CbrtUpper(double v) {
+  if (v == 0.0 || !std::isfinite(v)) return v;
+  int e = 0;
+  const double mant = std::frexp(v, &e);  // v = mant * 2^e, mant in [0.5, 1)
+  const int e3 = (e >= 0 ? e : e - 2) / 3;  // floor(e / 3)
+  const double m = std::ldexp(mant, e - 3 * e3);  // in [0.5, 4)
+  double y = 0.6 + 0.4 * m;  // within a factor ~1.6 of cbrt(m) on [0.5, 4)
+  constexpr int kCbrtNewtonSteps = 5;  // quadratic convergence from that start: ~1e-16
+  for (int i = 0; i < kCbrtNewtonSteps; ++i) y -= (y * y * y - m) / (3.0 * y * y);
+  return std::ldexp(y * (1.0 + 4.0 * 2.220446049250313e-16), e3);
+}
+
 // Newton polish on the original (scaled) cubic: keeps a step only when it reduces |p(x)|.
 double Polish(double x, double a, double b, double c, double d) {
   constexpr int kPolishSteps = 3;
@@ -72,10 +88,11 @@ CubicRoots SolveRealCubic(double a, double b, double c, double d) {
   if (m == 0.0) return out;
   int e = 0;
   std::frexp(m, &e);
-  a = std::ldexp(a, -e);
-  b = std::ldexp(b, -e);
-  c = std::ldexp(c, -e);
-  d = std::ldexp(d, -e);
+  const double scale = std::ldexp(1.0, -e);  // a power of two: the products below are exact
+  a *= scale;
+  b *= scale;
+  c *= scale;
+  d *= scale;
 
   double roots[3];
   int n = 0;
@@ -88,7 +105,7 @@ CubicRoots SolveRealCubic(double a, double b, double c, double d) {
     double x = -(b / a) / 3.0;  // inflection point
     CubicEval ev = Eval(x, a, b, c, d);
     double t = ev.q / a;
-    double r = std::cbrt(std::abs(t));
+    double r = CbrtUpper(std::abs(t));
     const double s = std::copysign(1.0, t);
     t = -ev.dq / a;
     // 1.324718 bounds the distance from the inflection point to the outer real root (Kahan).
@@ -98,11 +115,12 @@ CubicRoots SolveRealCubic(double a, double b, double c, double d) {
       // Newton from outside the root moves monotonically towards it; the slightly shortened step
       // keeps it on one side, so it stops when it no longer makes progress.
       constexpr int kMaxNewton = 200;
+      constexpr double kShortStep = 1.0 / 1.000000000000001;  // Kahan divides; one multiply is cheaper
       int it = 0;
       do {
         x = x0;
         ev = Eval(x, a, b, c, d);
-        x0 = (ev.dq == 0.0) ? x : x - (ev.q / ev.dq) / 1.000000000000001;
+        x0 = (ev.dq == 0.0) ? x : x - (ev.q / ev.dq) * kShortStep;
       } while (s * x0 > s * x && ++it < kMaxNewton);
       if (std::abs(a) * x * x > std::abs(d / x)) {
         ev.c2 = -d / x;
@@ -112,9 +130,11 @@ CubicRoots SolveRealCubic(double a, double b, double c, double d) {
     roots[0] = x;
     n = 1 + Quadratic(a, ev.b1, ev.c2, roots + 1);
   }
+  // roots[0] comes out of Newton's iteration already converged (or is exactly 0 or from the
+  // quadratic when a == 0); the deflated ones carry the deflation's rounding: polish those.
   for (int i = 0; i < n; ++i) {
     if (!std::isfinite(roots[i])) continue;
-    out.x[out.count++] = Polish(roots[i], a, b, c, d);
+    out.x[out.count++] = (i == 0 || a == 0.0) ? roots[i] : Polish(roots[i], a, b, c, d);
   }
   // Ascending order by insertion (at most three; std::sort here trips a GCC 12 -Warray-bounds
   // false positive).

@@ -64,8 +64,12 @@ Result<TripleRoots> SolveTriple(const Sample& i, const Sample& j, const Sample& 
     return Error{ErrorCode::kDegenerateGeometry, -1};
   }
   const CubicRoots roots = SolveRealCubic(c.a3, c.a2, c.a1, c.a0);
+  // Roots far outside the bound are dropped before the (costly) arctangent; the bound is < 90 deg,
+  // so |t| <= tan(bound) * (1 + 1e-12) keeps every root that might be inside.
+  const double t_limit = std::tan(std::min(options.max_abs_bias_rad, kPi / 2.0 - 1e-9)) * (1.0 + 1e-12);
   TripleRoots out;
   for (int r = 0; r < roots.count; ++r) {
+    if (!(std::abs(roots.x[r]) <= t_limit)) continue;
     const double s_rad = std::atan(roots.x[r]);
     if (std::abs(s_rad) > options.max_abs_bias_rad) continue;
     bool corrected_ok = true;  // a corrected beta must stay strictly inside (-90, 90) deg

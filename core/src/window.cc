@@ -142,7 +142,11 @@ Result<TripleWindowEstimate> EstimateByTriples(std::span<const Sample> samples,
   }
   out.s_beta_rad = s_hat;
   out.sigma_s_beta_rad = std::sqrt(var);
-  if (!std::isfinite(out.s_beta_rad) || !std::isfinite(out.sigma_s_beta_rad)) {
+  // A sigma beyond the prior bound itself means the window says nothing the prior did not: S_beta
+  // is unobservable here (with noise, a plane through the pole axis ends up in this branch rather
+  // than in the exact-coincidence guards of SolveTriple).
+  if (!std::isfinite(out.s_beta_rad) || !std::isfinite(out.sigma_s_beta_rad) ||
+      out.sigma_s_beta_rad > options.max_abs_bias_rad) {
     return Error{ErrorCode::kDegenerateGeometry, -1};
   }
   return out;

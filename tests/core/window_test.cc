@@ -128,15 +128,26 @@ TEST(EstimateBias, MapsErrorsToStatusesWithAReasonAndNoNumbers) {
 
 TEST(EstimateBias, FlagsWeakGeometryWhenPredictedSigmaExceedsTheLimit) {
   TrackSpec spec;
-  spec.arc_rad = 5.0 * kDegToRad;  // short arc: small and great circles look alike
-  spec.n_samples = 30;
-  spec.sigma_beta_rad = spec.sigma_alpha_rad = 60 * kArcsecToRad;
+  spec.arc_rad = 20.0 * kDegToRad;  // short arc: small and great circles look alike
+  spec.n_samples = 60;
   std::mt19937_64 rng(8);
   EstimatorOptions opt;
-  opt.max_sigma_rad = 0.05 * kDegToRad;
+  opt.max_sigma_rad = 100 * kArcsecToRad;
   const BiasEstimate sut = EstimateBias(MakeTrack(spec, rng), opt);
   EXPECT_EQ(sut.status, EstimateStatus::kWeakGeometry);
   EXPECT_GT(sut.sigma_s_beta_rad, opt.max_sigma_rad);
+  EXPECT_FALSE(sut.reason.empty());
+}
+
+TEST(EstimateBias, CallsAWindowWhoseSigmaExceedsThePriorBoundUnobservable) {
+  TrackSpec spec;  // a plane through the pole axis, with noise: alphas differ only by noise
+  spec.inclination_rad = 90.0 * kDegToRad;
+  spec.phase_start_rad = 10.0 * kDegToRad;
+  spec.n_samples = 100;
+  std::mt19937_64 rng(9);
+  const BiasEstimate sut = EstimateBias(MakeTrack(spec, rng));
+  EXPECT_EQ(sut.status, EstimateStatus::kDegenerateGeometry);
+  EXPECT_TRUE(std::isnan(sut.s_beta_rad));
 }
 
 }  // namespace

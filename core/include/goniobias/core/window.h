@@ -41,7 +41,8 @@ struct TripleWindowEstimate {
 // Estimates S_beta from the triples of a window. The samples must be valid (CheckSample), in time
 // order, with sigmas resolved (> 0). Errors: kTooFewSamples (N < 3), kDegenerateGeometry (no triple
 // with usable geometry, e.g. all alphas equal mod 180 deg: a plane through the pole axis),
-// kNoRootInBound (no triple has a root within the bound). Thread-safe; allocates O(N) scratch.
+// kNoRootInBound (no triple has a root within the bound); kDegenerateGeometry also when the
+// combined sigma exceeds the prior bound (the data add nothing to the prior: unobservable). Thread-safe; allocates O(N) scratch.
 Result<TripleWindowEstimate> EstimateByTriples(std::span<const Sample> samples,
                                                const WindowOptions& options = {});
 

@@ -1,0 +1,333 @@
+#include "cli/estimate_command.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <random>
+#include <unordered_map>
+#include <unistd.h>
+
+#include "goniobias/core/synthetic.h"
+
+namespace goniobias::cli {
+namespace {
+
+using nlohmann::json;
+using core::kRadToArcsec;
+using core::kRadToDeg;
+
+// A number for JSON: null when not finite, so no NaN or inf is ever written as a number.
+json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+// At most this many line numbers are listed per refusal reason (the count is always complete).
+constexpr std::size_t kMaxListedLines = 20;
+
+}  // namespace
+
+json ReportToJson(const core::BiasEstimate& e) {
+  json j;
+  j["status"] = std::string(core::ToString(e.status));
+  if (!e.reason.empty()) j["reason"] = std::string(e.reason);
+  j["method"] = std::string(core::ToString(e.method));
+  j["s_beta_rad"] = Num(e.s_beta_rad);
+  j["sigma_s_beta_rad"] = Num(e.sigma_s_beta_rad);
+  j["s_beta_arcsec"] = Num(e.s_beta_rad * kRadToArcsec);
+  j["sigma_s_beta_arcsec"] = Num(e.sigma_s_beta_rad * kRadToArcsec);
+  j["n_samples"] = e.n_samples;
+  j["t_first_s"] = static_cast<double>(e.t_first_ns) * 1e-9;
+  j["t_last_s"] = static_cast<double>(e.t_last_ns) * 1e-9;
+  j["triple"] = {{"s_beta_rad", Num(e.triple_s_beta_rad)},
+                 {"sigma_s_beta_rad", Num(e.triple_sigma_s_beta_rad)},
+                 {"s_beta_arcsec", Num(e.triple_s_beta_rad * kRadToArcsec)},
+                 {"sigma_s_beta_arcsec", Num(e.triple_sigma_s_beta_rad * kRadToArcsec)},
+                 {"n_triples_used", e.n_triples_used},
+                 {"n_triples_rejected", e.n_triples_rejected}};
+  j["crlb_sigma_s_beta_rad"] = Num(e.crlb_sigma_s_beta_rad);
+  j["crlb_sigma_s_beta_arcsec"] = Num(e.crlb_sigma_s_beta_rad * kRadToArcsec);
+  j["chi2"] = Num(e.chi2);
+  j["dof"] = e.dof;
+  j["plane_inclination_deg"] = Num(e.plane_inclination_rad * kRadToDeg);
+  j["plane_node_deg"] = Num(e.plane_node_rad * kRadToDeg);
+  j["drift_lr_chi2"] = Num(e.drift_lr_chi2);
+  return j;
+}
+
+json EstimateChannels(const CsvData& data, const EstimateSettings& settings) {
+  // Group row indices by channel, in order of first appearance.
+  std::vector<std::string> order;
+  std::unordered_map<std::string, std::vector<std::size_t>> by_channel;
+  for (std::size_t i = 0; i < data.rows.size(); ++i) {
+    auto [it, inserted] = by_channel.try_emplace(data.rows[i].channel_id);
+    if (inserted) order.push_back(data.rows[i].channel_id);
+    it->second.push_back(i);
+  }
+  const bool progress = order.size() >= 100 && isatty(STDERR_FILENO) != 0;
+  json channels = json::array();
+  std::vector<core::Sample> samples;
+  for (std::size_t c = 0; c < order.size(); ++c) {
+    std::vector<std::size_t>& idx = by_channel[order[c]];
+    std::stable_sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) {
+      return data.rows[a].sample.t_ns < data.rows[b].sample.t_ns;
+    });
+    samples.clear();
+    std::map<std::string, std::pair<std::size_t, std::vector<std::size_t>>> refused;
+    std::size_t n_refused = 0;
+    for (std::size_t i : idx) {
+      core::Sample s = data.rows[i].sample;
+      if (s.sigma_beta_rad == 0.0) s.sigma_beta_rad = settings.default_sigma_beta_rad;
+      if (s.sigma_alpha_rad == 0.0) s.sigma_alpha_rad = settings.default_sigma_alpha_rad;
+      auto check = core::CheckSample(s);
+      if (check.index() == 1) {
+        auto& [count, lines] = refused[std::string(core::ToString(std::get<1>(check)))];
+        ++count;
+        ++n_refused;
+        if (lines.size() < kMaxListedLines) lines.push_back(data.rows[i].line);
+        continue;
+      }
+      s.alpha_rad = core::NormalizeAlphaRad(s.alpha_rad);
+      samples.push_back(s);
+    }
+    const core::BiasEstimate e = core::EstimateBias(samples, settings.estimator);
+    json j = {{"channel_id", order[c]}};
+    j.update(ReportToJson(e));
+    json rej = {{"count", n_refused}, {"by_reason", json::object()}};
+    for (const auto& [reason, v] : refused) {
+      rej["by_reason"][reason] = {{"count", v.first}, {"lines", v.second}};
+    }
+    j["rejected"] = rej;
+    channels.push_back(std::move(j));
+    if (progress && (c + 1) % 100 == 0) {
+      std::fprintf(stderr, "\restimate: %zu/%zu channels", c + 1, order.size());
+    }
+  }
+  if (progress) std::fprintf(stderr, "\n");
+  return {{"channels", channels}};
+}
+
+void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
+  struct Args {
+    std::string input;
+    std::string truth;
+    double sigma_beta_arcsec = 10.0;
+    double sigma_alpha_arcsec = 10.0;
+    double max_bias_deg = 5.0;
+    double max_sigma_arcsec = 1800.0;
+    std::string method = "fit";
+    bool table = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand(
+      "estimate",
+      "Estimate S_beta (measured - true elevation bias) per channel from a recorded CSV file.\n"
+      "Columns (header row, any order): channel_id,t_s,beta_deg,alpha_deg (or beta_rad,alpha_rad),\n"
+      "optional sigma_beta_deg|_rad|_arcsec, sigma_alpha_deg|_rad|_arcsec per row.\n"
+      "Prints JSON: {\"channels\":[{\"channel_id\",\"status\",\"s_beta_rad\",\"sigma_s_beta_rad\",\n"
+      "\"s_beta_arcsec\",\"sigma_s_beta_arcsec\",\"n_samples\",\"method\",...}]}. A channel that\n"
+      "cannot be estimated gets a non-ok status and a reason; rows with unusable values are\n"
+      "counted under \"rejected\" with their line numbers. A malformed file exits 2 with\n"
+      "FILE:LINE:COL: message and prints no JSON.");
+  cmd->add_option("--input,-i", args->input, "CSV file to read ('-' for standard input)")
+      ->required();
+  cmd->add_option("--sigma-beta-arcsec", args->sigma_beta_arcsec,
+                  "1-sigma noise of beta where the file gives none")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--sigma-alpha-arcsec", args->sigma_alpha_arcsec,
+                  "1-sigma noise of alpha where the file gives none")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-bias-deg", args->max_bias_deg, "prior bound on |S_beta|")
+      ->capture_default_str()
+      ->check(CLI::Range(1e-6, 44.0));
+  cmd->add_option("--max-sigma-arcsec", args->max_sigma_arcsec,
+                  "predicted sigma above this gives status weak_geometry")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--method", args->method,
+                  "fit: likelihood fit started from the triples; triples: the paper's method only")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"fit", "triples"}));
+  cmd->add_option("--truth", args->truth,
+                  "truth JSON {\"channels\":{ID:{\"s_beta_rad\":...}}} (from `goniobias example` or "
+                  "`simulate --truth-out`): adds the error and error/sigma per channel");
+  cmd->add_flag("--table", args->table, "print a table for people instead of JSON");
+  cmd->callback([args, exit_code]() {
+    std::ifstream file;
+    std::istream* in = &std::cin;
+    if (args->input != "-") {
+      file.open(args->input);
+      if (!file) {
+        std::fprintf(stderr, "%s: cannot open file\n", args->input.c_str());
+        *exit_code = 2;
+        return;
+      }
+      in = &file;
+    }
+    CsvData data;
+    CsvError err;
+    if (!ReadCsv(*in, &data, &err)) {
+      std::fprintf(stderr, "%s:%zu:%zu: %s\n", args->input.c_str(), err.line, err.column,
+                   err.message.c_str());
+      *exit_code = 2;
+      return;
+    }
+    for (const std::string& c : data.ignored_columns) {
+      std::fprintf(stderr, "%s: note: column '%s' is not used\n", args->input.c_str(), c.c_str());
+    }
+    json truth;
+    if (!args->truth.empty()) {
+      std::ifstream tf(args->truth);
+      truth = json::parse(tf, nullptr, /*allow_exceptions=*/false);
+      if (!tf || truth.is_discarded() || !truth.contains("channels")) {
+        std::fprintf(stderr, "%s: not a truth JSON file with a \"channels\" object\n",
+                     args->truth.c_str());
+        *exit_code = 2;
+        return;
+      }
+    }
+    EstimateSettings settings;
+    settings.default_sigma_beta_rad = args->sigma_beta_arcsec * core::kArcsecToRad;
+    settings.default_sigma_alpha_rad = args->sigma_alpha_arcsec * core::kArcsecToRad;
+    settings.estimator.window.max_abs_bias_rad = args->max_bias_deg * core::kDegToRad;
+    settings.estimator.max_sigma_rad = args->max_sigma_arcsec * core::kArcsecToRad;
+    settings.estimator.use_fit = args->method == "fit";
+    json out = EstimateChannels(data, settings);
+    if (!truth.is_null()) {
+      for (json& ch : out["channels"]) {
+        const json* t = nullptr;
+        const std::string id = ch["channel_id"];
+        if (truth["channels"].contains(id)) t = &truth["channels"][id];
+        if (t == nullptr || !t->contains("s_beta_rad") || !(*t)["s_beta_rad"].is_number()) continue;
+        const double truth_rad = (*t)["s_beta_rad"];
+        ch["truth_s_beta_rad"] = truth_rad;
+        if (ch["s_beta_rad"].is_number() && ch["sigma_s_beta_rad"].is_number()) {
+          const double err_rad = ch["s_beta_rad"].get<double>() - truth_rad;
+          ch["error_arcsec"] = err_rad * kRadToArcsec;
+          ch["error_over_sigma"] = Num(err_rad / ch["sigma_s_beta_rad"].get<double>());
+        }
+      }
+    }
+    if (!args->table) {
+      std::cout << out.dump(2) << "\n";
+      return;
+    }
+    std::printf("%-16s %-20s %8s %14s %12s %9s %10s\n", "channel_id", "status", "samples",
+                "S_beta_arcsec", "sigma_arcsec", "rejected", "err/sigma");
+    for (const json& ch : out["channels"]) {
+      auto num = [&](const char* key, double scale) {
+        return ch.contains(key) && ch[key].is_number() ? ch[key].get<double>() * scale : NAN;
+      };
+      auto cell = [](double v, int width, int prec) {
+        char buf[32];
+        if (std::isfinite(v)) std::snprintf(buf, sizeof buf, "%*.*f", width, prec, v);
+        else std::snprintf(buf, sizeof buf, "%*s", width, "-");
+        return std::string(buf);
+      };
+      std::printf("%-16s %-20s %8d %s %s %9d %s\n", ch["channel_id"].get<std::string>().c_str(),
+                  ch["status"].get<std::string>().c_str(), ch["n_samples"].get<int>(),
+                  cell(num("s_beta_arcsec", 1.0), 14, 3).c_str(),
+                  cell(num("sigma_s_beta_arcsec", 1.0), 12, 3).c_str(),
+                  ch["rejected"]["count"].get<int>(), cell(num("error_over_sigma", 1.0), 10, 2).c_str());
+      if (ch.contains("reason")) std::printf("  reason: %s\n", ch["reason"].get<std::string>().c_str());
+    }
+  });
+}
+
+void RegisterExampleCommand(CLI::App& app, int* exit_code) {
+  struct Args {
+    std::string output;
+    std::string truth_out;
+    int channels = 6;
+    int samples = 300;
+    unsigned seed = 1;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand(
+      "example",
+      "Write a synthetic recorded CSV (the format `estimate` reads) with known biases: planar\n"
+      "tracks of varied geometry, 10 arcsec noise, plus one channel with a few unusable rows and\n"
+      "one channel whose plane contains the pole axis (S_beta unobservable).");
+  cmd->add_option("--output,-o", args->output, "CSV file to write")->required();
+  cmd->add_option("--truth-out", args->truth_out, "JSON file for the biases used");
+  cmd->add_option("--channels", args->channels, "number of good channels")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  cmd->add_option("--samples", args->samples, "samples per channel")
+      ->capture_default_str()
+      ->check(CLI::Range(3, 1000000));
+  cmd->add_option("--seed", args->seed, "random seed")->capture_default_str();
+  cmd->callback([args, exit_code]() {
+    std::ofstream out(args->output);
+    if (!out) {
+      std::fprintf(stderr, "%s: cannot write file\n", args->output.c_str());
+      *exit_code = 2;
+      return;
+    }
+    std::mt19937_64 rng(args->seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    json truth = {{"channels", json::object()}};
+    out << "# goniobias example: synthetic planar tracks, seed " << args->seed << "\n";
+    out << "channel_id,t_s,beta_deg,alpha_deg,sigma_beta_arcsec,sigma_alpha_arcsec\n";
+    out.precision(12);
+    struct Rows {
+      std::string id;
+      std::vector<core::Sample> s;
+    };
+    std::vector<Rows> all;
+    const int total = args->channels + 2;
+    for (int c = 0; c < total; ++c) {
+      core::TrackSpec spec;
+      spec.inclination_rad = (15.0 + 60.0 * u(rng)) * core::kDegToRad;
+      spec.node_rad = 360.0 * u(rng) * core::kDegToRad;
+      spec.phase_start_rad = 360.0 * u(rng) * core::kDegToRad;
+      spec.arc_rad = (50.0 + 70.0 * u(rng)) * core::kDegToRad;
+      spec.n_samples = args->samples;
+      spec.s_beta_rad = (u(rng) - 0.5) * 0.4 * core::kDegToRad;
+      spec.s_alpha_rad = (u(rng) - 0.5) * 2.0 * core::kDegToRad;
+      char id[32];
+      if (c == args->channels) {
+        std::snprintf(id, sizeof id, "bad-rows");
+      } else if (c == args->channels + 1) {
+        std::snprintf(id, sizeof id, "polar-plane");
+        spec.inclination_rad = 90.0 * core::kDegToRad;  // the plane contains the pole axis
+        spec.phase_start_rad = 10.0 * core::kDegToRad;
+        spec.arc_rad = 60.0 * core::kDegToRad;
+      } else {
+        std::snprintf(id, sizeof id, "sensor%02d-obj%02d", c % 4 + 1, c / 4 + 1);
+      }
+      Rows r{id, core::MakeTrack(spec, rng)};
+      if (c == args->channels) {  // a few unusable rows among good ones
+        r.s[10].beta_rad = NAN;
+        r.s[20].beta_rad = 95.0 * core::kDegToRad;
+        r.s[30].sigma_beta_rad = -1.0 * core::kArcsecToRad;
+      }
+      truth["channels"][id] = {{"s_beta_rad", spec.s_beta_rad}, {"s_alpha_rad", spec.s_alpha_rad}};
+      all.push_back(std::move(r));
+    }
+    // Interleave channels row by row, as a live recording would.
+    for (int i = 0; i < args->samples; ++i) {
+      for (const Rows& r : all) {
+        const core::Sample& s = r.s[i];
+        out << r.id << ',' << static_cast<double>(s.t_ns) * 1e-9 << ',' << s.beta_rad * kRadToDeg
+            << ',' << s.alpha_rad * kRadToDeg << ',' << s.sigma_beta_rad * kRadToArcsec << ','
+            << s.sigma_alpha_rad * kRadToArcsec << '\n';
+      }
+    }
+    if (!args->truth_out.empty()) {
+      std::ofstream tf(args->truth_out);
+      tf << truth.dump(2) << "\n";
+      if (!tf) {
+        std::fprintf(stderr, "%s: cannot write file\n", args->truth_out.c_str());
+        *exit_code = 2;
+        return;
+      }
+    }
+    std::fprintf(stderr, "example: wrote %d channels x %d samples to %s\n", total, args->samples,
+                 args->output.c_str());
+  });
+}
+
+}  // namespace goniobias::cli

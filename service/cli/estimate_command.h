@@ -1,0 +1,31 @@
+// `goniobias estimate`: the offline estimator over a recorded CSV file, one JSON report per
+// channel; and `goniobias example`: writes a synthetic recorded file with known truth.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "cli/csv_reader.h"
+#include "goniobias/core/estimator.h"
+
+namespace goniobias::cli {
+
+struct EstimateSettings {
+  double default_sigma_beta_rad = 10.0 * core::kArcsecToRad;
+  double default_sigma_alpha_rad = 10.0 * core::kArcsecToRad;
+  core::EstimatorOptions estimator;
+};
+
+// Estimates every channel of parsed CSV data. Channels appear in order of first appearance; a
+// channel's rows are taken in time order. Refused rows are counted per channel with their reason
+// and line numbers. Never throws on data.
+nlohmann::json EstimateChannels(const CsvData& data, const EstimateSettings& settings);
+
+// One channel's report as JSON (units in every key; NaN is never written as a number).
+nlohmann::json ReportToJson(const core::BiasEstimate& e);
+
+void RegisterEstimateCommand(CLI::App& app, int* exit_code);
+void RegisterExampleCommand(CLI::App& app, int* exit_code);
+
+}  // namespace goniobias::cli

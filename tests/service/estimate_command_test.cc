@@ -1,0 +1,206 @@
+// The offline estimator's contracts: CSV parsing, per-channel reports, and the real process
+// (exit codes, JSON on stdout, FILE:LINE:COL on stderr).
+#include "cli/estimate_command.h"
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "cli/csv_reader.h"
+
+namespace goniobias::cli {
+namespace {
+
+using nlohmann::json;
+
+struct ProcessResult {
+  int exit_code;
+  std::string out;
+  std::string err;
+};
+
+// Runs a shell command line; captures stdout, stderr and the exit status.
+ProcessResult RunCommand(const std::string& cmd) {
+  const std::string err_path = std::filesystem::temp_directory_path() /
+                               ("goniobias_test_err_" + std::to_string(::getpid()));
+  FILE* p = ::popen((cmd + " 2>" + err_path).c_str(), "r");
+  std::string out;
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  const int status = ::pclose(p);
+  std::ifstream ef(err_path);
+  std::stringstream es;
+  es << ef.rdbuf();
+  std::filesystem::remove(err_path);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out, es.str()};
+}
+
+std::string TempPath(const std::string& name) {
+  return std::filesystem::temp_directory_path() /
+         ("goniobias_" + std::to_string(::getpid()) + "_" + name);
+}
+
+std::string Fmt(double v) {
+  std::ostringstream s;
+  s.precision(17);
+  s << v;
+  return s.str();
+}
+
+bool Parse(const std::string& text, CsvData* data, CsvError* err) {
+  std::istringstream in(text);
+  return ReadCsv(in, data, err);
+}
+
+TEST(CsvReader, ReadsDegreesAndRadiansInAnyColumnOrder) {
+  CsvData data;
+  CsvError err;
+  ASSERT_TRUE(Parse("# comment\nt_s,alpha_deg,channel_id,beta_deg,sigma_beta_arcsec\n"
+                    "1.5,90,a,45,3\n\n2,180,b,-30,\n",
+                    &data, &err))
+      << err.message;
+  ASSERT_EQ(data.rows.size(), 2u);
+  EXPECT_EQ(data.rows[0].channel_id, "a");
+  EXPECT_EQ(data.rows[0].line, 3u);
+  EXPECT_EQ(data.rows[0].sample.t_ns, 1'500'000'000);
+  EXPECT_DOUBLE_EQ(data.rows[0].sample.beta_rad, 45 * core::kDegToRad);
+  EXPECT_DOUBLE_EQ(data.rows[0].sample.alpha_rad, 90 * core::kDegToRad);
+  EXPECT_DOUBLE_EQ(data.rows[0].sample.sigma_beta_rad, 3 * core::kArcsecToRad);
+  EXPECT_EQ(data.rows[1].sample.sigma_beta_rad, 0.0);  // empty: use the default
+  ASSERT_TRUE(Parse("channel_id,t_s,beta_rad,alpha_rad,range_m\nx,0,0.1,0.2,1000\n", &data, &err));
+  EXPECT_DOUBLE_EQ(data.rows.back().sample.beta_rad, 0.1);
+  ASSERT_EQ(data.ignored_columns.size(), 1u);
+  EXPECT_EQ(data.ignored_columns[0], "range_m");
+}
+
+TEST(CsvReader, RejectsMalformedFilesWithLineAndColumn) {
+  CsvData data;
+  CsvError err;
+  EXPECT_FALSE(Parse("channel_id,t_s,beta_deg\n", &data, &err));
+  EXPECT_EQ(err.line, 1u);
+  EXPECT_NE(err.message.find("alpha_deg|alpha_rad"), std::string::npos) << err.message;
+
+  EXPECT_FALSE(Parse("channel_id,t_s,beta_deg,alpha_deg\na,0,1,2\na,1,abc,2\n", &data, &err));
+  EXPECT_EQ(err.line, 3u);
+  EXPECT_EQ(err.column, 3u);
+  EXPECT_NE(err.message.find("beta"), std::string::npos) << err.message;
+
+  EXPECT_FALSE(Parse("channel_id,t_s,beta_deg,alpha_deg\na,0,1\n", &data, &err));
+  EXPECT_EQ(err.line, 2u);
+  EXPECT_NE(err.message.find("expected 4 fields"), std::string::npos) << err.message;
+
+  EXPECT_FALSE(Parse("channel_id,t_s,beta_deg,beta_rad,alpha_deg\n", &data, &err));
+  EXPECT_NE(err.message.find("more than one unit"), std::string::npos) << err.message;
+
+  EXPECT_FALSE(Parse("", &data, &err));
+  EXPECT_FALSE(Parse("channel_id,t_s,beta_deg,alpha_deg\n,0,1,2\n", &data, &err));
+  EXPECT_EQ(err.column, 1u);
+}
+
+TEST(EstimateChannels, CountsUnusableRowsPerChannelAndKeepsTheOthers) {
+  std::ostringstream csv;
+  csv.precision(17);
+  csv << "channel_id,t_s,beta_deg,alpha_deg\n";
+  // Channel "good": a noise-free planar track; channel "bad" has the same track plus bad rows.
+  for (int i = 0; i < 60; ++i) {
+    const double alpha = -40.0 + 2.0 * i;
+    const double beta = std::atan(std::tan(30 * core::kDegToRad) *
+                                  std::sin((alpha + 20) * core::kDegToRad)) *
+                        core::kRadToDeg;
+    csv << "good," << i << ',' << beta + 0.1 << ',' << alpha << "\n";
+    csv << "bad," << i << ',' << (i == 7 ? std::string("nan") : Fmt(beta + 0.1)) << ','
+        << alpha << "\n";
+  }
+  csv << "bad,100,95,10\n";
+  CsvData data;
+  CsvError err;
+  ASSERT_TRUE(Parse(csv.str(), &data, &err)) << err.message;
+  const json sut = EstimateChannels(data, {});
+  ASSERT_EQ(sut["channels"].size(), 2u);
+  const json& good = sut["channels"][0];
+  EXPECT_EQ(good["channel_id"], "good");
+  EXPECT_EQ(good["status"], "ok");
+  EXPECT_NEAR(good["s_beta_rad"].get<double>(), 0.1 * core::kDegToRad, 1e-9);
+  EXPECT_EQ(good["rejected"]["count"], 0);
+  const json& bad = sut["channels"][1];
+  EXPECT_EQ(bad["status"], "ok");
+  EXPECT_EQ(bad["n_samples"], 59);
+  EXPECT_EQ(bad["rejected"]["count"], 2);
+  EXPECT_EQ(bad["rejected"]["by_reason"]["non_finite"]["lines"][0], 2 + 2 * 7 + 1);
+  EXPECT_EQ(bad["rejected"]["by_reason"]["beta_out_of_range"]["count"], 1);
+}
+
+TEST(EstimateChannels, AnUnobservableChannelGetsAStatusAReasonAndNoNumbers) {
+  CsvData data;
+  CsvError err;
+  // Every alpha equal: a plane through the pole axis.
+  ASSERT_TRUE(Parse("channel_id,t_s,beta_deg,alpha_deg\np,0,10,30\np,1,20,30\np,2,30,30\n"
+                    "p,3,40,30\n",
+                    &data, &err));
+  const json sut = EstimateChannels(data, {});
+  const json& ch = sut["channels"][0];
+  EXPECT_EQ(ch["status"], "degenerate_geometry");
+  EXPECT_FALSE(ch["reason"].get<std::string>().empty());
+  EXPECT_TRUE(ch["s_beta_rad"].is_null());
+  EXPECT_TRUE(ch["sigma_s_beta_arcsec"].is_null());
+}
+
+TEST(GoniobiasEstimate, EstimatesTheExampleFileWithinFourSigmaOfTheTruth) {
+  const std::string csv = TempPath("example.csv"), truth = TempPath("truth.json");
+  const ProcessResult gen = RunCommand(std::string(GONIOBIAS_EXE) + " example --channels 8 --seed 42 -o " +
+                                csv + " --truth-out " + truth);
+  ASSERT_EQ(gen.exit_code, 0) << gen.err;
+  const ProcessResult sut =
+      RunCommand(std::string(GONIOBIAS_EXE) + " estimate --input " + csv + " --truth " + truth);
+  ASSERT_EQ(sut.exit_code, 0) << sut.err;
+  const json out = json::parse(sut.out);
+  ASSERT_EQ(out["channels"].size(), 10u);
+  int ok = 0;
+  for (const json& ch : out["channels"]) {
+    if (ch["channel_id"] == "polar-plane") {
+      EXPECT_EQ(ch["status"], "degenerate_geometry");
+      continue;
+    }
+    ASSERT_EQ(ch["status"], "ok") << ch.dump();
+    EXPECT_LE(std::abs(ch["error_over_sigma"].get<double>()), 4.0) << ch.dump();
+    ++ok;
+    if (ch["channel_id"] == "bad-rows") {
+      EXPECT_EQ(ch["rejected"]["count"], 3);
+    }
+  }
+  EXPECT_EQ(ok, 9);
+  std::filesystem::remove(csv);
+  std::filesystem::remove(truth);
+}
+
+TEST(GoniobiasEstimate, MalformedFileExitsTwoNamingFileLineAndColumnWithNoJson) {
+  const std::string csv = TempPath("bad.csv");
+  std::ofstream(csv) << "channel_id,t_s,beta_deg,alpha_deg\na,0,1,2\na,1,2,x3\n";
+  const ProcessResult sut = RunCommand(std::string(GONIOBIAS_EXE) + " estimate --input " + csv);
+  EXPECT_EQ(sut.exit_code, 2);
+  EXPECT_TRUE(sut.out.empty()) << sut.out;
+  EXPECT_NE(sut.err.find(csv + ":3:4:"), std::string::npos) << sut.err;
+  std::filesystem::remove(csv);
+  const ProcessResult missing = RunCommand(std::string(GONIOBIAS_EXE) + " estimate --input /nonexistent");
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_TRUE(missing.out.empty());
+}
+
+TEST(GoniobiasEstimate, HelpDocumentsEveryFlag) {
+  const ProcessResult sut = RunCommand(std::string(GONIOBIAS_EXE) + " estimate --help");
+  EXPECT_EQ(sut.exit_code, 0);
+  for (const char* flag : {"--input", "--sigma-beta-arcsec", "--sigma-alpha-arcsec",
+                           "--max-bias-deg", "--method", "--table", "--truth"}) {
+    EXPECT_NE(sut.out.find(flag), std::string::npos) << flag;
+  }
+}
+
+}  // namespace
+}  // namespace goniobias::cli
