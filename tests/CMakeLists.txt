@@ -29,3 +29,7 @@ if(GONIOBIAS_BUILD_SERVICE)
     add_subdirectory(dds)
   endif()
 endif()
+# Lint of the container and Kubernetes files (no Docker engine needed).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/deploy/CMakeLists.txt)
+  add_subdirectory(deploy)
+endif()
