@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <exception>
 
+#include "app/commands.h"
 #include "cli/estimate_command.h"
 
 int main(int argc, char** argv) {
@@ -15,6 +16,9 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   int exit_code = 0;
   goniobias::cli::RegisterEstimateCommand(app, &exit_code);
+  goniobias::service::RegisterServeCommand(app, &exit_code);
+  goniobias::service::RegisterSimulateCommand(app, &exit_code);
+  goniobias::service::RegisterMonitorCommand(app, &exit_code);
   goniobias::cli::RegisterExampleCommand(app, &exit_code);
   try {
     app.parse(argc, argv);

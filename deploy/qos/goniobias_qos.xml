@@ -1,0 +1,123 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!--
+  Fast DDS 2.9 QoS profiles of goniobias, selected by name (dds.participant_profile in the JSON
+  config, or serve/simulate/monitor flag dash-dash-profile). The code starts every endpoint from
+  the named data_writer / data_reader profile here and then sets history depth and resource
+  limits from the configured channel count (FASTDDS-NOTES: the default allows 10 instances).
+
+  Participant profiles (transport):
+    goniobias_udp_loopback  UDPv4 on 127.0.0.1 only, 4 MiB socket buffers (tests, demo)
+    goniobias_udp           UDPv4 on every interface, 4 MiB socket buffers (a real network)
+    goniobias_shm           shared memory only, 16 MiB segment (same host, fastest)
+    goniobias_default       Fast DDS builtin transports (UDPv4 + SHM)
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>goniobias_udp_lo</transport_id>
+        <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+        <interfaceWhiteList>
+          <address>127.0.0.1</address>
+        </interfaceWhiteList>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>goniobias_udp_any</transport_id>
+        <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>goniobias_shm</transport_id>
+        <type>SHM</type>
+        <segment_size>16777216</segment_size>
+        <port_queue_capacity>8192</port_queue_capacity>
+      </transport_descriptor>
+    </transport_descriptors>
+
+    <participant profile_name="goniobias_udp_loopback">
+      <rtps>
+        <userTransports>
+          <transport_id>goniobias_udp_lo</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+      </rtps>
+    </participant>
+
+    <participant profile_name="goniobias_udp">
+      <rtps>
+        <userTransports>
+          <transport_id>goniobias_udp_any</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+      </rtps>
+    </participant>
+
+    <participant profile_name="goniobias_shm">
+      <rtps>
+        <userTransports>
+          <transport_id>goniobias_shm</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+      </rtps>
+    </participant>
+
+    <participant profile_name="goniobias_default">
+      <rtps/>
+    </participant>
+
+    <!-- Input: BEST_EFFORT so sensors may publish best effort (a reliable writer also matches).
+         Depth and limits are set in code from pool.max_channels and dds.sample_history_depth. -->
+    <data_reader profile_name="goniobias_samples_reader">
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_reader>
+
+    <data_writer profile_name="goniobias_samples_writer">
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_writer>
+
+    <!-- Estimates: RELIABLE + TRANSIENT_LOCAL, KEEP_LAST 1 per channel (set in code), heartbeat
+         50 ms (the 3 s default stalls reliable delivery: FASTDDS-NOTES). A late-joining reader
+         gets the latest estimate of every channel. -->
+    <data_writer profile_name="goniobias_estimates_writer">
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+
+    <data_writer profile_name="goniobias_status_writer">
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+
+    <data_reader profile_name="goniobias_estimates_reader">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_reader>
+  </profiles>
+</dds>

@@ -1,0 +1,423 @@
+// `goniobias serve`: the live service. One participant; an ingest thread takes samples from DDS
+// and submits them to the worker pool; workers estimate on the cadence and publish through the
+// adapter; the main thread publishes status every status.period_ms and waits for SIGINT/SIGTERM
+// (sigtimedwait, no handler). Shutdown: stop ingest (after a last take), drain the pool (final
+// estimates), publish final status, wait for acknowledgments (bounded), delete entities, exit 0.
+#include <httplib.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "app/commands.h"
+#include "app/stop_signals.h"
+#include "config/service_config.h"
+#include "dds/dds_node.h"
+#include "pool/worker_pool.h"
+
+namespace goniobias::service {
+
+namespace {
+
+std::int64_t WallNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::int64_t SteadyMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+class DdsEstimateSink : public EstimateSink {
+ public:
+  void set_node(DdsNode* node) { node_ = node; }
+  void OnEstimate(std::string_view channel_id, std::uint32_t /*worker*/,
+                  const core::BiasEstimate& e, std::uint64_t estimate_seq,
+                  bool /*final_estimate*/) noexcept override {
+    try {
+      if (node_ != nullptr) node_->WriteEstimate(channel_id, e, estimate_seq, WallNs());
+    } catch (...) {
+      failures_.fetch_add(1, std::memory_order_relaxed);  // counted in /metrics
+    }
+  }
+  std::uint64_t failures() const { return failures_.load(std::memory_order_relaxed); }
+
+ private:
+  DdsNode* node_ = nullptr;
+  std::atomic<std::uint64_t> failures_{0};
+};
+
+struct Totals {
+  std::uint64_t received = 0, accepted = 0, estimates = 0;
+  std::uint64_t rejected[kRejectReasonCount] = {};
+  std::uint64_t rejected_all = 0;
+};
+
+Totals SumCounters(const WorkerPool& pool) {
+  Totals t;
+  const std::uint32_t n = pool.registry().size();
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const ChannelCounters& c = pool.channel_counters(i);
+    t.received += c.received.load(std::memory_order_relaxed);
+    t.accepted += c.accepted.load(std::memory_order_relaxed);
+    t.estimates += c.estimates.load(std::memory_order_relaxed);
+    for (std::size_t r = 0; r < kRejectReasonCount; ++r) {
+      t.rejected[r] += c.rejected[r].load(std::memory_order_relaxed);
+    }
+  }
+  for (std::uint64_t r : t.rejected) t.rejected_all += r;
+  t.rejected_all += pool.ingest_counters().rejected_channel_limit.load(std::memory_order_relaxed) +
+                    pool.ingest_counters().rejected_invalid_channel_id.load(std::memory_order_relaxed);
+  return t;
+}
+
+std::string Metrics(const WorkerPool& pool, const DdsNode& node, const DdsEstimateSink& sink,
+                    bool shutting_down) {
+  const Totals t = SumCounters(pool);
+  const DdsCounters d = node.counters();
+  std::ostringstream os;
+  auto head = [&](const char* name, const char* type, const char* help) {
+    os << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
+  };
+  head("goniobias_up", "gauge", "1 while serving, 0 while shutting down");
+  os << "goniobias_up " << (shutting_down ? 0 : 1) << '\n';
+  head("goniobias_channels_active", "gauge", "channels seen since start");
+  os << "goniobias_channels_active " << pool.registry().size() << '\n';
+  head("goniobias_channels_max", "gauge", "configured max_channels");
+  os << "goniobias_channels_max " << pool.registry().capacity() << '\n';
+  head("goniobias_samples_received_total", "counter", "samples of known channels received");
+  os << "goniobias_samples_received_total " << t.received << '\n';
+  head("goniobias_samples_accepted_total", "counter", "samples stored in a channel window");
+  os << "goniobias_samples_accepted_total " << t.accepted << '\n';
+  head("goniobias_samples_rejected_total", "counter", "samples refused, by reason");
+  for (std::size_t r = 0; r < kRejectReasonCount; ++r) {
+    os << "goniobias_samples_rejected_total{reason=\"" << ToString(static_cast<RejectReason>(r))
+       << "\"} " << t.rejected[r] << '\n';
+  }
+  os << "goniobias_samples_rejected_total{reason=\"channel_limit\"} "
+     << pool.ingest_counters().rejected_channel_limit.load(std::memory_order_relaxed) << '\n';
+  os << "goniobias_samples_rejected_total{reason=\"invalid_channel_id\"} "
+     << pool.ingest_counters().rejected_invalid_channel_id.load(std::memory_order_relaxed) << '\n';
+  head("goniobias_estimates_total", "counter", "estimates computed");
+  os << "goniobias_estimates_total " << t.estimates << '\n';
+  head("goniobias_estimates_published_total", "counter", "estimates written to DDS");
+  os << "goniobias_estimates_published_total " << d.estimates_written << '\n';
+  head("goniobias_queue_depth", "gauge", "messages waiting in a worker queue (approximate)");
+  for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
+    os << "goniobias_queue_depth{worker=\"" << w << "\"} " << pool.queue_depth(w) << '\n';
+  }
+  head("goniobias_queue_capacity", "gauge", "capacity of each worker queue");
+  os << "goniobias_queue_capacity " << pool.options().queue_capacity << '\n';
+  head("goniobias_worker_processed_total", "counter", "messages processed by a worker");
+  for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
+    os << "goniobias_worker_processed_total{worker=\"" << w << "\"} "
+       << pool.worker_counters(w).processed.load(std::memory_order_relaxed) << '\n';
+  }
+  head("goniobias_worker_busy_seconds_total", "counter", "time a worker spent processing");
+  for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
+    os << "goniobias_worker_busy_seconds_total{worker=\"" << w << "\"} "
+       << static_cast<double>(pool.worker_counters(w).busy_ns.load(std::memory_order_relaxed)) *
+              1e-9
+       << '\n';
+  }
+  head("goniobias_worker_channels", "gauge", "channels owned by a worker");
+  for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
+    os << "goniobias_worker_channels{worker=\"" << w << "\"} "
+       << pool.worker_counters(w).channels.load(std::memory_order_relaxed) << '\n';
+  }
+  head("goniobias_worker_errors_total", "counter", "exceptions caught in a worker (bugs)");
+  for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
+    os << "goniobias_worker_errors_total{worker=\"" << w << "\"} "
+       << pool.worker_counters(w).errors.load(std::memory_order_relaxed) << '\n';
+  }
+  head("goniobias_dds_samples_lost_total", "counter", "samples DDS reported lost before us");
+  os << "goniobias_dds_samples_lost_total " << d.samples_lost << '\n';
+  head("goniobias_dds_samples_rejected_total", "counter",
+       "samples the DDS reader refused (resource limits)");
+  os << "goniobias_dds_samples_rejected_total " << d.samples_rejected << '\n';
+  head("goniobias_dds_write_failures_total", "counter", "DDS write() calls that failed");
+  os << "goniobias_dds_write_failures_total " << d.write_failures + sink.failures() << '\n';
+  head("goniobias_dds_sample_writers_matched", "gauge", "sample publishers matched");
+  os << "goniobias_dds_sample_writers_matched " << d.sample_writers_matched << '\n';
+  return os.str();
+}
+
+// Publishes ChannelStatus for channels whose counters or staleness changed since the last call
+// (all of them when `force`), and one ServiceStatus.
+class StatusPublisher {
+ public:
+  StatusPublisher(const ServiceConfig& cfg, const WorkerPool& pool, DdsNode& node)
+      : cfg_(cfg), pool_(pool), node_(node), last_(pool.registry().capacity()) {}
+
+  void Publish(bool force, bool shutting_down) {
+    const std::int64_t now = WallNs();
+    const std::int64_t stale_ns = cfg_.stale_after_ms * 1'000'000;
+    const std::uint32_t n = pool_.registry().size();
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const ChannelCounters& c = pool_.channel_counters(i);
+      ChannelStatusRecord r;
+      r.channel_id = std::string(pool_.registry().id(i));
+      r.published_t_ns = now;
+      r.samples_received = c.received.load(std::memory_order_relaxed);
+      r.samples_accepted = c.accepted.load(std::memory_order_relaxed);
+      auto rej = [&](RejectReason why) {
+        return c.rejected[static_cast<std::size_t>(why)].load(std::memory_order_relaxed);
+      };
+      r.rejected_non_finite = rej(RejectReason::kNonFinite) + rej(RejectReason::kOther);
+      r.rejected_beta_out_of_range = rej(RejectReason::kBetaOutOfRange);
+      r.rejected_invalid_sigma = rej(RejectReason::kInvalidSigma);
+      r.rejected_time_backwards = rej(RejectReason::kTimeBackwards);
+      r.rejected_duplicate_seq = rej(RejectReason::kDuplicateSeq);
+      r.rejected_queue_overflow = rej(RejectReason::kQueueOverflow);
+      r.estimates_published = c.estimates.load(std::memory_order_relaxed);
+      r.last_sample_t_ns = c.last_sample_t_ns.load(std::memory_order_relaxed);
+      r.last_receive_t_ns = c.last_receive_wall_ns.load(std::memory_order_relaxed);
+      r.stale = r.last_receive_t_ns == 0 || now - r.last_receive_t_ns > stale_ns;
+      const std::uint8_t st = c.last_estimate_status.load(std::memory_order_relaxed);
+      if (st != 0xFF) r.last_estimate_status = std::string(core::ToString(static_cast<core::EstimateStatus>(st)));
+      r.worker = pool_.WorkerOf(i);
+      Snapshot& s = last_[i];
+      const std::uint64_t rejected = c.rejected_total();
+      if (!force && s.valid && s.received == r.samples_received && s.rejected == rejected &&
+          s.estimates == r.estimates_published && s.stale == r.stale) {
+        continue;
+      }
+      if (node_.WriteChannelStatus(r)) {
+        s = Snapshot{true, r.samples_received, rejected, r.estimates_published, r.stale};
+      }
+    }
+    const Totals t = SumCounters(pool_);
+    ServiceStatusRecord sr;
+    sr.service_name = cfg_.dds.service_name;
+    sr.published_t_ns = now;
+    sr.channels_active = n;
+    sr.max_channels = pool_.registry().capacity();
+    sr.samples_received = t.received;
+    sr.samples_accepted = t.accepted;
+    sr.samples_rejected = t.rejected_all;
+    sr.rejected_channel_limit =
+        pool_.ingest_counters().rejected_channel_limit.load(std::memory_order_relaxed);
+    sr.rejected_invalid_channel_id =
+        pool_.ingest_counters().rejected_invalid_channel_id.load(std::memory_order_relaxed);
+    sr.estimates_published = t.estimates;
+    sr.shutting_down = shutting_down;
+    node_.WriteServiceStatus(sr);
+  }
+
+ private:
+  struct Snapshot {
+    bool valid = false;
+    std::uint64_t received = 0, rejected = 0, estimates = 0;
+    bool stale = false;
+  };
+  const ServiceConfig& cfg_;
+  const WorkerPool& pool_;
+  DdsNode& node_;
+  std::vector<Snapshot> last_;
+};
+
+struct ServeFlags {
+  std::string config_file;
+  std::optional<int> domain;
+  std::optional<std::string> profile, qos_file, log_level;
+  std::optional<std::uint32_t> workers, max_channels;
+  std::optional<std::size_t> queue_capacity;
+  std::optional<int> http_port;
+  std::optional<std::int64_t> estimate_period_ms, status_period_ms;
+  std::optional<std::uint32_t> recompute_every_samples;
+  double max_runtime_s = 0.0;
+  bool print_config = false;
+};
+
+int RunServe(const ServeFlags& f) {
+  StopSignals signals;  // before any thread exists
+  ServiceConfig cfg;
+  if (!f.config_file.empty()) cfg = LoadServiceConfigFile(f.config_file);
+  if (f.domain) cfg.dds.domain_id = *f.domain;
+  if (f.profile) cfg.dds.participant_profile = *f.profile;
+  if (f.qos_file) cfg.dds.qos_file = *f.qos_file;
+  if (f.log_level) cfg.log_level = *f.log_level;
+  if (f.workers) cfg.workers = *f.workers;
+  if (f.max_channels) cfg.max_channels = *f.max_channels;
+  if (f.queue_capacity) cfg.queue_capacity = *f.queue_capacity;
+  if (f.http_port) cfg.http_port = *f.http_port;
+  if (f.estimate_period_ms) cfg.estimate_period_ms = *f.estimate_period_ms;
+  if (f.status_period_ms) cfg.status_period_ms = *f.status_period_ms;
+  if (f.recompute_every_samples) cfg.channel.recompute_every_samples = *f.recompute_every_samples;
+  std::string errors;
+  if (!ValidateServiceConfig(cfg, &errors)) {
+    throw std::runtime_error("invalid configuration:\n" + errors);
+  }
+  if (f.print_config) {
+    std::printf("%s\n", ToJson(cfg).c_str());
+    return 0;
+  }
+  SetupLogging(cfg.log_level);
+  RouteFastDdsLogToSpdlog(cfg.fastdds_log_level);
+  const PoolOptions pool_options = ToPoolOptions(cfg);
+  spdlog::info("serve: domain {} profile {} workers {} max_channels {} queue {}",
+               cfg.dds.domain_id, cfg.dds.participant_profile, pool_options.workers,
+               cfg.max_channels, cfg.queue_capacity);
+  spdlog::debug("serve: effective config {}", ToJson(cfg));
+
+  DdsNodeOptions dopt;
+  dopt.domain_id = cfg.dds.domain_id;
+  dopt.qos_file = cfg.dds.qos_file;
+  dopt.participant_profile = cfg.dds.participant_profile;
+  dopt.participant_name = cfg.dds.service_name;
+  dopt.max_channels = cfg.max_channels;
+  dopt.sample_history_depth = cfg.dds.sample_history_depth;
+  dopt.samples_topic = cfg.dds.topics.samples;
+  dopt.batches_topic = cfg.dds.topics.batches;
+  dopt.estimates_topic = cfg.dds.topics.estimates;
+  dopt.channel_status_topic = cfg.dds.topics.channel_status;
+  dopt.service_status_topic = cfg.dds.topics.service_status;
+
+  int exit_code = 0;
+  {
+    DdsEstimateSink sink;
+    // Declaration order = reverse destruction order: the pool (which calls the sink) goes before
+    // the node (which owns the writers).
+    DdsNode node(dopt);
+    node.EnableServe();
+    sink.set_node(&node);
+    WorkerPool pool(pool_options, &sink);
+    pool.Start();
+
+    std::atomic<bool> ingest_stop{false};
+    std::thread ingest([&] {
+      try {
+        auto submit = [&](std::string_view id, const InputSample& s) {
+          pool.Submit(id, s, WallNs());
+        };
+        while (!ingest_stop.load(std::memory_order_acquire)) {
+          node.WaitForData(50'000);
+          node.TakeSamples(submit);
+        }
+        node.TakeSamples(submit);  // what arrived before the stop was requested
+      } catch (const std::exception& e) {
+        spdlog::error("serve: ingest thread: {}", e.what());
+      }
+    });
+
+    std::atomic<bool> shutting_down{false};
+    std::unique_ptr<httplib::Server> http;
+    std::thread http_thread;
+    if (cfg.http_port > 0) {
+      http = std::make_unique<httplib::Server>();
+      http->Get("/healthz", [&](const httplib::Request&, httplib::Response& res) {
+        const bool ok = !shutting_down.load(std::memory_order_relaxed);
+        res.status = ok ? 200 : 503;
+        res.set_content(ok ? "ok\n" : "shutting down\n", "text/plain");
+      });
+      http->Get("/metrics", [&](const httplib::Request&, httplib::Response& res) {
+        res.set_content(Metrics(pool, node, sink, shutting_down.load()),
+                        "text/plain; version=0.0.4");
+      });
+      if (!http->bind_to_port(cfg.http_address, cfg.http_port)) {
+        ingest_stop.store(true);
+        ingest.join();
+        throw std::runtime_error("http: cannot bind " + cfg.http_address + ":" +
+                                 std::to_string(cfg.http_port));
+      }
+      http_thread = std::thread([&] { http->listen_after_bind(); });
+      spdlog::info("serve: http on {}:{} (/healthz, /metrics)", cfg.http_address, cfg.http_port);
+    }
+
+    StatusPublisher status(cfg, pool, node);
+    const std::int64_t t_start = SteadyMs();
+    std::int64_t next_status = t_start + cfg.status_period_ms;
+    int sig = 0;
+    for (;;) {
+      const std::int64_t now = SteadyMs();
+      if (f.max_runtime_s > 0 && now - t_start >= static_cast<std::int64_t>(f.max_runtime_s * 1000)) {
+        spdlog::info("serve: max runtime reached");
+        break;
+      }
+      if (now >= next_status) {
+        status.Publish(false, false);
+        next_status = now + cfg.status_period_ms;
+      }
+      sig = signals.Wait(std::max<std::int64_t>(1, std::min<std::int64_t>(next_status - now, 200)));
+      if (sig != 0) {
+        spdlog::info("serve: signal {} received, draining", sig);
+        break;
+      }
+    }
+    const std::int64_t t_stop = SteadyMs();
+    shutting_down.store(true);
+    ingest_stop.store(true, std::memory_order_release);
+    ingest.join();
+    pool.StopAndDrain();  // final estimates are written by the workers here
+    status.Publish(true, true);
+    node.FlushWriters(500);
+    if (http) {
+      http->stop();
+      http_thread.join();
+    }
+    const Totals t = SumCounters(pool);
+    spdlog::info(
+        "serve: stopped after drain in {} ms: channels {} received {} accepted {} rejected {} "
+        "estimates {}",
+        SteadyMs() - t_stop, pool.registry().size(), t.received, t.accepted, t.rejected_all,
+        t.estimates);
+    sink.set_node(nullptr);
+  }  // pool joined, then node: delete_contained_entities(), delete_participant()
+  ShutdownFastDdsLog();
+  return exit_code;
+}
+
+}  // namespace
+
+void SetupLogging(const std::string& level) {
+  static bool done = false;
+  if (!done) {
+    auto logger = spdlog::stderr_color_mt("goniobias");
+    spdlog::set_default_logger(logger);
+    spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
+    done = true;
+  }
+  spdlog::set_level(spdlog::level::from_str(level));
+}
+
+void RegisterServeCommand(CLI::App& app, int* exit_code) {
+  auto flags = std::make_shared<ServeFlags>();
+  CLI::App* cmd = app.add_subcommand(
+      "serve",
+      "Run the live service: subscribe AngleSamples/AngleSampleBatches, estimate S_beta per "
+      "channel, publish BiasEstimates, ChannelStatus and ServiceStatus. Stops on SIGINT/SIGTERM "
+      "(drains, publishes final estimates, exits 0).");
+  cmd->add_option("--config", flags->config_file, "JSON config file (deploy/config/goniobias.json)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--domain", flags->domain, "DDS domain id (0..232), overrides dds.domain_id");
+  cmd->add_option("--profile", flags->profile,
+                  "participant QoS profile: goniobias_udp_loopback, goniobias_udp, goniobias_shm, "
+                  "goniobias_default");
+  cmd->add_option("--qos-file", flags->qos_file, "XML profiles file (default deploy/qos/...)");
+  cmd->add_option("--workers", flags->workers, "worker threads (0 = cores)");
+  cmd->add_option("--max-channels", flags->max_channels, "channels beyond this are refused");
+  cmd->add_option("--queue-capacity", flags->queue_capacity, "messages per worker queue");
+  cmd->add_option("--http-port", flags->http_port, "HTTP /healthz and /metrics port (0 = off)");
+  cmd->add_option("--estimate-period-ms", flags->estimate_period_ms,
+                  "wall-clock re-estimation period for channels with new samples");
+  cmd->add_option("--recompute-every", flags->recompute_every_samples,
+                  "re-estimate every K accepted samples");
+  cmd->add_option("--status-period-ms", flags->status_period_ms, "status topic period");
+  cmd->add_option("--log-level", flags->log_level, "trace debug info warn error critical off");
+  cmd->add_option("--max-runtime-s", flags->max_runtime_s,
+                  "stop by itself after this long (0 = run until a signal)");
+  cmd->add_flag("--print-config", flags->print_config,
+                "print the effective configuration as JSON and exit");
+  cmd->callback([flags, exit_code] { *exit_code = RunServe(*flags); });
+}
+
+}  // namespace goniobias::service

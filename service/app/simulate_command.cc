@@ -1,0 +1,163 @@
+// `goniobias simulate`: publishes a synthetic station (app/simulator.h) over DDS at a paced rate
+// and prints the truth it used (JSON on stdout, and to --truth-out). Waits for the service's
+// readers to match before the first sample (condition with a deadline, not a sleep).
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <thread>
+
+#include "app/commands.h"
+#include "app/simulator.h"
+#include "app/stop_signals.h"
+#include "dds/dds_node.h"
+
+namespace goniobias::service {
+
+namespace {
+
+struct SimulateFlags {
+  int domain = 0;
+  SimulatorOptions sim;
+  std::string truth_out;
+  std::string faults;  // comma list: nan,dup,backwards,dropout,nonplanar
+  std::uint32_t batch = 1;
+  std::string profile = "goniobias_udp_loopback";
+  std::string qos_file;
+  std::string samples_topic = "AngleSamples", batches_topic = "AngleSampleBatches";
+  double wait_match_s = 10.0;
+  bool quiet_truth = false;
+  std::string log_level = "info";
+};
+
+std::int64_t WallNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+int RunSimulate(SimulateFlags f) {
+  StopSignals signals;
+  SetupLogging(f.log_level);
+  RouteFastDdsLogToSpdlog("error");
+  {
+    std::stringstream ss(f.faults);
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+      if (item.empty()) continue;
+      if (item == "nan") f.sim.faults.nan = true;
+      else if (item == "dup" || item == "duplicates") f.sim.faults.duplicate = true;
+      else if (item == "backwards") f.sim.faults.backwards = true;
+      else if (item == "dropout") f.sim.faults.dropout = true;
+      else if (item == "nonplanar") f.sim.faults.nonplanar = true;
+      else throw std::runtime_error("simulate: unknown fault '" + item + "'");
+    }
+  }
+  if (f.batch == 0 || f.batch > 1024) throw std::runtime_error("simulate: --batch 1..1024");
+  if (f.sim.t0_ns == 0) f.sim.t0_ns = WallNs();
+  Simulator sim(f.sim);
+
+  DdsNodeOptions dopt;
+  dopt.domain_id = f.domain;
+  dopt.qos_file = f.qos_file;
+  dopt.participant_profile = f.profile;
+  dopt.participant_name = "goniobias-simulate";
+  dopt.max_channels = f.sim.channels;
+  dopt.samples_topic = f.samples_topic;
+  dopt.batches_topic = f.batches_topic;
+  std::uint64_t sent = 0, messages = 0, failures = 0;
+  bool interrupted = false;
+  {
+    DdsNode node(dopt);
+    node.EnableSampleWriters();
+    if (!node.WaitSampleReadersMatched(1, static_cast<std::int64_t>(f.wait_match_s * 1000))) {
+      spdlog::warn("simulate: no subscriber matched within {} s; publishing anyway",
+                   f.wait_match_s);
+    }
+    const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / f.sim.rate_hz));
+    const auto start = std::chrono::steady_clock::now();
+    std::vector<std::vector<InputSample>> pending(f.sim.channels);
+    std::vector<InputSample> out;
+    const std::uint64_t ticks = sim.total_ticks();
+    for (std::uint64_t tick = 0; tick < ticks && !interrupted; ++tick) {
+      std::this_thread::sleep_until(start + period * static_cast<std::int64_t>(tick));
+      const bool flush = (tick + 1) % f.batch == 0 || tick + 1 == ticks;
+      for (std::uint32_t k = 0; k < f.sim.channels; ++k) {
+        out.clear();
+        sim.Emit(k, tick, &out);
+        const std::string& id = sim.truth()[k].channel_id;
+        if (f.batch == 1) {
+          for (const InputSample& s : out) {
+            ++messages;
+            if (node.WriteSample(id, s)) ++sent; else ++failures;
+          }
+        } else {
+          pending[k].insert(pending[k].end(), out.begin(), out.end());
+          if (flush && !pending[k].empty()) {
+            ++messages;
+            if (node.WriteBatch(id, pending[k])) sent += pending[k].size(); else ++failures;
+            pending[k].clear();
+          }
+        }
+      }
+      if (tick % 16 == 0 && signals.Poll() != 0) interrupted = true;
+    }
+  }
+  spdlog::info("simulate: {} channels, {} samples in {} messages, {} write failures{}",
+               f.sim.channels, sent, messages, failures, interrupted ? " (interrupted)" : "");
+  const std::string truth = sim.TruthJson();
+  if (!f.truth_out.empty()) {
+    std::ofstream o(f.truth_out);
+    o << truth << '\n';
+    if (!o) throw std::runtime_error("simulate: cannot write " + f.truth_out);
+  }
+  if (!f.quiet_truth) std::printf("%s\n", truth.c_str());
+  ShutdownFastDdsLog();
+  return 0;
+}
+
+}  // namespace
+
+void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
+  auto f = std::make_shared<SimulateFlags>();
+  CLI::App* cmd = app.add_subcommand(
+      "simulate",
+      "Publish synthetic planar channels with known S_beta, S_alpha and noise over DDS, with "
+      "optional faults; print the truth used as JSON.");
+  cmd->add_option("--domain", f->domain, "DDS domain id")->required();
+  cmd->add_option("--channels", f->sim.channels, "number of channels")->required();
+  cmd->add_option("--rate-hz", f->sim.rate_hz, "samples per second per channel")->required();
+  cmd->add_option("--duration-s", f->sim.duration_s, "length of the run")->required();
+  cmd->add_option("--truth-out", f->truth_out, "write the truth JSON to this file");
+  cmd->add_option("--seed", f->sim.seed, "random seed (deterministic truth and noise)");
+  cmd->add_option("--prefix", f->sim.channel_prefix, "channel id prefix (ids are PREFIX00000..)");
+  cmd->add_option("--batch", f->batch,
+                  "samples per AngleSampleBatch message (1 = one AngleSample per message)");
+  cmd->add_option("--sigma-arcsec", [f](const std::vector<std::string>& v) {
+    const double a = std::stod(v.at(0)) * 3.14159265358979323846 / 180.0 / 3600.0;
+    f->sim.sigma_beta_rad = f->sim.sigma_alpha_rad = a;
+    return true;
+  }, "noise 1-sigma of both angles, arcsec (default 10)");
+  cmd->add_option("--arc-deg", [f](const std::vector<std::string>& v) {
+    f->sim.arc_rad = std::stod(v.at(0)) * 3.14159265358979323846 / 180.0;
+    return true;
+  }, "alpha swept over the run, degrees (default 90)");
+  cmd->add_flag("!--send-sigmas", f->sim.send_sigmas,
+                "send sigma 0 (the service's default sigmas apply)");
+  cmd->add_option("--faults", f->faults, "comma list of nan,dup,backwards,dropout,nonplanar");
+  cmd->add_option("--fault-channels", f->sim.fault_channels,
+                  "the first N channels get the faults (the others stay clean)");
+  cmd->add_option("--fault-rate", f->sim.fault_rate, "fault probability per sample (0..1)");
+  cmd->add_option("--profile", f->profile, "participant QoS profile");
+  cmd->add_option("--qos-file", f->qos_file, "XML profiles file");
+  cmd->add_option("--samples-topic", f->samples_topic, "topic of single samples");
+  cmd->add_option("--batches-topic", f->batches_topic, "topic of sample batches");
+  cmd->add_option("--wait-match-s", f->wait_match_s, "wait this long for a subscriber");
+  cmd->add_flag("--no-truth-stdout", f->quiet_truth, "do not print the truth on stdout");
+  cmd->add_option("--log-level", f->log_level, "log level");
+  cmd->callback([f, exit_code] { *exit_code = RunSimulate(*f); });
+}
+
+}  // namespace goniobias::service

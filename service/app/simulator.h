@@ -1,0 +1,80 @@
+// Synthetic station for `goniobias simulate` and the tests: K channels, each a planar trajectory
+// tan(beta) = tan(theta) sin(alpha + mu) (METHOD.md §1, eq. 5) swept at constant alpha rate,
+// measured with known biases S_beta, S_alpha (measured - true) and Gaussian noise, plus optional
+// faults on the first `fault_channels` channels. Deterministic for a given seed. No DDS here.
+#pragma once
+
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "pool/worker_pool.h"
+
+namespace goniobias::service {
+
+struct FaultKinds {
+  bool nan = false;        // beta = NaN
+  bool duplicate = false;  // the same sample (same seq) sent twice
+  bool backwards = false;  // an extra sample 1 s older than the previous one
+  bool dropout = false;    // a sample not sent (seq still advances)
+  bool nonplanar = false;  // the middle third of the run leaves the plane (beta drifts)
+};
+
+struct SimulatorOptions {
+  std::uint32_t channels = 16;
+  double rate_hz = 10.0;
+  double duration_s = 10.0;
+  std::uint64_t seed = 1;
+  std::string channel_prefix = "ch";
+  double max_abs_s_beta_rad = 0.5 * 3.14159265358979323846 / 180.0;   // |S_beta| uniform below
+  double max_abs_s_alpha_rad = 1.0 * 3.14159265358979323846 / 180.0;
+  double sigma_beta_rad = 10.0 * 3.14159265358979323846 / 180.0 / 3600.0;  // 10 arcsec
+  double sigma_alpha_rad = 10.0 * 3.14159265358979323846 / 180.0 / 3600.0;
+  double arc_rad = 90.0 * 3.14159265358979323846 / 180.0;  // alpha swept over the run
+  bool send_sigmas = true;         // false: samples carry sigma 0 (the service's default applies)
+  std::uint32_t fault_channels = 0;
+  double fault_rate = 0.05;        // per sample of a fault channel
+  FaultKinds faults;
+  std::int64_t t0_ns = 0;          // epoch of the first sample
+};
+
+struct ChannelTruth {
+  std::string channel_id;
+  double s_beta_rad = 0, s_alpha_rad = 0;
+  double plane_inclination_rad = 0, plane_node_rad = 0;
+  double sigma_beta_rad = 0, sigma_alpha_rad = 0;
+  bool faulty = false;
+  std::uint64_t sent = 0;  // samples emitted (including injected faults)
+  std::uint64_t injected_nan = 0, injected_duplicate = 0, injected_backwards = 0;
+  std::uint64_t injected_dropout = 0, nonplanar_samples = 0;
+};
+
+class Simulator {
+ public:
+  explicit Simulator(const SimulatorOptions& options);
+
+  std::uint64_t total_ticks() const { return ticks_; }
+  // Appends the samples channel k emits at tick i (0, 1 or 2 samples) to *out.
+  void Emit(std::uint32_t k, std::uint64_t tick, std::vector<InputSample>* out);
+  const std::vector<ChannelTruth>& truth() const { return truth_; }
+  // {"channels":{"<id>":{"s_beta_rad":..,"s_alpha_rad":..,...}}, "options":{...}}
+  std::string TruthJson() const;
+
+ private:
+  struct State {
+    double alpha0_rad;
+    double omega_rad_per_s;
+    std::uint64_t seq = 0;
+    std::int64_t last_t_ns = 0;
+    InputSample last;
+    bool has_last = false;
+  };
+  SimulatorOptions opt_;
+  std::uint64_t ticks_;
+  std::vector<ChannelTruth> truth_;
+  std::vector<State> state_;
+  std::mt19937_64 rng_;
+};
+
+}  // namespace goniobias::service

@@ -1,0 +1,303 @@
+#include "config/service_config.h"
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+namespace goniobias::service {
+
+namespace {
+
+using nlohmann::json;
+
+// Walks one JSON object: each Get* consumes a key; Finish() reports keys nobody consumed.
+class ObjectReader {
+ public:
+  ObjectReader(const json& obj, std::string path, std::vector<std::string>* errors)
+      : obj_(obj), path_(std::move(path)), errors_(errors) {}
+
+  template <typename T>
+  void GetInt(const char* key, T* out, long long lo, long long hi) {
+    const json* v = Take(key);
+    if (v == nullptr) return;
+    if (!v->is_number_integer()) {
+      Error(key, "must be an integer");
+      return;
+    }
+    const long long x = v->get<long long>();
+    if (x < lo || x > hi) {
+      Error(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                     std::to_string(x));
+      return;
+    }
+    *out = static_cast<T>(x);
+  }
+
+  void GetDouble(const char* key, double* out, double lo, double hi, bool lo_open) {
+    const json* v = Take(key);
+    if (v == nullptr) return;
+    if (!v->is_number()) {
+      Error(key, "must be a number");
+      return;
+    }
+    const double x = v->get<double>();
+    if (!std::isfinite(x) || x > hi || x < lo || (lo_open && x == lo)) {
+      std::ostringstream os;
+      os << "must be in " << (lo_open ? "(" : "[") << lo << ", " << hi << "], got " << x;
+      Error(key, os.str());
+      return;
+    }
+    *out = x;
+  }
+
+  void GetBool(const char* key, bool* out) {
+    const json* v = Take(key);
+    if (v == nullptr) return;
+    if (!v->is_boolean()) {
+      Error(key, "must be true or false");
+      return;
+    }
+    *out = v->get<bool>();
+  }
+
+  void GetString(const char* key, std::string* out, bool allow_empty) {
+    const json* v = Take(key);
+    if (v == nullptr) return;
+    if (!v->is_string()) {
+      Error(key, "must be a string");
+      return;
+    }
+    std::string s = v->get<std::string>();
+    if (!allow_empty && s.empty()) {
+      Error(key, "must not be empty");
+      return;
+    }
+    *out = std::move(s);
+  }
+
+  void GetObject(const char* key, const std::function<void(ObjectReader&)>& f) {
+    const json* v = Take(key);
+    if (v == nullptr) return;
+    if (!v->is_object()) {
+      Error(key, "must be an object");
+      return;
+    }
+    ObjectReader sub(*v, path_ + key + ".", errors_);
+    f(sub);
+    sub.Finish();
+  }
+
+  void Finish() {
+    for (auto it = obj_.begin(); it != obj_.end(); ++it) {
+      if (!seen_.count(it.key())) errors_->push_back(path_ + it.key() + ": unknown key");
+    }
+  }
+
+ private:
+  const json* Take(const char* key) {
+    seen_[key] = true;
+    auto it = obj_.find(key);
+    return it == obj_.end() ? nullptr : &*it;
+  }
+  void Error(const char* key, const std::string& what) {
+    errors_->push_back(path_ + key + ": " + what);
+  }
+
+  const json& obj_;
+  std::string path_;
+  std::vector<std::string>* errors_;
+  std::map<std::string, bool> seen_;
+};
+
+constexpr long long kMaxMs = 24LL * 3600 * 1000;
+
+bool IsLogLevel(const std::string& s) {
+  return s == "trace" || s == "debug" || s == "info" || s == "warn" || s == "error" ||
+         s == "critical" || s == "off";
+}
+
+std::string Join(const std::vector<std::string>& v) {
+  std::string out;
+  for (const auto& s : v) {
+    if (!out.empty()) out += "\n";
+    out += s;
+  }
+  return out;
+}
+
+void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
+  const char* field = nullptr;
+  if (!core::IsValid(c.channel, &field)) {
+    errors->push_back(std::string("estimator: invalid combination, field ") +
+                      (field ? field : "?"));
+  }
+  if (c.dds.domain_id < 0 || c.dds.domain_id > 232) errors->push_back("dds.domain_id: 0..232");
+  if (!IsLogLevel(c.log_level)) errors->push_back("log.level: one of trace debug info warn error critical off");
+  if (c.fastdds_log_level != "error" && c.fastdds_log_level != "warning" &&
+      c.fastdds_log_level != "info") {
+    errors->push_back("log.fastdds_level: one of error warning info");
+  }
+  const auto& t = c.dds.topics;
+  const std::string names[] = {t.samples, t.batches, t.estimates, t.channel_status,
+                               t.service_status};
+  for (std::size_t i = 0; i < 5; ++i) {
+    if (names[i].empty()) errors->push_back("dds.topics: topic names must not be empty");
+    for (std::size_t j = i + 1; j < 5; ++j) {
+      if (names[i] == names[j]) errors->push_back("dds.topics: duplicate topic name " + names[i]);
+    }
+  }
+  if (c.dds.service_name.empty() || c.dds.service_name.size() > 64) {
+    errors->push_back("dds.service_name: 1..64 characters");
+  }
+}
+
+}  // namespace
+
+bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::string* errors) {
+  std::vector<std::string> errs;
+  json doc = json::parse(json_text, nullptr, /*allow_exceptions=*/false, /*ignore_comments=*/true);
+  if (doc.is_discarded()) {
+    // Re-parse with exceptions for a message carrying the byte position (edge only, caught).
+    try {
+      const json ignored = json::parse(json_text, nullptr, true, true);
+      (void)ignored;
+    } catch (const std::exception& e) {
+      *errors = std::string("config: not valid JSON: ") + e.what();
+      return false;
+    }
+    *errors = "config: not valid JSON";
+    return false;
+  }
+  if (!doc.is_object()) {
+    *errors = "config: the top level must be a JSON object";
+    return false;
+  }
+  ObjectReader root(doc, "", &errs);
+  root.GetObject("dds", [&](ObjectReader& r) {
+    r.GetInt("domain_id", &c->dds.domain_id, 0, 232);
+    r.GetString("qos_file", &c->dds.qos_file, true);
+    r.GetString("participant_profile", &c->dds.participant_profile, false);
+    r.GetString("service_name", &c->dds.service_name, false);
+    r.GetInt("sample_history_depth", &c->dds.sample_history_depth, 1, 100000);
+    r.GetObject("topics", [&](ObjectReader& t) {
+      t.GetString("samples", &c->dds.topics.samples, false);
+      t.GetString("batches", &c->dds.topics.batches, false);
+      t.GetString("estimates", &c->dds.topics.estimates, false);
+      t.GetString("channel_status", &c->dds.topics.channel_status, false);
+      t.GetString("service_status", &c->dds.topics.service_status, false);
+    });
+  });
+  root.GetObject("pool", [&](ObjectReader& r) {
+    r.GetInt("workers", &c->workers, 0, 256);
+    r.GetInt("queue_capacity", &c->queue_capacity, 64, 1 << 24);
+    r.GetInt("max_channels", &c->max_channels, 1, 1 << 22);
+  });
+  root.GetObject("estimator", [&](ObjectReader& r) {
+    r.GetInt("window_samples", &c->channel.window_samples, 3, 1 << 20);
+    long long window_ms = c->channel.window_ns / 1'000'000;
+    r.GetInt("window_ms", &window_ms, 0, kMaxMs);
+    c->channel.window_ns = window_ms * 1'000'000;
+    r.GetInt("min_samples", &c->channel.min_samples, 3, 1 << 20);
+    r.GetInt("recompute_every_samples", &c->channel.recompute_every_samples, 0, 1 << 20);
+    long long every_ms = c->channel.recompute_every_ns / 1'000'000;
+    r.GetInt("recompute_every_sample_ms", &every_ms, 0, kMaxMs);
+    c->channel.recompute_every_ns = every_ms * 1'000'000;
+    r.GetInt("estimate_period_ms", &c->estimate_period_ms, 0, kMaxMs);
+    r.GetDouble("default_sigma_beta_rad", &c->channel.default_sigma_beta_rad, 0.0, 0.1, true);
+    r.GetDouble("default_sigma_alpha_rad", &c->channel.default_sigma_alpha_rad, 0.0, 0.1, true);
+    r.GetDouble("max_abs_bias_rad", &c->channel.estimator.window.max_abs_bias_rad, 0.0, 0.78,
+                true);
+    r.GetDouble("max_sigma_rad", &c->channel.estimator.max_sigma_rad, 0.0, 1.0, true);
+    r.GetBool("use_fit", &c->channel.estimator.use_fit);
+  });
+  root.GetObject("status", [&](ObjectReader& r) {
+    r.GetInt("period_ms", &c->status_period_ms, 10, kMaxMs);
+    r.GetInt("stale_after_ms", &c->stale_after_ms, 1, kMaxMs);
+  });
+  root.GetObject("http", [&](ObjectReader& r) {
+    r.GetInt("port", &c->http_port, 0, 65535);
+    r.GetString("address", &c->http_address, false);
+  });
+  root.GetObject("log", [&](ObjectReader& r) {
+    r.GetString("level", &c->log_level, false);
+    r.GetString("fastdds_level", &c->fastdds_log_level, false);
+  });
+  root.Finish();
+  if (errs.empty()) Validate(*c, &errs);
+  if (!errs.empty()) {
+    *errors = Join(errs);
+    return false;
+  }
+  return true;
+}
+
+bool ValidateServiceConfig(const ServiceConfig& config, std::string* errors) {
+  std::vector<std::string> errs;
+  Validate(config, &errs);
+  if (errs.empty()) return true;
+  *errors = Join(errs);
+  return false;
+}
+
+ServiceConfig LoadServiceConfigFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("config: cannot read " + path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  ServiceConfig c;
+  std::string errors;
+  if (!ParseServiceConfig(ss.str(), &c, &errors)) {
+    throw std::runtime_error("config " + path + " is invalid:\n" + errors);
+  }
+  return c;
+}
+
+PoolOptions ToPoolOptions(const ServiceConfig& c) {
+  PoolOptions p;
+  p.workers = c.workers != 0 ? c.workers : std::max(1u, std::thread::hardware_concurrency());
+  p.queue_capacity = c.queue_capacity;
+  p.max_channels = c.max_channels;
+  p.channel = c.channel;
+  p.estimate_period_ms = c.estimate_period_ms;
+  return p;
+}
+
+std::string ToJson(const ServiceConfig& c) {
+  json j;
+  j["dds"] = {{"domain_id", c.dds.domain_id},
+              {"qos_file", c.dds.qos_file},
+              {"participant_profile", c.dds.participant_profile},
+              {"service_name", c.dds.service_name},
+              {"sample_history_depth", c.dds.sample_history_depth},
+              {"topics",
+               {{"samples", c.dds.topics.samples},
+                {"batches", c.dds.topics.batches},
+                {"estimates", c.dds.topics.estimates},
+                {"channel_status", c.dds.topics.channel_status},
+                {"service_status", c.dds.topics.service_status}}}};
+  j["pool"] = {{"workers", c.workers},
+               {"queue_capacity", c.queue_capacity},
+               {"max_channels", c.max_channels}};
+  j["estimator"] = {{"window_samples", c.channel.window_samples},
+                    {"window_ms", c.channel.window_ns / 1'000'000},
+                    {"min_samples", c.channel.min_samples},
+                    {"recompute_every_samples", c.channel.recompute_every_samples},
+                    {"recompute_every_sample_ms", c.channel.recompute_every_ns / 1'000'000},
+                    {"estimate_period_ms", c.estimate_period_ms},
+                    {"default_sigma_beta_rad", c.channel.default_sigma_beta_rad},
+                    {"default_sigma_alpha_rad", c.channel.default_sigma_alpha_rad},
+                    {"max_abs_bias_rad", c.channel.estimator.window.max_abs_bias_rad},
+                    {"max_sigma_rad", c.channel.estimator.max_sigma_rad},
+                    {"use_fit", c.channel.estimator.use_fit}};
+  j["status"] = {{"period_ms", c.status_period_ms}, {"stale_after_ms", c.stale_after_ms}};
+  j["http"] = {{"port", c.http_port}, {"address", c.http_address}};
+  j["log"] = {{"level", c.log_level}, {"fastdds_level", c.fastdds_log_level}};
+  return j.dump(2);
+}
+
+}  // namespace goniobias::service

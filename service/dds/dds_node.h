@@ -1,0 +1,115 @@
+// The one adapter between goniobias and Fast DDS (STYLE.md "DDS"): it owns the process's single
+// DomainParticipant and every entity created from it, and is the only code that includes Fast DDS.
+// Construction loads the XML profiles and creates the participant from the named profile; the
+// endpoint groups (Enable*) create topics, readers and writers with QoS from named profiles plus
+// resource limits sized for the channel count (Fast DDS 2.9 refuses the 11th instance by default).
+// Destruction: delete_contained_entities(), then delete_participant().
+//
+// Errors: construction and Enable* throw std::runtime_error naming the entity that failed (edges
+// only). Write*/Take* never throw; they return false/0 and count.
+// Threads: WriteEstimate / WriteChannelStatus / WriteServiceStatus are thread-safe (serialised
+// per writer by a mutex: they run at the estimate cadence, never per sample). TakeSamples must be
+// called by one thread (the ingest thread). Listeners only bump atomics and signal a semaphore.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include "dds/records.h"
+#include "goniobias/core/estimator.h"
+#include "pool/worker_pool.h"
+
+namespace goniobias::service {
+
+struct DdsNodeOptions {
+  int domain_id = 0;
+  std::string qos_file;                 // "" = DefaultQosFile()
+  std::string participant_profile = "goniobias_udp_loopback";
+  std::string participant_name = "goniobias";
+  std::uint32_t max_channels = 1024;    // sizes every keyed reader/writer
+  std::uint32_t sample_history_depth = 64;
+  std::string samples_topic = "AngleSamples";
+  std::string batches_topic = "AngleSampleBatches";
+  std::string estimates_topic = "BiasEstimates";
+  std::string channel_status_topic = "ChannelStatus";
+  std::string service_status_topic = "ServiceStatus";
+};
+
+// Counters kept by listeners (DDS threads) and by Write*; read by /metrics.
+struct DdsCounters {
+  std::uint64_t samples_lost = 0;        // DDS-level loss reported by the samples reader
+  std::uint64_t samples_rejected = 0;    // refused by the reader's resource limits
+  std::uint64_t write_failures = 0;      // write() returned an error
+  std::uint64_t estimates_written = 0;
+  std::uint32_t sample_writers_matched = 0;  // current publications matched by sample readers
+  std::uint32_t sample_readers_matched = 0;  // current subscriptions matched by sample writers
+  std::uint32_t estimate_readers_matched = 0;
+  std::uint32_t estimate_writers_matched = 0;
+};
+
+// Path of deploy/qos/goniobias_qos.xml: $GONIOBIAS_QOS_FILE, else next to the executable
+// (../share/goniobias/qos or the source tree it was built from).
+std::string DefaultQosFile();
+
+// Routes Fast DDS's log into spdlog at `level` ("error", "warning", "info"). Idempotent.
+void RouteFastDdsLogToSpdlog(const std::string& level);
+// Stops Fast DDS's logging thread (call once before exit, after every participant is gone).
+void ShutdownFastDdsLog();
+
+class DdsNode {
+ public:
+  explicit DdsNode(const DdsNodeOptions& options);
+  ~DdsNode();
+  DdsNode(const DdsNode&) = delete;
+  DdsNode& operator=(const DdsNode&) = delete;
+
+  // Service side: readers of samples and batches; writers of estimates and status.
+  void EnableServe();
+  // Simulator side: writers of samples and batches.
+  void EnableSampleWriters();
+  // Monitor side: readers of estimates, channel status and service status.
+  void EnableMonitor();
+
+  // Ingest: waits until a sample reader signals data (or timeout), then takes everything
+  // available from both readers and calls `sink` once per sample, in arrival order per reader.
+  // Returns the number of samples delivered. One thread only.
+  using SampleCallback = std::function<void(std::string_view channel_id, const InputSample&)>;
+  bool WaitForData(std::int64_t timeout_us);
+  std::size_t TakeSamples(const SampleCallback& sink);
+
+  bool WriteEstimate(std::string_view channel_id, const core::BiasEstimate& e,
+                     std::uint64_t estimate_seq, std::int64_t published_t_ns);
+  bool WriteChannelStatus(const ChannelStatusRecord& r);
+  bool WriteServiceStatus(const ServiceStatusRecord& r);
+
+  bool WriteSample(std::string_view channel_id, const InputSample& s);
+  bool WriteBatch(std::string_view channel_id, std::span<const InputSample> samples);
+
+  std::size_t TakeEstimates(const std::function<void(const EstimateRecord&)>& sink);
+  std::size_t TakeChannelStatus(const std::function<void(const ChannelStatusRecord&)>& sink);
+  std::size_t TakeServiceStatus(const std::function<void(const ServiceStatusRecord&)>& sink);
+
+  // Waits (condition, not sleep) until the matched counts reach `n`, or the deadline.
+  bool WaitSampleReadersMatched(std::uint32_t n, std::int64_t timeout_ms);
+  bool WaitEstimateWritersMatched(std::uint32_t n, std::int64_t timeout_ms);
+
+  // Blocks until every reliable writer had its samples acknowledged, or the timeout.
+  void FlushWriters(std::int64_t timeout_ms);
+
+  DdsCounters counters() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Maps a core estimate to its wire record: NaN/inf numbers become 0; an estimate status that
+// claims numbers while s_beta or its sigma is not finite becomes "fit_diverged". Exposed for tests.
+EstimateRecord ToRecord(std::string_view channel_id, const core::BiasEstimate& e,
+                        std::uint64_t estimate_seq, std::int64_t published_t_ns);
+
+}  // namespace goniobias::service

@@ -1,0 +1,253 @@
+#include "pool/worker_pool.h"
+
+#include <chrono>
+#include <concurrentqueue/blockingconcurrentqueue.h>
+#include <stdexcept>
+
+#include "pool/channel_hash.h"
+
+namespace goniobias::service {
+
+namespace {
+
+struct Message {
+  std::uint32_t channel_index;
+  InputSample input;
+};
+static_assert(std::is_trivially_copyable_v<Message>, "messages are copied through the queue");
+
+// Messages a worker takes per dequeue: amortises the queue's per-call cost and the two clock
+// reads of the busy-time accounting.
+constexpr std::size_t kBulk = 64;
+
+std::int64_t SteadyNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+RejectReason FromCore(core::ErrorCode code) {
+  switch (code) {
+    case core::ErrorCode::kNonFinite: return RejectReason::kNonFinite;
+    case core::ErrorCode::kBetaOutOfRange: return RejectReason::kBetaOutOfRange;
+    case core::ErrorCode::kInvalidSigma: return RejectReason::kInvalidSigma;
+    case core::ErrorCode::kTimeBackwards: return RejectReason::kTimeBackwards;
+    default: return RejectReason::kOther;
+  }
+}
+
+void Bump(std::atomic<std::uint64_t>& c) {
+  // Single writer per counter; relaxed: readers want totals, not ordering.
+  c.store(c.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+}
+
+}  // namespace
+
+class WorkerPool::Worker {
+ public:
+  Worker(WorkerPool* pool, std::uint32_t index)
+      : pool_(pool),
+        index_(index),
+        queue_(pool->options_.queue_capacity),
+        producer_token_(queue_),
+        states_(pool->options_.max_channels) {
+    owned_.reserve(pool->options_.max_channels);
+    scratch_.reserve(pool->options_.channel.window_samples);
+  }
+
+  // Producer side (the single ingest thread). Never allocates: the blocks were preallocated by
+  // the queue's constructor and the explicit producer's index covers all of them.
+  bool TryEnqueue(const Message& m) { return queue_.try_enqueue(producer_token_, m); }
+
+  void Start() { thread_ = std::thread([this] { Run(); }); }
+
+  void Stop() {
+    // Release pairs with the acquire load in Run(): everything enqueued before Stop() is seen by
+    // the worker's final drain. SYNC POINT.
+    stop_.store(true, std::memory_order_release);
+    if (thread_.joinable()) thread_.join();
+  }
+
+  std::size_t depth() const { return queue_.size_approx(); }
+  WorkerCounters counters;
+
+ private:
+  struct ChannelState {
+    explicit ChannelState(const core::ChannelConfig& c) : estimator(c) {}
+    core::ChannelEstimator estimator;
+    std::uint64_t last_seq = 0;
+    bool has_seq = false;
+    bool dirty = false;  // accepted samples since the last estimate
+    std::uint64_t estimate_seq = 0;
+    std::int64_t last_estimate_steady_ns = 0;
+  };
+
+  void Run() noexcept {
+    try {
+      moodycamel::ConsumerToken ctok(queue_);
+      Message buf[kBulk];
+      const std::int64_t period_ns = pool_->options_.estimate_period_ms * 1'000'000;
+      std::int64_t last_sweep_ns = SteadyNs();
+      for (;;) {
+        // Acquire before the dequeue: if stop was set, every message is already in the queue.
+        const bool stopping = stop_.load(std::memory_order_acquire);
+        const std::size_t n =
+            stopping ? queue_.try_dequeue_bulk(ctok, buf, kBulk)
+                     : queue_.wait_dequeue_bulk_timed(ctok, buf, kBulk,
+                                                      pool_->options_.idle_wait_us);
+        const std::int64_t t0 = SteadyNs();
+        for (std::size_t i = 0; i < n; ++i) Process(buf[i], t0);
+        std::int64_t t1 = SteadyNs();
+        if (period_ns > 0 && t1 - last_sweep_ns >= period_ns) {
+          Sweep(t1, period_ns, false);
+          last_sweep_ns = t1;
+          t1 = SteadyNs();
+        }
+        if (n > 0) {
+          counters.processed.store(counters.processed.load(std::memory_order_relaxed) + n,
+                                   std::memory_order_relaxed);
+        }
+        counters.busy_ns.store(
+            counters.busy_ns.load(std::memory_order_relaxed) + static_cast<std::uint64_t>(t1 - t0),
+            std::memory_order_relaxed);
+        if (stopping && n == 0) break;
+      }
+      Sweep(SteadyNs(), 0, true);
+    } catch (...) {
+      Bump(counters.errors);  // a bug: counted and visible in /metrics, never a crash
+    }
+  }
+
+  void Process(const Message& m, std::int64_t now_ns) {
+    ChannelCounters& cc = pool_->channels_[m.channel_index];
+    std::unique_ptr<ChannelState>& slot = states_[m.channel_index];
+    if (!slot) {  // first sample of the channel: the one allocation per channel
+      slot = std::make_unique<ChannelState>(pool_->options_.channel);
+      owned_.push_back(m.channel_index);
+      Bump(counters.channels);
+    }
+    ChannelState& st = *slot;
+    const std::uint64_t seq = m.input.seq;
+    if (st.has_seq && (seq == st.last_seq ||
+                       (seq < st.last_seq && m.input.sample.t_ns <= st.estimator.last_t_ns()))) {
+      Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);
+      return;
+    }
+    if (const auto err = st.estimator.Add(m.input.sample)) {
+      Bump(cc.rejected[static_cast<std::size_t>(FromCore(*err))]);
+      return;
+    }
+    st.last_seq = seq;
+    st.has_seq = true;
+    st.dirty = true;
+    Bump(cc.accepted);
+    cc.last_sample_t_ns.store(m.input.sample.t_ns, std::memory_order_relaxed);
+    if (st.estimator.EstimateDue()) Estimate(m.channel_index, st, now_ns, false);
+  }
+
+  // Estimates channels with samples since their last estimate: all of them when `final`,
+  // otherwise those whose last estimate is older than period_ns (wall-clock cadence).
+  void Sweep(std::int64_t now_ns, std::int64_t period_ns, bool final_estimate) {
+    for (std::uint32_t idx : owned_) {
+      ChannelState& st = *states_[idx];
+      if (!st.dirty) continue;
+      if (!final_estimate && now_ns - st.last_estimate_steady_ns < period_ns) continue;
+      Estimate(idx, st, now_ns, final_estimate);
+    }
+  }
+
+  void Estimate(std::uint32_t idx, ChannelState& st, std::int64_t now_ns, bool final_estimate) {
+    const core::BiasEstimate e = st.estimator.Estimate(scratch_);
+    st.dirty = false;
+    st.last_estimate_steady_ns = now_ns;
+    ++st.estimate_seq;
+    ChannelCounters& cc = pool_->channels_[idx];
+    Bump(cc.estimates);
+    cc.last_estimate_status.store(static_cast<std::uint8_t>(e.status), std::memory_order_relaxed);
+    Bump(counters.estimates);
+    if (pool_->sink_ != nullptr) {
+      pool_->sink_->OnEstimate(pool_->registry_.id(idx), index_, e, st.estimate_seq,
+                               final_estimate);
+    }
+  }
+
+  WorkerPool* pool_;
+  std::uint32_t index_;
+  moodycamel::BlockingConcurrentQueue<Message> queue_;
+  moodycamel::ProducerToken producer_token_;
+  std::vector<std::unique_ptr<ChannelState>> states_;  // by channel index; only ours non-null
+  std::vector<std::uint32_t> owned_;
+  std::vector<core::Sample> scratch_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+WorkerPool::WorkerPool(const PoolOptions& options, EstimateSink* sink)
+    : options_(options),
+      sink_(sink),
+      registry_(options.max_channels == 0 ? 1 : options.max_channels),
+      channels_(new ChannelCounters[options.max_channels == 0 ? 1 : options.max_channels]),
+      owner_(new std::uint32_t[options.max_channels == 0 ? 1 : options.max_channels]) {
+  if (options.workers == 0) throw std::invalid_argument("pool: workers must be >= 1");
+  if (options.max_channels == 0) throw std::invalid_argument("pool: max_channels must be >= 1");
+  if (options.queue_capacity < 64) throw std::invalid_argument("pool: queue_capacity < 64");
+  const char* field = nullptr;
+  if (!core::IsValid(options.channel, &field)) {
+    throw std::invalid_argument(std::string("pool: invalid channel config field ") +
+                                (field ? field : "?"));
+  }
+  workers_.reserve(options.workers);
+  for (std::uint32_t w = 0; w < options.workers; ++w) {
+    workers_.push_back(std::make_unique<Worker>(this, w));
+  }
+}
+
+WorkerPool::~WorkerPool() { StopAndDrain(); }
+
+void WorkerPool::Start() {
+  if (started_) return;
+  started_ = true;
+  for (auto& w : workers_) w->Start();
+}
+
+SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& sample,
+                                std::int64_t receive_wall_ns) {
+  const ChannelRegistry::Lookup l = registry_.FindOrInsert(channel_id);
+  switch (l.outcome) {
+    case ChannelRegistry::Outcome::kInvalidId:
+      Bump(ingest_.rejected_invalid_channel_id);
+      return SubmitResult::kInvalidChannelId;
+    case ChannelRegistry::Outcome::kChannelLimit:
+      Bump(ingest_.rejected_channel_limit);
+      return SubmitResult::kChannelLimit;
+    case ChannelRegistry::Outcome::kInserted:
+      owner_[l.index] = ShardOf(registry_.hash(l.index), worker_count());
+      break;
+    case ChannelRegistry::Outcome::kFound:
+      break;
+  }
+  ChannelCounters& cc = channels_[l.index];
+  Bump(cc.received);
+  cc.last_receive_wall_ns.store(receive_wall_ns, std::memory_order_relaxed);
+  if (!workers_[owner_[l.index]]->TryEnqueue(Message{l.index, sample})) {
+    Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kQueueOverflow)]);
+    return SubmitResult::kQueueFull;
+  }
+  return SubmitResult::kQueued;
+}
+
+void WorkerPool::StopAndDrain() {
+  if (stopped_) return;
+  stopped_ = true;
+  for (auto& w : workers_) w->Stop();
+}
+
+const WorkerCounters& WorkerPool::worker_counters(std::uint32_t w) const {
+  return workers_[w]->counters;
+}
+std::size_t WorkerPool::queue_depth(std::uint32_t w) const { return workers_[w]->depth(); }
+std::uint32_t WorkerPool::WorkerOf(std::uint32_t channel_index) const {
+  return ShardOf(registry_.hash(channel_index), worker_count());
+}
+
+}  // namespace goniobias::service

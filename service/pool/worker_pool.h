@@ -1,0 +1,98 @@
+// The lock-free worker pool: N workers, each owning a disjoint set of channels (by a stable hash
+// of the channel id), fed by one bounded moodycamel queue each. Per-channel order is preserved
+// because one producer (the ingest thread) feeds one FIFO per worker and one worker owns a channel.
+//
+// Threads: Submit() is called by exactly ONE producer thread at a time (the DDS ingest thread).
+// Workers own their channels' state outright: no lock anywhere on the sample path.
+// Allocation: after Start(), Submit() and the worker's per-sample path never allocate, except once
+// per channel when its first sample arrives (its estimator window). Estimation (on the cadence)
+// allocates scratch inside core::EstimateBias; the sink may allocate.
+// This header does not include Fast DDS: the pool is tested (and TSan-tested) without DDS.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string_view>
+#include <thread>
+#include <vector>
+
+#include "goniobias/core/channel_estimator.h"
+#include "goniobias/core/estimator.h"
+#include "goniobias/core/types.h"
+#include "pool/channel_registry.h"
+#include "pool/counters.h"
+
+namespace goniobias::service {
+
+struct PoolOptions {
+  std::uint32_t workers = 1;                // >= 1
+  std::size_t queue_capacity = 65536;       // messages per worker queue (preallocated)
+  std::uint32_t max_channels = 1024;        // new channels beyond this are refused and counted
+  core::ChannelConfig channel;              // window, cadence by count/sample time, sigmas
+  std::int64_t estimate_period_ms = 1000;   // wall-clock cadence for channels with new samples
+  std::int64_t idle_wait_us = 20000;        // a worker with nothing to do parks this long
+};
+
+// Receives every estimate. Called on the worker thread that owns the channel; calls for one
+// channel are never concurrent, calls for different channels are. Must not throw.
+class EstimateSink {
+ public:
+  virtual ~EstimateSink() = default;
+  virtual void OnEstimate(std::string_view channel_id, std::uint32_t worker,
+                          const core::BiasEstimate& estimate, std::uint64_t estimate_seq,
+                          bool final_estimate) noexcept = 0;
+};
+
+// One input sample as it crosses the queue: fixed size, trivially copyable.
+struct InputSample {
+  std::uint64_t seq = 0;
+  core::Sample sample;
+};
+
+enum class SubmitResult : std::uint8_t { kQueued, kQueueFull, kChannelLimit, kInvalidChannelId };
+
+class WorkerPool {
+ public:
+  // Allocates queues, registry and counters. Throws std::invalid_argument on bad options.
+  WorkerPool(const PoolOptions& options, EstimateSink* sink);
+  ~WorkerPool();  // StopAndDrain()
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  void Start();
+
+  // Single producer. Resolves the channel, counts it, and enqueues without blocking. Every
+  // outcome other than kQueued is counted (per channel for a full queue, in ingest_counters()
+  // otherwise). Never allocates, never blocks. Must not be called after StopAndDrain() began.
+  SubmitResult Submit(std::string_view channel_id, const InputSample& sample,
+                      std::int64_t receive_wall_ns);
+
+  // Workers process everything queued, publish a final estimate of every channel with samples
+  // since its last estimate, and exit. Idempotent. Call after the producer stopped submitting.
+  void StopAndDrain();
+
+  // Any thread.
+  const ChannelRegistry& registry() const { return registry_; }
+  const ChannelCounters& channel_counters(std::uint32_t index) const { return channels_[index]; }
+  const IngestCounters& ingest_counters() const { return ingest_; }
+  std::uint32_t worker_count() const { return static_cast<std::uint32_t>(workers_.size()); }
+  const WorkerCounters& worker_counters(std::uint32_t w) const;
+  std::size_t queue_depth(std::uint32_t w) const;  // approximate
+  std::uint32_t WorkerOf(std::uint32_t channel_index) const;
+  const PoolOptions& options() const { return options_; }
+
+ private:
+  class Worker;
+  PoolOptions options_;
+  EstimateSink* sink_;
+  ChannelRegistry registry_;
+  std::unique_ptr<ChannelCounters[]> channels_;
+  std::unique_ptr<std::uint32_t[]> owner_;  // channel index -> worker, written before publishing
+  IngestCounters ingest_;
+  std::vector<std::unique_ptr<Worker>> workers_;
+  bool started_ = false;
+  bool stopped_ = false;
+};
+
+}  // namespace goniobias::service
