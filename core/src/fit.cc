@@ -1,0 +1,511 @@
+// Likelihood fit of (S_beta, plane) and the drifting-plane model; the math is in fit.h.
+#include "goniobias/core/fit.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "goniobias/core/synthetic.h"
+
+namespace goniobias::core {
+namespace {
+
+using Row = FitWorkspace::Row;
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+using Vec5 = Eigen::Matrix<double, 5, 1>;
+using Mat5 = Eigen::Matrix<double, 5, 5>;
+
+// Information of S relative to what the plane parameters leave of it: [(J^T J)^-1]_SS (J^T J)_SS
+// = 1 / (1 - R^2). Above this S is unobservable (its signature is a combination of the plane's).
+constexpr double kMaxVarianceInflation = 1e12;
+// Information of S below this fraction of the largest diagonal term: S has no signature at all (a
+// plane containing the pole axis makes dr/dS vanish identically, ~1e-16 from rounding).
+constexpr double kMinRelativeInformation = 1e-20;
+// Levenberg-Marquardt damping: first value (relative to the diagonal) and the give-up value.
+constexpr double kLambdaStart = 1e-6;
+constexpr double kLambdaMax = 1e8;
+// Rounds of residual rejection (each drops samples and refits from the current solution).
+constexpr int kMaxRejectionRounds = 3;
+
+Row MakeRow(const Sample& s, double tau) {
+  Row w;
+  const double cb = std::cos(s.beta_rad), sb = std::sin(s.beta_rad);
+  const double ca = std::cos(s.alpha_rad), sa = std::sin(s.alpha_rad);
+  w.u[0] = cb * ca; w.u[1] = cb * sa; w.u[2] = sb;
+  w.ub[0] = -sb * ca; w.ub[1] = -sb * sa; w.ub[2] = cb;
+  w.ea[0] = -sa; w.ea[1] = ca;
+  w.cb = cb; w.sb = sb;
+  w.var_b = s.sigma_beta_rad * s.sigma_beta_rad;
+  w.var_a = s.sigma_alpha_rad * s.sigma_alpha_rad;
+  w.tau = tau;
+  w.weight = 1.0;
+  return w;
+}
+
+// Corrected geometry of one sample at bias S (cs = cos S, ss = sin S): u(b - S) is u(b) rotated
+// by -S along the meridian, so no trig is evaluated here.
+struct Corrected {
+  Vec3 u, ub;
+  double cb, sb;  // cos, sin of beta_hat - S
+};
+inline Corrected Correct(const Row& w, double cs, double ss) {
+  Corrected c;
+  c.u = Vec3(cs * w.u[0] - ss * w.ub[0], cs * w.u[1] - ss * w.ub[1], cs * w.u[2] - ss * w.ub[2]);
+  c.ub = Vec3(cs * w.ub[0] + ss * w.u[0], cs * w.ub[1] + ss * w.u[1], cs * w.ub[2] + ss * w.u[2]);
+  c.cb = cs * w.cb + ss * w.sb;
+  c.sb = w.sb * cs - w.cb * ss;
+  return c;
+}
+
+// Residual r = g / w and its exact derivatives with respect to S and to the normal moving along
+// d1, d2 (dn/dc_k). Derivation: beta = beta_hat - S so d/dS = -d/dbeta; u_bb = -u;
+// u_alpha = cos(b) (ea, 0), u_alpha_beta = -sin(b) (ea, 0); dr = (dg - r dw) / w,
+// dw = (var_b g_b dg_b + var_a g_a dg_a) / w.
+struct Residual {
+  double r = 0.0;
+  double dr_ds = 0.0;
+  double dr_dc[2] = {0.0, 0.0};
+};
+inline Residual Evaluate(const Row& w, const Corrected& c, const Vec3& n, const Vec3& d1,
+                         const Vec3& d2) {
+  const double g = n.dot(c.u);
+  const double gb = n.dot(c.ub);
+  const double ne = n[0] * w.ea[0] + n[1] * w.ea[1];
+  const double ga = c.cb * ne;
+  const double ww = std::sqrt(w.var_b * gb * gb + w.var_a * ga * ga);
+  Residual out;
+  out.r = g / ww;
+  {  // S
+    const double dg = -gb, dgb = g, dga = c.sb * ne;
+    const double dw = (w.var_b * gb * dgb + w.var_a * ga * dga) / ww;
+    out.dr_ds = (dg - out.r * dw) / ww;
+  }
+  const Vec3* d[2] = {&d1, &d2};
+  for (int k = 0; k < 2; ++k) {
+    const double dg = d[k]->dot(c.u);
+    const double dgb = d[k]->dot(c.ub);
+    const double dga = c.cb * ((*d[k])[0] * w.ea[0] + (*d[k])[1] * w.ea[1]);
+    const double dw = (w.var_b * gb * dgb + w.var_a * ga * dga) / ww;
+    out.dr_dc[k] = (dg - out.r * dw) / ww;
+  }
+  return out;
+}
+
+
+double Loss(double r, const FitOptions& o) {
+  if (o.loss == FitLoss::kHuber && std::abs(r) > o.huber_k)
+    return o.huber_k * (2.0 * std::abs(r) - o.huber_k);
+  return r * r;
+}
+double IrlsWeight(double r, const FitOptions& o) {
+  if (o.loss == FitLoss::kHuber && std::abs(r) > o.huber_k) return o.huber_k / std::abs(r);
+  return 1.0;
+}
+
+// Angle between two unit-ish vectors, accurate at every size.
+double Angle(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
+
+// Angular momentum direction of the track (first -> middle -> last).
+Vec3 MotionAxis(std::span<const Row> rows) {
+  const std::size_t n = rows.size();
+  const Vec3 a(rows[0].u[0], rows[0].u[1], rows[0].u[2]);
+  const Vec3 m(rows[n / 2].u[0], rows[n / 2].u[1], rows[n / 2].u[2]);
+  const Vec3 b(rows[n - 1].u[0], rows[n - 1].u[1], rows[n - 1].u[2]);
+  return a.cross(m) + m.cross(b);
+}
+
+struct PlanarState {
+  double s = 0.0;
+  Vec3 n = Vec3::Zero();
+};
+struct PlanarAccum {
+  Mat3 h = Mat3::Zero();
+  Eigen::Vector3d g = Eigen::Vector3d::Zero();
+  double cost = 0.0;
+  double chi2 = 0.0;
+  int n_used = 0;
+};
+
+PlanarAccum AccumulatePlanar(std::span<const Row> rows, const PlanarState& st,
+                             const FitOptions& o) {
+  Vec3 t1, t2;
+  TangentBasis(st.n, &t1, &t2);
+  const double cs = std::cos(st.s), ss = std::sin(st.s);
+  PlanarAccum acc;
+  for (const Row& w : rows) {
+    if (w.weight == 0.0) continue;
+    const Residual res = Evaluate(w, Correct(w, cs, ss), st.n, t1, t2);
+    const Eigen::Vector3d j(res.dr_ds, res.dr_dc[0], res.dr_dc[1]);
+    const double irls = IrlsWeight(res.r, o);
+    acc.h.noalias() += irls * j * j.transpose();
+    acc.g.noalias() += irls * res.r * j;
+    acc.cost += Loss(res.r, o);
+    acc.chi2 += res.r * res.r;
+    ++acc.n_used;
+  }
+  return acc;
+}
+
+PlanarState StepPlanar(const PlanarState& st, const Eigen::Vector3d& delta) {
+  Vec3 t1, t2;
+  TangentBasis(st.n, &t1, &t2);
+  PlanarState out;
+  out.s = st.s + delta[0];
+  out.n = (st.n + delta[1] * t1 + delta[2] * t2).normalized();
+  return out;
+}
+
+enum class Converge { kOk, kDiverged };
+
+// Levenberg-Marquardt on the planar model from `st`; leaves the final accumulation in *acc.
+Converge RunPlanar(std::span<const Row> rows, const FitOptions& o, PlanarState* st,
+                   PlanarAccum* acc, int* iterations) {
+  *acc = AccumulatePlanar(rows, *st, o);
+  double lambda = 0.0;
+  for (int it = 0; it < o.max_iterations; ++it) {
+    ++*iterations;
+    const Eigen::LDLT<Mat3> ldlt(acc->h);
+    if (ldlt.info() != Eigen::Success) return Converge::kDiverged;
+    const Eigen::Vector3d gn = -ldlt.solve(acc->g);
+    if (!gn.allFinite()) return Converge::kDiverged;
+    if (-acc->g.dot(gn) < o.min_chi2_decrement) return Converge::kOk;
+    Eigen::Vector3d delta = gn;
+    if (lambda > 0.0) {
+      Mat3 damped = acc->h;
+      damped.diagonal() *= 1.0 + lambda;
+      delta = -damped.ldlt().solve(acc->g);
+    }
+    const PlanarState trial = StepPlanar(*st, delta);
+    if (std::abs(trial.s) > o.max_abs_bias_rad) {
+      lambda = lambda == 0.0 ? kLambdaStart : lambda * 10.0;
+      if (lambda > kLambdaMax) return Converge::kDiverged;
+      continue;
+    }
+    const PlanarAccum next = AccumulatePlanar(rows, trial, o);
+    if (next.cost <= acc->cost) {
+      *st = trial;
+      *acc = next;
+      lambda = lambda < kLambdaStart * 10.0 ? 0.0 : lambda / 10.0;
+    } else {
+      lambda = lambda == 0.0 ? kLambdaStart : lambda * 10.0;
+      if (lambda > kLambdaMax) return Converge::kOk;  // no descent left: at a minimum within rounding
+    }
+  }
+  return Converge::kDiverged;
+}
+
+}  // namespace
+
+// Built from the coordinate axis least aligned with n, so never degenerate.
+void TangentBasis(const Eigen::Vector3d& n, Eigen::Vector3d* t1, Eigen::Vector3d* t2) {
+  Eigen::Index i = 0;
+  n.cwiseAbs().minCoeff(&i);
+  const Vec3 axis = Vec3::Unit(i);
+  *t1 = axis.cross(n).normalized();
+  *t2 = n.cross(*t1);
+}
+
+SampsonResidual EvaluateSampsonResidual(const Sample& sample, double s_beta_rad,
+                                        const Eigen::Vector3d& normal) {
+  const Vec3 n = normal.normalized();
+  Vec3 t1, t2;
+  TangentBasis(n, &t1, &t2);
+  const Row w = MakeRow(sample, 0.0);
+  const Residual res = Evaluate(w, Correct(w, std::cos(s_beta_rad), std::sin(s_beta_rad)), n, t1, t2);
+  SampsonResidual out;
+  out.r = res.r;
+  out.gradient = Eigen::Vector3d(res.dr_ds, res.dr_dc[0], res.dr_dc[1]);
+  return out;
+}
+
+void FitWorkspace::Prepare(std::span<const Sample> samples) {
+  rows.resize(samples.size());
+  if (samples.empty()) return;
+  const double t0 = static_cast<double>(samples.front().t_ns);
+  const double t1 = static_cast<double>(samples.back().t_ns);
+  const bool by_time = t1 > t0;
+  const double n_minus_1 = std::max<double>(1.0, static_cast<double>(samples.size() - 1));
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const double f = by_time ? (static_cast<double>(samples[i].t_ns) - t0) / (t1 - t0)
+                             : static_cast<double>(i) / n_minus_1;
+    rows[i] = MakeRow(samples[i], 2.0 * f - 1.0);
+  }
+}
+
+Eigen::Vector3d PlaneNormalFromAngles(double inclination_rad, double node_rad) {
+  const double st = std::sin(inclination_rad);
+  return {st * std::sin(node_rad), st * std::cos(node_rad), -std::cos(inclination_rad)};
+}
+
+void PlaneAnglesFromNormal(const Eigen::Vector3d& normal, double* inclination_rad,
+                           double* node_rad) {
+  const Vec3 n = normal.normalized();
+  *inclination_rad = std::atan2(std::hypot(n[0], n[1]), -n[2]);
+  *node_rad = std::atan2(n[0], n[1]);
+}
+
+Eigen::Vector3d AlgebraicPlaneNormal(std::span<const Sample> samples, double s_beta_rad) {
+  Mat3 scatter = Mat3::Zero();
+  Vec3 first = Vec3::Zero(), mid = Vec3::Zero(), last = Vec3::Zero();
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const double b = samples[i].beta_rad - s_beta_rad, a = samples[i].alpha_rad;
+    const Vec3 u(std::cos(b) * std::cos(a), std::cos(b) * std::sin(a), std::sin(b));
+    scatter.noalias() += u * u.transpose();
+    if (i == 0) first = u;
+    if (i == samples.size() / 2) mid = u;
+    if (i + 1 == samples.size()) last = u;
+  }
+  Eigen::SelfAdjointEigenSolver<Mat3> eig;
+  eig.computeDirect(scatter);
+  Vec3 n = eig.eigenvectors().col(0);
+  if (n.dot(first.cross(mid) + mid.cross(last)) < 0.0) n = -n;
+  return n;
+}
+
+Result<PlaneFit> FitPlane(std::span<const Sample> samples, double s_start_rad,
+                          const Eigen::Vector3d& normal_start, const FitOptions& options,
+                          FitWorkspace& ws) {
+  if (samples.size() < 4) return Error{ErrorCode::kTooFewSamples, -1};
+  ws.Prepare(samples);
+  const std::span<const Row> rows(ws.rows);
+  PlanarState st{s_start_rad, normal_start.normalized()};
+  PlanarAccum acc;
+  PlaneFit out;
+  const int max_drop =
+      static_cast<int>(options.max_outlier_fraction * static_cast<double>(samples.size()));
+  const PlanarState start = st;
+  if (RunPlanar(rows, options, &st, &acc, &out.iterations) != Converge::kOk)
+    return Error{ErrorCode::kFitDiverged, -1};
+  // Residual rejection. Gross outliers pull a least-squares solution until good samples look bad
+  // too, so the suspects are judged against a Huber solution (started where this fit started),
+  // dropped within the cap, and the fit is redone on the rest. Clean windows skip all of this.
+  const auto count_beyond = [&](const PlanarState& at, bool mark) {
+    Vec3 t1, t2;
+    TangentBasis(at.n, &t1, &t2);
+    const double cs = std::cos(at.s), ss = std::sin(at.s);
+    int count = 0;
+    for (Row& w : ws.rows) {
+      if (w.weight == 0.0) continue;
+      if (std::abs(Evaluate(w, Correct(w, cs, ss), at.n, t1, t2).r) > options.outlier_threshold) {
+        ++count;
+        if (mark) w.weight = 0.0;
+      }
+    }
+    return count;
+  };
+  if (options.outlier_threshold > 0.0 && options.loss == FitLoss::kSquared) {
+    for (int round = 0; round < kMaxRejectionRounds; ++round) {
+      if (count_beyond(st, false) == 0) break;
+      FitOptions huber = options;
+      huber.loss = FitLoss::kHuber;
+      PlanarState robust = round == 0 ? start : st;
+      PlanarAccum robust_acc;
+      if (RunPlanar(rows, huber, &robust, &robust_acc, &out.iterations) != Converge::kOk) break;
+      const int beyond = count_beyond(robust, false);
+      if (beyond == 0 || out.n_outliers + beyond > max_drop) break;
+      out.n_outliers += count_beyond(robust, true);
+      st = robust;
+      if (RunPlanar(rows, options, &st, &acc, &out.iterations) != Converge::kOk)
+        return Error{ErrorCode::kFitDiverged, -1};
+    }
+  }
+  if (acc.n_used < 4) return Error{ErrorCode::kTooFewSamples, -1};
+  // Orient along the motion; the accumulation (and with it the tangent basis of the covariance)
+  // is redone at the flipped normal so that (theta, mu) below use the same basis.
+  if (st.n.dot(MotionAxis(rows)) < 0.0) {
+    st.n = -st.n;
+    acc = AccumulatePlanar(rows, st, options);
+  }
+  // Covariance from the information at the solution (undamped; IRLS-weighted for Huber).
+  const Eigen::LDLT<Mat3> ldlt(acc.h);
+  const Mat3 cov = ldlt.solve(Mat3::Identity());
+  if (ldlt.info() != Eigen::Success || !cov.allFinite() || !(cov(0, 0) > 0.0) ||
+      cov(0, 0) * acc.h(0, 0) > kMaxVarianceInflation ||
+      acc.h(0, 0) < kMinRelativeInformation * acc.h.diagonal().maxCoeff()) {
+    return Error{ErrorCode::kDegenerateGeometry, -1};
+  }
+  out.s_beta_rad = st.s;
+  out.sigma_s_beta_rad = std::sqrt(cov(0, 0));
+  out.normal = st.n;
+  PlaneAnglesFromNormal(st.n, &out.inclination_rad, &out.node_rad);
+  // (theta, mu) sensitivities to the tangent steps: dtheta = dn_z / sin(theta) (n_z = -cos theta),
+  // dmu = (n_y dn_x - n_x dn_y) / (n_x^2 + n_y^2).
+  Vec3 t1, t2;
+  TangentBasis(st.n, &t1, &t2);
+  const double rho2 = st.n[0] * st.n[0] + st.n[1] * st.n[1];
+  const double rho = std::sqrt(rho2);
+  const Eigen::Vector3d j_theta(0.0, t1[2] / rho, t2[2] / rho);
+  const Eigen::Vector3d j_mu(0.0, (st.n[1] * t1[0] - st.n[0] * t1[1]) / rho2,
+                             (st.n[1] * t2[0] - st.n[0] * t2[1]) / rho2);
+  out.sigma_inclination_rad = std::sqrt(j_theta.dot(cov * j_theta));
+  out.sigma_node_rad = std::sqrt(j_mu.dot(cov * j_mu));
+  const Eigen::Vector3d e_s(1.0, 0.0, 0.0);
+  out.corr_s_inclination =
+      e_s.dot(cov * j_theta) / (out.sigma_s_beta_rad * out.sigma_inclination_rad);
+  out.chi2 = acc.chi2;
+  out.n_used = acc.n_used;
+  out.dof = acc.n_used - 3;
+  {  // arc of the corrected directions projected on the fitted plane
+    const double cs = std::cos(st.s), ss = std::sin(st.s);
+    const auto on_plane = [&](const Row& w) {
+      const Vec3 u = Correct(w, cs, ss).u;
+      return Vec3(u - st.n * st.n.dot(u));
+    };
+    const Vec3 a = on_plane(rows.front()), m = on_plane(rows[rows.size() / 2]),
+               b = on_plane(rows.back());
+    out.arc_rad = Angle(a, m) + Angle(m, b);
+  }
+  return out;
+}
+
+Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFit& planar,
+                                  const FitOptions& options, FitWorkspace& ws) {
+  if (ws.rows.size() != samples.size()) ws.Prepare(samples);
+  if (planar.n_used < 6) return Error{ErrorCode::kTooFewSamples, -1};
+  const Vec3 np = planar.normal;
+  Vec3 t1, t2;
+  TangentBasis(np, &t1, &t2);
+  // Parameters x = (S, a1, a2, b1, b2); normal at tau: normalise(np + (a + b tau) . t).
+  struct Acc {
+    Mat5 h = Mat5::Zero();
+    Vec5 g = Vec5::Zero();
+    double cost = 0.0, chi2 = 0.0;
+  };
+  const auto accumulate = [&](const Vec5& x) {
+    Acc acc;
+    const double cs = std::cos(x[0]), ss = std::sin(x[0]);
+    for (const Row& w : ws.rows) {
+      if (w.weight == 0.0) continue;
+      const Vec3 m = np + (x[1] + x[3] * w.tau) * t1 + (x[2] + x[4] * w.tau) * t2;
+      const double inv_norm = 1.0 / m.norm();
+      const Vec3 n = m * inv_norm;
+      const Vec3 d1 = (t1 - n * n.dot(t1)) * inv_norm;
+      const Vec3 d2 = (t2 - n * n.dot(t2)) * inv_norm;
+      const Residual res = Evaluate(w, Correct(w, cs, ss), n, d1, d2);
+      Vec5 j;
+      j << res.dr_ds, res.dr_dc[0], res.dr_dc[1], res.dr_dc[0] * w.tau, res.dr_dc[1] * w.tau;
+      const double irls = IrlsWeight(res.r, options);
+      acc.h.noalias() += irls * j * j.transpose();
+      acc.g.noalias() += irls * res.r * j;
+      acc.cost += Loss(res.r, options);
+      acc.chi2 += res.r * res.r;
+    }
+    return acc;
+  };
+  Vec5 x = Vec5::Zero();
+  x[0] = planar.s_beta_rad;
+  Acc acc = accumulate(x);
+  DriftFit out;
+  double lambda = 0.0;
+  bool converged = false;
+  for (int it = 0; it < options.max_iterations && !converged; ++it) {
+    ++out.iterations;
+    const Eigen::LDLT<Mat5> ldlt(acc.h);
+    const Vec5 gn = -ldlt.solve(acc.g);
+    if (ldlt.info() != Eigen::Success || !gn.allFinite())
+      return Error{ErrorCode::kDegenerateGeometry, -1};
+    if (-acc.g.dot(gn) < options.min_chi2_decrement) {
+      converged = true;
+      break;
+    }
+    Vec5 delta = gn;
+    if (lambda > 0.0) {
+      Mat5 damped = acc.h;
+      damped.diagonal() *= 1.0 + lambda;
+      delta = -damped.ldlt().solve(acc.g);
+    }
+    const Vec5 trial = x + delta;
+    const Acc next = std::abs(trial[0]) > options.max_abs_bias_rad ? Acc{} : accumulate(trial);
+    if (std::abs(trial[0]) <= options.max_abs_bias_rad && next.cost <= acc.cost) {
+      x = trial;
+      acc = next;
+      lambda = lambda < kLambdaStart * 10.0 ? 0.0 : lambda / 10.0;
+    } else {
+      lambda = lambda == 0.0 ? kLambdaStart : lambda * 10.0;
+      if (lambda > kLambdaMax) converged = true;
+    }
+  }
+  if (!converged) return Error{ErrorCode::kFitDiverged, -1};
+  const Eigen::LDLT<Mat5> ldlt(acc.h);
+  const Mat5 cov = ldlt.solve(Mat5::Identity());
+  if (!cov.allFinite() || !(cov(0, 0) > 0.0) || cov(0, 0) * acc.h(0, 0) > kMaxVarianceInflation)
+    return Error{ErrorCode::kDegenerateGeometry, -1};
+  out.s_beta_rad = x[0];
+  out.sigma_s_beta_rad = std::sqrt(cov(0, 0));
+  out.normal_mid = (np + x[1] * t1 + x[2] * t2).normalized();
+  const Vec3 n_first = (np + (x[1] - x[3]) * t1 + (x[2] - x[4]) * t2).normalized();
+  const Vec3 n_last = (np + (x[1] + x[3]) * t1 + (x[2] + x[4]) * t2).normalized();
+  out.turn_rad = Angle(n_first, n_last);
+  const double b_norm = std::hypot(x[3], x[4]);
+  if (b_norm > 0.0) {  // turn ~ 2 |b|: delta method along b
+    Vec5 jb = Vec5::Zero();
+    jb[3] = 2.0 * x[3] / b_norm;
+    jb[4] = 2.0 * x[4] / b_norm;
+    out.sigma_turn_rad = std::sqrt(jb.dot(cov * jb));
+  } else {
+    out.sigma_turn_rad = 2.0 * std::sqrt(0.5 * (cov(3, 3) + cov(4, 4)));
+  }
+  out.chi2 = acc.chi2;
+  out.dof = planar.n_used - 5;
+  return out;
+}
+
+Eigen::Matrix3d PlaneFisherInformation(std::span<const Sample> samples, double s_beta_rad,
+                                       const Eigen::Vector3d& normal) {
+  const Vec3 n = normal.normalized();
+  Vec3 t1, t2;
+  TangentBasis(n, &t1, &t2);
+  const double cs = std::cos(s_beta_rad), ss = std::sin(s_beta_rad);
+  Mat3 h = Mat3::Zero();
+  for (const Sample& s : samples) {
+    const Row w = MakeRow(s, 0.0);
+    const Residual res = Evaluate(w, Correct(w, cs, ss), n, t1, t2);
+    const Eigen::Vector3d j(res.dr_ds, res.dr_dc[0], res.dr_dc[1]);
+    h.noalias() += j * j.transpose();
+  }
+  return h;
+}
+
+namespace {
+double SigmaFromInformation(const Mat3& h) {
+  const Eigen::LDLT<Mat3> ldlt(h);
+  const Mat3 cov = ldlt.solve(Mat3::Identity());
+  if (ldlt.info() != Eigen::Success || !cov.allFinite() || !(cov(0, 0) > 0.0) ||
+      cov(0, 0) * h(0, 0) > kMaxVarianceInflation ||
+      h(0, 0) < kMinRelativeInformation * h.diagonal().maxCoeff()) {
+    return std::numeric_limits<double>::infinity();
+  }
+  return std::sqrt(cov(0, 0));
+}
+}  // namespace
+
+double CrlbSigmaSBetaRad(std::span<const Sample> samples, double s_beta_rad,
+                         const Eigen::Vector3d& normal) {
+  return SigmaFromInformation(PlaneFisherInformation(samples, s_beta_rad, normal));
+}
+
+double CrlbSigmaSBetaRad(const PassGeometry& g) {
+  if (g.n_samples < 4 || !(g.sigma_beta_rad > 0.0) || !(g.sigma_alpha_rad > 0.0) ||
+      !std::isfinite(g.arc_rad) || !std::isfinite(g.inclination_rad)) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  const Vec3 n = PlaneNormalFromAngles(g.inclination_rad, g.node_rad);
+  Vec3 t1, t2;
+  TangentBasis(n, &t1, &t2);
+  Mat3 h = Mat3::Zero();
+  for (int i = 0; i < g.n_samples; ++i) {
+    const double f = static_cast<double>(i) / (g.n_samples - 1);
+    const Direction d = PlaneDirection(g.inclination_rad, g.node_rad, g.phase_start_rad + f * g.arc_rad);
+    const Sample s{0, d.beta_rad, d.alpha_rad, g.sigma_beta_rad, g.sigma_alpha_rad};
+    const Row w = MakeRow(s, 0.0);
+    const Residual res = Evaluate(w, Correct(w, 1.0, 0.0), n, t1, t2);
+    const Eigen::Vector3d j(res.dr_ds, res.dr_dc[0], res.dr_dc[1]);
+    h.noalias() += j * j.transpose();
+  }
+  return SigmaFromInformation(h);
+}
+
+}  // namespace goniobias::core
