@@ -2,7 +2,9 @@
 #include "goniobias/core/cubic.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <utility>
 
 namespace goniobias::core {
@@ -45,20 +47,38 @@ int Quadratic(double a, double b, double c, double* out) {
   return 2;
 }
 
+// 2^-e for the binary exponent e of a finite, normal v > 0, from the bits (glibc's frexp/ldexp cost
+// ~100 instructions each here). Subnormal or huge inputs fall back to the library.
+double InversePowerOfTwo(double v) {
+  const auto bits = std::bit_cast<std::uint64_t>(v);
+  const int biased = static_cast<int>((bits >> 52) & 0x7ff);  // v = 1.f * 2^(biased - 1023)
+  if (biased == 0 || biased >= 2045) {  // subnormal, or 2^-e would not be a normal number
+    int e = 0;
+    std::frexp(v, &e);
+    return std::ldexp(1.0, -e);
+  }
+  // frexp's e is biased - 1022, so 2^-e has the biased exponent 1023 - (biased - 1022).
+  return std::bit_cast<double>(static_cast<std::uint64_t>(2045 - biased) << 52);
+}
+
 // An upper bound on cbrt(v), v >= 0, accurate to a few ulps: a bit-level first guess and Newton
 // steps, which approach the root from above after the first (y^3 is convex for y > 0). Only the
 // starting point of the outer Newton iteration needs it, and that must lie outside the root, so
 // an over-estimate is exactly what is wanted. glibc's cbrt costs ~60 ns here; this ~10 ns.
 double CbrtUpper(double v) {
   if (v == 0.0 || !std::isfinite(v)) return v;
-  int e = 0;
-  const double mant = std::frexp(v, &e);  // v = mant * 2^e, mant in [0.5, 1)
-  const int e3 = (e >= 0 ? e : e - 2) / 3;  // floor(e / 3)
-  const double m = std::ldexp(mant, e - 3 * e3);  // in [0.5, 4)
-  double y = 0.6 + 0.4 * m;  // within a factor ~1.6 of cbrt(m) on [0.5, 4)
+  // v = m * 2^(3k) with m in [1, 8): then cbrt(v) = cbrt(m) * 2^k. Exponents by bits.
+  const auto bits = std::bit_cast<std::uint64_t>(v);
+  const int biased = static_cast<int>((bits >> 52) & 0x7ff);
+  if (biased == 0 || biased > 2000 || biased < 48) return std::cbrt(v) * (1.0 + 1e-15);
+  const int e = biased - 1023;               // v = 1.f * 2^e
+  const int k = (e >= 0 ? e : e - 2) / 3;    // floor(e / 3)
+  const double m = v * std::bit_cast<double>(static_cast<std::uint64_t>(1023 - 3 * k) << 52);
+  const double two_k = std::bit_cast<double>(static_cast<std::uint64_t>(1023 + k) << 52);
+  double y = 0.7 + 0.2 * m;  // within a factor 1.6 of cbrt(m) on [1, 8)
   constexpr int kCbrtNewtonSteps = 5;  // quadratic convergence from that start: ~1e-16
   for (int i = 0; i < kCbrtNewtonSteps; ++i) y -= (y * y * y - m) / (3.0 * y * y);
-  return std::ldexp(y * (1.0 + 4.0 * 2.220446049250313e-16), e3);
+  return y * (1.0 + 4.0 * 2.220446049250313e-16) * two_k;
 }
 
 // Newton polish on the original (scaled) cubic: keeps a step only when it reduces |p(x)|.
@@ -86,9 +106,7 @@ CubicRoots SolveRealCubic(double a, double b, double c, double d) {
   // squares and products below from overflowing or underflowing.
   const double m = std::max({std::abs(a), std::abs(b), std::abs(c), std::abs(d)});
   if (m == 0.0) return out;
-  int e = 0;
-  std::frexp(m, &e);
-  const double scale = std::ldexp(1.0, -e);  // a power of two: the products below are exact
+  const double scale = InversePowerOfTwo(m);  // a power of two: the products below are exact
   a *= scale;
   b *= scale;
   c *= scale;
@@ -138,6 +156,46 @@ CubicRoots SolveRealCubic(double a, double b, double c, double d) {
   }
   // Ascending order by insertion (at most three; std::sort here trips a GCC 12 -Warray-bounds
   // false positive).
+  for (int i = 1; i < out.count; ++i) {
+    for (int j = i; j > 0 && out.x[j] < out.x[j - 1]; --j) std::swap(out.x[j], out.x[j - 1]);
+  }
+  return out;
+}
+
+CubicRoots SolveRealCubicNear(double a, double b, double c, double d, double hint) {
+  if (!std::isfinite(hint) || a == 0.0 || !std::isfinite(a) || !std::isfinite(b) ||
+      !std::isfinite(c) || !std::isfinite(d)) {
+    return SolveRealCubic(a, b, c, d);
+  }
+  const double m = std::max({std::abs(a), std::abs(b), std::abs(c), std::abs(d)});
+  const double scale = InversePowerOfTwo(m);
+  a *= scale;
+  b *= scale;
+  c *= scale;
+  d *= scale;
+  // Newton from the hint; settled when the step is at rounding level. Few steps from a good hint.
+  constexpr int kHintNewtonSteps = 6;
+  constexpr double kSettledRelStep = 4.0 * 2.220446049250313e-16;
+  double x = hint;
+  CubicEval ev = Eval(x, a, b, c, d);
+  bool settled = false;
+  for (int it = 0; it < kHintNewtonSteps && ev.dq != 0.0; ++it) {
+    const double step = ev.q / ev.dq;
+    x -= step;
+    ev = Eval(x, a, b, c, d);
+    if (std::abs(step) <= kSettledRelStep * std::abs(x) || ev.q == 0.0) {
+      settled = true;
+      break;
+    }
+  }
+  if (!settled || !std::isfinite(x)) return SolveRealCubic(a, b, c, d);
+  double roots[3] = {x, 0.0, 0.0};
+  const int n = 1 + Quadratic(a, ev.b1, ev.c2, roots + 1);
+  CubicRoots out;
+  for (int i = 0; i < n; ++i) {
+    if (!std::isfinite(roots[i])) continue;
+    out.x[out.count++] = i == 0 ? roots[i] : Polish(roots[i], a, b, c, d);
+  }
   for (int i = 1; i < out.count; ++i) {
     for (int j = i; j > 0 && out.x[j] < out.x[j - 1]; --j) std::swap(out.x[j], out.x[j - 1]);
   }

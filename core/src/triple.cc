@@ -63,7 +63,8 @@ Result<TripleRoots> SolveTriple(const Sample& i, const Sample& j, const Sample& 
       kVanishingCubicRelTol * scale) {
     return Error{ErrorCode::kDegenerateGeometry, -1};
   }
-  const CubicRoots roots = SolveRealCubic(c.a3, c.a2, c.a1, c.a0);
+  // The linearised solution (19), -A0/A1, lies near the true root: start there.
+  const CubicRoots roots = SolveRealCubicNear(c.a3, c.a2, c.a1, c.a0, -c.a0 / c.a1);
   // Roots far outside the bound are dropped before the (costly) arctangent; the bound is < 90 deg,
   // so |t| <= tan(bound) * (1 + 1e-12) keeps every root that might be inside.
   const double t_limit = std::tan(std::min(options.max_abs_bias_rad, kPi / 2.0 - 1e-9)) * (1.0 + 1e-12);

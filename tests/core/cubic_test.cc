@@ -90,5 +90,26 @@ TEST(SolveRealCubic, RandomCubicsHaveSmallBackwardError) {
   }
 }
 
+TEST(SolveRealCubicNear, FindsTheSameRootsAsTheRobustSolverFromAnyHint) {
+  const unsigned seed = 77;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-10.0, 10.0);
+  for (int trial = 0; trial < 20000; ++trial) {
+    double c[4];
+    FromRoots(u(rng), u(rng), u(rng) * 0.01, u(rng), c);
+    // A hint near a root, and a bad one (NaN or far away) that must fall back.
+    const double hints[3] = {c[3] / -c[2], NAN, 1e9};
+    const CubicRoots ref = SolveRealCubic(c[0], c[1], c[2], c[3]);
+    for (const double hint : hints) {
+      const CubicRoots sut = SolveRealCubicNear(c[0], c[1], c[2], c[3], hint);
+      ASSERT_EQ(sut.count, ref.count) << "seed " << seed << " trial " << trial << " hint " << hint;
+      for (int k = 0; k < sut.count; ++k) {
+        EXPECT_NEAR(sut.x[k], ref.x[k], 1e-9 * (1.0 + std::abs(ref.x[k])))
+            << "seed " << seed << " trial " << trial << " hint " << hint;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace goniobias::core

@@ -26,4 +26,11 @@ inline constexpr double kDoubleRootRelTol = 64.0 * 2.220446049250313e-16;
 // equation holds for any x: count = 0 is returned (callers treat that as degenerate).
 CubicRoots SolveRealCubic(double a3, double a2, double a1, double a0);
 
+// The same roots, faster when `hint` lies near a root (the bias cubic's linearised solution
+// -a0/a1 lies near its small root): Newton from the hint, forward deflation (stable when the root
+// removed is the smallest, which the hint's is in that use), the quadratic, and a polish of every
+// deflated root. Falls back to SolveRealCubic when Newton does not settle within a few steps.
+// Thread-safe, never allocates.
+CubicRoots SolveRealCubicNear(double a3, double a2, double a1, double a0, double hint);
+
 }  // namespace goniobias::core
