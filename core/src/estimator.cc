@@ -1,9 +1,29 @@
-// The per-window pipeline (estimator.h). Issue 2 scope: the triple method; the likelihood fit and
-// the validity checks plug in after the triple stage.
+// The per-window pipeline (estimator.h): triples -> planar ML fit -> validity (chi-square,
+// drifting plane, change point) -> observability. The decision rules are listed in estimator.h.
 #include "goniobias/core/estimator.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "goniobias/core/validity.h"
 
 namespace goniobias::core {
 namespace {
+
+// A split must beat the single plane by more than the 1e-5 upper quantile of chi2(3) (three more
+// plane parameters; 1e-5 ~ 1e-3 Bonferroni-corrected for the ~100 candidate locations searched).
+constexpr double kSplitFalseAlarm = 1e-5;
+// ... and must explain the window better than the drifting plane by this much chi2 (the split has
+// one parameter more than the drift model plus its location): otherwise a slow turn, which both
+// models fit, is reported as a drift (kNonPlanar) rather than cut in two.
+constexpr double kSplitOverDriftMinGain = 10.0;
+// Each segment of a split keeps at least this many samples and this fraction of the window.
+constexpr int kMinSegmentSamples = 20;
+constexpr double kMinSegmentFraction = 0.1;
+// Nested splits (a window with two manoeuvres) handled before giving up.
+constexpr int kMaxSplitDepth = 2;
+// kModelSensitive when the consider sigma exceeds the fit sigma by this factor.
+constexpr double kModelSensitiveInflation = 2.0;
 
 EstimateStatus StatusOf(ErrorCode code) {
   switch (code) {
@@ -25,11 +45,49 @@ std::string_view ReasonOf(ErrorCode code) {
   }
 }
 
-}  // namespace
+FitWorkspace& ThreadWorkspace() {
+  thread_local FitWorkspace ws;
+  return ws;
+}
 
-BiasEstimate EstimateBias(std::span<const Sample> samples, const EstimatorOptions& options) {
+// Weak-geometry cause, or "" when the geometry is fine.
+std::string_view WeakGeometryReason(const BiasEstimate& e, const EstimatorOptions& o) {
+  if (std::isfinite(e.arc_rad) && e.arc_rad < o.min_arc_rad)
+    return "short arc: the track spans less than min_arc_rad along its plane";
+  if (std::isfinite(e.plane_inclination_rad)) {
+    const double theta = e.plane_inclination_rad;
+    if (theta < o.min_inclination_rad || kPi - theta < o.min_inclination_rad)
+      return "near-equatorial plane: inclination below min_inclination_rad, a small circle "
+             "mimics the great circle";
+    if (std::abs(theta - kPi / 2.0) < o.pole_axis_margin_rad)
+      return "plane near the pole axis: inclination within pole_axis_margin_rad of 90 deg, "
+             "S_beta barely observable";
+  }
+  const double predicted =
+      std::isfinite(e.crlb_sigma_s_beta_rad) ? e.crlb_sigma_s_beta_rad : e.sigma_s_beta_rad;
+  if (!(predicted <= o.max_sigma_rad))
+    return "predicted sigma of S_beta above max_sigma_rad (short arc, near-equatorial plane or "
+           "few samples)";
+  return {};
+}
+
+void ApplyObservability(BiasEstimate& e, const EstimatorOptions& o) {
+  if (e.status != EstimateStatus::kOk && e.status != EstimateStatus::kSegmented &&
+      e.status != EstimateStatus::kModelSensitive) {
+    return;
+  }
+  const std::string_view why = WeakGeometryReason(e, o);
+  if (!why.empty()) {
+    e.status = EstimateStatus::kWeakGeometry;
+    e.reason = why;
+  }
+}
+
+BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOptions& options,
+                            int depth) {
   BiasEstimate out;
   out.n_samples = static_cast<int>(samples.size());
+  out.n_samples_window = out.n_samples;
   if (!samples.empty()) {
     out.t_first_ns = samples.front().t_ns;
     out.t_last_ns = samples.back().t_ns;
@@ -48,11 +106,135 @@ BiasEstimate EstimateBias(std::span<const Sample> samples, const EstimatorOption
   out.s_beta_rad = triples->s_beta_rad;
   out.sigma_s_beta_rad = triples->sigma_s_beta_rad;
   out.status = EstimateStatus::kOk;
-  if (out.sigma_s_beta_rad > options.max_sigma_rad) {
-    out.status = EstimateStatus::kWeakGeometry;
-    out.reason = "predicted sigma above max_sigma: short arc, near-equatorial plane or few samples";
+  if (!options.use_fit) {
+    ApplyObservability(out, options);
+    return out;
+  }
+
+  // --- planar maximum-likelihood fit ---
+  FitOptions fit_options = options.fit;
+  fit_options.max_abs_bias_rad = options.window.max_abs_bias_rad;
+  FitWorkspace& ws = ThreadWorkspace();
+  auto fit = FitPlane(samples, triples->s_beta_rad,
+                      AlgebraicPlaneNormal(samples, triples->s_beta_rad), fit_options, ws);
+  if (!fit) {
+    out.reason = "the likelihood fit did not converge; the triple estimate is reported";
+    ApplyObservability(out, options);
+    return out;
+  }
+  out.method = EstimateMethod::kFit;
+  out.fit_s_beta_rad = out.s_beta_rad = fit->s_beta_rad;
+  out.fit_sigma_s_beta_rad = out.sigma_s_beta_rad = fit->sigma_s_beta_rad;
+  out.crlb_sigma_s_beta_rad = fit->sigma_s_beta_rad;
+  out.chi2 = fit->chi2;
+  out.dof = fit->dof;
+  out.n_samples = fit->n_used;
+  out.n_outliers = fit->n_outliers;
+  out.fit_iterations = fit->iterations;
+  out.plane_inclination_rad = fit->inclination_rad;
+  out.plane_node_rad = fit->node_rad;
+  out.plane_inclination_sigma_rad = fit->sigma_inclination_rad;
+  out.plane_node_sigma_rad = fit->sigma_node_rad;
+  out.arc_rad = fit->arc_rad;
+
+  // --- model validity ---
+  out.chi2_threshold = ChiSquareUpperQuantile(std::max(1, fit->dof), options.chi2_false_alarm);
+  out.drift_lr_threshold = ChiSquareUpperQuantile(2, options.drift_false_alarm);
+  out.drift_shift_threshold = ChiSquareUpperQuantile(1, options.drift_false_alarm);
+  const bool chi2_rejects = fit->chi2 > out.chi2_threshold;
+  bool drift_rejects = false;
+  auto drift = FitDriftingPlane(samples, *fit, fit_options, ws);
+  if (drift) {
+    out.drift_s_beta_rad = drift->s_beta_rad;
+    out.drift_sigma_s_beta_rad = drift->sigma_s_beta_rad;
+    out.drift_turn_rad = drift->turn_rad;
+    out.drift_lr_chi2 = std::max(0.0, fit->chi2 - drift->chi2);
+    const double var_diff = drift->sigma_s_beta_rad * drift->sigma_s_beta_rad -
+                            fit->sigma_s_beta_rad * fit->sigma_s_beta_rad;
+    if (var_diff > 0.0) {
+      const double d = drift->s_beta_rad - fit->s_beta_rad;
+      out.drift_shift_chi2 = d * d / var_diff;
+    }
+    const double k = drift->ds_db.norm();
+    if (k > 0.0) out.equivalent_turn_rad = 2.0 * fit->sigma_s_beta_rad / k;
+    if (options.plane_turn_prior_rad > 0.0) {
+      const double shift = k * 0.5 * options.plane_turn_prior_rad;
+      out.consider_sigma_s_beta_rad = std::hypot(fit->sigma_s_beta_rad, shift);
+    }
+    drift_rejects = out.drift_lr_chi2 > out.drift_lr_threshold ||
+                    (std::isfinite(out.drift_shift_chi2) &&
+                     out.drift_shift_chi2 > out.drift_shift_threshold);
+  }
+
+  if (!chi2_rejects && !drift_rejects) {
+    if (std::isfinite(out.consider_sigma_s_beta_rad)) {
+      out.sigma_s_beta_rad = out.consider_sigma_s_beta_rad;
+      if (out.consider_sigma_s_beta_rad > kModelSensitiveInflation * fit->sigma_s_beta_rad) {
+        out.status = EstimateStatus::kModelSensitive;
+        out.reason = "a plane turn as large as plane_turn_prior_rad would move S_beta by more "
+                     "than the noise does; sigma includes it";
+      }
+    }
+    ApplyObservability(out, options);
+    return out;
+  }
+
+  // --- rejected: a manoeuvre? ---
+  if (options.detect_change_point && depth < kMaxSplitDepth) {
+    const int n = static_cast<int>(samples.size());
+    const int min_segment = std::max(
+        kMinSegmentSamples, static_cast<int>(kMinSegmentFraction * static_cast<double>(n)));
+    const ChangePoint cp = FindPlaneChangePoint(samples, fit->s_beta_rad, fit->normal, min_segment);
+    if (cp.split > 0) {
+      const std::span<const Sample> first = samples.first(cp.split);
+      const std::span<const Sample> latest = samples.subspan(cp.split);
+      const double s0 = fit->s_beta_rad;
+      auto fit_first = FitPlane(first, s0, AlgebraicPlaneNormal(first, s0), fit_options, ws);
+      auto fit_latest = FitPlane(latest, s0, AlgebraicPlaneNormal(latest, s0), fit_options, ws);
+      if (fit_first && fit_latest) {
+        const double chi2_split = fit_first->chi2 + fit_latest->chi2;
+        const double drift_chi2 = drift ? drift->chi2 : fit->chi2;
+        const bool beats_one_plane =
+            fit->chi2 - chi2_split > ChiSquareUpperQuantile(3, kSplitFalseAlarm);
+        const bool beats_drift = drift_chi2 - chi2_split > kSplitOverDriftMinGain;
+        if (beats_one_plane && beats_drift) {
+          BiasEstimate seg = EstimateWindow(latest, options, depth + 1);
+          seg.n_samples_window = out.n_samples_window;
+          seg.triple_s_beta_rad = out.triple_s_beta_rad;  // the whole window's, for comparison
+          seg.triple_sigma_s_beta_rad = out.triple_sigma_s_beta_rad;
+          if (seg.change_point_t_ns == 0) seg.change_point_t_ns = latest.front().t_ns;
+          if (seg.status == EstimateStatus::kOk || seg.status == EstimateStatus::kModelSensitive) {
+            seg.status = EstimateStatus::kSegmented;
+            seg.reason = "the plane changed inside the window (manoeuvre): estimated from the "
+                         "latest planar segment only";
+          }
+          return seg;
+        }
+      }
+    }
+  }
+
+  // --- non-planar, not a clean split: the honest (larger) uncertainty ---
+  out.status = EstimateStatus::kNonPlanar;
+  if (drift_rejects && drift) {
+    const double scale = drift->dof > 0 ? std::sqrt(std::max(1.0, drift->chi2 / drift->dof)) : 1.0;
+    out.s_beta_rad = drift->s_beta_rad;
+    out.sigma_s_beta_rad = drift->sigma_s_beta_rad * scale;
+    out.reason = "the drifting-plane model explains the window better than a fixed plane: its "
+                 "S_beta and sigma are reported";
+  } else {
+    const double scale = std::sqrt(fit->chi2 / std::max(1, fit->dof));
+    out.sigma_s_beta_rad = fit->sigma_s_beta_rad * scale;
+    out.reason = "chi-square of the residuals rejects the planar model: sigma scaled by "
+                 "sqrt(chi2 / dof)";
   }
   return out;
+}
+
+}  // namespace
+
+BiasEstimate EstimateBias(std::span<const Sample> samples, const EstimatorOptions& options) {
+  return EstimateWindow(samples, options, 0);
 }
 
 }  // namespace goniobias::core

@@ -399,6 +399,11 @@ Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFi
   x[0] = planar.s_beta_rad;
   Acc acc = accumulate(x);
   DriftFit out;
+  {
+    const Eigen::Matrix<double, 3, 2> k =
+        -acc.h.topLeftCorner<3, 3>().ldlt().solve(acc.h.topRightCorner<3, 2>());
+    out.ds_db = k.row(0).transpose();
+  }
   double lambda = 0.0;
   bool converged = false;
   for (int it = 0; it < options.max_iterations && !converged; ++it) {

@@ -11,6 +11,7 @@
 #include <span>
 #include <string_view>
 
+#include "goniobias/core/fit.h"
 #include "goniobias/core/types.h"
 #include "goniobias/core/window.h"
 
@@ -24,6 +25,12 @@ enum class EstimateStatus : std::uint8_t {
   kDegenerateGeometry,  // error: S_beta is unobservable (plane through the pole axis, ...)
   kNoRootInBound,       // error: no root within the prior bound
   kFitDiverged,         // error: the fit did not converge and no triple estimate exists
+  // Appended (issue 3); numeric values of the ones above are unchanged.
+  kSegmented,       // the plane changed inside the window (manoeuvre): estimate from the latest
+                    // planar segment only (n_samples < n_samples_window, see change_point_t_ns)
+  kModelSensitive,  // planar model not rejected, but a plane turn as large as the configured
+                    // prior (plane_turn_prior_rad) would move S by more than the noise does; the
+                    // sigma includes that (consider) term
 };
 
 constexpr std::string_view ToString(EstimateStatus s) {
@@ -35,6 +42,8 @@ constexpr std::string_view ToString(EstimateStatus s) {
     case EstimateStatus::kDegenerateGeometry: return "degenerate_geometry";
     case EstimateStatus::kNoRootInBound: return "no_root_in_bound";
     case EstimateStatus::kFitDiverged: return "fit_diverged";
+    case EstimateStatus::kSegmented: return "segmented";
+    case EstimateStatus::kModelSensitive: return "model_sensitive";
   }
   return "unknown";
 }
@@ -42,7 +51,8 @@ constexpr std::string_view ToString(EstimateStatus s) {
 // True when the report carries usable numbers (possibly flagged).
 constexpr bool HasEstimate(EstimateStatus s) {
   return s == EstimateStatus::kOk || s == EstimateStatus::kWeakGeometry ||
-         s == EstimateStatus::kNonPlanar;
+         s == EstimateStatus::kNonPlanar || s == EstimateStatus::kSegmented ||
+         s == EstimateStatus::kModelSensitive;
 }
 
 enum class EstimateMethod : std::uint8_t { kNone, kTriples, kFit };
@@ -59,6 +69,22 @@ struct EstimatorOptions {
   WindowOptions window;                            // triples, incl. the prior bound
   bool use_fit = true;                             // run the likelihood fit after the triples
   double max_sigma_rad = 0.5 * kDegToRad;          // predicted sigma above this: kWeakGeometry
+  // --- issue 3 ---
+  FitOptions fit;  // its max_abs_bias_rad is overridden by window.max_abs_bias_rad
+  // Model validity (METHOD.md §6). Each test's false-alarm probability per window under the
+  // planar model; the three tests together (chi-square, drift likelihood ratio, drift shift of S)
+  // false-alarm at most the sum (3e-3 by default; measured in validity_test.cc).
+  double chi2_false_alarm = 1e-3;
+  double drift_false_alarm = 1e-3;
+  bool detect_change_point = true;  // look for a manoeuvre when the planar model is rejected
+  // Prior (1 sigma) on how far the true plane may turn over one window, per tangent axis; 0 = no
+  // prior (planar motion assumed). When > 0 the reported sigma includes the shift of S such a
+  // turn would cause (consider covariance) and kModelSensitive flags when it dominates.
+  double plane_turn_prior_rad = 0.0;
+  // Observability (kWeakGeometry with `reason` naming the cause).
+  double min_arc_rad = 5.0 * kDegToRad;             // shorter track: "short arc"
+  double min_inclination_rad = 2.0 * kDegToRad;     // theta or 180 deg - theta below: equatorial
+  double pole_axis_margin_rad = 2.0 * kDegToRad;    // |theta - 90 deg| below: near the pole axis
 };
 
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -81,10 +107,43 @@ struct BiasEstimate {
   double plane_inclination_rad = kNaN;  // theta of eq. (5): angle of the plane to beta = 0
   double plane_node_rad = kNaN;         // mu of eq. (5)
   double drift_lr_chi2 = kNaN;          // likelihood-ratio statistic, drifting vs fixed plane
+  // --- issue 3 additions (all NaN / 0 when not computed) ---
+  double fit_s_beta_rad = kNaN;          // the planar ML fit as fitted (before any validity rule)
+  double fit_sigma_s_beta_rad = kNaN;    // its information sigma (= crlb_sigma_s_beta_rad)
+  double plane_inclination_sigma_rad = kNaN;
+  double plane_node_sigma_rad = kNaN;
+  double arc_rad = kNaN;                 // angle swept along the fitted plane by the used samples
+  double chi2_threshold = kNaN;          // chi2 above this rejects the planar model
+  double drift_lr_threshold = kNaN;      // drift_lr_chi2 above this: the plane drifts
+  double drift_s_beta_rad = kNaN;        // drifting-plane model's S_beta and sigma
+  double drift_sigma_s_beta_rad = kNaN;
+  double drift_turn_rad = kNaN;          // fitted turn of the plane over the window
+  double drift_shift_chi2 = kNaN;        // (S_drift - S_fit)^2 / (sigma_drift^2 - sigma_fit^2)
+  double drift_shift_threshold = kNaN;   // above this: S depends on the planar assumption
+  double equivalent_turn_rad = kNaN;     // plane turn over the window that moves S_fit by 1 sigma
+  double consider_sigma_s_beta_rad = kNaN;  // fit sigma incl. plane_turn_prior_rad (if set)
+  int n_samples_window = 0;              // samples given (n_samples: used after split/rejection)
+  int n_outliers = 0;                    // samples dropped by the fit's residual rejection
+  std::int64_t change_point_t_ns = 0;    // kSegmented: time of the first sample of the segment
+  int fit_iterations = 0;
 };
 
 // Runs the pipeline on one window. Samples must be in time order with sigmas resolved (> 0);
-// invalid samples are the caller's to reject first (CheckSample). Thread-safe; allocates scratch.
+// invalid samples are the caller's to reject first (CheckSample). Thread-safe. Allocates the
+// triples' O(N) scratch; the fit reuses a thread-local workspace (no allocation once warm).
+//
+// Decision rules (documented in docs/accuracy.md):
+//  1. triples -> planar ML fit started there (fallback to the triples if the fit fails).
+//  2. the planar model is rejected when chi2 > chi2_threshold, or drift_lr_chi2 >
+//     drift_lr_threshold, or drift_shift_chi2 > drift_shift_threshold.
+//  3. rejected: a change point (manoeuvre) is searched; if two planes explain the window better
+//     than one drifting plane, the latest segment is estimated on its own -> kSegmented.
+//  4. otherwise kNonPlanar: a drift-test rejection reports the drift model's S and sigma, a
+//     chi-square-only rejection scales the fit sigma by sqrt(chi2 / dof).
+//  5. not rejected and plane_turn_prior_rad > 0: sigma = consider sigma; kModelSensitive when it
+//     exceeds twice the fit sigma.
+//  6. observability: kWeakGeometry (reason: short arc, near-equatorial, near the pole axis,
+//     predicted sigma above max_sigma_rad) overrides kOk / kSegmented / kModelSensitive.
 BiasEstimate EstimateBias(std::span<const Sample> samples, const EstimatorOptions& options = {});
 
 }  // namespace goniobias::core
