@@ -5,6 +5,7 @@
 //   transport_bench pub --domain N --channels K [--batch B] [--duration-s T] [--rate-hz R]
 //                       [--profile P] [--wait-readers M]
 //   transport_bench sub --domain N --channels K [--batch B] [--duration-s T] [--profile P]
+//   transport_bench est --domain N --channels K [--duration-s T] [--profile P]
 //
 // pub writes K channels round robin, B samples per message (B = 1: AngleSample on AngleSamples;
 // B > 1: AngleSampleBatch on AngleSampleBatches), as fast as write() returns (R = 0) or paced to R
@@ -23,6 +24,7 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -30,6 +32,7 @@
 #include <cstdio>
 #include <string>
 #include <thread>
+#include <mutex>
 #include <vector>
 
 #include "goniobias.h"
@@ -42,6 +45,23 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 std::atomic<bool> g_stop{false};
+
+long long WallNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// p50 / p99 / max of latencies in microseconds (sorts a copy).
+std::string LatencyJson(std::vector<double> us) {
+  if (us.empty()) return "null";
+  std::sort(us.begin(), us.end());
+  auto q = [&](double p) { return us[static_cast<std::size_t>(p * static_cast<double>(us.size() - 1))]; };
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "{\"n\":%zu,\"p50_us\":%.1f,\"p99_us\":%.1f,\"max_us\":%.1f}",
+                us.size(), q(0.5), q(0.99), us.back());
+  return buf;
+}
 extern "C" void OnSignal(int) { g_stop.store(true, std::memory_order_relaxed); }
 
 struct Options {
@@ -91,14 +111,15 @@ void SizeLimits(Qos& q, int channels, int depth) {
 }
 
 void Print(const char* role, const Options& o, std::uint64_t samples, std::uint64_t messages,
-           double seconds, std::uint64_t write_failures) {
+           double seconds, std::uint64_t write_failures, const std::string& latency = "null") {
   std::printf(
       "{\"role\":\"%s\",\"profile\":\"%s\",\"channels\":%d,\"batch\":%d,\"samples\":%llu,"
-      "\"messages\":%llu,\"seconds\":%.3f,\"samples_per_s\":%.1f,\"write_failures\":%llu}\n",
+      "\"messages\":%llu,\"seconds\":%.3f,\"samples_per_s\":%.1f,\"write_failures\":%llu,"
+      "\"latency\":%s}\n",
       role, o.profile.c_str(), o.channels, o.batch, static_cast<unsigned long long>(samples),
       static_cast<unsigned long long>(messages), seconds,
       seconds > 0 ? static_cast<double>(samples) / seconds : 0.0,
-      static_cast<unsigned long long>(write_failures));
+      static_cast<unsigned long long>(write_failures), latency.c_str());
   std::fflush(stdout);
 }
 
@@ -155,7 +176,9 @@ int RunPub(const Options& o) {
     const double phase = 1e-3 * static_cast<double>(ch.seq);
     const auto d = goniobias::core::PlaneDirection(ch.inclination_rad, ch.node_rad, phase);
     item.seq(++ch.seq);
-    item.t_ns(static_cast<long long>(ch.seq) * 1'000'000'000LL);
+    // Sample epoch = the wall clock at write time, so that readers on this host can measure
+    // write-to-receive (and the service write-to-estimate) latency from t_ns alone.
+    item.t_ns(WallNs());
     item.beta_rad(d.beta_rad + 0.1 * goniobias::core::kDegToRad);
     item.alpha_rad(d.alpha_rad);
     item.sigma_beta_rad(0.0);
@@ -210,16 +233,21 @@ class CountingReader : public fdds::DataReaderListener {
     fdds::SampleInfo info;
     if (batched_) {
       while (reader->take_next_sample(&batch_, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
-        Count(batch_.samples().size());
+        if (!info.valid_data || batch_.samples().empty()) continue;
+        Count(batch_.samples().size(), batch_.samples().back().t_ns());
       }
     } else {
       while (reader->take_next_sample(&one_, &info) == ReturnCode_t::RETCODE_OK) {
-        if (info.valid_data) Count(1);
+        if (info.valid_data) Count(1, one_.t_ns());
       }
     }
   }
-  void Count(std::size_t n) {
+  // Listener thread only (Fast DDS calls on_data_available from one thread per reader).
+  void Count(std::size_t n, long long t_ns) {
+    constexpr std::size_t kMaxLatencySamples = 200000;
+    if ((messages.load(std::memory_order_relaxed) & 15) == 0 && latency_us.size() < kMaxLatencySamples) {
+      latency_us.push_back(static_cast<double>(WallNs() - t_ns) * 1e-3);
+    }
     if (first_ns.load(std::memory_order_relaxed) == 0) {
       first_ns.store(Clock::now().time_since_epoch().count(), std::memory_order_relaxed);
     }
@@ -228,6 +256,7 @@ class CountingReader : public fdds::DataReaderListener {
   }
   std::atomic<std::uint64_t> samples{0}, messages{0};
   std::atomic<std::int64_t> first_ns{0};
+  std::vector<double> latency_us;  // read after the listener is detached
 
  private:
   bool batched_;
@@ -267,7 +296,55 @@ int RunSub(const Options& o) {
           : std::chrono::duration<double>(Clock::now().time_since_epoch() -
                                           Clock::duration(listener.first_ns.load()))
                 .count();
-  Print("sub", o, listener.samples.load(), listener.messages.load(), secs, 0);
+  Print("sub", o, listener.samples.load(), listener.messages.load(), secs, 0,
+        LatencyJson(listener.latency_us));
+  return 0;
+}
+
+// Subscribes to the service's BiasEstimates and measures, per estimate, the service-side latency
+// published_t_ns - t_ns (t_ns = the newest sample used, stamped with the wall clock by `pub`).
+class EstimateLatencyReader : public fdds::DataReaderListener {
+ public:
+  void on_data_available(fdds::DataReader* reader) override {
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&e_, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      count.fetch_add(1, std::memory_order_relaxed);
+      constexpr std::size_t kMaxLatencySamples = 200000;
+      if (e_.t_ns() > 0 && latency_us.size() < kMaxLatencySamples) {
+        latency_us.push_back(static_cast<double>(e_.published_t_ns() - e_.t_ns()) * 1e-3);
+      }
+    }
+  }
+  std::atomic<std::uint64_t> count{0};
+  std::vector<double> latency_us;
+
+ private:
+  goniobias::BiasEstimate e_;
+};
+
+int RunEst(const Options& o) {
+  Node node(o);
+  fdds::TypeSupport type(new goniobias::BiasEstimatePubSubType());
+  type.register_type(node.participant());
+  fdds::Topic* topic = node.participant()->create_topic("BiasEstimates", type.get_type_name(),
+                                                        fdds::TOPIC_QOS_DEFAULT);
+  fdds::Subscriber* sub = node.participant()->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (topic == nullptr || sub == nullptr) throw std::runtime_error("cannot create topic/subscriber");
+  fdds::DataReaderQos rq = fdds::DATAREADER_QOS_DEFAULT;
+  sub->get_datareader_qos_from_profile("goniobias_estimates_reader", rq);
+  SizeLimits(rq, o.channels, 1);
+  EstimateLatencyReader listener;
+  fdds::DataReader* reader = sub->create_datareader(topic, rq, &listener);
+  if (reader == nullptr) throw std::runtime_error("cannot create data reader");
+  const auto start = Clock::now();
+  while (!g_stop && Clock::now() - start < std::chrono::duration<double>(o.duration_s)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  reader->set_listener(nullptr);
+  Print("est", o, listener.count.load(), listener.count.load(),
+        std::chrono::duration<double>(Clock::now() - start).count(), 0,
+        LatencyJson(listener.latency_us));
   return 0;
 }
 
@@ -278,10 +355,12 @@ int main(int argc, char** argv) {
                "ceiling for goniobias throughput benchmarks."};
   app.require_subcommand(1);
   Options o;
-  for (const char* name : {"pub", "sub"}) {
-    CLI::App* cmd = app.add_subcommand(name, std::string(name) == "pub"
-                                                 ? "publish K channels as fast as possible"
-                                                 : "count samples received");
+  for (const char* name : {"pub", "sub", "est"}) {
+    const std::string n = name;
+    CLI::App* cmd = app.add_subcommand(
+        name, n == "pub"   ? "publish K channels as fast as possible (or paced)"
+              : n == "sub" ? "count samples received; latency write -> receive"
+                           : "receive the service's estimates; latency newest sample -> publish");
     cmd->add_option("--domain", o.domain, "DDS domain id")->capture_default_str();
     cmd->add_option("--channels", o.channels, "channel count (keys)")->capture_default_str();
     cmd->add_option("--batch", o.batch, "samples per message (1 = AngleSample)")
@@ -303,7 +382,9 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   try {
-    return app.got_subcommand("pub") ? RunPub(o) : RunSub(o);
+    if (app.got_subcommand("pub")) return RunPub(o);
+    if (app.got_subcommand("sub")) return RunSub(o);
+    return RunEst(o);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "transport_bench: error: %s\n", e.what());
     return 1;
