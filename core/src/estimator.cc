@@ -20,6 +20,8 @@ constexpr double kSplitOverDriftMinGain = 10.0;
 // Each segment of a split keeps at least this many samples and this fraction of the window.
 constexpr int kMinSegmentSamples = 20;
 constexpr double kMinSegmentFraction = 0.1;
+// Locate-fit-relocate passes of the change-point search.
+constexpr int kChangePointPasses = 4;
 // Nested splits (a window with two manoeuvres) handled before giving up.
 constexpr int kMaxSplitDepth = 2;
 // kModelSensitive when the consider sigma exceeds the fit sigma by this factor.
@@ -161,7 +163,9 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
       const double shift = k * 0.5 * options.plane_turn_prior_rad;
       out.consider_sigma_s_beta_rad = std::hypot(fit->sigma_s_beta_rad, shift);
     }
+    out.drift_score_chi2 = drift->score_chi2;
     drift_rejects = out.drift_lr_chi2 > out.drift_lr_threshold ||
+                    drift->score_chi2 > out.drift_lr_threshold ||
                     (std::isfinite(out.drift_shift_chi2) &&
                      out.drift_shift_chi2 > out.drift_shift_threshold);
   }
@@ -184,13 +188,28 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
     const int n = static_cast<int>(samples.size());
     const int min_segment = std::max(
         kMinSegmentSamples, static_cast<int>(kMinSegmentFraction * static_cast<double>(n)));
-    const ChangePoint cp = FindPlaneChangePoint(samples, fit->s_beta_rad, fit->normal, min_segment);
-    if (cp.split > 0) {
-      const std::span<const Sample> first = samples.first(cp.split);
-      const std::span<const Sample> latest = samples.subspan(cp.split);
-      const double s0 = fit->s_beta_rad;
-      auto fit_first = FitPlane(first, s0, AlgebraicPlaneNormal(first, s0), fit_options, ws);
-      auto fit_latest = FitPlane(latest, s0, AlgebraicPlaneNormal(latest, s0), fit_options, ws);
+    // The one-plane S is biased by the manoeuvre, and the corrected directions it gives are not
+    // planar on either side: locate, fit both sides, relocate with their combined S.
+    double s_locate = fit->s_beta_rad;
+    int split = -1;
+    Result<PlaneFit> fit_first = Error{ErrorCode::kFitDiverged, -1};
+    Result<PlaneFit> fit_latest = Error{ErrorCode::kFitDiverged, -1};
+    for (int pass = 0; pass < kChangePointPasses; ++pass) {
+      const ChangePoint cp = FindPlaneChangePoint(samples, s_locate, fit->normal, min_segment);
+      if (cp.split <= 0 || cp.split == split) break;
+      split = cp.split;
+      const std::span<const Sample> first = samples.first(split);
+      const std::span<const Sample> latest = samples.subspan(split);
+      fit_first = FitPlane(first, s_locate, AlgebraicPlaneNormal(first, s_locate), fit_options, ws);
+      fit_latest =
+          FitPlane(latest, s_locate, AlgebraicPlaneNormal(latest, s_locate), fit_options, ws);
+      if (!fit_first || !fit_latest) break;
+      const double w1 = 1.0 / (fit_first->sigma_s_beta_rad * fit_first->sigma_s_beta_rad);
+      const double w2 = 1.0 / (fit_latest->sigma_s_beta_rad * fit_latest->sigma_s_beta_rad);
+      s_locate = (w1 * fit_first->s_beta_rad + w2 * fit_latest->s_beta_rad) / (w1 + w2);
+    }
+    if (split > 0) {
+      const std::span<const Sample> latest = samples.subspan(split);
       if (fit_first && fit_latest) {
         const double chi2_split = fit_first->chi2 + fit_latest->chi2;
         const double drift_chi2 = drift ? drift->chi2 : fit->chi2;
@@ -200,8 +219,6 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
         if (beats_one_plane && beats_drift) {
           BiasEstimate seg = EstimateWindow(latest, options, depth + 1);
           seg.n_samples_window = out.n_samples_window;
-          seg.triple_s_beta_rad = out.triple_s_beta_rad;  // the whole window's, for comparison
-          seg.triple_sigma_s_beta_rad = out.triple_sigma_s_beta_rad;
           if (seg.change_point_t_ns == 0) seg.change_point_t_ns = latest.front().t_ns;
           if (seg.status == EstimateStatus::kOk || seg.status == EstimateStatus::kModelSensitive) {
             seg.status = EstimateStatus::kSegmented;

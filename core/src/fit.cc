@@ -27,6 +27,8 @@ constexpr double kMinRelativeInformation = 1e-20;
 // Levenberg-Marquardt damping: first value (relative to the diagonal) and the give-up value.
 constexpr double kLambdaStart = 1e-6;
 constexpr double kLambdaMax = 1e8;
+// Iterations of the drifting-plane fit (see FitDriftingPlane).
+constexpr int kMaxDriftIterations = 12;
 // Rounds of residual rejection (each drops samples and refits from the current solution).
 constexpr int kMaxRejectionRounds = 3;
 
@@ -160,41 +162,56 @@ PlanarState StepPlanar(const PlanarState& st, const Eigen::Vector3d& delta) {
 
 enum class Converge { kOk, kDiverged };
 
-// Levenberg-Marquardt on the planar model from `st`; leaves the final accumulation in *acc.
-Converge RunPlanar(std::span<const Row> rows, const FitOptions& o, PlanarState* st,
-                   PlanarAccum* acc, int* iterations) {
-  *acc = AccumulatePlanar(rows, *st, o);
+// Levenberg-Marquardt from *st: `accumulate(state)` returns the normal equations (h, g) and the
+// cost there, `step(state, delta)` applies a step, `in_bound(state)` rejects states outside the
+// prior. Converged when the undamped Gauss-Newton step would lower the cost by less than
+// min_chi2_decrement, or an accepted step did (a nearly flat valley, where Gauss-Newton creeps),
+// or no damping finds descent (a minimum within rounding). Leaves the accumulation at *st in *acc.
+template <typename State, typename Accum, typename AccumulateFn, typename StepFn,
+          typename InBoundFn>
+Converge RunLm(const FitOptions& o, AccumulateFn accumulate, StepFn step, InBoundFn in_bound,
+               State* st, Accum* acc, int* iterations) {
+  using Matrix = decltype(acc->h);
+  using Vector = decltype(acc->g);
+  *acc = accumulate(*st);
   double lambda = 0.0;
   for (int it = 0; it < o.max_iterations; ++it) {
     ++*iterations;
-    const Eigen::LDLT<Mat3> ldlt(acc->h);
+    const Eigen::LDLT<Matrix> ldlt(acc->h);
     if (ldlt.info() != Eigen::Success) return Converge::kDiverged;
-    const Eigen::Vector3d gn = -ldlt.solve(acc->g);
+    const Vector gn = -ldlt.solve(acc->g);
     if (!gn.allFinite()) return Converge::kDiverged;
     if (-acc->g.dot(gn) < o.min_chi2_decrement) return Converge::kOk;
-    Eigen::Vector3d delta = gn;
+    Vector delta = gn;
     if (lambda > 0.0) {
-      Mat3 damped = acc->h;
+      Matrix damped = acc->h;
       damped.diagonal() *= 1.0 + lambda;
       delta = -damped.ldlt().solve(acc->g);
     }
-    const PlanarState trial = StepPlanar(*st, delta);
-    if (std::abs(trial.s) > o.max_abs_bias_rad) {
-      lambda = lambda == 0.0 ? kLambdaStart : lambda * 10.0;
-      if (lambda > kLambdaMax) return Converge::kDiverged;
-      continue;
+    const State trial = step(*st, delta);
+    if (in_bound(trial)) {
+      const Accum next = accumulate(trial);
+      if (next.cost <= acc->cost) {
+        const double decrease = acc->cost - next.cost;
+        *st = trial;
+        *acc = next;
+        if (decrease < o.min_chi2_decrement) return Converge::kOk;
+        lambda = lambda < kLambdaStart * 10.0 ? 0.0 : lambda / 10.0;
+        continue;
+      }
     }
-    const PlanarAccum next = AccumulatePlanar(rows, trial, o);
-    if (next.cost <= acc->cost) {
-      *st = trial;
-      *acc = next;
-      lambda = lambda < kLambdaStart * 10.0 ? 0.0 : lambda / 10.0;
-    } else {
-      lambda = lambda == 0.0 ? kLambdaStart : lambda * 10.0;
-      if (lambda > kLambdaMax) return Converge::kOk;  // no descent left: at a minimum within rounding
-    }
+    lambda = lambda == 0.0 ? kLambdaStart : lambda * 10.0;
+    if (lambda > kLambdaMax) return Converge::kOk;  // no descent left: a minimum within rounding
   }
   return Converge::kDiverged;
+}
+
+Converge RunPlanar(std::span<const Row> rows, const FitOptions& o, PlanarState* st,
+                   PlanarAccum* acc, int* iterations) {
+  return RunLm(
+      o, [&](const PlanarState& x) { return AccumulatePlanar(rows, x, o); }, StepPlanar,
+      [&](const PlanarState& x) { return std::abs(x.s) <= o.max_abs_bias_rad; }, st, acc,
+      iterations);
 }
 
 }  // namespace
@@ -403,37 +420,23 @@ Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFi
     const Eigen::Matrix<double, 3, 2> k =
         -acc.h.topLeftCorner<3, 3>().ldlt().solve(acc.h.topRightCorner<3, 2>());
     out.ds_db = k.row(0).transpose();
-  }
-  double lambda = 0.0;
-  bool converged = false;
-  for (int it = 0; it < options.max_iterations && !converged; ++it) {
-    ++out.iterations;
-    const Eigen::LDLT<Mat5> ldlt(acc.h);
-    const Vec5 gn = -ldlt.solve(acc.g);
-    if (ldlt.info() != Eigen::Success || !gn.allFinite())
+    // Rao score statistic at the planar solution: g^T H^-1 g (its planar components vanish there).
+    const Eigen::LDLT<Mat5> ldlt0(acc.h);
+    const Vec5 step0 = ldlt0.solve(acc.g);
+    if (ldlt0.info() != Eigen::Success || !step0.allFinite())
       return Error{ErrorCode::kDegenerateGeometry, -1};
-    if (-acc.g.dot(gn) < options.min_chi2_decrement) {
-      converged = true;
-      break;
-    }
-    Vec5 delta = gn;
-    if (lambda > 0.0) {
-      Mat5 damped = acc.h;
-      damped.diagonal() *= 1.0 + lambda;
-      delta = -damped.ldlt().solve(acc.g);
-    }
-    const Vec5 trial = x + delta;
-    const Acc next = std::abs(trial[0]) > options.max_abs_bias_rad ? Acc{} : accumulate(trial);
-    if (std::abs(trial[0]) <= options.max_abs_bias_rad && next.cost <= acc.cost) {
-      x = trial;
-      acc = next;
-      lambda = lambda < kLambdaStart * 10.0 ? 0.0 : lambda / 10.0;
-    } else {
-      lambda = lambda == 0.0 ? kLambdaStart : lambda * 10.0;
-      if (lambda > kLambdaMax) converged = true;
-    }
+    out.score_chi2 = std::max(0.0, acc.g.dot(step0));
   }
-  if (!converged) return Error{ErrorCode::kFitDiverged, -1};
+  // The drift direction is often nearly confounded with S (METHOD.md §6): the likelihood is then
+  // flat and curved along it, and Gauss-Newton creeps. The best state after a few iterations is
+  // kept (its likelihood ratio is a lower bound of the converged one; the score statistic above
+  // does not depend on it).
+  FitOptions drift_options = options;
+  drift_options.max_iterations = std::min(options.max_iterations, kMaxDriftIterations);
+  out.converged =
+      RunLm(drift_options, accumulate, [](const Vec5& s, const Vec5& d) { return Vec5(s + d); },
+            [&](const Vec5& s) { return std::abs(s[0]) <= options.max_abs_bias_rad; }, &x, &acc,
+            &out.iterations) == Converge::kOk;
   const Eigen::LDLT<Mat5> ldlt(acc.h);
   const Mat5 cov = ldlt.solve(Mat5::Identity());
   if (!cov.allFinite() || !(cov(0, 0) > 0.0) || cov(0, 0) * acc.h(0, 0) > kMaxVarianceInflation)

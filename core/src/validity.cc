@@ -23,16 +23,63 @@ double NormalUpperQuantile(double p) {
   return upper ? z : -z;
 }
 
+namespace {
+
+// Upper regularised incomplete gamma Q(a, x) = Gamma(a, x) / Gamma(a): series below a + 1,
+// Lentz continued fraction above (Numerical Recipes 6.2), to ~1e-14 relative.
+double UpperRegularizedGamma(double a, double x) {
+  if (x <= 0.0) return 1.0;
+  const double log_prefix = -x + a * std::log(x) - std::lgamma(a);
+  constexpr double kEps = 1e-15;
+  constexpr double kTiny = 1e-300;
+  if (x < a + 1.0) {
+    double term = 1.0 / a, sum = term;
+    for (int n = 1; n < 1000 && std::abs(term) > kEps * std::abs(sum); ++n) {
+      term *= x / (a + n);
+      sum += term;
+    }
+    return 1.0 - sum * std::exp(log_prefix);
+  }
+  double b = x + 1.0 - a, c = 1.0 / kTiny, d = 1.0 / b, h = d;
+  for (int i = 1; i < 1000; ++i) {
+    const double an = -i * (i - a);
+    b += 2.0;
+    d = an * d + b;
+    if (std::abs(d) < kTiny) d = kTiny;
+    c = b + an / c;
+    if (std::abs(c) < kTiny) c = kTiny;
+    d = 1.0 / d;
+    const double delta = d * c;
+    h *= delta;
+    if (std::abs(delta - 1.0) < kEps) break;
+  }
+  return std::exp(log_prefix) * h;
+}
+
+}  // namespace
+
 double ChiSquareUpperQuantile(int dof, double p) {
   if (dof == 2) return -2.0 * std::log(p);
   if (dof == 1) {
     const double z = NormalUpperQuantile(0.5 * p);
     return z * z;
   }
+  // Wilson-Hilferty start, then Newton on log Q(k/2, x/2) = log p (Q is log-concave enough in
+  // the tail for a handful of steps to reach ~1e-12).
   const double k = static_cast<double>(dof);
   const double c = 2.0 / (9.0 * k);
   const double t = 1.0 - c + NormalUpperQuantile(p) * std::sqrt(c);
-  return k * t * t * t;
+  double x = std::max(k * t * t * t, 1e-3);
+  for (int i = 0; i < 20; ++i) {
+    const double q = UpperRegularizedGamma(0.5 * k, 0.5 * x);
+    // density of chi2(k) at x
+    const double log_pdf = (0.5 * k - 1.0) * std::log(x) - 0.5 * x - 0.5 * k * std::log(2.0) -
+                           std::lgamma(0.5 * k);
+    const double step = (std::log(q) - std::log(p)) * q / std::exp(log_pdf);
+    x = std::max(0.5 * x, x + step);
+    if (std::abs(step) < 1e-12 * x) break;
+  }
+  return x;
 }
 
 ChangePoint FindPlaneChangePoint(std::span<const Sample> samples, double s_beta_rad,

@@ -114,7 +114,8 @@ struct BiasEstimate {
   double plane_node_sigma_rad = kNaN;
   double arc_rad = kNaN;                 // angle swept along the fitted plane by the used samples
   double chi2_threshold = kNaN;          // chi2 above this rejects the planar model
-  double drift_lr_threshold = kNaN;      // drift_lr_chi2 above this: the plane drifts
+  double drift_lr_threshold = kNaN;      // drift_lr_chi2 or drift_score_chi2 above: plane drifts
+  double drift_score_chi2 = kNaN;        // Rao score statistic of the drift (no iteration)
   double drift_s_beta_rad = kNaN;        // drifting-plane model's S_beta and sigma
   double drift_sigma_s_beta_rad = kNaN;
   double drift_turn_rad = kNaN;          // fitted turn of the plane over the window

@@ -43,7 +43,7 @@ enum class FitLoss : std::uint8_t {
 };
 
 struct FitOptions {
-  int max_iterations = 30;
+  int max_iterations = 50;
   // Stop when the Gauss-Newton step would lower chi2 by less than this (chi2 is dimensionless,
   // ~N): 1e-9 is far below any statistically meaningful change (a change of 1 is one sigma of S).
   double min_chi2_decrement = 1e-9;
@@ -122,10 +122,16 @@ struct DriftFit {
   double chi2 = 0.0;
   int dof = 0;  // n_used - 5
   int iterations = 0;
+  bool converged = false;  // false: best state after the iteration cap (flat, confounded valley)
+  // Rao score statistic g^T H^-1 g at the planar solution, chi2(2) under the planar model and
+  // asymptotically equal to the likelihood ratio; needs no iteration.
+  double score_chi2 = 0.0;
 };
 
 // Fits the drifting-plane model to the samples the planar fit used (the weights left in `ws` by
-// FitPlane on the same samples), started from `planar`. Errors as FitPlane.
+// FitPlane on the same samples), started from `planar`. A fit that has not converged after a few
+// iterations returns its best state with converged = false (not an error). Errors:
+// kTooFewSamples, kDegenerateGeometry (singular 5x5 information).
 Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFit& planar,
                                   const FitOptions& options, FitWorkspace& ws);
 

@@ -10,9 +10,9 @@
 
 namespace goniobias::core {
 
-// Upper quantile q with P(chi2(dof) > q) = p, 0 < p < 1, dof >= 1. Exact for dof = 1 and 2;
-// Wilson-Hilferty cube-root approximation above (relative error < 1e-3 for dof >= 3 at p >= 1e-6,
-// which is far below the sampling error of any false-alarm rate we can measure). Never allocates.
+// Upper quantile q with P(chi2(dof) > q) = p, 0 < p < 1, dof >= 1. Closed form for dof = 1, 2;
+// above, Newton on the regularised incomplete gamma function from the Wilson-Hilferty start
+// (~1e-12 relative). Never allocates.
 double ChiSquareUpperQuantile(int dof, double p);
 
 // Standard normal upper quantile z with P(Z > z) = p (Newton on erfc, ~1e-14). Never allocates.
