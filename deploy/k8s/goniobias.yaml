@@ -1,0 +1,187 @@
+---
+# The goniobias service, sharded: pod goniobias-K serves the channels whose stable hash maps to
+# shard K of N (FNV-1a of channel_id, service/pool/channel_hash.h). K comes from the pod-index
+# label the StatefulSet controller puts on every pod (Kubernetes >= 1.28) through the downward
+# API; N is the replica count. Keep `replicas` and `--shard-count` equal: tests/deploy checks it.
+# To scale: change both, apply; every pod restarts with the new N (channels move between shards).
+apiVersion: apps/v1
+kind: StatefulSet
+metadata:
+  name: goniobias
+  labels:
+    app.kubernetes.io/name: goniobias
+    app.kubernetes.io/component: estimator
+    app.kubernetes.io/part-of: goniobias
+spec:
+  serviceName: goniobias
+  replicas: 3
+  # Shards are independent: start and replace them all at once, not one after another.
+  podManagementPolicy: Parallel
+  updateStrategy:
+    type: RollingUpdate
+  selector:
+    matchLabels:
+      app.kubernetes.io/name: goniobias
+      app.kubernetes.io/component: estimator
+  template:
+    metadata:
+      labels:
+        app.kubernetes.io/name: goniobias
+        app.kubernetes.io/component: estimator
+        app.kubernetes.io/part-of: goniobias
+    spec:
+      automountServiceAccountToken: false
+      enableServiceLinks: false
+      # serve drains on SIGTERM (final estimates, final status, bounded wait for acks).
+      terminationGracePeriodSeconds: 30
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001
+        runAsGroup: 10001
+        seccompProfile:
+          type: RuntimeDefault
+      topologySpreadConstraints:
+        - maxSkew: 1
+          topologyKey: kubernetes.io/hostname
+          whenUnsatisfiable: ScheduleAnyway
+          labelSelector:
+            matchLabels:
+              app.kubernetes.io/name: goniobias
+              app.kubernetes.io/component: estimator
+      containers:
+        - name: goniobias
+          image: goniobias:dev
+          imagePullPolicy: IfNotPresent
+          # The image's ENTRYPOINT is goniobias; $(VAR) is expanded by the kubelet, no shell.
+          args:
+            - serve
+            - --config
+            - /etc/goniobias/goniobias.json
+            - --shard-index
+            - $(SHARD_INDEX)
+            - --shard-count
+            - "3"
+            - --service-name
+            - $(POD_NAME)
+          env:
+            - name: SHARD_INDEX
+              valueFrom:
+                fieldRef:
+                  fieldPath: metadata.labels['apps.kubernetes.io/pod-index']
+            - name: POD_NAME
+              valueFrom:
+                fieldRef:
+                  fieldPath: metadata.name
+            - name: ROS_DISCOVERY_SERVER
+              value: goniobias-discovery:11811
+            - name: GONIOBIAS_QOS_FILE
+              value: /etc/goniobias/qos.xml
+          ports:
+            - name: http
+              containerPort: 8080
+              protocol: TCP
+          startupProbe:
+            httpGet:
+              path: /healthz
+              port: http
+            periodSeconds: 2
+            timeoutSeconds: 2
+            failureThreshold: 30
+          livenessProbe:
+            httpGet:
+              path: /healthz
+              port: http
+            periodSeconds: 10
+            timeoutSeconds: 3
+            failureThreshold: 3
+          # /healthz answers 503 while draining, so a stopping pod leaves the endpoints first.
+          readinessProbe:
+            httpGet:
+              path: /healthz
+              port: http
+            periodSeconds: 5
+            timeoutSeconds: 2
+            failureThreshold: 2
+          # Starting point; docs/deploy.md "Sizing" replaces it with figures from bench/.
+          # pool.workers in the config (2) matches the CPU limit.
+          resources:
+            requests:
+              cpu: "1"
+              memory: 256Mi
+            limits:
+              cpu: "2"
+              memory: 1Gi
+          securityContext:
+            runAsNonRoot: true
+            runAsUser: 10001
+            runAsGroup: 10001
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            capabilities:
+              drop: ["ALL"]
+            seccompProfile:
+              type: RuntimeDefault
+          volumeMounts:
+            - name: config
+              mountPath: /etc/goniobias
+              readOnly: true
+            - name: tmp
+              mountPath: /tmp
+      volumes:
+        - name: config
+          configMap:
+            name: goniobias-config
+            items:
+              - key: goniobias.json
+                path: goniobias.json
+              - key: qos.xml
+                path: qos.xml
+        - name: tmp
+          emptyDir:
+            sizeLimit: 16Mi
+---
+# Headless: the StatefulSet's governing Service (stable DNS goniobias-K.goniobias per pod).
+apiVersion: v1
+kind: Service
+metadata:
+  name: goniobias
+  labels:
+    app.kubernetes.io/name: goniobias
+    app.kubernetes.io/component: estimator
+    app.kubernetes.io/part-of: goniobias
+spec:
+  clusterIP: None
+  selector:
+    app.kubernetes.io/name: goniobias
+    app.kubernetes.io/component: estimator
+  ports:
+    - name: http
+      port: 8080
+      targetPort: http
+      protocol: TCP
+---
+# Metrics: Prometheus' annotation-based service-endpoints discovery scrapes every ready pod of
+# this Service (one series set per shard); a Prometheus Operator would use a ServiceMonitor on
+# the port name http-metrics instead.
+apiVersion: v1
+kind: Service
+metadata:
+  name: goniobias-metrics
+  labels:
+    app.kubernetes.io/name: goniobias
+    app.kubernetes.io/component: estimator
+    app.kubernetes.io/part-of: goniobias
+  annotations:
+    prometheus.io/scrape: "true"
+    prometheus.io/port: "8080"
+    prometheus.io/path: /metrics
+spec:
+  type: ClusterIP
+  selector:
+    app.kubernetes.io/name: goniobias
+    app.kubernetes.io/component: estimator
+  ports:
+    - name: http-metrics
+      port: 8080
+      targetPort: http
+      protocol: TCP
