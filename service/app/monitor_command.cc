@@ -26,6 +26,7 @@ struct MonitorFlags {
   std::uint64_t count = 0;
   bool json = false;
   bool status = false;
+  bool until_shutdown = false;
   std::uint32_t until_channels = 0;
   std::uint32_t min_n_samples = 0;
   std::uint32_t max_channels = 65536;
@@ -60,6 +61,12 @@ nlohmann::json ToJson(const EstimateRecord& r) {
           {"n_triples_rejected", r.n_triples_rejected},
           {"estimate_seq", r.estimate_seq},
           {"published_t_ns", r.published_t_ns},
+          {"arc_rad", r.arc_rad},
+          {"n_samples_window", r.n_samples_window},
+          {"n_outliers", r.n_outliers},
+          {"change_point_t_ns", r.change_point_t_ns},
+          {"fit_s_beta_rad", r.fit_s_beta_rad},
+          {"fit_sigma_s_beta_rad", r.fit_sigma_s_beta_rad},
           {"reason", r.reason}};
 }
 
@@ -157,8 +164,11 @@ int RunMonitor(const MonitorFlags& f) {
         node.TakeChannelStatus([&](const ChannelStatusRecord& r) {
           if (f.json) std::printf("%s\n", ToJson(r).dump().c_str());
         });
+      }
+      if (f.status || f.until_shutdown) {
         node.TakeServiceStatus([&](const ServiceStatusRecord& r) {
-          if (f.json) std::printf("%s\n", ToJson(r).dump().c_str());
+          if (f.json && f.status) std::printf("%s\n", ToJson(r).dump().c_str());
+          if (r.shutting_down && f.until_shutdown) done = true;
         });
       }
       if (f.json) std::fflush(stdout);
@@ -201,6 +211,8 @@ void RegisterMonitorCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--count", f->count, "stop after this many estimates (0 = no limit)");
   cmd->add_flag("--json", f->json, "JSON lines on stdout");
   cmd->add_flag("--status", f->status, "also print ChannelStatus and ServiceStatus (JSON mode)");
+  cmd->add_flag("--until-shutdown", f->until_shutdown,
+                "stop when the service announces its shutdown (after its final estimates)");
   cmd->add_option("--until-channels", f->until_channels,
                   "stop once this many distinct channels had an estimate (see --min-n-samples)");
   cmd->add_option("--min-n-samples", f->min_n_samples,

@@ -3,7 +3,6 @@
 // adapter; the main thread publishes status every status.period_ms and waits for SIGINT/SIGTERM
 // (sigtimedwait, no handler). Shutdown: stop ingest (after a last take), drain the pool (final
 // estimates), publish final status, wait for acknowledgments (bounded), delete entities, exit 0.
-#include <httplib.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
@@ -20,6 +19,8 @@
 #include "config/service_config.h"
 #include "dds/dds_node.h"
 #include "pool/worker_pool.h"
+// Last: httplib pulls in <resolv.h>, whose `_res` macro breaks Eigen headers included after it.
+#include <httplib.h>
 
 namespace goniobias::service {
 
@@ -159,6 +160,11 @@ class StatusPublisher {
       : cfg_(cfg), pool_(pool), node_(node), last_(pool.registry().capacity()) {}
 
   void Publish(bool force, bool shutting_down) {
+    PublishChannels(force);
+    PublishService(shutting_down);
+  }
+
+  void PublishChannels(bool force) {
     const std::int64_t now = WallNs();
     const std::int64_t stale_ns = cfg_.stale_after_ms * 1'000'000;
     const std::uint32_t n = pool_.registry().size();
@@ -195,6 +201,11 @@ class StatusPublisher {
         s = Snapshot{true, r.samples_received, rejected, r.estimates_published, r.stale};
       }
     }
+  }
+
+  void PublishService(bool shutting_down) {
+    const std::int64_t now = WallNs();
+    const std::uint32_t n = pool_.registry().size();
     const Totals t = SumCounters(pool_);
     ServiceStatusRecord sr;
     sr.service_name = cfg_.dds.service_name;
@@ -358,8 +369,12 @@ int RunServe(const ServeFlags& f) {
     ingest_stop.store(true, std::memory_order_release);
     ingest.join();
     pool.StopAndDrain();  // final estimates are written by the workers here
-    status.Publish(true, true);
-    node.FlushWriters(500);
+    // Every channel's final status, then (once estimates and statuses are acknowledged, bounded)
+    // the ServiceStatus with shutting_down = true: a reader that sees it has seen everything.
+    status.PublishChannels(true);
+    node.FlushWriters(700);
+    status.PublishService(true);
+    node.FlushWriters(300);
     if (http) {
       http->stop();
       http_thread.join();

@@ -74,8 +74,10 @@ goniobias::EstimateStatus ToWire(core::EstimateStatus s) {
     case core::EstimateStatus::kDegenerateGeometry: return goniobias::ESTIMATE_DEGENERATE_GEOMETRY;
     case core::EstimateStatus::kNoRootInBound: return goniobias::ESTIMATE_NO_ROOT_IN_BOUND;
     case core::EstimateStatus::kFitDiverged: return goniobias::ESTIMATE_FIT_DIVERGED;
+    case core::EstimateStatus::kSegmented: return goniobias::ESTIMATE_SEGMENTED;
+    case core::EstimateStatus::kModelSensitive: return goniobias::ESTIMATE_MODEL_SENSITIVE;
   }
-  return goniobias::ESTIMATE_FIT_DIVERGED;
+  return goniobias::ESTIMATE_FIT_DIVERGED;  // a status the IDL does not know yet
 }
 
 core::EstimateStatus FromWire(goniobias::EstimateStatus s) {
@@ -86,6 +88,8 @@ core::EstimateStatus FromWire(goniobias::EstimateStatus s) {
     case goniobias::ESTIMATE_TOO_FEW_SAMPLES: return core::EstimateStatus::kTooFewSamples;
     case goniobias::ESTIMATE_DEGENERATE_GEOMETRY: return core::EstimateStatus::kDegenerateGeometry;
     case goniobias::ESTIMATE_NO_ROOT_IN_BOUND: return core::EstimateStatus::kNoRootInBound;
+    case goniobias::ESTIMATE_SEGMENTED: return core::EstimateStatus::kSegmented;
+    case goniobias::ESTIMATE_MODEL_SENSITIVE: return core::EstimateStatus::kModelSensitive;
     default: return core::EstimateStatus::kFitDiverged;
   }
 }
@@ -130,6 +134,12 @@ void FillWire(const EstimateRecord& r, core::EstimateStatus status, core::Estima
   w->n_triples_rejected(r.n_triples_rejected);
   w->estimate_seq(r.estimate_seq);
   w->published_t_ns(r.published_t_ns);
+  w->arc_rad(r.arc_rad);
+  w->n_samples_window(r.n_samples_window);
+  w->n_outliers(r.n_outliers);
+  w->change_point_t_ns(r.change_point_t_ns);
+  w->fit_s_beta_rad(r.fit_s_beta_rad);
+  w->fit_sigma_s_beta_rad(r.fit_sigma_s_beta_rad);
   w->reason().assign(r.reason.data(), r.reason.size());
 }
 
@@ -156,6 +166,12 @@ EstimateRecord FromWire(const goniobias::BiasEstimate& w) {
   r.n_triples_rejected = w.n_triples_rejected();
   r.estimate_seq = w.estimate_seq();
   r.published_t_ns = w.published_t_ns();
+  r.arc_rad = w.arc_rad();
+  r.n_samples_window = w.n_samples_window();
+  r.n_outliers = w.n_outliers();
+  r.change_point_t_ns = w.change_point_t_ns();
+  r.fit_s_beta_rad = w.fit_s_beta_rad();
+  r.fit_sigma_s_beta_rad = w.fit_sigma_s_beta_rad();
   return r;
 }
 
@@ -309,6 +325,12 @@ EstimateRecord ToRecord(std::string_view channel_id, const core::BiasEstimate& e
   r.n_triples_rejected = NonNegative(e.n_triples_rejected);
   r.estimate_seq = estimate_seq;
   r.published_t_ns = published_t_ns;
+  r.arc_rad = Finite(e.arc_rad);
+  r.n_samples_window = NonNegative(e.n_samples_window);
+  r.n_outliers = NonNegative(e.n_outliers);
+  r.change_point_t_ns = e.change_point_t_ns;
+  r.fit_s_beta_rad = Finite(e.fit_s_beta_rad);
+  r.fit_sigma_s_beta_rad = Finite(e.fit_sigma_s_beta_rad);
   return r;
 }
 
@@ -669,7 +691,7 @@ bool DdsNode::WriteChannelStatus(const ChannelStatusRecord& r) {
   w.last_receive_t_ns(r.last_receive_t_ns);
   w.stale(r.stale);
   core::EstimateStatus st = core::EstimateStatus::kTooFewSamples;
-  for (int i = 0; i <= static_cast<int>(core::EstimateStatus::kFitDiverged); ++i) {
+  for (int i = 0; i <= static_cast<int>(core::EstimateStatus::kModelSensitive); ++i) {
     if (core::ToString(static_cast<core::EstimateStatus>(i)) == r.last_estimate_status) {
       st = static_cast<core::EstimateStatus>(i);
     }

@@ -20,6 +20,10 @@ struct EstimateRecord {
   std::uint32_t n_triples_used = 0, n_triples_rejected = 0;
   std::uint64_t estimate_seq = 0;
   std::int64_t published_t_ns = 0;
+  double arc_rad = 0;
+  std::uint32_t n_samples_window = 0, n_outliers = 0;
+  std::int64_t change_point_t_ns = 0;
+  double fit_s_beta_rad = 0, fit_sigma_s_beta_rad = 0;
 };
 
 struct ChannelStatusRecord {

@@ -1,0 +1,78 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "config/service_config.h"
+
+namespace goniobias::service {
+namespace {
+
+TEST(ServiceConfig, EmptyObjectGivesTheDocumentedDefaults) {
+  ServiceConfig c;
+  std::string errors;
+  ASSERT_TRUE(ParseServiceConfig("{}", &c, &errors)) << errors;
+  EXPECT_EQ(c.dds.domain_id, 0);
+  EXPECT_EQ(c.dds.topics.samples, "AngleSamples");
+  EXPECT_EQ(c.dds.topics.batches, "AngleSampleBatches");
+  EXPECT_EQ(c.dds.topics.estimates, "BiasEstimates");
+  EXPECT_EQ(c.max_channels, 1024u);
+  EXPECT_EQ(c.http_port, 0);
+}
+
+TEST(ServiceConfig, ReportsEveryProblemInOneMessage) {
+  ServiceConfig c;
+  std::string errors;
+  const char* doc = R"({
+    "dds": {"domain_id": 999, "topics": {"samples": 3}, "colour": "red"},
+    "pool": {"workers": -1, "queue_capacity": "big"},
+    "estimator": {"default_sigma_beta_rad": 0.0},
+    "http": {"port": 70000},
+    "extra": 1
+  })";
+  ASSERT_FALSE(ParseServiceConfig(doc, &c, &errors));
+  for (const char* needle :
+       {"dds.domain_id", "dds.topics.samples", "dds.colour: unknown key", "pool.workers",
+        "pool.queue_capacity", "estimator.default_sigma_beta_rad", "http.port",
+        "extra: unknown key"}) {
+    EXPECT_NE(errors.find(needle), std::string::npos) << needle << "\nin:\n" << errors;
+  }
+}
+
+TEST(ServiceConfig, RejectsInvalidJsonWithAPosition) {
+  ServiceConfig c;
+  std::string errors;
+  ASSERT_FALSE(ParseServiceConfig("{\"dds\": ", &c, &errors));
+  EXPECT_NE(errors.find("not valid JSON"), std::string::npos) << errors;
+}
+
+TEST(ServiceConfig, RejectsCrossFieldInconsistencies) {
+  ServiceConfig c;
+  std::string errors;
+  ASSERT_FALSE(ParseServiceConfig(
+      R"({"estimator": {"window_samples": 10, "min_samples": 20},
+          "dds": {"topics": {"samples": "X", "batches": "X"}}})",
+      &c, &errors));
+  EXPECT_NE(errors.find("min_samples"), std::string::npos) << errors;
+  EXPECT_NE(errors.find("duplicate topic name X"), std::string::npos) << errors;
+}
+
+TEST(ServiceConfig, ExampleFileInDeployIsValidAndRoundTrips) {
+  const std::string path = std::string(GONIOBIAS_SOURCE_DIR_CONFIG) + "/goniobias.json";
+  ServiceConfig c = LoadServiceConfigFile(path);
+  ServiceConfig again;
+  std::string errors;
+  ASSERT_TRUE(ParseServiceConfig(ToJson(c), &again, &errors)) << errors;
+  EXPECT_EQ(ToJson(c), ToJson(again));
+}
+
+TEST(ServiceConfig, PoolOptionsResolveZeroWorkersToTheCoreCount) {
+  ServiceConfig c;
+  c.workers = 0;
+  EXPECT_GE(ToPoolOptions(c).workers, 1u);
+  c.workers = 3;
+  EXPECT_EQ(ToPoolOptions(c).workers, 3u);
+}
+
+}  // namespace
+}  // namespace goniobias::service

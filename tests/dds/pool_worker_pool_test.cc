@@ -1,0 +1,261 @@
+// Worker pool behaviour: accounting, validation, ordering, overflow, and a multi-threaded stress
+// run that is the TSan target (build-tsan, label pool).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <thread>
+
+#include "pool/worker_pool.h"
+#include "pool_test_util.h"
+
+namespace goniobias::service {
+namespace {
+
+using testing::MakeChannel;
+using testing::PlanarChannel;
+using testing::RecordingSink;
+
+PoolOptions SmallOptions(std::uint32_t workers) {
+  PoolOptions o;
+  o.workers = workers;
+  o.queue_capacity = 4096;
+  o.max_channels = 256;
+  o.channel.window_samples = 128;
+  o.channel.min_samples = 12;
+  o.channel.recompute_every_samples = 32;
+  o.estimate_period_ms = 0;
+  o.idle_wait_us = 2000;
+  return o;
+}
+
+std::uint64_t Rejected(const ChannelCounters& c, RejectReason r) {
+  return c.rejected[static_cast<std::size_t>(r)].load();
+}
+
+TEST(WorkerPool, AcceptsEveryGoodSampleAndPublishesAFinalEstimatePerChannel) {
+  RecordingSink sink;
+  WorkerPool sut(SmallOptions(3), &sink);
+  sut.Start();
+  std::mt19937_64 rng(42);
+  std::vector<PlanarChannel> ch;
+  for (int k = 0; k < 40; ++k) ch.push_back(MakeChannel(rng));
+  for (std::uint64_t i = 0; i < 100; ++i) {
+    for (int k = 0; k < 40; ++k) {
+      ASSERT_EQ(sut.Submit("c" + std::to_string(k), ch[k].At(i, rng), 1), SubmitResult::kQueued);
+    }
+  }
+  sut.StopAndDrain();
+  const auto got = sink.snapshot();
+  ASSERT_EQ(got.size(), 40u);
+  for (std::uint32_t i = 0; i < sut.registry().size(); ++i) {
+    const ChannelCounters& c = sut.channel_counters(i);
+    EXPECT_EQ(c.received.load(), 100u);
+    EXPECT_EQ(c.accepted.load(), 100u);
+    EXPECT_EQ(c.rejected_total(), 0u);
+  }
+  for (const auto& [id, e] : got) {
+    EXPECT_TRUE(e.final_seen) << id;
+    EXPECT_TRUE(e.seq_monotonic) << id;
+    EXPECT_TRUE(e.worker_stable) << id;  // one owner per channel
+    EXPECT_EQ(e.last.n_samples, 100) << id;
+  }
+}
+
+TEST(WorkerPool, EstimatesConvergeToTheSimulatedBias) {
+  RecordingSink sink;
+  WorkerPool sut(SmallOptions(2), &sink);
+  sut.Start();
+  std::mt19937_64 rng(7);  // fixed seed: printed on failure via the channel id
+  std::vector<PlanarChannel> ch;
+  for (int k = 0; k < 8; ++k) ch.push_back(MakeChannel(rng));
+  for (std::uint64_t i = 0; i < 120; ++i) {
+    for (int k = 0; k < 8; ++k) sut.Submit("c" + std::to_string(k), ch[k].At(i, rng), 1);
+  }
+  sut.StopAndDrain();
+  const auto got = sink.snapshot();
+  for (int k = 0; k < 8; ++k) {
+    const auto& e = got.at("c" + std::to_string(k)).last;
+    ASSERT_TRUE(core::HasEstimate(e.status)) << "seed 7 channel " << k << " " << ToString(e.status);
+    EXPECT_LT(std::abs(e.s_beta_rad - ch[k].s_beta_rad), 5.0 * e.sigma_s_beta_rad)
+        << "seed 7 channel " << k;
+  }
+}
+
+TEST(WorkerPool, RejectsBadSamplesByReasonWhileGoodChannelsContinue) {
+  RecordingSink sink;
+  WorkerPool sut(SmallOptions(2), &sink);
+  sut.Start();
+  std::mt19937_64 rng(3);
+  const PlanarChannel good = MakeChannel(rng), bad = MakeChannel(rng);
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  for (std::uint64_t i = 0; i < 60; ++i) {
+    sut.Submit("good", good.At(i, rng), 1);
+    InputSample s = bad.At(i, rng);
+    sut.Submit("bad", s, 1);
+    if (i % 10 == 5) {
+      InputSample nan = bad.At(i + 1000, rng);
+      nan.sample.beta_rad = kNaN;
+      sut.Submit("bad", nan, 1);  // non_finite
+      InputSample high = s;
+      high.seq = 100000 + i;
+      high.sample.beta_rad = 2.0;  // > pi/2: beta_out_of_range
+      sut.Submit("bad", high, 1);
+      InputSample neg = s;
+      neg.seq = 200000 + i;
+      neg.sample.sigma_beta_rad = -1.0;  // invalid_sigma
+      sut.Submit("bad", neg, 1);
+      sut.Submit("bad", s, 1);  // duplicate_seq: same seq, same time
+    }
+  }
+  // Time backwards: a new seq far ahead, but older than the newest accepted sample.
+  InputSample back = bad.At(10, rng);
+  back.seq = 999999;
+  sut.Submit("bad", back, 1);
+  sut.StopAndDrain();
+
+  const ChannelCounters* g = nullptr;
+  const ChannelCounters* b = nullptr;
+  for (std::uint32_t i = 0; i < sut.registry().size(); ++i) {
+    (sut.registry().id(i) == "good" ? g : b) = &sut.channel_counters(i);
+  }
+  ASSERT_NE(g, nullptr);
+  ASSERT_NE(b, nullptr);
+  EXPECT_EQ(g->accepted.load(), 60u);
+  EXPECT_EQ(g->rejected_total(), 0u);
+  EXPECT_EQ(Rejected(*b, RejectReason::kNonFinite), 6u);
+  // The NaN sample's seq is high but not stored; the out-of-range and invalid-sigma samples are
+  // refused by the core before their seq counts.
+  EXPECT_EQ(Rejected(*b, RejectReason::kBetaOutOfRange), 6u);
+  EXPECT_EQ(Rejected(*b, RejectReason::kInvalidSigma), 6u);
+  EXPECT_EQ(Rejected(*b, RejectReason::kDuplicateSeq), 6u);
+  EXPECT_EQ(Rejected(*b, RejectReason::kTimeBackwards), 1u);
+  EXPECT_EQ(b->accepted.load(), 60u);
+  // Every sample is accounted for: received = accepted + rejected.
+  EXPECT_EQ(b->received.load(), b->accepted.load() + b->rejected_total());
+  const auto got = sink.snapshot();
+  EXPECT_TRUE(core::HasEstimate(got.at("good").last.status));
+  EXPECT_TRUE(core::HasEstimate(got.at("bad").last.status));
+}
+
+TEST(WorkerPool, CountsSamplesOfChannelsBeyondTheLimitAndInvalidIds) {
+  PoolOptions o = SmallOptions(1);
+  o.max_channels = 2;
+  WorkerPool sut(o, nullptr);
+  sut.Start();
+  std::mt19937_64 rng(5);
+  const PlanarChannel c = MakeChannel(rng);
+  EXPECT_EQ(sut.Submit("a", c.At(0, rng), 1), SubmitResult::kQueued);
+  EXPECT_EQ(sut.Submit("b", c.At(0, rng), 1), SubmitResult::kQueued);
+  EXPECT_EQ(sut.Submit("c", c.At(0, rng), 1), SubmitResult::kChannelLimit);
+  EXPECT_EQ(sut.Submit("c", c.At(1, rng), 1), SubmitResult::kChannelLimit);
+  EXPECT_EQ(sut.Submit("", c.At(1, rng), 1), SubmitResult::kInvalidChannelId);
+  EXPECT_EQ(sut.Submit("a", c.At(1, rng), 1), SubmitResult::kQueued);  // known ones continue
+  sut.StopAndDrain();
+  EXPECT_EQ(sut.ingest_counters().rejected_channel_limit.load(), 2u);
+  EXPECT_EQ(sut.ingest_counters().rejected_invalid_channel_id.load(), 1u);
+  EXPECT_EQ(sut.channel_counters(0).accepted.load(), 2u);
+}
+
+TEST(WorkerPool, QueueOverflowIsCountedPerChannelAndNeverBlocksTheProducer) {
+  PoolOptions o = SmallOptions(1);
+  o.queue_capacity = 64;
+  WorkerPool sut(o, nullptr);
+  // Not started: nothing is consumed, so the bounded queue must fill and refuse.
+  std::mt19937_64 rng(9);
+  const PlanarChannel c = MakeChannel(rng);
+  std::uint64_t full = 0;
+  for (std::uint64_t i = 0; i < 5000; ++i) {
+    if (sut.Submit("x", c.At(i, rng), 1) == SubmitResult::kQueueFull) ++full;
+  }
+  EXPECT_GT(full, 4000u);  // capacity is about 64 (rounded up to whole blocks)
+  sut.Start();
+  sut.StopAndDrain();
+  const ChannelCounters& cc = sut.channel_counters(0);
+  EXPECT_EQ(Rejected(cc, RejectReason::kQueueOverflow), full);
+  EXPECT_EQ(cc.received.load(), 5000u);
+  EXPECT_EQ(cc.accepted.load() + cc.rejected_total(), 5000u);  // nothing silently dropped
+}
+
+TEST(WorkerPool, WallClockCadenceEstimatesChannelsThatStoppedSending) {
+  PoolOptions o = SmallOptions(1);
+  o.channel.recompute_every_samples = 1000;  // the count cadence never fires
+  o.estimate_period_ms = 20;
+  RecordingSink sink;
+  WorkerPool sut(o, &sink);
+  sut.Start();
+  std::mt19937_64 rng(11);
+  const PlanarChannel c = MakeChannel(rng);
+  for (std::uint64_t i = 0; i < 40; ++i) sut.Submit("slow", c.At(i, rng), 1);
+  EXPECT_TRUE(testing::WaitFor([&] { return sink.snapshot().count("slow") == 1; }));
+  EXPECT_FALSE(sink.snapshot().at("slow").final_seen);
+  sut.StopAndDrain();
+  EXPECT_EQ(sink.snapshot().at("slow").count, 1u);  // nothing new since: no final duplicate
+}
+
+// The TSan target: one producer, four workers, a reader thread scraping every counter like the
+// status publisher and /metrics do, and estimates on a short cadence. Accounting must be exact.
+TEST(WorkerPoolStress, ConcurrentProducerWorkersAndReadersKeepExactAccounting) {
+  PoolOptions o = SmallOptions(4);
+  o.queue_capacity = 1 << 14;
+  o.max_channels = 300;
+  o.channel.recompute_every_samples = 64;
+  o.estimate_period_ms = 5;
+  RecordingSink sink;
+  WorkerPool sut(o, &sink);
+  sut.Start();
+  std::atomic<bool> done{false};
+  std::uint64_t scrapes = 0;
+  std::thread reader([&] {
+    while (!done.load()) {
+      std::uint64_t sum = 0;
+      const std::uint32_t n = sut.registry().size();
+      for (std::uint32_t i = 0; i < n; ++i) {
+        const ChannelCounters& c = sut.channel_counters(i);
+        sum += c.received.load(std::memory_order_relaxed) + c.accepted.load(std::memory_order_relaxed) +
+               c.rejected_total() + c.estimates.load(std::memory_order_relaxed);
+        (void)sut.registry().id(i);
+      }
+      for (std::uint32_t w = 0; w < sut.worker_count(); ++w) sum += sut.queue_depth(w);
+      (void)sum;
+      ++scrapes;
+      std::this_thread::yield();
+    }
+  });
+  std::mt19937_64 rng(2024);
+  std::vector<PlanarChannel> ch;
+  for (int k = 0; k < 250; ++k) ch.push_back(MakeChannel(rng));
+  std::vector<std::string> ids;
+  for (int k = 0; k < 250; ++k) ids.push_back("stress/" + std::to_string(k));
+  std::uint64_t queued = 0, overflow = 0;
+  constexpr std::uint64_t kPerChannel = 400;
+  for (std::uint64_t i = 0; i < kPerChannel; ++i) {
+    for (int k = 0; k < 250; ++k) {
+      const SubmitResult r = sut.Submit(ids[k], ch[k].At(i, rng), 1);
+      (r == SubmitResult::kQueued ? queued : overflow)++;
+    }
+  }
+  sut.StopAndDrain();
+  done.store(true);
+  reader.join();
+  std::uint64_t accepted = 0, rejected = 0, received = 0;
+  for (std::uint32_t i = 0; i < sut.registry().size(); ++i) {
+    const ChannelCounters& c = sut.channel_counters(i);
+    received += c.received.load();
+    accepted += c.accepted.load();
+    rejected += c.rejected_total();
+    // Overflow may drop samples, but a later sample never arrives before an earlier one.
+    EXPECT_EQ(Rejected(c, RejectReason::kTimeBackwards), 0u) << sut.registry().id(i);
+    EXPECT_EQ(Rejected(c, RejectReason::kDuplicateSeq), 0u) << sut.registry().id(i);
+  }
+  EXPECT_EQ(received, 250u * kPerChannel);
+  EXPECT_EQ(accepted, queued);
+  EXPECT_EQ(rejected, overflow);
+  EXPECT_EQ(sink.snapshot().size(), 250u);
+  EXPECT_GT(scrapes, 0u);
+}
+
+}  // namespace
+}  // namespace goniobias::service
