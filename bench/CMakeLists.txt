@@ -12,3 +12,13 @@ endif()
 if(GONIOBIAS_BUILD_SERVICE AND TARGET goniobias_idl)
   add_subdirectory(dds)
 endif()
+# The Monte Carlo accuracy grid (issue 3): a program writing JSON + Markdown, not a benchmark.
+add_executable(accuracy_grid ${CMAKE_CURRENT_SOURCE_DIR}/accuracy_grid.cc)
+target_link_libraries(accuracy_grid PRIVATE goniobias::core)
+if(GONIOBIAS_BUILD_TESTS)
+  # CI smoke run: a few cells and trials, seconds; judges nothing but that it runs.
+  add_test(NAME accuracy_grid_quick
+           COMMAND ${CMAKE_COMMAND} -E env $<TARGET_FILE:accuracy_grid>
+                   ${CMAKE_CURRENT_BINARY_DIR} --quick)
+  set_tests_properties(accuracy_grid_quick PROPERTIES LABELS bench TIMEOUT 120)
+endif()
