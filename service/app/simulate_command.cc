@@ -28,6 +28,8 @@ struct SimulateFlags {
   std::string qos_file;
   std::string samples_topic = "AngleSamples", batches_topic = "AngleSampleBatches";
   double wait_match_s = 10.0;
+  std::int64_t settle_ms = 250;
+  std::int64_t linger_ms = 200;
   bool quiet_truth = false;
   std::string log_level = "info";
 };
@@ -75,6 +77,11 @@ int RunSimulate(SimulateFlags f) {
     if (!node.WaitSampleReadersMatched(1, static_cast<std::int64_t>(f.wait_match_s * 1000))) {
       spdlog::warn("simulate: no subscriber matched within {} s; publishing anyway",
                    f.wait_match_s);
+    } else if (f.settle_ms > 0) {
+      // Our writer matched the reader; the reader may match our writer a little later, and a
+      // best-effort sample sent before that is dropped by the reader. Discovery settles fast on
+      // loopback; this is a bound, not a synchronisation.
+      std::this_thread::sleep_for(std::chrono::milliseconds(f.settle_ms));
     }
     const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / f.sim.rate_hz));
     const auto start = std::chrono::steady_clock::now();
@@ -104,6 +111,9 @@ int RunSimulate(SimulateFlags f) {
       }
       if (tick % 16 == 0 && signals.Poll() != 0) interrupted = true;
     }
+    // Deleting the participant right after the last write can unmatch us at the reader before
+    // it processed our last datagram; a short linger lets best-effort data land first.
+    if (f.linger_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(f.linger_ms));
   }
   spdlog::info("simulate: {} channels, {} samples in {} messages, {} write failures{}",
                f.sim.channels, sent, messages, failures, interrupted ? " (interrupted)" : "");
@@ -155,6 +165,10 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--samples-topic", f->samples_topic, "topic of single samples");
   cmd->add_option("--batches-topic", f->batches_topic, "topic of sample batches");
   cmd->add_option("--wait-match-s", f->wait_match_s, "wait this long for a subscriber");
+  cmd->add_option("--settle-ms", f->settle_ms,
+                  "after the first match, wait this long for discovery to settle (default 250)");
+  cmd->add_option("--linger-ms", f->linger_ms,
+                  "after the last sample, keep the participant this long (default 200)");
   cmd->add_flag("--no-truth-stdout", f->quiet_truth, "do not print the truth on stdout");
   cmd->add_option("--log-level", f->log_level, "log level");
   cmd->callback([f, exit_code] { *exit_code = RunSimulate(*f); });

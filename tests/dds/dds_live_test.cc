@@ -99,10 +99,20 @@ TEST(DdsLive, ThousandChannelsConvergeAndLateJoinerGetsEveryLatestEstimate) {
     ASSERT_TRUE(final_estimate.count(id)) << id;
     const json& e = final_estimate[id];
     const std::string status = e.at("status");
+    // Statuses that carry numbers (the core's HasEstimate). A flag such as non_planar on a
+    // truly planar channel is the core's model test at its false-alarm rate: counted and
+    // bounded below, and its number must still be within 4 sigma.
+    const bool has_numbers = status == "ok" || status == "weak_geometry" ||
+                             status == "non_planar" || status == "segmented" ||
+                             status == "model_sensitive";
+    if (!has_numbers) {
+      ADD_FAILURE() << id << " has no estimate: " << e.dump();
+      continue;
+    }
     if (status != "ok") {
       ++not_ok;
-      ADD_FAILURE() << id << " status " << status << " " << e.dump();
-      continue;
+      std::printf("[ info ] %s flagged %s: %s\n", id.c_str(), status.c_str(),
+                  e.at("reason").get<std::string>().c_str());
     }
     const double z = (e.at("s_beta_rad").get<double>() - t.at("s_beta_rad").get<double>()) /
                      e.at("sigma_s_beta_rad").get<double>();
@@ -115,22 +125,26 @@ TEST(DdsLive, ThousandChannelsConvergeAndLateJoinerGetsEveryLatestEstimate) {
       ADD_FAILURE() << id << " is " << z << " sigma from the truth: " << e.dump();
     }
   }
+  EXPECT_LE(not_ok, kChannels / 100) << "more than 1 % of planar channels flagged";
   std::printf("[ info ] %d channels: %d not ok, %d beyond 4 sigma, worst %.2f sigma (%s); "
               "SIGTERM->exit %.2f s\n",
               kChannels, not_ok, outside, worst_z, worst.c_str(), stop_s);
 }
 
-// Bad samples on five channels (NaN, duplicates, time reversal) and ten channels beyond
+// Bad samples on five channels (NaN, duplicates, time reversal) and new channels beyond
 // max_channels: rejected and counted by reason on the status topics; clean channels unaffected.
+// Two stations in sequence: the first (35 channels, 5 faulty) is fully admitted; the second
+// (10 channels) meets the limit of 40, so 5 of its channels are refused. (The order in which
+// the channels of one burst are admitted is the reader's instance order, not the send order.)
 TEST(DdsLive, BadSamplesAreRejectedAndCountedWhileGoodChannelsContinue) {
   const int domain = testing::TestDomain(1);
   const std::string dir = testing::TempDir("faults");
-  Child serve(ServeArgs(domain, "goniobias_udp_loopback", 30), dir + "/serve.out",
+  Child serve(ServeArgs(domain, "goniobias_udp_loopback", 40), dir + "/serve.out",
               dir + "/serve.err");
   Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
                  "--until-shutdown", "--duration-s", "120"},
                 dir + "/monitor.out", dir + "/monitor.err");
-  Child sim({kExe, "simulate", "--domain", std::to_string(domain), "--channels", "40",
+  Child sim({kExe, "simulate", "--domain", std::to_string(domain), "--channels", "35",
              "--rate-hz", "25", "--duration-s", "4", "--seed", "77", "--faults",
              "nan,dup,backwards", "--fault-channels", "5", "--fault-rate", "0.1", "--truth-out",
              dir + "/truth.json", "--no-truth-stdout"},
@@ -138,12 +152,24 @@ TEST(DdsLive, BadSamplesAreRejectedAndCountedWhileGoodChannelsContinue) {
   const auto sim_rc = sim.Wait(seconds(60));
   ASSERT_TRUE(sim_rc.has_value());
   ASSERT_EQ(*sim_rc, 0) << sim.Stderr();
+  Child extra({kExe, "simulate", "--domain", std::to_string(domain), "--channels", "10",
+               "--rate-hz", "25", "--duration-s", "1", "--seed", "78", "--prefix", "extra",
+               "--truth-out", dir + "/truth_extra.json", "--no-truth-stdout"},
+              dir + "/extra.out", dir + "/extra.err");
+  const auto extra_rc = extra.Wait(seconds(60));
+  ASSERT_TRUE(extra_rc.has_value());
+  ASSERT_EQ(*extra_rc, 0) << extra.Stderr();
   serve.Signal(SIGINT);
   const auto serve_rc = serve.Wait(seconds(10));
   ASSERT_TRUE(serve_rc.has_value());
   EXPECT_EQ(*serve_rc, 0) << serve.Stderr();
   ASSERT_TRUE(monitor.Wait(seconds(30)).has_value());
 
+  const json truth_extra = json::parse(Child::Slurp(dir + "/truth_extra.json"));
+  std::uint64_t extra_sent = 0;
+  for (const auto& [id, t] : truth_extra.at("channels").items()) {
+    extra_sent += t.at("samples_sent").get<std::uint64_t>();
+  }
   const json truth = json::parse(Child::Slurp(dir + "/truth.json"));
   std::map<std::string, json> status, estimate;
   json service;
@@ -155,18 +181,25 @@ TEST(DdsLive, BadSamplesAreRejectedAndCountedWhileGoodChannelsContinue) {
   }
   ASSERT_FALSE(service.is_null());
   EXPECT_TRUE(service.at("shutting_down").get<bool>());
-  EXPECT_EQ(service.at("channels_active").get<int>(), 30);
-  EXPECT_EQ(status.size(), 30u);
-  // Ten channels were refused; every one of their samples is counted.
-  std::uint64_t sent_total = 0;
-  for (const auto& [id, t] : truth.at("channels").items()) sent_total += t.at("samples_sent").get<std::uint64_t>();
-  std::uint64_t received_known = 0;
-  for (const auto& [id, s] : status) received_known += s.at("samples_received").get<std::uint64_t>();
-  EXPECT_GT(service.at("rejected_channel_limit").get<std::uint64_t>(), 0u);
-  EXPECT_LE(received_known + service.at("rejected_channel_limit").get<std::uint64_t>(), sent_total);
+  EXPECT_EQ(service.at("channels_active").get<int>(), 40);
+  EXPECT_EQ(status.size(), 40u);
+  // Five extra channels were refused: their samples are counted, nothing else is lost.
+  const auto refused = service.at("rejected_channel_limit").get<std::uint64_t>();
+  EXPECT_GT(refused, 0u);
+  EXPECT_LE(refused, extra_sent);
+  std::uint64_t extra_received = 0;
+  for (const auto& [id, s] : status) {
+    if (id.rfind("extra", 0) == 0) extra_received += s.at("samples_received").get<std::uint64_t>();
+  }
+  EXPECT_LE(extra_received + refused, extra_sent);
+  EXPECT_GE(extra_received + refused, extra_sent * 9 / 10) << "more than 10 % lost by DDS";
+  for (const auto& [id, t] : truth.at("channels").items()) {
+    EXPECT_TRUE(status.count(id)) << id << " of the first station must be admitted";
+  }
 
   int faulty_checked = 0, exact = 0;
   for (const auto& [id, s] : status) {
+    if (id.rfind("extra", 0) == 0) continue;
     const json& t = truth.at("channels").at(id);
     const auto received = s.at("samples_received").get<std::uint64_t>();
     const auto accepted = s.at("samples_accepted").get<std::uint64_t>();
