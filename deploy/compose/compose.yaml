@@ -64,7 +64,7 @@ services:
     stop_grace_period: 5s
     healthcheck:
       # Ready once UDP port 11811 (hex 2E23) is bound; the image's /healthz check does not apply.
-      test: ["CMD", "/bin/bash", "-c", "grep -qi ':2E23 ' /proc/net/udp /proc/net/udp6"]
+      test: ["CMD", "/bin/bash", "-c", "grep -qsi ':2E23 ' /proc/net/udp /proc/net/udp6"]
       interval: 5s
       timeout: 2s
       retries: 3

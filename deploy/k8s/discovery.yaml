@@ -56,12 +56,12 @@ spec:
           # UDP cannot be probed by the kubelet: ready and live while port 11811 (hex 2E23) is bound.
           readinessProbe:
             exec:
-              command: ["/bin/bash", "-c", "grep -qi ':2E23 ' /proc/net/udp /proc/net/udp6"]
+              command: ["/bin/bash", "-c", "grep -qsi ':2E23 ' /proc/net/udp /proc/net/udp6"]
             periodSeconds: 5
             timeoutSeconds: 2
           livenessProbe:
             exec:
-              command: ["/bin/bash", "-c", "grep -qi ':2E23 ' /proc/net/udp /proc/net/udp6"]
+              command: ["/bin/bash", "-c", "grep -qsi ':2E23 ' /proc/net/udp /proc/net/udp6"]
             initialDelaySeconds: 5
             periodSeconds: 10
             timeoutSeconds: 2
