@@ -1,0 +1,304 @@
+#!/usr/bin/env python3
+"""goniobias benchmarks: one entry point for every table of docs/performance.md.
+
+Each figure is measured beside its ceiling in the same run on the same machine (absolute times on
+a shared 2-core VM drift; ratios hold):
+  compute     ns per triple solve, us per window fit, per-sample ingest (Google Benchmark)
+  accuracy    Monte Carlo grid: RMSE / sqrt(CRLB) and NEES per cell, triples and fit
+  throughput  samples/s delivered to the estimator vs a bare Fast DDS subscriber of the same type
+              and QoS (the ceiling), K = 10 .. 10,000 channels, SHM and UDP loopback, single and
+              batched samples
+  latency     sample write -> estimate publication, p50/p99, at a fixed sustainable load, beside
+              the bare write -> receive latency
+  memory      resident memory of the service vs channel count, bytes per channel
+
+Usage: bench/run.sh [--quick] [--only compute,accuracy,throughput,latency,memory] [--out DIR]
+--quick is the CI smoke run (tiny sizes, seconds): it keeps the harness from rotting; its
+numbers mean nothing.
+"""
+import argparse
+import json
+import os
+import random
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def log(msg):
+    print(f"[bench {time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_domain():
+    # A domain of our own, away from 0 (the default) and from other runs on this host.
+    return 100 + random.Random(os.getpid()).randrange(0, 100)
+
+
+def metrics(port):
+    with urllib.request.urlopen(f"http://127.0.0.1:{port}/metrics", timeout=5) as r:
+        text = r.read().decode()
+    out = {}
+    for line in text.splitlines():
+        if line.startswith("#") or not line.strip():
+            continue
+        name, value = line.rsplit(" ", 1)
+        out[name] = float(value)
+    return out
+
+
+def wait_healthy(port, proc, timeout_s=30):
+    end = time.time() + timeout_s
+    while time.time() < end:
+        if proc.poll() is not None:
+            raise RuntimeError(f"service exited early with {proc.returncode}")
+        try:
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1) as r:
+                if r.status == 200:
+                    return
+        except OSError:
+            pass
+        time.sleep(0.05)
+    raise RuntimeError("service not healthy in time")
+
+
+def cpu_seconds(pid):
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    tick = os.sysconf("SC_CLK_TCK")
+    return (int(fields[11]) + int(fields[12])) / tick  # utime + stime
+
+
+def rss_bytes(pid):
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) * 1024
+    return 0
+
+
+class Service:
+    """goniobias serve as a child process with its HTTP endpoint on an ephemeral port."""
+
+    def __init__(self, exe, domain, profile, channels, extra=()):
+        self.port = free_port()
+        cmd = [exe, "serve", "--domain", str(domain), "--profile", profile,
+               "--max-channels", str(max(channels, 10)), "--http-port", str(self.port),
+               "--log-level", "warn", *extra]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                     text=True)
+        wait_healthy(self.port, self.proc)
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        return self.proc.returncode
+
+
+def run_json(cmd, timeout):
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}): {p.stderr.strip()[-400:]}")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def bench_compute(bld, out, quick):
+    results = {}
+    for prog in ["triple_benchmark", "fit_benchmark"]:
+        exe = os.path.join(bld, "bench", prog)
+        if not os.path.exists(exe):
+            log(f"compute: {prog} not built, skipped")
+            continue
+        path = os.path.join(out, f"{prog}.json")
+        args = [exe, f"--benchmark_out={path}", "--benchmark_out_format=json"]
+        args += ["--benchmark_min_time=0.01"] if quick else ["--benchmark_repetitions=5",
+                                                            "--benchmark_report_aggregates_only=true"]
+        log(f"compute: {prog}")
+        subprocess.run(args, check=True, stdout=subprocess.DEVNULL)
+        with open(path) as f:
+            data = json.load(f)
+        for b in data["benchmarks"]:
+            if quick or b.get("aggregate_name") == "median":
+                name = b["run_name"] if "run_name" in b else b["name"]
+                results[name] = {"real_time": b["real_time"], "cpu_time": b["cpu_time"],
+                                 "time_unit": b["time_unit"]}
+    return results
+
+
+def bench_accuracy(bld, out, quick):
+    exe = os.path.join(bld, "bench", "accuracy_grid")
+    if not os.path.exists(exe):
+        log("accuracy: accuracy_grid not built, skipped")
+        return None
+    acc_dir = os.path.join(out, "accuracy")
+    os.makedirs(acc_dir, exist_ok=True)
+    log("accuracy: Monte Carlo grid" + (" (quick)" if quick else " (full: minutes)"))
+    subprocess.run([exe, *(["--quick"] if quick else []), acc_dir], check=True)
+    plot = os.path.join(ROOT, "bench", "plot_accuracy.py")
+    if os.path.exists(plot):
+        subprocess.run([sys.executable, plot, acc_dir], check=True)
+    return {"dir": acc_dir}
+
+
+def bench_throughput(exe, tb, out, quick):
+    rows = []
+    ks = [10, 100] if quick else [10, 100, 1000, 10000]
+    profiles = ["goniobias_shm", "goniobias_udp_loopback"]
+    batches = [1, 32]
+    seconds = 2.0 if quick else 8.0
+    for profile in profiles:
+        for batch in batches:
+            for k in ks:
+                domain = test_domain()
+                log(f"throughput: {profile} batch={batch} K={k}")
+                svc = Service(exe, domain, profile, k)
+                try:
+                    before = metrics(svc.port)
+                    cpu0 = cpu_seconds(svc.proc.pid)
+                    common = ["--domain", str(domain), "--channels", str(k), "--batch", str(batch),
+                              "--profile", profile]
+                    sub = subprocess.Popen([tb, "sub", *common, "--duration-s", str(seconds + 3)],
+                                           stdout=subprocess.PIPE, text=True)
+                    pub = run_json([tb, "pub", *common, "--duration-s", str(seconds),
+                                    "--wait-readers", "2"], timeout=seconds + 60)
+                    cpu1 = cpu_seconds(svc.proc.pid)
+                    time.sleep(1.0)  # let queues drain before reading totals
+                    after = metrics(svc.port)
+                    bare = json.loads(sub.communicate(timeout=seconds + 30)[0].strip().splitlines()[-1])
+                finally:
+                    rc = svc.stop()
+                key = "goniobias_samples_accepted_total"
+                delivered = after.get(key, 0) - before.get(key, 0)
+                overflow = after.get('goniobias_samples_rejected_total{reason="queue_overflow"}', 0)
+                row = {"profile": profile, "batch": batch, "channels": k,
+                       "pub_samples": pub["samples"], "pub_seconds": pub["seconds"],
+                       "bare_samples": bare["samples"], "service_samples": delivered,
+                       "service_queue_overflow": overflow,
+                       "bare_per_s": bare["samples"] / pub["seconds"],
+                       "service_per_s": delivered / pub["seconds"],
+                       "ratio": delivered / bare["samples"] if bare["samples"] else None,
+                       "service_cpu_percent": 100.0 * (cpu1 - cpu0) / pub["seconds"],
+                       "service_exit_code": rc}
+                rows.append(row)
+                log(f"  bare {row['bare_per_s']:.0f}/s service {row['service_per_s']:.0f}/s "
+                    f"ratio {row['ratio'] if row['ratio'] is None else round(row['ratio'], 3)} "
+                    f"cpu {row['service_cpu_percent']:.0f}%")
+    return rows
+
+
+def bench_latency(exe, tb, out, quick):
+    rows = []
+    k = 100 if quick else 1000
+    seconds = 3.0 if quick else 10.0
+    for profile, rate in [("goniobias_shm", 20000), ("goniobias_udp_loopback", 20000)]:
+        domain = test_domain()
+        log(f"latency: {profile} K={k} at {rate} samples/s")
+        svc = Service(exe, domain, profile, k, extra=["--recompute-every", "16"])
+        try:
+            common = ["--domain", str(domain), "--channels", str(k), "--profile", profile]
+            est = subprocess.Popen([tb, "est", *common, "--duration-s", str(seconds + 4)],
+                                   stdout=subprocess.PIPE, text=True)
+            sub = subprocess.Popen([tb, "sub", *common, "--duration-s", str(seconds + 2)],
+                                   stdout=subprocess.PIPE, text=True)
+            run_json([tb, "pub", *common, "--duration-s", str(seconds), "--rate-hz", str(rate),
+                      "--wait-readers", "2"], timeout=seconds + 60)
+            bare = json.loads(sub.communicate(timeout=seconds + 30)[0].strip().splitlines()[-1])
+            e = json.loads(est.communicate(timeout=seconds + 30)[0].strip().splitlines()[-1])
+        finally:
+            svc.stop()
+        row = {"profile": profile, "channels": k, "rate_hz": rate, "bare": bare["latency"],
+               "estimate": e["latency"], "estimates": e["samples"]}
+        if bare["latency"] and e["latency"]:
+            row["pool_added_p99_us"] = e["latency"]["p99_us"] - bare["latency"]["p99_us"]
+            row["pool_added_p50_us"] = e["latency"]["p50_us"] - bare["latency"]["p50_us"]
+        rows.append(row)
+        log(f"  {row}")
+    return rows
+
+
+def bench_memory(exe, tb, out, quick):
+    rows = []
+    ks = [10, 100] if quick else [10, 100, 1000, 10000]
+    for k in ks:
+        domain = test_domain()
+        log(f"memory: K={k}")
+        svc = Service(exe, domain, "goniobias_shm", k)
+        try:
+            # Fill every channel's window (256 samples) with batched samples at a modest pace.
+            samples = k * 300
+            rate = min(200000, samples)
+            run_json([tb, "pub", "--domain", str(domain), "--channels", str(k), "--batch", "32",
+                      "--profile", "goniobias_shm", "--duration-s", str(max(1.5, samples / rate)),
+                      "--rate-hz", str(rate), "--wait-readers", "1"], timeout=120)
+            time.sleep(1.5)
+            m = metrics(svc.port)
+            rows.append({"channels": k, "rss_bytes": rss_bytes(svc.proc.pid),
+                         "samples_accepted": m.get("goniobias_samples_accepted_total", 0)})
+        finally:
+            svc.stop()
+        log(f"  {rows[-1]}")
+    if len(rows) >= 2:
+        a, b = rows[0], rows[-1]
+        per = (b["rss_bytes"] - a["rss_bytes"]) / (b["channels"] - a["channels"])
+        for r in rows:
+            r["bytes_per_channel_vs_smallest"] = per
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="CI smoke run: tiny sizes, seconds")
+    ap.add_argument("--only", default="compute,accuracy,throughput,latency,memory")
+    ap.add_argument("--build-dir", default=os.path.join(ROOT, "build-bench"))
+    ap.add_argument("--out", default=None, help="results folder (default BUILD_DIR/bench-results)")
+    args = ap.parse_args()
+    out = args.out or os.path.join(args.build_dir, "bench-results")
+    os.makedirs(out, exist_ok=True)
+    exe = os.path.join(args.build_dir, "service", "goniobias")
+    tb = os.path.join(args.build_dir, "bench", "dds", "transport_bench")
+    only = set(args.only.split(","))
+    machine = {"nproc": os.cpu_count(), "cpu": next((l.split(":", 1)[1].strip() for l in
+               open("/proc/cpuinfo") if l.startswith("model name")), "?"),
+               "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "quick": args.quick}
+    results = {"machine": machine}
+    if "compute" in only:
+        results["compute"] = bench_compute(args.build_dir, out, args.quick)
+    if "accuracy" in only:
+        results["accuracy"] = bench_accuracy(args.build_dir, out, args.quick)
+    if "throughput" in only:
+        results["throughput"] = bench_throughput(exe, tb, out, args.quick)
+    if "latency" in only:
+        results["latency"] = bench_latency(exe, tb, out, args.quick)
+    if "memory" in only:
+        results["memory"] = bench_memory(exe, tb, out, args.quick)
+    path = os.path.join(out, "results.json")
+    with open(path, "w") as f:
+        json.dump(results, f, indent=2)
+    subprocess.run([sys.executable, os.path.join(ROOT, "bench", "report.py"), path,
+                    os.path.join(out, "performance_tables.md")], check=True)
+    log(f"results: {path} and {os.path.join(out, 'performance_tables.md')}")
+    # Leave no shared-memory files behind (a killed participant leaves /dev/shm/fastrtps_*).
+    if shutil.which("fastdds"):
+        subprocess.run(["fastdds", "shm", "clean"], stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL)
+
+
+if __name__ == "__main__":
+    main()
