@@ -164,6 +164,8 @@ def check_dockerfile(root):
     # Every file the build copies into the image must exist in the tree.
     for r in runs:
         for src in re.findall(r"install -D -m \d+ (\S+) ", r):
+            if src.startswith("build/"):
+                continue  # a build output, made by scripts/build.sh inside the image
             if not os.path.exists(os.path.join(root, src)):
                 p.add(rel, f"installs {src}, which does not exist")
     dockerignore = os.path.join(root, ".dockerignore")
