@@ -24,7 +24,7 @@ ARG DEBIAN_IMAGE=debian:12-slim
 # ---- build ----------------------------------------------------------------------------------
 FROM ${DEBIAN_IMAGE} AS build
 SHELL ["/bin/bash", "-o", "pipefail", "-c"]
-ENV DEBIAN_FRONTEND=noninteractive
+ARG DEBIAN_FRONTEND=noninteractive
 WORKDIR /src
 # The install script alone first, so the package layer is cached across source changes.
 COPY scripts/install-deps.sh scripts/install-deps.sh
@@ -42,7 +42,7 @@ RUN BUILD_TYPE=Release scripts/build.sh -DGONIOBIAS_BUILD_TESTS=OFF -DGONIOBIAS_
 FROM ${DEBIAN_IMAGE} AS runtime
 ARG DEBIAN_IMAGE
 SHELL ["/bin/bash", "-o", "pipefail", "-c"]
-ENV DEBIAN_FRONTEND=noninteractive
+ARG DEBIAN_FRONTEND=noninteractive
 COPY scripts/install-deps.sh /tmp/install-deps.sh
 RUN /tmp/install-deps.sh --runtime \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb /tmp/install-deps.sh

@@ -524,6 +524,15 @@ def check_k8s(root):
                         n = args[args.index("--shard-count") + 1]
                         if n != str(replicas):
                             p.add(where, f"--shard-count {n} != replicas {replicas}: shards would be lost or doubled")
+                    # pool.workers of the mounted config against the CPU limit: 0 means the
+                    # node's core count, which a container's CPU limit does not change.
+                    workers = json.loads(read(root, K8S_CONFIG)).get("pool", {}).get("workers", 0)
+                    cpu = str(((c.get("resources") or {}).get("limits") or {}).get("cpu", "0"))
+                    limit = float(cpu[:-1]) / 1000 if cpu.endswith("m") else float(cpu)
+                    if workers == 0:
+                        p.add(where, f"{K8S_CONFIG} pool.workers is 0 (= the node's cores): set it to the CPU limit")
+                    elif workers > max(1.0, limit):
+                        p.add(where, f"{K8S_CONFIG} pool.workers {workers} > CPU limit {cpu}: workers would be throttled")
     for where, doc in by_kind.get("Service", []):
         spec = doc.get("spec") or {}
         sel = spec.get("selector") or {}
