@@ -13,7 +13,7 @@ build_pkgs=(
   libconcurrentqueue-dev libcpp-httplib-dev libcli11-dev
   yamllint libxml2-utils iproute2 procps python3
 )
-runtime_pkgs=(libfastrtps2.9 libspdlog1.10 fastdds-tools ca-certificates)
+runtime_pkgs=(libfastrtps2.9 libspdlog1.10 libcpp-httplib0.11 fastdds-tools ca-certificates)
 
 pkgs=("${build_pkgs[@]}")
 if [[ "${1:-}" == "--runtime" ]]; then pkgs=("${runtime_pkgs[@]}"); fi
