@@ -145,29 +145,43 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
   out.drift_shift_threshold = ChiSquareUpperQuantile(1, options.drift_false_alarm);
   const bool chi2_rejects = fit->chi2 > out.chi2_threshold;
   bool drift_rejects = false;
-  auto drift = FitDriftingPlane(samples, *fit, fit_options, ws);
-  if (drift) {
-    out.drift_s_beta_rad = drift->s_beta_rad;
-    out.drift_sigma_s_beta_rad = drift->sigma_s_beta_rad;
-    out.drift_turn_rad = drift->turn_rad;
-    out.drift_lr_chi2 = std::max(0.0, fit->chi2 - drift->chi2);
-    const double var_diff = drift->sigma_s_beta_rad * drift->sigma_s_beta_rad -
-                            fit->sigma_s_beta_rad * fit->sigma_s_beta_rad;
+  // Drift model: score test and one-step estimate on every window (one pass); the iterated fit
+  // and its likelihood ratio when asked for, or when a test rejects (the reported drift S).
+  auto drift = FitDriftingPlane(samples, *fit, fit_options, ws,
+                                options.iterate_drift_fit ? DriftFitMode::kIterate
+                                                          : DriftFitMode::kOneStep);
+  const auto drift_tests = [&](const DriftFit& d) {
+    out.drift_s_beta_rad = d.s_beta_rad;
+    out.drift_sigma_s_beta_rad = d.sigma_s_beta_rad;
+    out.drift_turn_rad = d.turn_rad;
+    out.drift_score_chi2 = d.score_chi2;
+    if (d.iterations > 0) out.drift_lr_chi2 = std::max(0.0, fit->chi2 - d.chi2);
+    const double var_diff =
+        d.sigma_s_beta_rad * d.sigma_s_beta_rad - fit->sigma_s_beta_rad * fit->sigma_s_beta_rad;
     if (var_diff > 0.0) {
-      const double d = drift->s_beta_rad - fit->s_beta_rad;
-      out.drift_shift_chi2 = d * d / var_diff;
+      const double diff = d.s_beta_rad - fit->s_beta_rad;
+      out.drift_shift_chi2 = diff * diff / var_diff;
     }
+    return d.score_chi2 > out.drift_lr_threshold ||
+           (std::isfinite(out.drift_lr_chi2) && out.drift_lr_chi2 > out.drift_lr_threshold) ||
+           (std::isfinite(out.drift_shift_chi2) &&
+            out.drift_shift_chi2 > out.drift_shift_threshold);
+  };
+  if (drift) {
+    drift_rejects = drift_tests(*drift);
     const double k = drift->ds_db.norm();
     if (k > 0.0) out.equivalent_turn_rad = 2.0 * fit->sigma_s_beta_rad / k;
     if (options.plane_turn_prior_rad > 0.0) {
       const double shift = k * 0.5 * options.plane_turn_prior_rad;
       out.consider_sigma_s_beta_rad = std::hypot(fit->sigma_s_beta_rad, shift);
     }
-    out.drift_score_chi2 = drift->score_chi2;
-    drift_rejects = out.drift_lr_chi2 > out.drift_lr_threshold ||
-                    drift->score_chi2 > out.drift_lr_threshold ||
-                    (std::isfinite(out.drift_shift_chi2) &&
-                     out.drift_shift_chi2 > out.drift_shift_threshold);
+    if ((drift_rejects || chi2_rejects) && drift->iterations == 0) {
+      auto iterated = FitDriftingPlane(samples, *fit, fit_options, ws, DriftFitMode::kIterate);
+      if (iterated) {
+        drift = iterated;
+        drift_rejects = drift_tests(*drift) || drift_rejects;
+      }
+    }
   }
 
   if (!chi2_rejects && !drift_rejects) {
@@ -192,26 +206,28 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
     // planar on either side: locate, fit both sides, relocate with their combined S.
     double s_locate = fit->s_beta_rad;
     int split = -1;
-    Result<PlaneFit> fit_first = Error{ErrorCode::kFitDiverged, -1};
-    Result<PlaneFit> fit_latest = Error{ErrorCode::kFitDiverged, -1};
+    PlaneFit fit_first, fit_latest;
+    bool fits_ok = false;
     for (int pass = 0; pass < kChangePointPasses; ++pass) {
       const ChangePoint cp = FindPlaneChangePoint(samples, s_locate, fit->normal, min_segment);
       if (cp.split <= 0 || cp.split == split) break;
       split = cp.split;
       const std::span<const Sample> first = samples.first(split);
       const std::span<const Sample> latest = samples.subspan(split);
-      fit_first = FitPlane(first, s_locate, AlgebraicPlaneNormal(first, s_locate), fit_options, ws);
-      fit_latest =
-          FitPlane(latest, s_locate, AlgebraicPlaneNormal(latest, s_locate), fit_options, ws);
-      if (!fit_first || !fit_latest) break;
-      const double w1 = 1.0 / (fit_first->sigma_s_beta_rad * fit_first->sigma_s_beta_rad);
-      const double w2 = 1.0 / (fit_latest->sigma_s_beta_rad * fit_latest->sigma_s_beta_rad);
-      s_locate = (w1 * fit_first->s_beta_rad + w2 * fit_latest->s_beta_rad) / (w1 + w2);
+      auto f1 = FitPlane(first, s_locate, AlgebraicPlaneNormal(first, s_locate), fit_options, ws);
+      auto f2 = FitPlane(latest, s_locate, AlgebraicPlaneNormal(latest, s_locate), fit_options, ws);
+      fits_ok = f1.ok() && f2.ok();
+      if (!fits_ok) break;
+      fit_first = *f1;
+      fit_latest = *f2;
+      const double w1 = 1.0 / (fit_first.sigma_s_beta_rad * fit_first.sigma_s_beta_rad);
+      const double w2 = 1.0 / (fit_latest.sigma_s_beta_rad * fit_latest.sigma_s_beta_rad);
+      s_locate = (w1 * fit_first.s_beta_rad + w2 * fit_latest.s_beta_rad) / (w1 + w2);
     }
     if (split > 0) {
       const std::span<const Sample> latest = samples.subspan(split);
-      if (fit_first && fit_latest) {
-        const double chi2_split = fit_first->chi2 + fit_latest->chi2;
+      if (fits_ok) {
+        const double chi2_split = fit_first.chi2 + fit_latest.chi2;
         const double drift_chi2 = drift ? drift->chi2 : fit->chi2;
         const bool beats_one_plane =
             fit->chi2 - chi2_split > ChiSquareUpperQuantile(3, kSplitFalseAlarm);
@@ -233,18 +249,20 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
 
   // --- non-planar, not a clean split: the honest (larger) uncertainty ---
   out.status = EstimateStatus::kNonPlanar;
+  // The planar estimate is kept (it is the efficient one if the rejection is a false alarm, and
+  // the drift model's own S is often nearly unobservable, METHOD.md §6); its sigma grows to cover
+  // the residual misfit (sqrt(chi2 / dof) when above 1) and the disagreement with the drift model.
+  const double scale = std::sqrt(std::max(1.0, fit->chi2 / std::max(1, fit->dof)));
+  double sigma = fit->sigma_s_beta_rad * scale;
   if (drift_rejects && drift) {
-    const double scale = drift->dof > 0 ? std::sqrt(std::max(1.0, drift->chi2 / drift->dof)) : 1.0;
-    out.s_beta_rad = drift->s_beta_rad;
-    out.sigma_s_beta_rad = drift->sigma_s_beta_rad * scale;
-    out.reason = "the drifting-plane model explains the window better than a fixed plane: its "
-                 "S_beta and sigma are reported";
+    sigma = std::hypot(sigma, drift->s_beta_rad - fit->s_beta_rad);
+    out.reason = "the drifting-plane test rejects a fixed plane: sigma covers the drift model's "
+                 "S_beta (drift_s_beta_rad)";
   } else {
-    const double scale = std::sqrt(fit->chi2 / std::max(1, fit->dof));
-    out.sigma_s_beta_rad = fit->sigma_s_beta_rad * scale;
     out.reason = "chi-square of the residuals rejects the planar model: sigma scaled by "
                  "sqrt(chi2 / dof)";
   }
+  out.sigma_s_beta_rad = sigma;
   return out;
 }
 

@@ -379,7 +379,7 @@ Result<PlaneFit> FitPlane(std::span<const Sample> samples, double s_start_rad,
 }
 
 Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFit& planar,
-                                  const FitOptions& options, FitWorkspace& ws) {
+                                  const FitOptions& options, FitWorkspace& ws, DriftFitMode mode) {
   if (ws.rows.size() != samples.size()) ws.Prepare(samples);
   if (planar.n_used < 6) return Error{ErrorCode::kTooFewSamples, -1};
   const Vec3 np = planar.normal;
@@ -426,17 +426,25 @@ Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFi
     if (ldlt0.info() != Eigen::Success || !step0.allFinite())
       return Error{ErrorCode::kDegenerateGeometry, -1};
     out.score_chi2 = std::max(0.0, acc.g.dot(step0));
+    if (mode == DriftFitMode::kOneStep) {
+      // One Gauss-Newton step from the planar solution: asymptotically efficient under the
+      // planar model and local alternatives; its chi2 is the quadratic model's prediction.
+      x -= step0;
+      acc.chi2 -= out.score_chi2;
+    }
   }
-  // The drift direction is often nearly confounded with S (METHOD.md §6): the likelihood is then
-  // flat and curved along it, and Gauss-Newton creeps. The best state after a few iterations is
-  // kept (its likelihood ratio is a lower bound of the converged one; the score statistic above
-  // does not depend on it).
-  FitOptions drift_options = options;
-  drift_options.max_iterations = std::min(options.max_iterations, kMaxDriftIterations);
-  out.converged =
-      RunLm(drift_options, accumulate, [](const Vec5& s, const Vec5& d) { return Vec5(s + d); },
-            [&](const Vec5& s) { return std::abs(s[0]) <= options.max_abs_bias_rad; }, &x, &acc,
-            &out.iterations) == Converge::kOk;
+  if (mode == DriftFitMode::kIterate) {
+    // The drift direction is often nearly confounded with S (METHOD.md §6): the likelihood is
+    // then flat and curved along it, and Gauss-Newton creeps. The best state after a few
+    // iterations is kept (its likelihood ratio is a lower bound of the converged one; the score
+    // statistic above does not depend on it).
+    FitOptions drift_options = options;
+    drift_options.max_iterations = std::min(options.max_iterations, kMaxDriftIterations);
+    out.converged =
+        RunLm(drift_options, accumulate, [](const Vec5& s, const Vec5& d) { return Vec5(s + d); },
+              [&](const Vec5& s) { return std::abs(s[0]) <= options.max_abs_bias_rad; }, &x,
+              &acc, &out.iterations) == Converge::kOk;
+  }
   const Eigen::LDLT<Mat5> ldlt(acc.h);
   const Mat5 cov = ldlt.solve(Mat5::Identity());
   if (!cov.allFinite() || !(cov(0, 0) > 0.0) || cov(0, 0) * acc.h(0, 0) > kMaxVarianceInflation)
@@ -503,12 +511,28 @@ double CrlbSigmaSBetaRad(const PassGeometry& g) {
   const Vec3 n = PlaneNormalFromAngles(g.inclination_rad, g.node_rad);
   Vec3 t1, t2;
   TangentBasis(n, &t1, &t2);
+  // Directions straight from the plane basis (synthetic.h): u = cos(phi) e1 + sin(phi) e2, and
+  // the row's trig from u itself, so each sample costs two trig calls.
+  const double sm = std::sin(g.node_rad), cm = std::cos(g.node_rad);
+  const Vec3 e1(-cm, sm, 0.0);
+  const Vec3 e2 = n.cross(e1);
   Mat3 h = Mat3::Zero();
   for (int i = 0; i < g.n_samples; ++i) {
     const double f = static_cast<double>(i) / (g.n_samples - 1);
-    const Direction d = PlaneDirection(g.inclination_rad, g.node_rad, g.phase_start_rad + f * g.arc_rad);
-    const Sample s{0, d.beta_rad, d.alpha_rad, g.sigma_beta_rad, g.sigma_alpha_rad};
-    const Row w = MakeRow(s, 0.0);
+    const double phi = g.phase_start_rad + f * g.arc_rad;
+    const Vec3 u = std::cos(phi) * e1 + std::sin(phi) * e2;
+    const double cb = std::hypot(u[0], u[1]);
+    if (!(cb > 0.0)) continue;  // the pole: no alpha, no information from this sample
+    Row w;
+    const double ca = u[0] / cb, sa = u[1] / cb, sb = u[2];
+    w.u[0] = u[0]; w.u[1] = u[1]; w.u[2] = u[2];
+    w.ub[0] = -sb * ca; w.ub[1] = -sb * sa; w.ub[2] = cb;
+    w.ea[0] = -sa; w.ea[1] = ca;
+    w.cb = cb; w.sb = sb;
+    w.var_b = g.sigma_beta_rad * g.sigma_beta_rad;
+    w.var_a = g.sigma_alpha_rad * g.sigma_alpha_rad;
+    w.tau = 0.0;
+    w.weight = 1.0;
     const Residual res = Evaluate(w, Correct(w, 1.0, 0.0), n, t1, t2);
     const Eigen::Vector3d j(res.dr_ds, res.dr_dc[0], res.dr_dc[1]);
     h.noalias() += j * j.transpose();

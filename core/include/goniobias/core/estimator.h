@@ -77,6 +77,10 @@ struct EstimatorOptions {
   double chi2_false_alarm = 1e-3;
   double drift_false_alarm = 1e-3;
   bool detect_change_point = true;  // look for a manoeuvre when the planar model is rejected
+  // The drift test on every window is Rao's score test (asymptotically the likelihood ratio; one
+  // pass). true: also iterate the drift fit on every window and test its likelihood ratio (costs
+  // ~10 passes). It is iterated anyway whenever a test rejects.
+  bool iterate_drift_fit = false;
   // Prior (1 sigma) on how far the true plane may turn over one window, per tangent axis; 0 = no
   // prior (planar motion assumed). When > 0 the reported sigma includes the shift of S such a
   // turn would cause (consider covariance) and kModelSensitive flags when it dominates.
@@ -107,6 +111,7 @@ struct BiasEstimate {
   double plane_inclination_rad = kNaN;  // theta of eq. (5): angle of the plane to beta = 0
   double plane_node_rad = kNaN;         // mu of eq. (5)
   double drift_lr_chi2 = kNaN;          // likelihood-ratio statistic, drifting vs fixed plane
+                                        // (NaN unless the drift fit was iterated, see options)
   // --- issue 3 additions (all NaN / 0 when not computed) ---
   double fit_s_beta_rad = kNaN;          // the planar ML fit as fitted (before any validity rule)
   double fit_sigma_s_beta_rad = kNaN;    // its information sigma (= crlb_sigma_s_beta_rad)
@@ -139,8 +144,8 @@ struct BiasEstimate {
 //     drift_lr_threshold, or drift_shift_chi2 > drift_shift_threshold.
 //  3. rejected: a change point (manoeuvre) is searched; if two planes explain the window better
 //     than one drifting plane, the latest segment is estimated on its own -> kSegmented.
-//  4. otherwise kNonPlanar: a drift-test rejection reports the drift model's S and sigma, a
-//     chi-square-only rejection scales the fit sigma by sqrt(chi2 / dof).
+//  4. otherwise kNonPlanar: S_beta stays the planar fit's; sigma = fit sigma * sqrt(max(1,
+//     chi2 / dof)), combined (root sum square) with |drift S - fit S| when a drift test rejected.
 //  5. not rejected and plane_turn_prior_rad > 0: sigma = consider sigma; kModelSensitive when it
 //     exceeds twice the fit sigma.
 //  6. observability: kWeakGeometry (reason: short arc, near-equatorial, near the pole axis,

@@ -122,7 +122,8 @@ struct DriftFit {
   double chi2 = 0.0;
   int dof = 0;  // n_used - 5
   int iterations = 0;
-  bool converged = false;  // false: best state after the iteration cap (flat, confounded valley)
+  bool converged = false;  // kIterate: false = best state after the cap (flat, confounded valley)
+                           // kOneStep: always false; chi2 is the quadratic model's prediction
   // Rao score statistic g^T H^-1 g at the planar solution, chi2(2) under the planar model and
   // asymptotically equal to the likelihood ratio; needs no iteration.
   double score_chi2 = 0.0;
@@ -132,8 +133,13 @@ struct DriftFit {
 // FitPlane on the same samples), started from `planar`. A fit that has not converged after a few
 // iterations returns its best state with converged = false (not an error). Errors:
 // kTooFewSamples, kDegenerateGeometry (singular 5x5 information).
+enum class DriftFitMode : std::uint8_t {
+  kOneStep,  // score statistic + one Gauss-Newton step from the planar solution (one pass)
+  kIterate,  // Levenberg-Marquardt, capped at a few iterations (flat valleys creep)
+};
 Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFit& planar,
-                                  const FitOptions& options, FitWorkspace& ws);
+                                  const FitOptions& options, FitWorkspace& ws,
+                                  DriftFitMode mode = DriftFitMode::kIterate);
 
 // Orthonormal basis (t1, t2) of the tangent plane of the unit vector n: the plane steps of the fit
 // are n' = normalise(n + c1 t1 + c2 t2). Deterministic and continuous away from ties.
