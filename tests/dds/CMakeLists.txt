@@ -11,6 +11,9 @@ goniobias_add_test(pool_tests
   LIBS goniobias::pool LABELS "pool")
 target_compile_definitions(pool_tests PRIVATE
   GONIOBIAS_SOURCE_DIR_CONFIG="${PROJECT_SOURCE_DIR}/deploy/config")
+if(GONIOBIAS_SANITIZE STREQUAL "thread")
+  target_sources(pool_tests PRIVATE pool_tsan_suppressions.cc)
+endif()
 
 if(NOT GONIOBIAS_SANITIZE)
   goniobias_add_test(pool_alloc_tests SOURCES pool_alloc_test.cc LIBS goniobias::pool
