@@ -10,9 +10,13 @@
 namespace goniobias::core {
 namespace {
 
-// A split must beat the single plane by more than the 1e-5 upper quantile of chi2(3) (three more
-// plane parameters; 1e-5 ~ 1e-3 Bonferroni-corrected for the ~100 candidate locations searched).
-constexpr double kSplitFalseAlarm = 1e-5;
+// A split must beat the single plane by more than the 1e-7 upper quantile of chi2(3) (~35.6; the
+// second segment's own plane and S add three parameters). Stricter than a Bonferroni 1e-3 over
+// the ~100 locations searched because the search only runs after a test has rejected the window,
+// which biases the gain upward on planar data: at 1e-5 the accuracy grid saw 2 false splits in
+// 316k planar windows, each leaving a short, weak segment. Manoeuvres that move S_beta by more
+// than its sigma give gains in the thousands.
+constexpr double kSplitFalseAlarm = 1e-7;
 // ... and must explain the window better than the drifting plane by this much chi2 (the split has
 // one parameter more than the drift model plus its location): otherwise a slow turn, which both
 // models fit, is reported as a drift (kNonPlanar) rather than cut in two.
