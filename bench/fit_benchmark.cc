@@ -55,14 +55,18 @@ void BM_FitPlaneWithStart(benchmark::State& state) {
 }
 BENCHMARK(BM_FitPlaneWithStart)->Unit(benchmark::kMicrosecond);
 
+// Drift model: arg 0 = one step (score test, what EstimateBias runs on every window), 1 = the
+// iterated fit (run when a test rejects; capped, creeps in the flat confounded valley).
 void BM_FitDriftingPlane(benchmark::State& state) {
   const std::vector<Sample> s = Track(200);
   const double s0 = EstimateByTriples(s)->s_beta_rad;
   FitWorkspace ws;
   const PlaneFit planar = *FitPlane(s, s0, AlgebraicPlaneNormal(s, s0), FitOptions{}, ws);
-  for (auto _ : state) benchmark::DoNotOptimize(FitDriftingPlane(s, planar, FitOptions{}, ws));
+  const DriftFitMode mode = state.range(0) == 0 ? DriftFitMode::kOneStep : DriftFitMode::kIterate;
+  for (auto _ : state)
+    benchmark::DoNotOptimize(FitDriftingPlane(s, planar, FitOptions{}, ws, mode));
 }
-BENCHMARK(BM_FitDriftingPlane)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_FitDriftingPlane)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 void BM_CrlbPassGeometry(benchmark::State& state) {
   PassGeometry g;
@@ -74,6 +78,20 @@ void BM_CrlbPassGeometry(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_CrlbPassGeometry)->Arg(200)->Unit(benchmark::kMicrosecond);
+
+// The same with `vzeroupper` before each call. In this benchmark process the upper YMM state is
+// dirty (origin not found), and the SSE2 code of core interleaved with libm's VEX-encoded sincos
+// then pays a transition penalty: ~100 us instead of ~8-10 us (a standalone loop measures 10 us
+// without this). Kept to document the effect; see docs/accuracy.md.
+void BM_CrlbPassGeometryVzu(benchmark::State& state) {
+  PassGeometry g;
+  g.n_samples = static_cast<int>(state.range(0));
+  for (auto _ : state) {
+    asm volatile("vzeroupper");
+    benchmark::DoNotOptimize(CrlbSigmaSBetaRad(g));
+  }
+}
+BENCHMARK(BM_CrlbPassGeometryVzu)->Arg(200)->Unit(benchmark::kMicrosecond);
 
 // The pipeline: triples + fit + drift model + tests + observability.
 void BM_EstimateBias(benchmark::State& state) {

@@ -521,7 +521,7 @@ double CrlbSigmaSBetaRad(const PassGeometry& g) {
     const double f = static_cast<double>(i) / (g.n_samples - 1);
     const double phi = g.phase_start_rad + f * g.arc_rad;
     const Vec3 u = std::cos(phi) * e1 + std::sin(phi) * e2;
-    const double cb = std::hypot(u[0], u[1]);
+    const double cb = std::sqrt(u[0] * u[0] + u[1] * u[1]);  // unit vector: no overflow
     if (!(cb > 0.0)) continue;  // the pole: no alpha, no information from this sample
     Row w;
     const double ca = u[0] / cb, sa = u[1] / cb, sb = u[2];
