@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "dds_process_util.h"
 
@@ -263,6 +264,43 @@ TEST(DdsLive, SigtermOnSharedMemoryExitsCleanlyAndLeavesNoShmFiles) {
   for (const auto& f : testing::ShmFiles()) left.insert(f);
   for (const auto& f : before) left.erase(f);
   EXPECT_TRUE(left.empty()) << "left behind: " << *left.begin();
+}
+
+// /healthz and /metrics: up while serving, counters follow the input.
+TEST(DdsLive, ServeExposesHealthzAndPrometheusMetrics) {
+  const int domain = testing::TestDomain(3);
+  const int port = 20000 + static_cast<int>(::getpid() % 20000);
+  const std::string dir = testing::TempDir("http");
+  auto args = ServeArgs(domain, "goniobias_udp_loopback", 16);
+  args.insert(args.end(), {"--http-port", std::to_string(port)});
+  Child serve(args, dir + "/serve.out", dir + "/serve.err");
+  std::string health;
+  const auto end = std::chrono::steady_clock::now() + seconds(20);
+  while (health.find("200 OK") == std::string::npos && std::chrono::steady_clock::now() < end) {
+    health = testing::HttpGet(port, "/healthz");
+    if (health.empty()) std::this_thread::sleep_for(milliseconds(20));
+  }
+  ASSERT_NE(health.find("200 OK"), std::string::npos) << serve.Stderr();
+  Child sim({kExe, "simulate", "--domain", std::to_string(domain), "--channels", "5",
+             "--rate-hz", "20", "--duration-s", "1", "--no-truth-stdout"},
+            dir + "/sim.out", dir + "/sim.err");
+  ASSERT_EQ(sim.Wait(seconds(60)).value_or(-1), 0) << sim.Stderr();
+  std::string metrics;
+  double received = -1;
+  const auto end2 = std::chrono::steady_clock::now() + seconds(20);
+  while (received < 100 && std::chrono::steady_clock::now() < end2) {
+    metrics = testing::HttpGet(port, "/metrics");
+    received = testing::MetricValue(metrics, "goniobias_samples_received_total");
+    if (received < 100) std::this_thread::sleep_for(milliseconds(20));
+  }
+  EXPECT_EQ(received, 100) << metrics;
+  EXPECT_EQ(testing::MetricValue(metrics, "goniobias_samples_accepted_total"), 100);
+  EXPECT_EQ(testing::MetricValue(metrics, "goniobias_channels_active"), 5);
+  EXPECT_NE(metrics.find("# TYPE goniobias_samples_rejected_total counter"), std::string::npos);
+  EXPECT_NE(metrics.find("goniobias_queue_depth{worker=\"1\"}"), std::string::npos);
+  EXPECT_NE(metrics.find("goniobias_worker_busy_seconds_total{worker=\"0\"}"), std::string::npos);
+  serve.Signal(SIGTERM);
+  EXPECT_EQ(serve.Wait(seconds(10)).value_or(-1), 0);
 }
 
 TEST(DdsLive, InvalidConfigFileIsRefusedWithEveryProblemListed) {
