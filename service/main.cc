@@ -7,6 +7,7 @@
 
 #include "app/commands.h"
 #include "cli/estimate_command.h"
+#include "cli/plan_command.h"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -20,6 +21,7 @@ int main(int argc, char** argv) {
   goniobias::service::RegisterSimulateCommand(app, &exit_code);
   goniobias::service::RegisterMonitorCommand(app, &exit_code);
   goniobias::cli::RegisterExampleCommand(app, &exit_code);
+  goniobias::cli::RegisterPlanCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
