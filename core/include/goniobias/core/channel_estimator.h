@@ -2,7 +2,11 @@
 // of accepted samples, and a cadence that says when to re-estimate.
 //
 // Thread safety: none. A channel belongs to exactly one worker (service/), which is what makes the
-// hot path lock-free. Memory is fixed at construction: Add() never allocates.
+// hot path lock-free. Memory is fixed at construction: Add() never allocates (tested).
+// Estimate() runs EstimateBias (triples + ML fit + validity checks); the fit's workspace is
+// thread-local, one per worker (112 bytes per sample of the largest window it has seen), so a
+// channel carries nothing but its ring. Costs (Release, docs/accuracy.md): Add ~11-15 ns,
+// Estimate of a full 256-sample window ~53 us.
 #pragma once
 
 #include <cstddef>

@@ -109,6 +109,7 @@ struct BiasEstimate {
   double chi2 = kNaN;                   // sum of squared normalised residuals
   int dof = 0;                          // n_samples - 3
   double plane_inclination_rad = kNaN;  // theta of eq. (5): angle of the plane to beta = 0
+                                        // (fit.h: normal along the motion, theta in [0, 180] deg)
   double plane_node_rad = kNaN;         // mu of eq. (5)
   double drift_lr_chi2 = kNaN;          // likelihood-ratio statistic, drifting vs fixed plane
                                         // (NaN unless the drift fit was iterated, see options)
@@ -140,8 +141,9 @@ struct BiasEstimate {
 //
 // Decision rules (documented in docs/accuracy.md):
 //  1. triples -> planar ML fit started there (fallback to the triples if the fit fails).
-//  2. the planar model is rejected when chi2 > chi2_threshold, or drift_lr_chi2 >
-//     drift_lr_threshold, or drift_shift_chi2 > drift_shift_threshold.
+//  2. the planar model is rejected when chi2 > chi2_threshold, or drift_score_chi2 (or, when the
+//     drift fit was iterated, drift_lr_chi2) > drift_lr_threshold, or drift_shift_chi2 >
+//     drift_shift_threshold.
 //  3. rejected: a change point (manoeuvre) is searched; if two planes explain the window better
 //     than one drifting plane, the latest segment is estimated on its own -> kSegmented.
 //  4. otherwise kNonPlanar: S_beta stays the planar fit's; sigma = fit sigma * sqrt(max(1,
