@@ -88,7 +88,8 @@ nlohmann::json ToJson(const ChannelStatusRecord& r) {
           {"last_receive_t_ns", r.last_receive_t_ns},
           {"stale", r.stale},
           {"last_estimate_status", r.last_estimate_status},
-          {"worker", r.worker}};
+          {"worker", r.worker},
+          {"seq_gaps", r.seq_gaps}};
 }
 
 nlohmann::json ToJson(const ServiceStatusRecord& r) {

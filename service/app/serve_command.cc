@@ -191,6 +191,7 @@ class StatusPublisher {
       const std::uint8_t st = c.last_estimate_status.load(std::memory_order_relaxed);
       if (st != 0xFF) r.last_estimate_status = std::string(core::ToString(static_cast<core::EstimateStatus>(st)));
       r.worker = pool_.WorkerOf(i);
+      r.seq_gaps = c.seq_gaps.load(std::memory_order_relaxed);
       Snapshot& s = last_[i];
       const std::uint64_t rejected = c.rejected_total();
       if (!force && s.valid && s.received == r.samples_received && s.rejected == rejected &&

@@ -698,6 +698,7 @@ bool DdsNode::WriteChannelStatus(const ChannelStatusRecord& r) {
   }
   w.last_estimate_status(ToWire(st));
   w.worker(r.worker);
+  w.seq_gaps(r.seq_gaps);
   std::lock_guard<std::mutex> lock(d.status_write_mutex);
   if (d.channel_status_writer->write(&w)) return true;
   d.counters.write_failures.fetch_add(1, std::memory_order_relaxed);
@@ -813,6 +814,7 @@ std::size_t DdsNode::TakeChannelStatus(
                                    ? std::string()
                                    : std::string(core::ToString(FromWire(w.last_estimate_status())));
       r.worker = w.worker();
+      r.seq_gaps = w.seq_gaps();
       sink(r);
       ++n;
     }

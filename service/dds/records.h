@@ -38,6 +38,7 @@ struct ChannelStatusRecord {
   bool stale = false;
   std::string last_estimate_status;  // "" when none yet
   std::uint32_t worker = 0;
+  std::uint64_t seq_gaps = 0;
 };
 
 struct ServiceStatusRecord {

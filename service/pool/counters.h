@@ -47,6 +47,7 @@ struct alignas(64) ChannelCounters {
   std::array<std::atomic<std::uint64_t>, kRejectReasonCount> rejected{};
   std::atomic<std::int64_t> last_sample_t_ns{0};
   std::atomic<std::uint64_t> estimates{0};
+  std::atomic<std::uint64_t> seq_gaps{0};  // seq values never received (loss upstream or in DDS)
   std::atomic<std::uint8_t> last_estimate_status{0xFF};  // core::EstimateStatus, 0xFF = none yet
 
   std::uint64_t rejected_total() const {

@@ -77,6 +77,8 @@ class WorkerPool::Worker {
     core::ChannelEstimator estimator;
     std::uint64_t last_seq = 0;
     bool has_seq = false;
+    std::uint64_t max_seen_seq = 0;  // highest seq received, valid or not
+    bool has_seen_seq = false;
     bool dirty = false;  // accepted samples since the last estimate
     std::uint64_t estimate_seq = 0;
     std::int64_t last_estimate_steady_ns = 0;
@@ -128,6 +130,14 @@ class WorkerPool::Worker {
     }
     ChannelState& st = *slot;
     const std::uint64_t seq = m.input.seq;
+    // Seq values never received (upstream or DDS loss), whether or not the samples around the
+    // gap are valid: informational, not a rejection.
+    if (st.has_seen_seq && seq > st.max_seen_seq + 1) {
+      cc.seq_gaps.store(cc.seq_gaps.load(std::memory_order_relaxed) + (seq - st.max_seen_seq - 1),
+                        std::memory_order_relaxed);
+    }
+    if (!st.has_seen_seq || seq > st.max_seen_seq) st.max_seen_seq = seq;
+    st.has_seen_seq = true;
     if (st.has_seq && (seq == st.last_seq ||
                        (seq < st.last_seq && m.input.sample.t_ns <= st.estimator.last_t_ns()))) {
       Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);

@@ -147,7 +147,7 @@ TEST(DdsLive, BadSamplesAreRejectedAndCountedWhileGoodChannelsContinue) {
                 dir + "/monitor.out", dir + "/monitor.err");
   Child sim({kExe, "simulate", "--domain", std::to_string(domain), "--channels", "35",
              "--rate-hz", "25", "--duration-s", "4", "--seed", "77", "--faults",
-             "nan,dup,backwards", "--fault-channels", "5", "--fault-rate", "0.1", "--truth-out",
+             "nan,dup,backwards,dropout", "--fault-channels", "5", "--fault-rate", "0.1", "--truth-out",
              dir + "/truth.json", "--no-truth-stdout"},
             dir + "/sim.out", dir + "/sim.err");
   const auto sim_rc = sim.Wait(seconds(60));
@@ -220,6 +220,9 @@ TEST(DdsLive, BadSamplesAreRejectedAndCountedWhileGoodChannelsContinue) {
         EXPECT_EQ(r.at("non_finite").get<std::uint64_t>(), inj.at("nan").get<std::uint64_t>()) << id;
         EXPECT_EQ(r.at("duplicate_seq").get<std::uint64_t>(), inj.at("duplicate").get<std::uint64_t>()) << id;
         EXPECT_EQ(r.at("time_backwards").get<std::uint64_t>(), inj.at("backwards").get<std::uint64_t>()) << id;
+        // A dropout at the very end of the run leaves no later seq to reveal it.
+        EXPECT_LE(s.at("seq_gaps").get<std::uint64_t>(), inj.at("dropout").get<std::uint64_t>()) << id;
+        EXPECT_GE(s.at("seq_gaps").get<std::uint64_t>() + 1, inj.at("dropout").get<std::uint64_t>()) << id;
       }
     } else {
       EXPECT_EQ(rejected, 0u) << id;

@@ -140,6 +140,17 @@ TEST(WorkerPool, RejectsBadSamplesByReasonWhileGoodChannelsContinue) {
   EXPECT_TRUE(core::HasEstimate(got.at("bad").last.status));
 }
 
+TEST(WorkerPool, CountsSeqGapsWithoutRejectingTheSamples) {
+  WorkerPool sut(SmallOptions(1), nullptr);
+  sut.Start();
+  std::mt19937_64 rng(4);
+  const PlanarChannel c = MakeChannel(rng);
+  for (std::uint64_t i : {0, 1, 2, 5, 6, 10}) sut.Submit("g", c.At(i, rng), 1);  // seq i + 1
+  sut.StopAndDrain();
+  EXPECT_EQ(sut.channel_counters(0).accepted.load(), 6u);
+  EXPECT_EQ(sut.channel_counters(0).seq_gaps.load(), 5u);  // 4, 5 and 8, 9, 10 missing
+}
+
 TEST(WorkerPool, CountsSamplesOfChannelsBeyondTheLimitAndInvalidIds) {
   PoolOptions o = SmallOptions(1);
   o.max_channels = 2;
