@@ -147,6 +147,7 @@ int RunMonitor(const MonitorFlags& f) {
   std::map<std::string, EstimateRecord> latest;
   std::set<std::string> complete;  // channels with an estimate of >= min_n_samples samples
   std::uint64_t received = 0;
+  double elapsed = 0.0;
   {
     DdsNode node(dopt);
     node.EnableMonitor();
@@ -174,7 +175,7 @@ int RunMonitor(const MonitorFlags& f) {
       }
       if (f.json) std::fflush(stdout);
       const auto now = std::chrono::steady_clock::now();
-      const double elapsed = std::chrono::duration<double>(now - start).count();
+      elapsed = std::chrono::duration<double>(now - start).count();
       if (table && now - last_draw >= std::chrono::seconds(1)) {
         PrintTable(latest, received, elapsed);
         last_draw = now;
@@ -185,7 +186,7 @@ int RunMonitor(const MonitorFlags& f) {
       if (signals.Wait(20) != 0) done = true;
     }
   }
-  if (table) PrintTable(latest, received, 0.0);
+  if (table) PrintTable(latest, received, elapsed);
   if (!f.json && !table) {
     // Not a terminal and not JSON: one summary line per channel.
     for (const auto& [id, r] : latest) {

@@ -175,6 +175,13 @@ EstimateRecord FromWire(const goniobias::BiasEstimate& w) {
   return r;
 }
 
+// Throws after Fast DDS's asynchronous log has been written out, so that its explanation
+// appears before our one-line error, not after it.
+[[noreturn]] void Fail(const std::string& what) {
+  dds::Log::Flush();
+  throw std::runtime_error(what);
+}
+
 std::int64_t SteadyMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
              std::chrono::steady_clock::now().time_since_epoch())
@@ -388,7 +395,7 @@ struct DdsNode::Impl {
     for (dds::TypeSupport* t : {&sample_type, &batch_type, &estimate_type, &channel_status_type,
                                 &service_status_type}) {
       if (t->register_type(participant) != ReturnCode_t::RETCODE_OK) {
-        throw std::runtime_error(std::string("dds: cannot register type ") + t->get_type_name());
+        Fail(std::string("dds: cannot register type ") + t->get_type_name());
       }
     }
     types_registered = true;
@@ -398,7 +405,7 @@ struct DdsNode::Impl {
     if (*slot != nullptr) return *slot;
     dds::TopicQos qos = dds::TOPIC_QOS_DEFAULT;
     *slot = participant->create_topic(name, t.get_type_name(), qos);
-    if (*slot == nullptr) throw std::runtime_error("dds: cannot create topic " + name);
+    if (*slot == nullptr) Fail("dds: cannot create topic " + name);
     return *slot;
   }
 
@@ -438,7 +445,7 @@ struct DdsNode::Impl {
                               dds::DataReaderListener* l, const char* what) {
     dds::DataReader* r = subscriber->create_datareader(
         topic, qos, l, l != nullptr ? dds::StatusMask::all() : dds::StatusMask::none());
-    if (r == nullptr) throw std::runtime_error(std::string("dds: cannot create reader ") + what);
+    if (r == nullptr) Fail(std::string("dds: cannot create reader ") + what);
     return r;
   }
 
@@ -446,7 +453,7 @@ struct DdsNode::Impl {
                               dds::DataWriterListener* l, const char* what) {
     dds::DataWriter* w = publisher->create_datawriter(
         topic, qos, l, l != nullptr ? dds::StatusMask::all() : dds::StatusMask::none());
-    if (w == nullptr) throw std::runtime_error(std::string("dds: cannot create writer ") + what);
+    if (w == nullptr) Fail(std::string("dds: cannot create writer ") + what);
     return w;
   }
 
@@ -487,27 +494,27 @@ DdsNode::DdsNode(const DdsNodeOptions& options) : impl_(std::make_unique<Impl>()
   auto* factory = dds::DomainParticipantFactory::get_instance();
   const std::string qos_file = options.qos_file.empty() ? DefaultQosFile() : options.qos_file;
   if (factory->load_XML_profiles_file(qos_file) != ReturnCode_t::RETCODE_OK) {
-    throw std::runtime_error("dds: cannot load QoS profiles from " + qos_file);
+    Fail("dds: cannot load QoS profiles from " + qos_file);
   }
   dds::DomainParticipantQos pqos;
   if (factory->get_participant_qos_from_profile(options.participant_profile, pqos) !=
       ReturnCode_t::RETCODE_OK) {
-    throw std::runtime_error("dds: no participant profile '" + options.participant_profile +
+    Fail("dds: no participant profile '" + options.participant_profile +
                              "' in " + qos_file);
   }
   pqos.name(options.participant_name);
   d.participant = factory->create_participant(static_cast<dds::DomainId_t>(options.domain_id), pqos);
   if (d.participant == nullptr) {
-    throw std::runtime_error("dds: cannot create participant on domain " +
+    Fail("dds: cannot create participant on domain " +
                              std::to_string(options.domain_id) + " with profile " +
                              options.participant_profile);
   }
   try {
     d.RegisterTypes();
     d.publisher = d.participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
-    if (d.publisher == nullptr) throw std::runtime_error("dds: cannot create publisher");
+    if (d.publisher == nullptr) Fail("dds: cannot create publisher");
     d.subscriber = d.participant->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
-    if (d.subscriber == nullptr) throw std::runtime_error("dds: cannot create subscriber");
+    if (d.subscriber == nullptr) Fail("dds: cannot create subscriber");
   } catch (...) {
     d.Destroy();
     throw;

@@ -1,0 +1,4 @@
+# Benchmarks of the service's worker pool without DDS (the DDS path: bench/dds, bench/run.sh).
+add_executable(pool_benchmark pool_benchmark.cc)
+target_compile_options(pool_benchmark PRIVATE ${GONIOBIAS_WARNINGS})
+target_link_libraries(pool_benchmark PRIVATE goniobias::pool benchmark::benchmark)
