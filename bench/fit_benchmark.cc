@@ -12,6 +12,7 @@
 #include "goniobias/core/estimator.h"
 #include "goniobias/core/fit.h"
 #include "goniobias/core/synthetic.h"
+#include "goniobias/core/synthetic_nonplanar.h"
 #include "goniobias/core/window.h"
 
 namespace goniobias::core {
@@ -100,6 +101,26 @@ void BM_EstimateBias(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
 BENCHMARK(BM_EstimateBias)->Arg(200)->Arg(500)->Unit(benchmark::kMicrosecond);
+
+// Worst case of the pipeline: a window with a manoeuvre (0.3 deg at mid-window): rejection,
+// iterated drift fit, change-point search with its relocation passes, the segment's own pipeline.
+void BM_EstimateBiasManoeuvre(benchmark::State& state) {
+  NonPlanarSpec spec;
+  spec.base.n_samples = 200;
+  spec.base.s_beta_rad = 0.3 * kDegToRad;
+  spec.manoeuvre_fraction = 0.5;
+  spec.manoeuvre_turn_rad = 0.3 * kDegToRad;
+  std::mt19937_64 rng(1);
+  const std::vector<Sample> s = MakeNonPlanarTrack(spec, rng);
+  EstimateStatus status = EstimateStatus::kOk;
+  for (auto _ : state) {
+    const BiasEstimate e = EstimateBias(s);
+    status = e.status;
+    benchmark::DoNotOptimize(e);
+  }
+  state.counters["segmented"] = status == EstimateStatus::kSegmented ? 1 : 0;
+}
+BENCHMARK(BM_EstimateBiasManoeuvre)->Unit(benchmark::kMicrosecond);
 
 void BM_EstimateBiasTriplesOnly(benchmark::State& state) {
   const std::vector<Sample> s = Track(200);
