@@ -18,6 +18,20 @@ bool IsValid(const ChannelConfig& c, const char** field) {
   else if (!(c.estimator.window.max_abs_bias_rad > 0.0) ||
            c.estimator.window.max_abs_bias_rad >= kPi / 4.0)
     bad = "max_abs_bias_rad";
+  else if (!(c.estimator.max_sigma_rad > 0.0)) bad = "max_sigma_rad";
+  else if (!(c.estimator.chi2_false_alarm > 0.0 && c.estimator.chi2_false_alarm < 0.5))
+    bad = "chi2_false_alarm";
+  else if (!(c.estimator.drift_false_alarm > 0.0 && c.estimator.drift_false_alarm < 0.5))
+    bad = "drift_false_alarm";
+  else if (!(c.estimator.plane_turn_prior_rad >= 0.0) ||
+           !std::isfinite(c.estimator.plane_turn_prior_rad))
+    bad = "plane_turn_prior_rad";
+  else if (c.estimator.fit.max_iterations < 1) bad = "fit.max_iterations";
+  else if (!(c.estimator.fit.huber_k > 0.0)) bad = "fit.huber_k";
+  else if (!(c.estimator.fit.outlier_threshold >= 0.0)) bad = "fit.outlier_threshold";
+  else if (!(c.estimator.fit.max_outlier_fraction >= 0.0 &&
+             c.estimator.fit.max_outlier_fraction < 0.5))
+    bad = "fit.max_outlier_fraction";
   if (field != nullptr) *field = bad;
   return bad == nullptr;
 }

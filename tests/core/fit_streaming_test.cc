@@ -57,6 +57,23 @@ TEST(ChannelFit, FitAndDriftModelDoNotAllocateWithAWarmWorkspace) {
   EXPECT_LE(pipeline, 6);
 }
 
+TEST(ChannelFit, ConfigValidationNamesTheBadFitOption) {
+  ChannelConfig cfg;
+  const char* field = nullptr;
+  ASSERT_TRUE(IsValid(cfg, &field));
+  cfg.estimator.chi2_false_alarm = 0.0;
+  EXPECT_FALSE(IsValid(cfg, &field));
+  EXPECT_STREQ(field, "chi2_false_alarm");
+  cfg.estimator.chi2_false_alarm = 1e-3;
+  cfg.estimator.plane_turn_prior_rad = -1.0;
+  EXPECT_FALSE(IsValid(cfg, &field));
+  EXPECT_STREQ(field, "plane_turn_prior_rad");
+  cfg.estimator.plane_turn_prior_rad = 0.0;
+  cfg.estimator.fit.max_iterations = 0;
+  EXPECT_FALSE(IsValid(cfg, &field));
+  EXPECT_STREQ(field, "fit.max_iterations");
+}
+
 TEST(ChannelFit, AddNeverAllocates) {
   ChannelConfig cfg;
   cfg.window_samples = 64;
