@@ -336,9 +336,30 @@ Result<PlaneFit> FitPlane(std::span<const Sample> samples, double s_start_rad,
     st.n = -st.n;
     acc = AccumulatePlanar(rows, st, options);
   }
-  // Covariance from the information at the solution (undamped; IRLS-weighted for Huber).
+  // Covariance: the inverse Fisher information at the solution (undamped). For the Huber loss, the
+  // M-estimator sandwich A^-1 B A^-1 with A = sum over |r| <= k of j j^T, B = sum psi(r)^2 j j^T
+  // (Huber 1981, ch. 6): on Gaussian data it is the 5 % larger variance of a k = 1.345 estimator.
   const Eigen::LDLT<Mat3> ldlt(acc.h);
-  const Mat3 cov = ldlt.solve(Mat3::Identity());
+  Mat3 cov = ldlt.solve(Mat3::Identity());
+  if (options.loss == FitLoss::kHuber && ldlt.info() == Eigen::Success) {
+    Vec3 t1h, t2h;
+    TangentBasis(st.n, &t1h, &t2h);
+    const double cs = std::cos(st.s), ss = std::sin(st.s);
+    Mat3 a = Mat3::Zero(), b = Mat3::Zero();
+    for (const Row& w : rows) {
+      if (w.weight == 0.0) continue;
+      const Residual res = Evaluate(w, Correct(w, cs, ss), st.n, t1h, t2h);
+      const Eigen::Vector3d j(res.dr_ds, res.dr_dc[0], res.dr_dc[1]);
+      const bool inside = std::abs(res.r) <= options.huber_k;
+      const double psi = inside ? res.r : std::copysign(options.huber_k, res.r);
+      if (inside) a.noalias() += j * j.transpose();
+      b.noalias() += (psi * psi) * j * j.transpose();
+    }
+    const Eigen::LDLT<Mat3> a_ldlt(a);
+    const Mat3 a_inv = a_ldlt.solve(Mat3::Identity());
+    const Mat3 sandwich = a_inv * b * a_inv;
+    if (a_ldlt.info() == Eigen::Success && sandwich.allFinite()) cov = sandwich;
+  }
   if (ldlt.info() != Eigen::Success || !cov.allFinite() || !(cov(0, 0) > 0.0) ||
       cov(0, 0) * acc.h(0, 0) > kMaxVarianceInflation ||
       acc.h(0, 0) < kMinRelativeInformation * acc.h.diagonal().maxCoeff()) {

@@ -239,6 +239,38 @@ TEST(FitPlane, HuberLossResistsGrossOutliers) {
   EXPECT_LT(std::abs(rejected->s_beta_rad - spec.s_beta_rad), 4.0 * rejected->sigma_s_beta_rad);
 }
 
+TEST(FitPlane, HuberSandwichSigmaIsHonestWithModerateOutliers) {
+  // 5 % of the samples carry up to +-60" of extra beta error (6 sigma): the sandwich covariance
+  // of the Huber M-estimator must keep NEES within the issue's [0.8, 1.25].
+  TrackSpec spec;
+  spec.s_beta_rad = 0.3 * kDegToRad;
+  const unsigned seed = 5;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  FitOptions opts;
+  opts.loss = FitLoss::kHuber;
+  opts.outlier_threshold = 0.0;
+  FitWorkspace ws;
+  constexpr int kTrials = 800;
+  double nees = 0.0;
+  for (int t = 0; t < kTrials; ++t) {
+    auto samples = MakeTrack(spec, rng);
+    for (Sample& x : samples)
+      if (u(rng) < 0.05) x.beta_rad += 60.0 * kArcsecToRad * (2.0 * u(rng) - 1.0);
+    auto tr = EstimateByTriples(samples);
+    ASSERT_TRUE(tr.ok());
+    auto sut = FitPlane(samples, tr->s_beta_rad, AlgebraicPlaneNormal(samples, tr->s_beta_rad),
+                        opts, ws);
+    ASSERT_TRUE(sut.ok()) << "seed " << seed << " trial " << t;
+    const double z = (sut->s_beta_rad - spec.s_beta_rad) / sut->sigma_s_beta_rad;
+    nees += z * z;
+  }
+  nees /= kTrials;
+  std::printf("[ MC       ] Huber with 5 %% outliers: NEES %.3f\n", nees);
+  EXPECT_GE(nees, 0.8) << "seed " << seed;
+  EXPECT_LE(nees, 1.25) << "seed " << seed;
+}
+
 TEST(FitDriftingPlane, RecoversATurningPlaneExactly) {
   // Plane turning about an in-plane axis: theta linear in time.
   const double s_true = 0.1 * kDegToRad;
