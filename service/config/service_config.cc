@@ -194,7 +194,7 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
   });
   root.GetObject("pool", [&](ObjectReader& r) {
     r.GetInt("workers", &c->workers, 0, 256);
-    r.GetInt("queue_capacity", &c->queue_capacity, 64, 1 << 24);
+    r.GetInt("queue_capacity", &c->queue_capacity, 64, 1 << 22);  // 56 B per message
     r.GetInt("max_channels", &c->max_channels, 1, 1 << 22);
   });
   root.GetObject("estimator", [&](ObjectReader& r) {
