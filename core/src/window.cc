@@ -140,6 +140,25 @@ Result<TripleWindowEstimate> EstimateByTriples(std::span<const Sample> samples,
     const double ga = grad[2 * i + 1] * samples[i].sigma_alpha_rad;
     var += gb * gb + ga * ga;
   }
+  // The delta method is first order: when one triple's sigma nears the prior bound (short arcs,
+  // large noise) its roots are far from Gaussian and truncated by the bound, and the first-order
+  // sigma misstates the spread (the accuracy grid showed NEES 0.23-0.6 there). The triples are
+  // disjoint, hence independent, so the scatter of their roots gives a model-free (sandwich)
+  // variance of the weighted mean: sum w_r^2 (S_r - S)^2 / (sum w_r)^2 * u / (u - 1). It is noisy
+  // for few triples, so it is blended with the delta-method variance, which acts as a prior worth
+  // kDeltaPriorDof triples' degrees of freedom.
+  if (out.n_triples_used >= 2) {
+    constexpr double kDeltaPriorDof = 8.0;
+    double sandwich = 0.0;
+    for (const Candidate& c : kept) {
+      if (c.sigma_rad == 0.0) continue;
+      const double w = 1.0 / (c.sigma_rad * c.sigma_rad) / wsum;
+      sandwich += w * w * (c.s_rad - s_hat) * (c.s_rad - s_hat);
+    }
+    const double u = out.n_triples_used;
+    sandwich *= u / (u - 1.0);
+    var = (kDeltaPriorDof * var + (u - 1.0) * sandwich) / (kDeltaPriorDof + u - 1.0);
+  }
   out.s_beta_rad = s_hat;
   out.sigma_s_beta_rad = std::sqrt(var);
   // A sigma beyond the prior bound itself means the window says nothing the prior did not: S_beta
