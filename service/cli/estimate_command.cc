@@ -52,6 +52,33 @@ json ReportToJson(const core::BiasEstimate& e) {
   j["plane_inclination_deg"] = Num(e.plane_inclination_rad * kRadToDeg);
   j["plane_node_deg"] = Num(e.plane_node_rad * kRadToDeg);
   j["drift_lr_chi2"] = Num(e.drift_lr_chi2);
+  j["n_samples_window"] = e.n_samples_window;
+  j["arc_deg"] = Num(e.arc_rad * kRadToDeg);
+  j["plane_inclination_sigma_deg"] = Num(e.plane_inclination_sigma_rad * kRadToDeg);
+  j["plane_node_sigma_deg"] = Num(e.plane_node_sigma_rad * kRadToDeg);
+  j["fit"] = {{"s_beta_rad", Num(e.fit_s_beta_rad)},
+              {"sigma_s_beta_rad", Num(e.fit_sigma_s_beta_rad)},
+              {"s_beta_arcsec", Num(e.fit_s_beta_rad * kRadToArcsec)},
+              {"sigma_s_beta_arcsec", Num(e.fit_sigma_s_beta_rad * kRadToArcsec)},
+              {"iterations", e.fit_iterations},
+              {"n_outliers", e.n_outliers}};
+  // The model-validity evidence (METHOD.md §6): thresholds beside the statistics so a reader can
+  // see how close a window came to being flagged.
+  j["validity"] = {{"chi2", Num(e.chi2)},
+                   {"chi2_threshold", Num(e.chi2_threshold)},
+                   {"drift_score_chi2", Num(e.drift_score_chi2)},
+                   {"drift_lr_chi2", Num(e.drift_lr_chi2)},
+                   {"drift_lr_threshold", Num(e.drift_lr_threshold)},
+                   {"drift_s_beta_arcsec", Num(e.drift_s_beta_rad * kRadToArcsec)},
+                   {"drift_sigma_s_beta_arcsec", Num(e.drift_sigma_s_beta_rad * kRadToArcsec)},
+                   {"drift_turn_deg", Num(e.drift_turn_rad * kRadToDeg)},
+                   {"drift_shift_chi2", Num(e.drift_shift_chi2)},
+                   {"drift_shift_threshold", Num(e.drift_shift_threshold)},
+                   {"equivalent_turn_deg", Num(e.equivalent_turn_rad * kRadToDeg)},
+                   {"consider_sigma_s_beta_arcsec", Num(e.consider_sigma_s_beta_rad * kRadToArcsec)}};
+  if (e.change_point_t_ns != 0) {
+    j["change_point_t_s"] = static_cast<double>(e.change_point_t_ns) * 1e-9;
+  }
   return j;
 }
 

@@ -170,6 +170,13 @@ TEST(GoniobiasEstimate, EstimatesTheExampleFileWithinFourSigmaOfTheTruth) {
     }
     ASSERT_EQ(ch["status"], "ok") << ch.dump();
     EXPECT_LE(std::abs(ch["error_over_sigma"].get<double>()), 4.0) << ch.dump();
+    // The fit is the default method; its evidence and the triple cross-check are reported.
+    EXPECT_EQ(ch["method"], "ml_fit");
+    EXPECT_TRUE(ch["crlb_sigma_s_beta_rad"].is_number()) << ch.dump();
+    EXPECT_TRUE(ch["triple"]["s_beta_rad"].is_number()) << ch.dump();
+    EXPECT_TRUE(ch["validity"]["chi2_threshold"].is_number()) << ch.dump();
+    EXPECT_LT(ch["chi2"].get<double>(), ch["validity"]["chi2_threshold"].get<double>());
+    EXPECT_TRUE(ch["plane_inclination_deg"].is_number()) << ch.dump();
     ++ok;
     if (ch["channel_id"] == "bad-rows") {
       EXPECT_EQ(ch["rejected"]["count"], 3);
