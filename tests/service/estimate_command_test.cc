@@ -13,39 +13,16 @@
 #include <string>
 
 #include "cli/csv_reader.h"
+#include "service/command_runner.h"
 
 namespace goniobias::cli {
 namespace {
 
 using nlohmann::json;
 
-struct ProcessResult {
-  int exit_code;
-  std::string out;
-  std::string err;
-};
-
-// Runs a shell command line; captures stdout, stderr and the exit status.
-ProcessResult RunCommand(const std::string& cmd) {
-  const std::string err_path = std::filesystem::temp_directory_path() /
-                               ("goniobias_test_err_" + std::to_string(::getpid()));
-  FILE* p = ::popen((cmd + " 2>" + err_path).c_str(), "r");
-  std::string out;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int status = ::pclose(p);
-  std::ifstream ef(err_path);
-  std::stringstream es;
-  es << ef.rdbuf();
-  std::filesystem::remove(err_path);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out, es.str()};
-}
-
-std::string TempPath(const std::string& name) {
-  return std::filesystem::temp_directory_path() /
-         ("goniobias_" + std::to_string(::getpid()) + "_" + name);
-}
+using ProcessResult = goniobias::testing::CommandResult;
+using goniobias::testing::RunCommand;
+using goniobias::testing::TempPath;
 
 std::string Fmt(double v) {
   std::ostringstream s;

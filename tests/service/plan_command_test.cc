@@ -3,6 +3,8 @@
 #include "cli/plan_command.h"
 
 #include <gtest/gtest.h>
+
+#include "service/command_runner.h"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -15,27 +17,8 @@
 namespace goniobias::cli {
 namespace {
 
-struct PlanProcess {
-  int exit_code;
-  std::string out;
-  std::string err;
-};
-
-PlanProcess RunGoniobias(const std::string& args) {
-  const std::string err_path = std::filesystem::temp_directory_path() /
-                               ("goniobias_plan_err_" + std::to_string(::getpid()));
-  FILE* p = ::popen((std::string(GONIOBIAS_EXE) + " " + args + " 2>" + err_path).c_str(), "r");
-  std::string out;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int status = ::pclose(p);
-  std::ifstream ef(err_path);
-  std::stringstream es;
-  es << ef.rdbuf();
-  std::filesystem::remove(err_path);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out, es.str()};
-}
+using PlanProcess = goniobias::testing::CommandResult;
+using goniobias::testing::RunGoniobias;
 
 TEST(PlanCommand, PrintsTheAchievableSigmaWithUnits) {
   const PlanProcess sut =
