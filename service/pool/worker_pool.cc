@@ -248,6 +248,7 @@ SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& 
 
 void WorkerPool::StopAndDrain() {
   if (stopped_) return;
+  if (!started_) Start();  // what was queued before Start() is still processed and counted
   stopped_ = true;
   for (auto& w : workers_) w->Stop();
 }
