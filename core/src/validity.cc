@@ -25,11 +25,19 @@ double NormalUpperQuantile(double p) {
 
 namespace {
 
+// ln Gamma(x) without touching global state: glibc's lgamma writes the global `signgam`, a data
+// race when two workers estimate at once (TSan saw it in the pool tests); lgamma_r returns the
+// sign through its argument instead. x > 0 here, so the sign is not needed.
+double LogGamma(double x) {
+  int sign = 0;
+  return ::lgamma_r(x, &sign);
+}
+
 // Upper regularised incomplete gamma Q(a, x) = Gamma(a, x) / Gamma(a): series below a + 1,
 // Lentz continued fraction above (Numerical Recipes 6.2), to ~1e-14 relative.
 double UpperRegularizedGamma(double a, double x) {
   if (x <= 0.0) return 1.0;
-  const double log_prefix = -x + a * std::log(x) - std::lgamma(a);
+  const double log_prefix = -x + a * std::log(x) - LogGamma(a);
   constexpr double kEps = 1e-15;
   constexpr double kTiny = 1e-300;
   if (x < a + 1.0) {
@@ -74,7 +82,7 @@ double ChiSquareUpperQuantile(int dof, double p) {
     const double q = UpperRegularizedGamma(0.5 * k, 0.5 * x);
     // density of chi2(k) at x
     const double log_pdf = (0.5 * k - 1.0) * std::log(x) - 0.5 * x - 0.5 * k * std::log(2.0) -
-                           std::lgamma(0.5 * k);
+                           LogGamma(0.5 * k);
     const double step = (std::log(q) - std::log(p)) * q / std::exp(log_pdf);
     x = std::max(0.5 * x, x + step);
     if (std::abs(step) < 1e-12 * x) break;
