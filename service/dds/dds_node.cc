@@ -538,11 +538,20 @@ void DdsNode::EnableServe() {
                                    d.ReaderQos("goniobias_samples_reader", depth, d.Instances(true)),
                                    d.sample_listener.get(), "AngleSamples");
     // Batches carry up to 1024 samples each: a shallower per-channel history suffices.
-    d.batch_reader = d.MakeReader(
-        d.batches_topic,
-        d.ReaderQos("goniobias_samples_reader", std::max<std::int32_t>(2, depth / 8),
-                    d.Instances(true)),
-        d.sample_listener.get(), "AngleSampleBatches");
+    // Its payloads are up to 49 KiB (1024 x 48 B): preallocating that for every slot cost
+    // ~0.8 MB of RSS per channel (bench/run.sh memory). Slots start small and grow to the largest
+    // batch actually seen (PREALLOCATED_WITH_REALLOC), and few are preallocated; the pool is
+    // reused, so steady state does not allocate.
+    dds::DataReaderQos batch_qos = d.ReaderQos("goniobias_samples_reader",
+                                               std::max<std::int32_t>(2, depth / 8),
+                                               d.Instances(true));
+    batch_qos.endpoint().history_memory_policy =
+        eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+    constexpr std::int32_t kBatchSlotsPreallocated = 64;
+    batch_qos.resource_limits().allocated_samples =
+        std::min(batch_qos.resource_limits().allocated_samples, kBatchSlotsPreallocated);
+    d.batch_reader =
+        d.MakeReader(d.batches_topic, batch_qos, d.sample_listener.get(), "AngleSampleBatches");
     d.estimate_writer = d.MakeWriter(
         d.estimates_topic, d.WriterQos("goniobias_estimates_writer", 1, d.Instances(false)),
         nullptr, "BiasEstimates");
