@@ -1,19 +1,12 @@
 #!/usr/bin/env bash
-# The main job on a built-in default: builds goniobias, writes a synthetic recorded station (known
-# biases, 10 arcsec noise, a channel with unusable rows and one whose S_beta is unobservable),
-# estimates every channel offline and prints the result beside the truth.
-# Usage: scripts/demo.sh
+# The main job on a built-in default: installs what is needed, builds goniobias, then runs the live
+# system (scripts/demo-live.sh): the service, a simulated station of 200 channels and the monitor
+# on an isolated DDS domain over loopback UDP; shows the estimates converging to the simulated
+# truth, ends by itself after ~20 s (or on Ctrl-C) and leaves no process behind.
+# Usage: scripts/demo.sh [demo-live.sh options: --channels K --rate-hz R --duration-s T --batch B]
+# The offline estimator on a recorded file: scripts/demo-offline.sh
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${BUILD_DIR:-$root/build}
 "$root/scripts/build.sh" >/dev/null
-exe="$build_dir/service/goniobias"
-out="$build_dir/demo"
-mkdir -p "$out"
-"$exe" example --channels 8 --samples 300 --seed 1 -o "$out/station.csv" --truth-out "$out/truth.json"
-echo
-echo "Offline estimate of $out/station.csv (error/sigma uses the simulated truth):"
-"$exe" estimate --input "$out/station.csv" --truth "$out/truth.json" --table
-"$exe" estimate --input "$out/station.csv" --truth "$out/truth.json" > "$out/estimate.json"
-echo
-echo "Full JSON report: $out/estimate.json"
+GONIOBIAS_EXE="$build_dir/service/goniobias" exec "$root/scripts/demo-live.sh" "$@"

@@ -1,11 +1,19 @@
 #!/usr/bin/env bash
 # Runs every test: installs what is needed, builds, and runs ctest (unit tests, the CLI contract
-# tests, and the DDS integration tests on loopback). This is the README's test command and what
-# CI runs (.ci/run).
-# Usage: scripts/test.sh [ctest args...]
+# tests, the deploy lint tests and the DDS integration tests on loopback), then the worker pool's
+# stress tests under ThreadSanitizer in a build of their own (build-tsan/). This is the README's
+# test command and what CI runs (.ci/run).
+# Usage: scripts/test.sh [ctest args...]        env: BUILD_DIR, GONIOBIAS_SKIP_TSAN=1
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${BUILD_DIR:-$root/build}
 "$root/scripts/build.sh"
-cd "$build_dir"
-ctest --output-on-failure --timeout 900 "$@"
+(cd "$build_dir" && ctest --output-on-failure --timeout 900 "$@")
+if [[ "${GONIOBIAS_SKIP_TSAN:-0}" != 1 ]]; then
+  tsan_dir=${TSAN_BUILD_DIR:-$root/build-tsan}
+  echo "test: worker pool under ThreadSanitizer ($tsan_dir)"
+  cmake -S "$root" -B "$tsan_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DGONIOBIAS_SANITIZE=thread -DGONIOBIAS_BUILD_SERVICE=ON -DGONIOBIAS_BUILD_BENCH=OFF >/dev/null
+  cmake --build "$tsan_dir" -j"$(nproc)" --target pool_tests
+  ctest --test-dir "$tsan_dir" -L pool --output-on-failure --timeout 900
+fi
