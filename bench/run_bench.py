@@ -168,7 +168,11 @@ def bench_throughput(exe, tb, out, quick):
             for k in ks:
                 domain = test_domain()
                 log(f"throughput: {profile} batch={batch} K={k}")
-                svc = Service(exe, domain, profile, k)
+                # Estimation on the wall clock (each channel once a second), not every 32
+                # samples: at these per-channel rates the count cadence would spend the cores on
+                # fits (docs/performance.md); ingest is what is measured here.
+                svc = Service(exe, domain, profile, k,
+                              extra=["--recompute-every", "1000000", "--estimate-period-ms", "1000"])
                 try:
                     before = metrics(svc.port)
                     cpu0 = cpu_seconds(svc.proc.pid)
@@ -210,7 +214,10 @@ def bench_latency(exe, tb, out, quick):
     for profile, rate in [("goniobias_shm", 20000), ("goniobias_udp_loopback", 20000)]:
         domain = test_domain()
         log(f"latency: {profile} K={k} at {rate} samples/s")
-        svc = Service(exe, domain, profile, k, extra=["--recompute-every", "16"])
+        # Count cadence only (the wall-clock sweep re-publishes channels whose newest sample is up
+        # to a period old: correct, but not the latency of the pool).
+        svc = Service(exe, domain, profile, k,
+                      extra=["--recompute-every", "16", "--estimate-period-ms", "0"])
         try:
             common = ["--domain", str(domain), "--channels", str(k), "--profile", profile]
             est = subprocess.Popen([tb, "est", *common, "--duration-s", str(seconds + 4)],

@@ -173,7 +173,9 @@ int RunPub(const Options& o) {
                      (7.0 * c) * goniobias::core::kDegToRad});
   }
   auto fill = [&](Channel& ch, auto& item) {
-    const double phase = 1e-3 * static_cast<double>(ch.seq);
+    // 4 mrad of phase per sample: a 256-sample window spans ~59 deg of arc (a well-observed pass;
+    // shorter arcs make every estimate a weak-geometry one and cost the drift search).
+    const double phase = 4e-3 * static_cast<double>(ch.seq);
     const auto d = goniobias::core::PlaneDirection(ch.inclination_rad, ch.node_rad, phase);
     item.seq(++ch.seq);
     // Sample epoch = the wall clock at write time, so that readers on this host can measure

@@ -73,7 +73,9 @@ class WorkerPool::Worker {
 
  private:
   struct ChannelState {
-    explicit ChannelState(const core::ChannelConfig& c) : estimator(c) {}
+    ChannelState(const core::ChannelConfig& c, std::uint32_t cadence_offset) : estimator(c) {
+      estimator.StaggerCadence(cadence_offset);
+    }
     core::ChannelEstimator estimator;
     std::uint64_t last_seq = 0;
     bool has_seq = false;
@@ -124,7 +126,10 @@ class WorkerPool::Worker {
     ChannelCounters& cc = pool_->channels_[m.channel_index];
     std::unique_ptr<ChannelState>& slot = states_[m.channel_index];
     if (!slot) {  // first sample of the channel: the one allocation per channel
-      slot = std::make_unique<ChannelState>(pool_->options_.channel);
+      // The cadence offset uses hash bits that neither the worker nor the shard choice uses.
+      const std::uint64_t h = Fnv1a64(pool_->registry_.id(m.channel_index));
+      slot = std::make_unique<ChannelState>(pool_->options_.channel,
+                                            static_cast<std::uint32_t>(h >> 40));
       owned_.push_back(m.channel_index);
       Bump(counters.channels);
     }

@@ -78,3 +78,27 @@ TEST(ChannelEstimator, ConfigValidationNamesTheBadField) {
 
 }  // namespace
 }  // namespace goniobias::core
+
+namespace goniobias::core {
+namespace {
+
+TEST(ChannelEstimator, StaggeredCadenceShiftsTheFirstEstimateOnly) {
+  ChannelConfig cfg;
+  cfg.min_samples = 3;
+  cfg.recompute_every_samples = 10;
+  ChannelEstimator sut(cfg);
+  sut.StaggerCadence(27);  // 27 mod 10 = 7: the first estimate after 3 samples, then every 10
+  std::vector<Sample> scratch;
+  std::vector<int> due_at;
+  for (int t = 0; t < 30; ++t) {
+    ASSERT_FALSE(sut.Add({t, 0.1, 0.05 * t, 0, 0}).has_value());
+    if (sut.EstimateDue()) {
+      due_at.push_back(t + 1);
+      sut.Estimate(scratch);
+    }
+  }
+  EXPECT_EQ(due_at, (std::vector<int>{3, 13, 23}));
+}
+
+}  // namespace
+}  // namespace goniobias::core

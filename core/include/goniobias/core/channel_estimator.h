@@ -42,6 +42,17 @@ class ChannelEstimator {
   // kTimeBackwards); the window is then unchanged. Never allocates.
   std::optional<ErrorCode> Add(const Sample& sample);
 
+  // Starts the count cadence `offset` samples in (modulo recompute_every_samples), so that channels
+  // started together do not all estimate in lockstep: the service passes a hash of the channel
+  // id. Without it a station of K channels published round robin crosses every channel's cadence
+  // within one round, and each worker then computes a burst of estimates while samples wait
+  // behind it (bench/run.sh latency). Call before the first Add(). Never allocates.
+  void StaggerCadence(std::uint32_t offset) {
+    if (config_.recompute_every_samples > 0) {
+      since_estimate_ = offset % config_.recompute_every_samples;
+    }
+  }
+
   // True when enough samples arrived since the last Estimate() (by count or by time).
   [[nodiscard]] bool EstimateDue() const;
 
