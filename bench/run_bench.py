@@ -30,6 +30,7 @@ import time
 import urllib.request
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+QOS_FILE = os.path.join(ROOT, "deploy", "qos", "goniobias_qos.xml")  # --qos-file overrides
 
 
 def log(msg):
@@ -94,7 +95,7 @@ class Service:
 
     def __init__(self, exe, domain, profile, channels, extra=()):
         self.port = free_port()
-        cmd = [exe, "serve", "--domain", str(domain), "--profile", profile,
+        cmd = [exe, "serve", "--domain", str(domain), "--profile", profile, "--qos-file", QOS_FILE,
                "--max-channels", str(max(channels, 10)), "--http-port", str(self.port),
                "--log-level", "warn", *extra]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
@@ -177,7 +178,7 @@ def bench_throughput(exe, tb, out, quick):
                     before = metrics(svc.port)
                     cpu0 = cpu_seconds(svc.proc.pid)
                     common = ["--domain", str(domain), "--channels", str(k), "--batch", str(batch),
-                              "--profile", profile]
+                              "--profile", profile, "--qos-file", QOS_FILE]
                     sub = subprocess.Popen([tb, "sub", *common, "--duration-s", str(seconds + 3)],
                                            stdout=subprocess.PIPE, text=True)
                     pub = run_json([tb, "pub", *common, "--duration-s", str(seconds),
@@ -219,7 +220,8 @@ def bench_latency(exe, tb, out, quick):
         svc = Service(exe, domain, profile, k,
                       extra=["--recompute-every", "16", "--estimate-period-ms", "0"])
         try:
-            common = ["--domain", str(domain), "--channels", str(k), "--profile", profile]
+            common = ["--domain", str(domain), "--channels", str(k), "--profile", profile,
+                      "--qos-file", QOS_FILE]
             est = subprocess.Popen([tb, "est", *common, "--duration-s", str(seconds + 4)],
                                    stdout=subprocess.PIPE, text=True)
             sub = subprocess.Popen([tb, "sub", *common, "--duration-s", str(seconds + 2)],
@@ -252,7 +254,7 @@ def bench_memory(exe, tb, out, quick):
             samples = k * 300
             rate = min(200000, samples)
             run_json([tb, "pub", "--domain", str(domain), "--channels", str(k), "--batch", "32",
-                      "--profile", "goniobias_shm", "--duration-s", str(max(1.5, samples / rate)),
+                      "--profile", "goniobias_shm", "--qos-file", QOS_FILE, "--duration-s", str(max(1.5, samples / rate)),
                       "--rate-hz", str(rate), "--wait-readers", "1"], timeout=120)
             time.sleep(1.5)
             m = metrics(svc.port)
@@ -275,7 +277,9 @@ def main():
     ap.add_argument("--only", default="compute,accuracy,throughput,latency,memory")
     ap.add_argument("--build-dir", default=os.path.join(ROOT, "build-bench"))
     ap.add_argument("--out", default=None, help="results folder (default BUILD_DIR/bench-results)")
+    ap.add_argument("--qos-file", default=QOS_FILE, help="XML QoS profiles for every participant")
     args = ap.parse_args()
+    globals()["QOS_FILE"] = os.path.abspath(args.qos_file)
     out = args.out or os.path.join(args.build_dir, "bench-results")
     os.makedirs(out, exist_ok=True)
     exe = os.path.join(args.build_dir, "service", "goniobias")
