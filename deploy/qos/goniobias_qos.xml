@@ -86,7 +86,13 @@
 
     <!-- Estimates: RELIABLE + TRANSIENT_LOCAL, KEEP_LAST 1 per channel (set in code), heartbeat
          50 ms (the 3 s default stalls reliable delivery: FASTDDS-NOTES). A late-joining reader
-         gets the latest estimate of every channel. -->
+         gets the latest estimate of every channel.
+         Ownership EXCLUSIVE (estimates and status, writers and readers: a SHARED reader does not
+         match an EXCLUSIVE writer): a standby pair of one shard publishes the same channels and
+         readers take each channel from the strongest writer whose AUTOMATIC liveliness lease
+         (1 s) has not run out. goniobias serve sets strength and lease from its config
+         (ownership.strength, ownership.liveliness_lease_ms); the values here serve other
+         consumers and tools that load this file. -->
     <data_writer profile_name="goniobias_estimates_writer">
       <qos>
         <reliability>
@@ -94,6 +100,13 @@
           <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
         </reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownershipStrength><value>0</value></ownershipStrength>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>333000000</nanosec></announcement_period>
+        </liveliness>
       </qos>
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
@@ -107,6 +120,13 @@
           <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
         </reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownershipStrength><value>0</value></ownershipStrength>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>333000000</nanosec></announcement_period>
+        </liveliness>
       </qos>
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
@@ -117,6 +137,7 @@
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <ownership><kind>EXCLUSIVE</kind></ownership>
       </qos>
     </data_reader>
   </profiles>

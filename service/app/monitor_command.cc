@@ -35,6 +35,8 @@ struct MonitorFlags {
   std::string estimates_topic = "BiasEstimates", channel_status_topic = "ChannelStatus",
               service_status_topic = "ServiceStatus";
   std::string log_level = "warn";
+  bool shared_ownership = false;
+  bool unordered = false;
 };
 
 constexpr double kRadToArcsec = 180.0 / 3.14159265358979323846 * 3600.0;
@@ -67,7 +69,8 @@ nlohmann::json ToJson(const EstimateRecord& r) {
           {"change_point_t_ns", r.change_point_t_ns},
           {"fit_s_beta_rad", r.fit_s_beta_rad},
           {"fit_sigma_s_beta_rad", r.fit_sigma_s_beta_rad},
-          {"reason", r.reason}};
+          {"reason", r.reason},
+          {"publisher", r.publisher}};
 }
 
 nlohmann::json ToJson(const ChannelStatusRecord& r) {
@@ -89,7 +92,8 @@ nlohmann::json ToJson(const ChannelStatusRecord& r) {
           {"stale", r.stale},
           {"last_estimate_status", r.last_estimate_status},
           {"worker", r.worker},
-          {"seq_gaps", r.seq_gaps}};
+          {"seq_gaps", r.seq_gaps},
+          {"publisher", r.publisher}};
 }
 
 nlohmann::json ToJson(const ServiceStatusRecord& r) {
@@ -104,7 +108,8 @@ nlohmann::json ToJson(const ServiceStatusRecord& r) {
           {"rejected_channel_limit", r.rejected_channel_limit},
           {"rejected_invalid_channel_id", r.rejected_invalid_channel_id},
           {"estimates_published", r.estimates_published},
-          {"shutting_down", r.shutting_down}};
+          {"shutting_down", r.shutting_down},
+          {"publisher", r.publisher}};
 }
 
 void PrintTable(const std::map<std::string, EstimateRecord>& latest, std::uint64_t received,
@@ -143,11 +148,14 @@ int RunMonitor(const MonitorFlags& f) {
   dopt.estimates_topic = f.estimates_topic;
   dopt.channel_status_topic = f.channel_status_topic;
   dopt.service_status_topic = f.service_status_topic;
+  dopt.exclusive_ownership = !f.shared_ownership;
+  dopt.order_estimates_by_t_ns = !f.unordered;
   const bool table = !f.json && isatty(STDOUT_FILENO);
   std::map<std::string, EstimateRecord> latest;
   std::set<std::string> complete;  // channels with an estimate of >= min_n_samples samples
   std::uint64_t received = 0;
   double elapsed = 0.0;
+  std::uint64_t out_of_order = 0;
   {
     DdsNode node(dopt);
     node.EnableMonitor();
@@ -185,7 +193,16 @@ int RunMonitor(const MonitorFlags& f) {
       if (f.duration_s > 0 && elapsed >= f.duration_s) done = true;
       if (signals.Wait(20) != 0) done = true;
     }
+    out_of_order = node.counters().estimates_out_of_order;
   }
+  // On stderr, so that stdout stays one record per estimate/status: what the consumer-side t_ns
+  // order dropped (an artefact of a fail-over or take-over between replicas).
+  std::fprintf(stderr, "%s\n",
+               nlohmann::json{{"type", "monitor_summary"},
+                              {"estimates_delivered", received},
+                              {"estimates_out_of_order_dropped", out_of_order}}
+                   .dump()
+                   .c_str());
   if (table) PrintTable(latest, received, elapsed);
   if (!f.json && !table) {
     // Not a terminal and not JSON: one summary line per channel.
@@ -224,6 +241,12 @@ void RegisterMonitorCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--qos-file", f->qos_file, "XML profiles file");
   cmd->add_option("--estimates-topic", f->estimates_topic, "estimates topic name");
   cmd->add_option("--log-level", f->log_level, "log level (stderr)");
+  cmd->add_flag("--shared-ownership", f->shared_ownership,
+                "SHARED instead of EXCLUSIVE readers (for a service run with "
+                "ownership.exclusive = false)");
+  cmd->add_flag("--unordered", f->unordered,
+                "deliver every estimate received, also one whose t_ns is not newer than the "
+                "channel's last (default: such estimates are dropped and counted)");
   cmd->callback([f, exit_code] { *exit_code = RunMonitor(*f); });
 }
 

@@ -19,6 +19,7 @@
 #include "config/service_config.h"
 #include "dds/dds_node.h"
 #include "pool/worker_pool.h"
+#include "shard/shard_filter.h"
 // Last: httplib pulls in <resolv.h>, whose `_res` macro breaks Eigen headers included after it.
 #include <httplib.h>
 
@@ -38,12 +39,26 @@ std::int64_t SteadyMs() {
       .count();
 }
 
+// Writes every estimate, except that with ownership.warmup_ms > 0 a channel's estimates are held
+// back while its window is still filling: fewer than window_samples samples AND spanning less
+// than warmup_ms of sample time. Stateless (the window only grows until it is full), so it needs
+// no per-channel table shared between workers. Why: a restarted primary (stronger) would
+// otherwise take a channel over from the standby with an estimate of a dozen samples; held back,
+// it takes over once its window holds what the standby's holds (the same samples: the same
+// numbers, the estimator being deterministic).
 class DdsEstimateSink : public EstimateSink {
  public:
+  DdsEstimateSink(std::size_t window_samples, std::int64_t warmup_ms)
+      : window_samples_(window_samples), warmup_ns_(warmup_ms * 1'000'000) {}
   void set_node(DdsNode* node) { node_ = node; }
   void OnEstimate(std::string_view channel_id, std::uint32_t /*worker*/,
                   const core::BiasEstimate& e, std::uint64_t estimate_seq,
                   bool /*final_estimate*/) noexcept override {
+    if (warmup_ns_ > 0 && static_cast<std::size_t>(std::max(e.n_samples_window, 0)) < window_samples_ &&
+        (e.t_first_ns == 0 || e.t_last_ns - e.t_first_ns < warmup_ns_)) {
+      held_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
     try {
       if (node_ != nullptr) node_->WriteEstimate(channel_id, e, estimate_seq, WallNs());
     } catch (...) {
@@ -51,10 +66,14 @@ class DdsEstimateSink : public EstimateSink {
     }
   }
   std::uint64_t failures() const { return failures_.load(std::memory_order_relaxed); }
+  std::uint64_t held() const { return held_.load(std::memory_order_relaxed); }
 
  private:
+  const std::size_t window_samples_;
+  const std::int64_t warmup_ns_;
   DdsNode* node_ = nullptr;
   std::atomic<std::uint64_t> failures_{0};
+  std::atomic<std::uint64_t> held_{0};
 };
 
 struct Totals {
@@ -82,6 +101,7 @@ Totals SumCounters(const WorkerPool& pool) {
 }
 
 std::string Metrics(const WorkerPool& pool, const DdsNode& node, const DdsEstimateSink& sink,
+                    const ShardFilter& shard, std::uint32_t ownership_strength,
                     bool shutting_down) {
   const Totals t = SumCounters(pool);
   const DdsCounters d = node.counters();
@@ -108,6 +128,18 @@ std::string Metrics(const WorkerPool& pool, const DdsNode& node, const DdsEstima
      << pool.ingest_counters().rejected_channel_limit.load(std::memory_order_relaxed) << '\n';
   os << "goniobias_samples_rejected_total{reason=\"invalid_channel_id\"} "
      << pool.ingest_counters().rejected_invalid_channel_id.load(std::memory_order_relaxed) << '\n';
+  head("goniobias_samples_other_shard_total", "counter",
+       "samples of channels another shard owns (not refusals: dropped before any channel state)");
+  os << "goniobias_samples_other_shard_total " << shard.other_shard_samples() << '\n';
+  head("goniobias_shard_index", "gauge", "this instance's shard (shard.index)");
+  os << "goniobias_shard_index " << shard.index() << '\n';
+  head("goniobias_shard_count", "gauge", "number of shards (shard.count)");
+  os << "goniobias_shard_count " << shard.count() << '\n';
+  head("goniobias_ownership_strength", "gauge", "OWNERSHIP_STRENGTH of the estimate writers");
+  os << "goniobias_ownership_strength " << ownership_strength << '\n';
+  head("goniobias_estimates_held_warmup_total", "counter",
+       "estimates not published because the channel's window was warming up");
+  os << "goniobias_estimates_held_warmup_total " << sink.held() << '\n';
   head("goniobias_estimates_total", "counter", "estimates computed");
   os << "goniobias_estimates_total " << t.estimates << '\n';
   head("goniobias_estimates_published_total", "counter", "estimates written to DDS");
@@ -209,7 +241,7 @@ class StatusPublisher {
     const std::uint32_t n = pool_.registry().size();
     const Totals t = SumCounters(pool_);
     ServiceStatusRecord sr;
-    sr.service_name = cfg_.dds.service_name;
+    sr.service_name = ResolveServiceName(cfg_);
     sr.published_t_ns = now;
     sr.channels_active = n;
     sr.max_channels = pool_.registry().capacity();
@@ -246,6 +278,9 @@ struct ServeFlags {
   std::optional<int> http_port;
   std::optional<std::int64_t> estimate_period_ms, status_period_ms;
   std::optional<std::uint32_t> recompute_every_samples;
+  std::optional<std::uint32_t> shard_index, shard_count, ownership_strength;
+  std::optional<std::string> service_name;
+  std::optional<std::int64_t> liveliness_lease_ms, warmup_ms;
   double max_runtime_s = 0.0;
   bool print_config = false;
 };
@@ -265,10 +300,17 @@ int RunServe(const ServeFlags& f) {
   if (f.estimate_period_ms) cfg.estimate_period_ms = *f.estimate_period_ms;
   if (f.status_period_ms) cfg.status_period_ms = *f.status_period_ms;
   if (f.recompute_every_samples) cfg.channel.recompute_every_samples = *f.recompute_every_samples;
+  if (f.shard_index) cfg.shard.index = *f.shard_index;
+  if (f.shard_count) cfg.shard.count = *f.shard_count;
+  if (f.service_name) cfg.dds.service_name = *f.service_name;
+  if (f.ownership_strength) cfg.ownership.strength = *f.ownership_strength;
+  if (f.liveliness_lease_ms) cfg.ownership.liveliness_lease_ms = *f.liveliness_lease_ms;
+  if (f.warmup_ms) cfg.ownership.warmup_ms = *f.warmup_ms;
   std::string errors;
   if (!ValidateServiceConfig(cfg, &errors)) {
     throw std::runtime_error("invalid configuration:\n" + errors);
   }
+  cfg.dds.service_name = ResolveServiceName(cfg);
   if (f.print_config) {
     std::printf("%s\n", ToJson(cfg).c_str());
     return 0;
@@ -276,9 +318,13 @@ int RunServe(const ServeFlags& f) {
   SetupLogging(cfg.log_level);
   RouteFastDdsLogToSpdlog(cfg.fastdds_log_level);
   const PoolOptions pool_options = ToPoolOptions(cfg);
-  spdlog::info("serve: domain {} profile {} workers {} max_channels {} queue {}",
-               cfg.dds.domain_id, cfg.dds.participant_profile, pool_options.workers,
-               cfg.max_channels, cfg.queue_capacity);
+  spdlog::info(
+      "serve: {} domain {} profile {} workers {} max_channels {} queue {} shard {}/{} ownership "
+      "{} strength {} lease {} ms warmup {} ms",
+      cfg.dds.service_name, cfg.dds.domain_id, cfg.dds.participant_profile, pool_options.workers,
+      cfg.max_channels, cfg.queue_capacity, cfg.shard.index, cfg.shard.count,
+      cfg.ownership.exclusive ? "exclusive" : "shared", cfg.ownership.strength,
+      cfg.ownership.liveliness_lease_ms, cfg.ownership.warmup_ms);
   spdlog::debug("serve: effective config {}", ToJson(cfg));
 
   DdsNodeOptions dopt;
@@ -293,10 +339,16 @@ int RunServe(const ServeFlags& f) {
   dopt.estimates_topic = cfg.dds.topics.estimates;
   dopt.channel_status_topic = cfg.dds.topics.channel_status;
   dopt.service_status_topic = cfg.dds.topics.service_status;
+  dopt.exclusive_ownership = cfg.ownership.exclusive;
+  dopt.ownership_strength = cfg.ownership.strength;
+  dopt.liveliness_lease_ms = cfg.ownership.liveliness_lease_ms;
+  // The same lease on the participant: what moves ownership to a standby in Fast DDS 2.9.
+  if (cfg.ownership.exclusive) dopt.participant_lease_ms = cfg.ownership.liveliness_lease_ms;
 
   int exit_code = 0;
   {
-    DdsEstimateSink sink;
+    DdsEstimateSink sink(cfg.channel.window_samples, cfg.ownership.warmup_ms);
+    ShardFilter shard(cfg.shard.index, cfg.shard.count);
     // Declaration order = reverse destruction order: the pool (which calls the sink) goes before
     // the node (which owns the writers).
     DdsNode node(dopt);
@@ -308,8 +360,10 @@ int RunServe(const ServeFlags& f) {
     std::atomic<bool> ingest_stop{false};
     std::thread ingest([&] {
       try {
+        // Other shards' samples are dropped here, before the registry: no channel state, counted
+        // apart from refusals (shard_filter.h).
         auto submit = [&](std::string_view id, const InputSample& s) {
-          pool.Submit(id, s, WallNs());
+          if (shard.Owns(id)) pool.Submit(id, s, WallNs());
         };
         while (!ingest_stop.load(std::memory_order_acquire)) {
           node.WaitForData(50'000);
@@ -332,7 +386,8 @@ int RunServe(const ServeFlags& f) {
         res.set_content(ok ? "ok\n" : "shutting down\n", "text/plain");
       });
       http->Get("/metrics", [&](const httplib::Request&, httplib::Response& res) {
-        res.set_content(Metrics(pool, node, sink, shutting_down.load()),
+        res.set_content(Metrics(pool, node, sink, shard, cfg.ownership.strength,
+                                shutting_down.load()),
                         "text/plain; version=0.0.4");
       });
       if (!http->bind_to_port(cfg.http_address, cfg.http_port)) {
@@ -383,9 +438,9 @@ int RunServe(const ServeFlags& f) {
     const Totals t = SumCounters(pool);
     spdlog::info(
         "serve: stopped after drain in {} ms: channels {} received {} accepted {} rejected {} "
-        "estimates {}",
+        "estimates {} other_shard {} held_warmup {}",
         SteadyMs() - t_stop, pool.registry().size(), t.received, t.accepted, t.rejected_all,
-        t.estimates);
+        t.estimates, shard.other_shard_samples(), sink.held());
     sink.set_node(nullptr);
   }  // pool joined, then node: delete_contained_entities(), delete_participant()
   ShutdownFastDdsLog();
@@ -429,6 +484,22 @@ void RegisterServeCommand(CLI::App& app, int* exit_code) {
                   "re-estimate every K accepted samples");
   cmd->add_option("--status-period-ms", flags->status_period_ms, "status topic period");
   cmd->add_option("--log-level", flags->log_level, "trace debug info warn error critical off");
+  cmd->add_option("--shard-index", flags->shard_index,
+                  "this instance's shard K in [0, N): it estimates the channels whose stable hash "
+                  "maps to K (shard.index)");
+  cmd->add_option("--shard-count", flags->shard_count, "number of shards N >= 1 (shard.count)");
+  cmd->add_option("--service-name", flags->service_name,
+                  "ServiceStatus key and participant name (dds.service_name; default goniobias, "
+                  "or goniobias-K-of-N when sharded)");
+  cmd->add_option("--ownership-strength", flags->ownership_strength,
+                  "OWNERSHIP_STRENGTH of the estimate/status writers; the strongest live replica "
+                  "of a shard is the one readers see (ownership.strength)");
+  cmd->add_option("--liveliness-lease-ms", flags->liveliness_lease_ms,
+                  "AUTOMATIC liveliness lease of those writers: fail-over time to a standby "
+                  "(ownership.liveliness_lease_ms)");
+  cmd->add_option("--warmup-ms", flags->warmup_ms,
+                  "hold a channel's estimates until its window is full or spans this much sample "
+                  "time (ownership.warmup_ms; 0 = off)");
   cmd->add_option("--max-runtime-s", flags->max_runtime_s,
                   "stop by itself after this long (0 = run until a signal)");
   cmd->add_flag("--print-config", flags->print_config,

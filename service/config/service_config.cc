@@ -115,6 +115,7 @@ class ObjectReader {
 };
 
 constexpr long long kMaxMs = 24LL * 3600 * 1000;
+constexpr std::uint32_t kMaxShards = 4096;
 
 bool IsLogLevel(const std::string& s) {
   return s == "trace" || s == "debug" || s == "info" || s == "warn" || s == "error" ||
@@ -151,8 +152,24 @@ void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
       if (names[i] == names[j]) errors->push_back("dds.topics: duplicate topic name " + names[i]);
     }
   }
-  if (c.dds.service_name.empty() || c.dds.service_name.size() > 64) {
-    errors->push_back("dds.service_name: 1..64 characters");
+  if (c.dds.service_name.size() > 64) errors->push_back("dds.service_name: at most 64 characters");
+  if (c.shard.count < 1 || c.shard.count > kMaxShards) {
+    errors->push_back("shard.count: must be in [1, " + std::to_string(kMaxShards) + "], got " +
+                      std::to_string(c.shard.count));
+  } else if (c.shard.index >= c.shard.count) {
+    errors->push_back("shard.index: must be in [0, shard.count - 1] = [0, " +
+                      std::to_string(c.shard.count - 1) + "], got " +
+                      std::to_string(c.shard.index));
+  }
+  if (c.ownership.liveliness_lease_ms < 100 || c.ownership.liveliness_lease_ms > kMaxMs) {
+    errors->push_back("ownership.liveliness_lease_ms: must be in [100, " + std::to_string(kMaxMs) +
+                      "]");
+  }
+  if (c.ownership.warmup_ms < 0 || c.ownership.warmup_ms > kMaxMs) {
+    errors->push_back("ownership.warmup_ms: must be in [0, " + std::to_string(kMaxMs) + "]");
+  }
+  if (!c.ownership.exclusive && c.ownership.strength != 0) {
+    errors->push_back("ownership.strength: only meaningful with ownership.exclusive = true");
   }
 }
 
@@ -182,7 +199,7 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetInt("domain_id", &c->dds.domain_id, 0, 232);
     r.GetString("qos_file", &c->dds.qos_file, true);
     r.GetString("participant_profile", &c->dds.participant_profile, false);
-    r.GetString("service_name", &c->dds.service_name, false);
+    r.GetString("service_name", &c->dds.service_name, true);
     r.GetInt("sample_history_depth", &c->dds.sample_history_depth, 1, 100000);
     r.GetObject("topics", [&](ObjectReader& t) {
       t.GetString("samples", &c->dds.topics.samples, false);
@@ -191,6 +208,17 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
       t.GetString("channel_status", &c->dds.topics.channel_status, false);
       t.GetString("service_status", &c->dds.topics.service_status, false);
     });
+  });
+  root.GetObject("shard", [&](ObjectReader& r) {
+    // Ranges checked against each other in Validate (index < count), reported once there.
+    r.GetInt("index", &c->shard.index, 0, 1 << 30);
+    r.GetInt("count", &c->shard.count, 0, 1 << 30);
+  });
+  root.GetObject("ownership", [&](ObjectReader& r) {
+    r.GetBool("exclusive", &c->ownership.exclusive);
+    r.GetInt("strength", &c->ownership.strength, 0, 0x7FFFFFFF);
+    r.GetInt("liveliness_lease_ms", &c->ownership.liveliness_lease_ms, 100, kMaxMs);
+    r.GetInt("warmup_ms", &c->ownership.warmup_ms, 0, kMaxMs);
   });
   root.GetObject("pool", [&](ObjectReader& r) {
     r.GetInt("workers", &c->workers, 0, 256);
@@ -257,6 +285,12 @@ ServiceConfig LoadServiceConfigFile(const std::string& path) {
   return c;
 }
 
+std::string ResolveServiceName(const ServiceConfig& c) {
+  if (!c.dds.service_name.empty()) return c.dds.service_name;
+  if (c.shard.count <= 1) return "goniobias";
+  return "goniobias-" + std::to_string(c.shard.index) + "-of-" + std::to_string(c.shard.count);
+}
+
 PoolOptions ToPoolOptions(const ServiceConfig& c) {
   PoolOptions p;
   p.workers = c.workers != 0 ? c.workers : std::max(1u, std::thread::hardware_concurrency());
@@ -280,6 +314,11 @@ std::string ToJson(const ServiceConfig& c) {
                 {"estimates", c.dds.topics.estimates},
                 {"channel_status", c.dds.topics.channel_status},
                 {"service_status", c.dds.topics.service_status}}}};
+  j["shard"] = {{"index", c.shard.index}, {"count", c.shard.count}};
+  j["ownership"] = {{"exclusive", c.ownership.exclusive},
+                    {"strength", c.ownership.strength},
+                    {"liveliness_lease_ms", c.ownership.liveliness_lease_ms},
+                    {"warmup_ms", c.ownership.warmup_ms}};
   j["pool"] = {{"workers", c.workers},
                {"queue_capacity", c.queue_capacity},
                {"max_channels", c.max_channels}};

@@ -24,13 +24,37 @@ struct DdsConfig {
   int domain_id = 0;                              // 0..232
   std::string qos_file;                           // XML profiles; "" = built-in default path
   std::string participant_profile = "goniobias_udp_loopback";
-  std::string service_name = "goniobias";         // key of the ServiceStatus topic
+  // Key of the ServiceStatus topic (and the participant name). "" = "goniobias", or
+  // "goniobias-<k>-of-<n>" when sharded (resolved by ResolveServiceName).
+  std::string service_name;
   std::uint32_t sample_history_depth = 64;        // reader KEEP_LAST depth per channel
   TopicNames topics;
 };
 
+// Sharding across instances: instance `index` of `count` processes exactly the channels with
+// ShardOfChannel(channel_id, count) == index (service/app/shard_filter.h); the others are counted
+// as samples_other_shard and get no state. count = 1: every channel.
+struct ShardConfig {
+  std::uint32_t index = 0;                        // 0 <= index < count
+  std::uint32_t count = 1;                        // >= 1
+};
+
+// Hot standby (docs/deploy.md "Standby pair"): the estimate and status writers are EXCLUSIVE
+// owners with `strength`; readers take each channel from the strongest writer that is alive.
+struct OwnershipConfig {
+  bool exclusive = true;                          // false: SHARED writers (then readers too)
+  std::uint32_t strength = 0;                     // higher wins; primary > standby
+  std::int64_t liveliness_lease_ms = 1000;        // AUTOMATIC; a dead owner is replaced after this
+  // > 0: a channel's estimates are held back until its window is full (window_samples) or spans
+  // this much sample time, so a restarted primary takes over only with a full window (the
+  // standby keeps the channel meanwhile). 0 = publish from the first estimate.
+  std::int64_t warmup_ms = 0;
+};
+
 struct ServiceConfig {
   DdsConfig dds;
+  ShardConfig shard;
+  OwnershipConfig ownership;
   std::uint32_t workers = 0;                      // 0 = hardware concurrency
   std::size_t queue_capacity = 65536;             // per worker
   std::uint32_t max_channels = 1024;
@@ -53,6 +77,9 @@ bool ValidateServiceConfig(const ServiceConfig& config, std::string* errors);
 
 // Reads and parses a file; on failure throws std::runtime_error with all problems (edge only).
 ServiceConfig LoadServiceConfigFile(const std::string& path);
+
+// "goniobias", or "goniobias-<k>-of-<n>" when sharded, unless dds.service_name is set.
+std::string ResolveServiceName(const ServiceConfig& config);
 
 // The pool options implied by a validated config (workers resolved).
 PoolOptions ToPoolOptions(const ServiceConfig& config);

@@ -26,6 +26,7 @@
 #include <mutex>
 #include <spdlog/spdlog.h>
 #include <stdexcept>
+#include <unordered_map>
 
 #include "goniobias.h"
 #include "goniobiasPubSubTypes.h"
@@ -186,6 +187,27 @@ std::int64_t SteadyMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
              std::chrono::steady_clock::now().time_since_epoch())
       .count();
+}
+
+eprosima::fastrtps::Duration_t DurationMs(std::int64_t ms) {
+  return eprosima::fastrtps::Duration_t(static_cast<std::int32_t>(ms / 1000),
+                                        static_cast<std::uint32_t>((ms % 1000) * 1'000'000));
+}
+
+// GUID prefix (12 bytes, hex) of the participant that wrote a sample: the publication handle of
+// a Fast DDS sample is the writer's GUID, whose prefix is shared by every writer of that
+// participant (so an instance's estimates and its ServiceStatus carry the same prefix).
+std::string PublisherOf(const dds::SampleInfo& info) {
+  const eprosima::fastrtps::rtps::GUID_t guid =
+      eprosima::fastrtps::rtps::iHandle2GUID(info.publication_handle);
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out;
+  out.reserve(24);
+  for (const auto b : guid.guidPrefix.value) {
+    out.push_back(kHex[(b >> 4) & 0xF]);
+    out.push_back(kHex[b & 0xF]);
+  }
+  return out;
 }
 
 // ---- Listeners: they only count and signal (STYLE.md) ----------------------------------------
@@ -384,6 +406,31 @@ struct DdsNode::Impl {
   std::atomic<std::uint32_t> batch_readers_matched{0};
   std::unique_ptr<MatchCountingReaderListener> estimate_reader_listener;
 
+  // Reader side (TakeEstimates, one thread): newest t_ns delivered per channel.
+  std::unordered_map<std::string, std::int64_t> last_estimate_t_ns;
+  std::atomic<std::uint64_t> estimates_out_of_order{0};
+
+  // Ownership and liveliness of the estimate/status endpoints (DdsNodeOptions), applied after the
+  // XML profile so that the flags and config keys decide, on both sides.
+  void ApplyOwnership(dds::DataWriterQos* qos) const {
+    qos->ownership().kind =
+        opt.exclusive_ownership ? dds::EXCLUSIVE_OWNERSHIP_QOS : dds::SHARED_OWNERSHIP_QOS;
+    qos->ownership_strength().value = opt.exclusive_ownership ? opt.ownership_strength : 0;
+    qos->liveliness().kind = dds::AUTOMATIC_LIVELINESS_QOS;
+    qos->liveliness().lease_duration = DurationMs(opt.liveliness_lease_ms);
+    // Assert three times per lease: one lost announcement does not cost the ownership.
+    qos->liveliness().announcement_period = DurationMs(std::max<std::int64_t>(1, opt.liveliness_lease_ms / 3));
+  }
+  void ApplyOwnership(dds::DataReaderQos* qos) const {
+    qos->ownership().kind =
+        opt.exclusive_ownership ? dds::EXCLUSIVE_OWNERSHIP_QOS : dds::SHARED_OWNERSHIP_QOS;
+    // Requested liveliness stays the profile's (infinite: matches any offered lease). Measured
+    // with Fast DDS 2.9.1: a reader does NOT move an instance to the next strongest writer when
+    // the owner's writer liveliness lease runs out (finite requested lease or not); it does when
+    // the owner is unmatched, i.e. when the owner's PARTICIPANT lease expires. Hence
+    // participant_lease_ms on the writing side (DdsNode constructor).
+  }
+
   // Serialise writes per writer: one generated PubSubType is not safe for concurrent getKey
   // (FASTDDS-NOTES.md). Estimate cadence only, never per sample.
   std::mutex estimate_write_mutex;
@@ -503,6 +550,15 @@ DdsNode::DdsNode(const DdsNodeOptions& options) : impl_(std::make_unique<Impl>()
                              "' in " + qos_file);
   }
   pqos.name(options.participant_name);
+  if (options.participant_lease_ms > 0) {
+    // What bounds an ownership fail-over in Fast DDS 2.9 (see ApplyOwnership): peers drop this
+    // participant, and its writers lose their instances, once it is silent this long. Announce
+    // four times per lease so that a late or lost announcement does not unmatch a live process.
+    auto& dc = pqos.wire_protocol().builtin.discovery_config;
+    dc.leaseDuration = DurationMs(options.participant_lease_ms);
+    dc.leaseDuration_announcementperiod =
+        DurationMs(std::max<std::int64_t>(1, options.participant_lease_ms / 4));
+  }
   d.participant = factory->create_participant(static_cast<dds::DomainId_t>(options.domain_id), pqos);
   if (d.participant == nullptr) {
     Fail("dds: cannot create participant on domain " +
@@ -552,15 +608,19 @@ void DdsNode::EnableServe() {
         std::min(batch_qos.resource_limits().allocated_samples, kBatchSlotsPreallocated);
     d.batch_reader =
         d.MakeReader(d.batches_topic, batch_qos, d.sample_listener.get(), "AngleSampleBatches");
-    d.estimate_writer = d.MakeWriter(
-        d.estimates_topic, d.WriterQos("goniobias_estimates_writer", 1, d.Instances(false)),
-        nullptr, "BiasEstimates");
-    d.channel_status_writer = d.MakeWriter(
-        d.channel_status_topic, d.WriterQos("goniobias_status_writer", 1, d.Instances(false)),
-        nullptr, "ChannelStatus");
-    d.service_status_writer = d.MakeWriter(
-        d.service_status_topic, d.WriterQos("goniobias_status_writer", 1, 4), nullptr,
-        "ServiceStatus");
+    dds::DataWriterQos estimate_qos =
+        d.WriterQos("goniobias_estimates_writer", 1, d.Instances(false));
+    d.ApplyOwnership(&estimate_qos);
+    d.estimate_writer = d.MakeWriter(d.estimates_topic, estimate_qos, nullptr, "BiasEstimates");
+    dds::DataWriterQos channel_status_qos =
+        d.WriterQos("goniobias_status_writer", 1, d.Instances(false));
+    d.ApplyOwnership(&channel_status_qos);
+    d.channel_status_writer =
+        d.MakeWriter(d.channel_status_topic, channel_status_qos, nullptr, "ChannelStatus");
+    dds::DataWriterQos service_status_qos = d.WriterQos("goniobias_status_writer", 1, 4);
+    d.ApplyOwnership(&service_status_qos);
+    d.service_status_writer =
+        d.MakeWriter(d.service_status_topic, service_status_qos, nullptr, "ServiceStatus");
   } catch (...) {
     d.Destroy();
     throw;
@@ -596,15 +656,20 @@ void DdsNode::EnableMonitor() {
     d.MakeTopic(&d.service_status_topic, d.opt.service_status_topic, d.service_status_type);
     d.estimate_reader_listener = std::make_unique<MatchCountingReaderListener>(
         &d.counters.estimate_writers_matched, &d.match_mutex, &d.match_cv);
-    d.estimate_reader = d.MakeReader(
-        d.estimates_topic, d.ReaderQos("goniobias_estimates_reader", 4, d.Instances(false)),
-        d.estimate_reader_listener.get(), "BiasEstimates");
-    d.channel_status_reader = d.MakeReader(
-        d.channel_status_topic, d.ReaderQos("goniobias_estimates_reader", 1, d.Instances(false)),
-        nullptr, "ChannelStatus");
-    d.service_status_reader = d.MakeReader(
-        d.service_status_topic, d.ReaderQos("goniobias_estimates_reader", 1, 64), nullptr,
-        "ServiceStatus");
+    dds::DataReaderQos estimate_qos =
+        d.ReaderQos("goniobias_estimates_reader", 4, d.Instances(false));
+    d.ApplyOwnership(&estimate_qos);
+    d.estimate_reader = d.MakeReader(d.estimates_topic, estimate_qos,
+                                     d.estimate_reader_listener.get(), "BiasEstimates");
+    dds::DataReaderQos channel_status_qos =
+        d.ReaderQos("goniobias_estimates_reader", 1, d.Instances(false));
+    d.ApplyOwnership(&channel_status_qos);
+    d.channel_status_reader =
+        d.MakeReader(d.channel_status_topic, channel_status_qos, nullptr, "ChannelStatus");
+    dds::DataReaderQos service_status_qos = d.ReaderQos("goniobias_estimates_reader", 1, 64);
+    d.ApplyOwnership(&service_status_qos);
+    d.service_status_reader =
+        d.MakeReader(d.service_status_topic, service_status_qos, nullptr, "ServiceStatus");
   } catch (...) {
     d.Destroy();
     throw;
@@ -791,7 +856,20 @@ std::size_t DdsNode::TakeEstimates(const std::function<void(const EstimateRecord
     if (d.estimate_reader->take(data, infos, 1024) != ReturnCode_t::RETCODE_OK) break;
     for (dds::LoanableCollection::size_type i = 0; i < data.length(); ++i) {
       if (!infos[i].valid_data) continue;
-      sink(FromWire(data[i]));
+      EstimateRecord r = FromWire(data[i]);
+      if (d.opt.order_estimates_by_t_ns) {
+        // The consumer keeps each channel in t_ns order across owners (docs/deploy.md).
+        auto [it, inserted] = d.last_estimate_t_ns.try_emplace(r.channel_id, r.t_ns);
+        if (!inserted) {
+          if (r.t_ns <= it->second) {
+            d.estimates_out_of_order.fetch_add(1, std::memory_order_relaxed);
+            continue;
+          }
+          it->second = r.t_ns;
+        }
+      }
+      r.publisher = PublisherOf(infos[i]);
+      sink(r);
       ++n;
     }
     d.estimate_reader->return_loan(data, infos);
@@ -831,6 +909,7 @@ std::size_t DdsNode::TakeChannelStatus(
                                    : std::string(core::ToString(FromWire(w.last_estimate_status())));
       r.worker = w.worker();
       r.seq_gaps = w.seq_gaps();
+      r.publisher = PublisherOf(infos[i]);
       sink(r);
       ++n;
     }
@@ -863,6 +942,7 @@ std::size_t DdsNode::TakeServiceStatus(
       r.rejected_invalid_channel_id = w.rejected_invalid_channel_id();
       r.estimates_published = w.estimates_published();
       r.shutting_down = w.shutting_down();
+      r.publisher = PublisherOf(infos[i]);
       sink(r);
       ++n;
     }
@@ -911,6 +991,7 @@ DdsCounters DdsNode::counters() const {
   out.sample_readers_matched = c.sample_readers_matched.load(std::memory_order_relaxed);
   out.estimate_readers_matched = c.estimate_readers_matched.load(std::memory_order_relaxed);
   out.estimate_writers_matched = c.estimate_writers_matched.load(std::memory_order_relaxed);
+  out.estimates_out_of_order = impl_->estimates_out_of_order.load(std::memory_order_relaxed);
   return out;
 }
 

@@ -37,6 +37,20 @@ struct DdsNodeOptions {
   std::string estimates_topic = "BiasEstimates";
   std::string channel_status_topic = "ChannelStatus";
   std::string service_status_topic = "ServiceStatus";
+  // Ownership of BiasEstimates / ChannelStatus / ServiceStatus (writers and readers alike: an
+  // EXCLUSIVE reader does not match a SHARED writer). Writers: OWNERSHIP_STRENGTH
+  // `ownership_strength` and AUTOMATIC liveliness with `liveliness_lease_ms` (offered; see
+  // participant_lease_ms for what moves ownership in Fast DDS 2.9).
+  // > 0: the participant's discovery lease (Fast DDS default 20 s). In Fast DDS 2.9 this, not the
+  // writer liveliness lease, is what hands a dead owner's instances to the next strongest writer.
+  std::int64_t participant_lease_ms = 0;
+  bool exclusive_ownership = true;
+  std::uint32_t ownership_strength = 0;
+  std::int64_t liveliness_lease_ms = 1000;
+  // Readers (monitor): deliver an estimate only when its t_ns is newer than the last delivered
+  // one of the channel (a failover or takeover can otherwise show an older estimate of the new
+  // owner after a newer one of the old owner); what is dropped is counted.
+  bool order_estimates_by_t_ns = true;
 };
 
 // Counters kept by listeners (DDS threads) and by Write*; read by /metrics.
@@ -49,6 +63,7 @@ struct DdsCounters {
   std::uint32_t sample_readers_matched = 0;  // current subscriptions matched by sample writers
   std::uint32_t estimate_readers_matched = 0;
   std::uint32_t estimate_writers_matched = 0;
+  std::uint64_t estimates_out_of_order = 0;  // reader side: dropped, t_ns not newer (see options)
 };
 
 // Path of deploy/qos/goniobias_qos.xml: $GONIOBIAS_QOS_FILE, else next to the executable

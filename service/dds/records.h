@@ -24,6 +24,10 @@ struct EstimateRecord {
   std::uint32_t n_samples_window = 0, n_outliers = 0;
   std::int64_t change_point_t_ns = 0;
   double fit_s_beta_rad = 0, fit_sigma_s_beta_rad = 0;
+  // Reader side only (not on the wire): GUID prefix of the publishing participant, hex. Lets a
+  // consumer tell which instance (shard, primary or standby) wrote the sample; the same prefix is
+  // on that instance's ServiceStatus, which names it.
+  std::string publisher;
 };
 
 struct ChannelStatusRecord {
@@ -39,6 +43,7 @@ struct ChannelStatusRecord {
   std::string last_estimate_status;  // "" when none yet
   std::uint32_t worker = 0;
   std::uint64_t seq_gaps = 0;
+  std::string publisher;  // reader side only, as in EstimateRecord
 };
 
 struct ServiceStatusRecord {
@@ -49,6 +54,7 @@ struct ServiceStatusRecord {
   std::uint64_t rejected_channel_limit = 0, rejected_invalid_channel_id = 0;
   std::uint64_t estimates_published = 0;
   bool shutting_down = false;
+  std::string publisher;  // reader side only, as in EstimateRecord
 };
 
 }  // namespace goniobias::service

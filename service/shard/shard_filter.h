@@ -1,0 +1,73 @@
+// Channel sharding across service instances: instance k of n processes exactly the channels with
+// ShardOfChannel(channel_id, n) == k, so n instances on one DDS domain split the channels without
+// coordination (every process computes the same mapping from the id alone).
+//
+// Why not a DDS ContentFilteredTopic: Fast DDS 2.9's SQL filter grammar has comparisons, LIKE and
+// MATCH on fields, but no hash or modulo of a string, so "hash(channel_id) % n == k" cannot be
+// written as a filter expression. The equivalent is this check in the ingest thread, before the
+// channel registry: a sample of another shard is counted (samples_other_shard) and dropped before
+// any channel state exists for it. The cost is that every instance still receives and
+// deserialises every sample (DDS delivers the whole topic); see docs/service.md "Sharding".
+//
+// The shard hash is FNV-1a 64 (service/pool/channel_hash.h, the same bytes the pool hashes) passed
+// through the murmur3 fmix64 finaliser. The finaliser decorrelates shards from workers: inside an
+// instance the worker is ShardOf(Fnv1a64(id), workers), and with the same function for shards,
+// every channel of shard k would land on worker k mod workers whenever the two counts share a
+// factor (3 shards x 3 workers: one busy worker per instance).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string_view>
+
+#include "pool/channel_hash.h"
+
+namespace goniobias::service {
+
+// murmur3 fmix64: a bijective avalanche mix of 64 bits. constexpr, never allocates.
+constexpr std::uint64_t Fmix64(std::uint64_t h) {
+  h ^= h >> 33;
+  h *= 0xff51afd7ed558ccdULL;
+  h ^= h >> 33;
+  h *= 0xc4ceb9fe1a85ec53ULL;
+  h ^= h >> 33;
+  return h;
+}
+
+// Shard in [0, shard_count) of a channel id; shard_count >= 1. Stable across processes, runs and
+// platforms (bytes of the id only). Thread-safe, never allocates.
+constexpr std::uint32_t ShardOfChannel(std::string_view channel_id, std::uint32_t shard_count) {
+  return ShardOf(Fmix64(Fnv1a64(channel_id)), shard_count);
+}
+
+// The ingest thread's shard check. Owns() is called by ONE thread (the ingest thread, the single
+// writer of the counter); other_shard_samples() by any thread (relaxed: a total for /metrics).
+class ShardFilter {
+ public:
+  // Preconditions (validated config): count >= 1, index < count.
+  ShardFilter(std::uint32_t index, std::uint32_t count) : index_(index), count_(count) {}
+
+  // True when this instance owns `channel_id`; otherwise counts `samples` other-shard samples.
+  // A bounded id (<= 64 bytes, string<64>) is hashed in place: no allocation, no lock. An invalid
+  // id (empty, or longer than the bound) belongs to no shard: every instance passes it on, so that
+  // the pool refuses and counts it (invalid_channel_id) wherever it arrives.
+  bool Owns(std::string_view channel_id, std::uint64_t samples = 1) {
+    if (count_ == 1 || channel_id.empty() || channel_id.size() > kMaxIdBytes) return true;
+    if (ShardOfChannel(channel_id, count_) == index_) return true;
+    other_shard_.store(other_shard_.load(std::memory_order_relaxed) + samples,
+                       std::memory_order_relaxed);  // single writer
+    return false;
+  }
+
+  std::uint32_t index() const { return index_; }
+  std::uint32_t count() const { return count_; }
+  std::uint64_t other_shard_samples() const { return other_shard_.load(std::memory_order_relaxed); }
+
+ private:
+  static constexpr std::size_t kMaxIdBytes = 64;  // string<64> in idl/goniobias.idl
+  std::uint32_t index_;
+  std::uint32_t count_;
+  std::atomic<std::uint64_t> other_shard_{0};
+};
+
+}  // namespace goniobias::service
