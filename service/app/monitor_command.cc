@@ -27,6 +27,7 @@ struct MonitorFlags {
   bool json = false;
   bool status = false;
   bool until_shutdown = false;
+  std::uint32_t shutdowns = 1;  // --until-shutdown: distinct services that must announce it
   std::uint32_t until_channels = 0;
   std::uint32_t min_n_samples = 0;
   std::uint32_t max_channels = 65536;
@@ -156,6 +157,7 @@ int RunMonitor(const MonitorFlags& f) {
   std::uint64_t received = 0;
   double elapsed = 0.0;
   std::uint64_t out_of_order = 0;
+  std::set<std::string> shut_down;  // service names that announced shutting_down
   {
     DdsNode node(dopt);
     node.EnableMonitor();
@@ -178,7 +180,8 @@ int RunMonitor(const MonitorFlags& f) {
       if (f.status || f.until_shutdown) {
         node.TakeServiceStatus([&](const ServiceStatusRecord& r) {
           if (f.json && f.status) std::printf("%s\n", ToJson(r).dump().c_str());
-          if (r.shutting_down && f.until_shutdown) done = true;
+          if (r.shutting_down) shut_down.insert(r.service_name);
+          if (f.until_shutdown && shut_down.size() >= f.shutdowns) done = true;
         });
       }
       if (f.json) std::fflush(stdout);
@@ -240,6 +243,11 @@ void RegisterMonitorCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--profile", f->profile, "participant QoS profile");
   cmd->add_option("--qos-file", f->qos_file, "XML profiles file");
   cmd->add_option("--estimates-topic", f->estimates_topic, "estimates topic name");
+  cmd->add_option("--channel-status-topic", f->channel_status_topic, "channel status topic name");
+  cmd->add_option("--service-status-topic", f->service_status_topic, "service status topic name");
+  cmd->add_option("--shutdowns", f->shutdowns,
+                  "with --until-shutdown: stop once this many distinct services announced their "
+                  "shutdown (the shards of a sharded service)");
   cmd->add_option("--log-level", f->log_level, "log level (stderr)");
   cmd->add_flag("--shared-ownership", f->shared_ownership,
                 "SHARED instead of EXCLUSIVE readers (for a service run with "

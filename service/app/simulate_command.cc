@@ -28,6 +28,7 @@ struct SimulateFlags {
   std::string qos_file;
   std::string samples_topic = "AngleSamples", batches_topic = "AngleSampleBatches";
   double wait_match_s = 10.0;
+  std::uint32_t wait_readers = 1;
   std::int64_t settle_ms = 250;
   std::int64_t linger_ms = 200;
   bool quiet_truth = false;
@@ -74,7 +75,7 @@ int RunSimulate(SimulateFlags f) {
   {
     DdsNode node(dopt);
     node.EnableSampleWriters();
-    if (!node.WaitSampleReadersMatched(1, static_cast<std::int64_t>(f.wait_match_s * 1000))) {
+    if (!node.WaitSampleReadersMatched(f.wait_readers, static_cast<std::int64_t>(f.wait_match_s * 1000))) {
       spdlog::warn("simulate: no subscriber matched within {} s; publishing anyway",
                    f.wait_match_s);
     } else if (f.settle_ms > 0) {
@@ -165,6 +166,8 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--samples-topic", f->samples_topic, "topic of single samples");
   cmd->add_option("--batches-topic", f->batches_topic, "topic of sample batches");
   cmd->add_option("--wait-match-s", f->wait_match_s, "wait this long for a subscriber");
+  cmd->add_option("--wait-readers", f->wait_readers,
+                  "subscribers (service instances) to wait for before sending (default 1)");
   cmd->add_option("--settle-ms", f->settle_ms,
                   "after the first match, wait this long for discovery to settle (default 250)");
   cmd->add_option("--linger-ms", f->linger_ms,

@@ -13,6 +13,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <fstream>
 #include <optional>
 #include <sstream>
@@ -91,6 +92,36 @@ class Child {
   int code_ = -1;
   std::string out_path_, err_path_;
 };
+
+// Every line of `text` that parses as JSON (a partially written last line is skipped).
+inline std::vector<nlohmann::json> ReadJsonLines(const std::string& text) {
+  std::vector<nlohmann::json> out;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+    if (!j.is_discarded()) out.push_back(std::move(j));
+  }
+  return out;
+}
+
+// Polls `pred` every 50 ms until it is true or `deadline` passes (a condition, not a fixed sleep).
+template <typename Pred>
+bool WaitUntil(Pred pred, std::chrono::milliseconds deadline) {
+  const auto end = std::chrono::steady_clock::now() + deadline;
+  for (;;) {
+    if (pred()) return true;
+    if (std::chrono::steady_clock::now() >= end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+}
+
+inline std::int64_t WallNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
 
 // A test-only domain id in 120..229, different per process and per test (k in 0..9).
 inline int TestDomain(int k) { return 120 + static_cast<int>(::getpid() % 10) * 10 + k; }
