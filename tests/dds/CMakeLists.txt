@@ -22,7 +22,7 @@ endif()
 
 # Not through goniobias_add_test: these need RUN_SERIAL (they share two cores and spawn
 # processes) and a longer timeout.
-add_executable(dds_tests dds_adapter_test.cc dds_live_test.cc dds_cluster_test.cc)
+add_executable(dds_tests dds_adapter_test.cc dds_live_test.cc dds_cluster_test.cc dds_netns_test.cc)
 target_compile_options(dds_tests PRIVATE ${GONIOBIAS_WARNINGS})
 target_link_libraries(dds_tests PRIVATE goniobias::service GTest::gtest_main)
 add_dependencies(dds_tests goniobias)
