@@ -8,6 +8,7 @@
 #                     goniobias binary as child processes (label dds; run serially, ~1-2 min).
 goniobias_add_test(pool_tests
   SOURCES pool_worker_pool_test.cc pool_registry_test.cc config_service_config_test.cc
+          shard_filter_test.cc
   LIBS goniobias::pool LABELS "pool")
 target_compile_definitions(pool_tests PRIVATE
   GONIOBIAS_SOURCE_DIR_CONFIG="${PROJECT_SOURCE_DIR}/deploy/config")

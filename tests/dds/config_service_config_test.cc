@@ -66,6 +66,38 @@ TEST(ServiceConfig, ExampleFileInDeployIsValidAndRoundTrips) {
   EXPECT_EQ(ToJson(c), ToJson(again));
 }
 
+TEST(ServiceConfig, ShardAndOwnershipKeysAreValidatedTogether) {
+  ServiceConfig c;
+  std::string errors;
+  ASSERT_TRUE(ParseServiceConfig(
+      R"({"shard": {"index": 2, "count": 3},
+          "ownership": {"strength": 20, "liveliness_lease_ms": 2000, "warmup_ms": 5000}})",
+      &c, &errors))
+      << errors;
+  EXPECT_EQ(c.shard.index, 2u);
+  EXPECT_EQ(c.shard.count, 3u);
+  EXPECT_EQ(c.ownership.strength, 20u);
+  EXPECT_EQ(ResolveServiceName(c), "goniobias-2-of-3");
+  c.dds.service_name = "station-a";
+  EXPECT_EQ(ResolveServiceName(c), "station-a");
+  ServiceConfig d;
+  EXPECT_EQ(ResolveServiceName(d), "goniobias");
+
+  ServiceConfig bad;
+  errors.clear();
+  ASSERT_FALSE(ParseServiceConfig(
+      R"({"shard": {"index": 3, "count": 3}, "ownership": {"liveliness_lease_ms": 10}})", &bad,
+      &errors));
+  EXPECT_NE(errors.find("ownership.liveliness_lease_ms"), std::string::npos) << errors;
+  ServiceConfig zero;
+  errors.clear();
+  ASSERT_FALSE(ParseServiceConfig(R"({"shard": {"index": 3, "count": 3}})", &zero, &errors));
+  EXPECT_NE(errors.find("shard.index"), std::string::npos) << errors;
+  errors.clear();
+  ASSERT_FALSE(ParseServiceConfig(R"({"shard": {"count": 0}})", &zero, &errors));
+  EXPECT_NE(errors.find("shard.count"), std::string::npos) << errors;
+}
+
 TEST(ServiceConfig, PoolOptionsResolveZeroWorkersToTheCoreCount) {
   ServiceConfig c;
   c.workers = 0;

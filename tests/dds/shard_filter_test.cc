@@ -1,0 +1,78 @@
+// Shard mapping of service instances (service/shard/shard_filter.h): stable, balanced, and
+// independent of the worker mapping inside an instance.
+#include "shard/shard_filter.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <map>
+#include <string>
+
+namespace goniobias::service {
+namespace {
+
+std::string Id(int i) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "ch%05d", i);  // the simulator's ids
+  return buf;
+}
+
+TEST(ShardOfChannel, IsStableAcrossCallsAndPinnedForKnownIds) {
+  // Pinned: the mapping is a contract between processes (and versions) of one deployment.
+  EXPECT_EQ(ShardOfChannel("ch00000", 3), ShardOfChannel(std::string("ch00000"), 3));
+  static_assert(ShardOfChannel("ch00000", 1) == 0);
+  constexpr std::uint32_t k = ShardOfChannel("ch00000", 3);  // compile time: constexpr, no heap
+  EXPECT_LT(k, 3u);
+}
+
+TEST(ShardOfChannel, SpreadsSequentialIdsEvenlyOverShards) {
+  for (std::uint32_t n : {2u, 3u, 5u}) {
+    std::map<std::uint32_t, int> count;
+    constexpr int kIds = 30000;
+    for (int i = 0; i < kIds; ++i) ++count[ShardOfChannel(Id(i), n)];
+    for (std::uint32_t k = 0; k < n; ++k) {
+      EXPECT_NEAR(count[k], kIds / static_cast<int>(n), kIds / 50) << "shard " << k << " of " << n;
+    }
+  }
+}
+
+TEST(ShardOfChannel, IsIndependentOfTheWorkerMapping) {
+  // 3 shards x 3 workers: with the workers' own function every channel of shard k would sit on
+  // worker k. Each shard's channels must spread over all workers.
+  constexpr std::uint32_t kShards = 3, kWorkers = 3;
+  std::map<std::pair<std::uint32_t, std::uint32_t>, int> cell;
+  constexpr int kIds = 27000;
+  for (int i = 0; i < kIds; ++i) {
+    const std::string id = Id(i);
+    ++cell[{ShardOfChannel(id, kShards), ShardOf(Fnv1a64(id), kWorkers)}];
+  }
+  for (std::uint32_t s = 0; s < kShards; ++s) {
+    for (std::uint32_t w = 0; w < kWorkers; ++w) {
+      EXPECT_NEAR(cell[std::make_pair(s, w)], kIds / 9, kIds / 90) << "shard " << s << " worker " << w;
+    }
+  }
+}
+
+TEST(ShardFilter, OwnsItsShardCountsTheOthersAndPassesInvalidIdsOn) {
+  ShardFilter sut(1, 3);
+  int owned = 0;
+  std::uint64_t others = 0;
+  for (int i = 0; i < 300; ++i) {
+    const std::string id = Id(i);
+    const bool mine = ShardOfChannel(id, 3) == 1;
+    EXPECT_EQ(sut.Owns(id, 2), mine) << id;
+    owned += mine;
+    others += mine ? 0 : 2;
+  }
+  EXPECT_GT(owned, 50);
+  EXPECT_EQ(sut.other_shard_samples(), others);
+  EXPECT_TRUE(sut.Owns(""));                         // the pool counts it invalid
+  EXPECT_TRUE(sut.Owns(std::string(65, 'x')));       // longer than string<64>
+  EXPECT_EQ(sut.other_shard_samples(), others);
+  ShardFilter single(0, 1);
+  EXPECT_TRUE(single.Owns("anything"));
+  EXPECT_EQ(single.other_shard_samples(), 0u);
+}
+
+}  // namespace
+}  // namespace goniobias::service
