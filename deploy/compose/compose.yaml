@@ -71,9 +71,14 @@ services:
       start_period: 5s
     restart: unless-stopped
 
+  # Primary of a standby pair (the standby below is started with `--profile standby`): EXCLUSIVE
+  # ownership, the stronger writer; readers see the standby's estimates only while this one is
+  # down (1 s lease). After a restart it holds each channel until its window is full or spans
+  # 20 s of samples, then takes the channel back (docs/deploy.md "Standby pair").
   goniobias:
     <<: *goniobias-image
-    command: ["serve", "--config", "/etc/goniobias/goniobias.json"]
+    command: ["serve", "--config", "/etc/goniobias/goniobias.json",
+              "--ownership-strength", "20", "--warmup-ms", "20000"]
     environment:
       <<: *dds-client-env
       GONIOBIAS_HTTP_PORT: "8080"
@@ -97,6 +102,37 @@ services:
       retries: 3
       start_period: 15s
     # serve drains on SIGTERM: final estimates, final status, bounded wait for acknowledgments.
+    stop_grace_period: 30s
+    restart: unless-stopped
+
+  goniobias-standby:
+    <<: *goniobias-image
+    profiles: ["standby"]
+    command: ["serve", "--config", "/etc/goniobias/goniobias.json",
+              "--ownership-strength", "10", "--warmup-ms", "20000",
+              "--service-name", "goniobias-standby"]
+    environment:
+      <<: *dds-client-env
+      GONIOBIAS_HTTP_PORT: "8080"
+    volumes: *config-volumes
+    ports:
+      - "127.0.0.1:8081:8080"
+    depends_on:
+      discovery:
+        condition: service_healthy
+    healthcheck:
+      test:
+        - CMD
+        - /bin/bash
+        - -c
+        - >-
+          exec 3<>/dev/tcp/127.0.0.1/8080 &&
+          printf 'GET /healthz HTTP/1.0\r\nHost: localhost\r\n\r\n' >&3 &&
+          IFS= read -r -t 2 status <&3 && [[ $$status == *' 200 '* ]]
+      interval: 10s
+      timeout: 3s
+      retries: 3
+      start_period: 15s
     stop_grace_period: 30s
     restart: unless-stopped
 

@@ -63,6 +63,10 @@ spec:
             - "3"
             - --service-name
             - $(POD_NAME)
+            # Primary of a standby pair (docs/deploy.md "Standby pair": a second StatefulSet
+            # goniobias-standby with strength 10). Harmless without one.
+            - --ownership-strength
+            - "20"
           env:
             - name: SHARD_INDEX
               valueFrom:
