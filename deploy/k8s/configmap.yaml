@@ -16,7 +16,7 @@ data:
         "domain_id": 0,
         "qos_file": "/etc/goniobias/qos.xml",
         "participant_profile": "goniobias_udp",
-        "service_name": "goniobias",
+        "service_name": "",
         "sample_history_depth": 64
       },
       "pool": {

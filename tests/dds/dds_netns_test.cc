@@ -14,6 +14,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <sstream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -46,6 +47,7 @@ class NetnsLab {
       : prefix_("gb" + std::to_string(::getpid()) + "x" +
                 std::to_string(std::chrono::steady_clock::now().time_since_epoch().count() % 100000)),
         dir_(dir) {
+    RemoveStale();
     if (!Add(prefix_ + "-br")) return;
     const std::string br = prefix_ + "-br";
     if (!Ok({kIp, "-n", br, "link", "set", "lo", "up"}) ||
@@ -103,6 +105,24 @@ class NetnsLab {
   }
 
  private:
+  // Namespaces of earlier runs whose test process died without its destructors (SIGKILL, a
+  // crash): named gb<pid>x..., removed when that pid no longer exists.
+  void RemoveStale() {
+    std::string out;
+    if (Run({kIp, "netns", "list"}, dir_, &out) != 0) return;
+    std::istringstream in(out);
+    std::string name;
+    while (in >> name) {
+      if (name.rfind("gb", 0) != 0) continue;
+      const auto x = name.find('x');
+      if (x == std::string::npos || x == 2) continue;
+      const std::string pid = name.substr(2, x - 2);
+      if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
+      if (std::filesystem::exists("/proc/" + pid)) continue;
+      Run({kIp, "netns", "del", name}, dir_);
+    }
+  }
+
   bool Add(const std::string& ns) {
     std::string err;
     if (Run({kIp, "netns", "add", ns}, dir_, &err) != 0) {
