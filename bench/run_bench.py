@@ -158,9 +158,9 @@ def bench_accuracy(bld, out, quick):
     return {"dir": acc_dir}
 
 
-def bench_throughput(exe, tb, out, quick):
+def bench_throughput(exe, tb, out, quick, ks=None):
     rows = []
-    ks = [10, 100] if quick else [10, 100, 1000, 10000]
+    ks = ks or ([10, 100] if quick else [10, 100, 1000, 10000])
     profiles = ["goniobias_shm", "goniobias_udp_loopback"]
     batches = [1, 32]
     seconds = 2.0 if quick else 8.0
@@ -278,6 +278,7 @@ def main():
     ap.add_argument("--build-dir", default=os.path.join(ROOT, "build-bench"))
     ap.add_argument("--out", default=None, help="results folder (default BUILD_DIR/bench-results)")
     ap.add_argument("--qos-file", default=QOS_FILE, help="XML QoS profiles for every participant")
+    ap.add_argument("--channels", default="", help="throughput channel counts, e.g. 1000,10000")
     args = ap.parse_args()
     globals()["QOS_FILE"] = os.path.abspath(args.qos_file)
     out = args.out or os.path.join(args.build_dir, "bench-results")
@@ -294,7 +295,8 @@ def main():
     if "accuracy" in only:
         results["accuracy"] = bench_accuracy(args.build_dir, out, args.quick)
     if "throughput" in only:
-        results["throughput"] = bench_throughput(exe, tb, out, args.quick)
+        ks = [int(k) for k in args.channels.split(",") if k]
+        results["throughput"] = bench_throughput(exe, tb, out, args.quick, ks)
     if "latency" in only:
         results["latency"] = bench_latency(exe, tb, out, args.quick)
     if "memory" in only:

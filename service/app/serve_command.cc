@@ -358,13 +358,16 @@ int RunServe(const ServeFlags& f) {
     pool.Start();
 
     std::atomic<bool> ingest_stop{false};
+    // Other shards' samples are dropped here, before the registry: no channel state, counted
+    // apart from refusals (shard_filter.h).
+    auto submit = [&](std::string_view id, const InputSample& s) {
+      if (shard.Owns(id)) pool.Submit(id, s, WallNs());
+    };
+    // Samples are taken on the DDS receive threads as they arrive (dds_node.h: the reader history
+    // must stay short); the ingest thread below only catches what arrives around start and stop.
+    node.SetDirectSampleSink(submit);
     std::thread ingest([&] {
       try {
-        // Other shards' samples are dropped here, before the registry: no channel state, counted
-        // apart from refusals (shard_filter.h).
-        auto submit = [&](std::string_view id, const InputSample& s) {
-          if (shard.Owns(id)) pool.Submit(id, s, WallNs());
-        };
         while (!ingest_stop.load(std::memory_order_acquire)) {
           node.WaitForData(50'000);
           node.TakeSamples(submit);
@@ -391,6 +394,7 @@ int RunServe(const ServeFlags& f) {
                         "text/plain; version=0.0.4");
       });
       if (!http->bind_to_port(cfg.http_address, cfg.http_port)) {
+        node.ClearDirectSampleSink();
         ingest_stop.store(true);
         ingest.join();
         throw std::runtime_error("http: cannot bind " + cfg.http_address + ":" +
@@ -422,6 +426,7 @@ int RunServe(const ServeFlags& f) {
     }
     const std::int64_t t_stop = SteadyMs();
     shutting_down.store(true);
+    node.ClearDirectSampleSink();  // no listener feeds the pool after this
     ingest_stop.store(true, std::memory_order_release);
     ingest.join();
     pool.StopAndDrain();  // final estimates are written by the workers here

@@ -24,6 +24,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <mutex>
+#include <thread>
 #include <spdlog/spdlog.h>
 #include <stdexcept>
 #include <unordered_map>
@@ -216,6 +217,7 @@ struct SharedCounters {
   std::atomic<std::uint64_t> samples_lost{0};
   std::atomic<std::uint64_t> samples_rejected{0};
   std::atomic<std::uint64_t> write_failures{0};
+  std::atomic<std::uint64_t> listener_errors{0};  // exceptions caught in a direct-ingest listener
   std::atomic<std::uint64_t> estimates_written{0};
   std::atomic<std::uint32_t> sample_writers_matched{0};
   std::atomic<std::uint32_t> sample_readers_matched{0};
@@ -228,8 +230,29 @@ class SampleReaderListener : public dds::DataReaderListener {
   SampleReaderListener(SharedCounters* c, moodycamel::LightweightSemaphore* sem)
       : c_(c), sem_(sem) {}
   void on_data_available(dds::DataReader*) override {
+    // Direct ingest (SetDirectSampleSink): take right here, on the receive thread. Acquire pairs
+    // with the release in SetDirectSampleSink: the sink is fully constructed when seen. SYNC POINT.
+    if (direct_ != nullptr && direct_->load(std::memory_order_acquire)) {
+      in_listener_->fetch_add(1, std::memory_order_acq_rel);
+      if (direct_->load(std::memory_order_acquire)) {
+        try {
+          (*take_)();
+        } catch (...) {
+          // Never across a listener: counted (visible in /metrics as a worker error would be).
+          c_->listener_errors.fetch_add(1, std::memory_order_relaxed);
+        }
+      }
+      in_listener_->fetch_sub(1, std::memory_order_acq_rel);
+      return;
+    }
     // Wake the ingest thread at most once per burst: the flag collapses repeated signals.
     if (!pending_->exchange(true, std::memory_order_acq_rel)) sem_->signal();
+  }
+  void set_direct(std::atomic<bool>* enabled, std::atomic<int>* in_listener,
+                  std::function<void()>* take) {
+    direct_ = enabled;
+    in_listener_ = in_listener;
+    take_ = take;
   }
   void on_subscription_matched(dds::DataReader*, const dds::SubscriptionMatchedStatus& s) override {
     c_->sample_writers_matched.store(static_cast<std::uint32_t>(s.current_count),
@@ -247,6 +270,9 @@ class SampleReaderListener : public dds::DataReaderListener {
   SharedCounters* c_;
   moodycamel::LightweightSemaphore* sem_;
   std::atomic<bool>* pending_ = nullptr;
+  std::atomic<bool>* direct_ = nullptr;
+  std::atomic<int>* in_listener_ = nullptr;
+  std::function<void()>* take_ = nullptr;
 };
 
 class MatchCountingWriterListener : public dds::DataWriterListener {
@@ -377,6 +403,9 @@ struct DdsNode::Impl {
   dds::TypeSupport channel_status_type{new goniobias::ChannelStatusPubSubType()};
   dds::TypeSupport service_status_type{new goniobias::ServiceStatusPubSubType()};
   bool types_registered = false;
+  // Reused by TakeSamples (ingest thread only): taking into them does not allocate once warm.
+  goniobias::AngleSample take_sample;
+  goniobias::AngleSampleBatch take_batch;
 
   dds::Topic* samples_topic = nullptr;
   dds::Topic* batches_topic = nullptr;
@@ -398,6 +427,15 @@ struct DdsNode::Impl {
   SharedCounters counters;
   moodycamel::LightweightSemaphore data_sem;
   std::atomic<bool> data_pending{false};
+  // TakeSamples' combining guard: `take_busy` is held by the one taker; `take_again` is the mark
+  // a caller leaves when it finds the guard held.
+  std::atomic<bool> take_busy{false};
+  std::atomic<bool> take_again{false};
+  // Direct ingest from the listeners.
+  std::atomic<bool> direct_enabled{false};
+  std::atomic<int> direct_in_listener{0};
+  std::function<void()> direct_take;
+  SampleCallback direct_sink;
   std::mutex match_mutex;
   std::condition_variable match_cv;
   std::unique_ptr<SampleReaderListener> sample_listener;
@@ -538,6 +576,7 @@ DdsNode::DdsNode(const DdsNodeOptions& options) : impl_(std::make_unique<Impl>()
   d.opt = options;
   d.sample_listener = std::make_unique<SampleReaderListener>(&d.counters, &d.data_sem);
   d.sample_listener->set_pending(&d.data_pending);
+  d.sample_listener->set_direct(&d.direct_enabled, &d.direct_in_listener, &d.direct_take);
   auto* factory = dds::DomainParticipantFactory::get_instance();
   const std::string qos_file = options.qos_file.empty() ? DefaultQosFile() : options.qos_file;
   if (factory->load_XML_profiles_file(qos_file) != ReturnCode_t::RETCODE_OK) {
@@ -686,15 +725,65 @@ bool DdsNode::WaitForData(std::int64_t timeout_us) {
 
 std::size_t DdsNode::TakeSamples(const SampleCallback& sink) {
   Impl& d = *impl_;
+  // Combining guard. Release of take_again pairs with the taker's acquire exchange below; the
+  // acquire on take_busy pairs with the previous taker's release, so consecutive takers see each
+  // other's writes (queue producer tokens, registry). SYNC POINT.
+  d.take_again.store(true, std::memory_order_release);
+  std::size_t total = 0;
+  while (!d.take_busy.exchange(true, std::memory_order_acquire)) {
+    while (d.take_again.exchange(false, std::memory_order_acq_rel)) total += TakeAll(sink);
+    d.take_busy.store(false, std::memory_order_release);
+    // A mark left between our last check and the release would otherwise wait for the next call.
+    if (!d.take_again.load(std::memory_order_acquire)) break;
+  }
+  return total;
+}
+
+void DdsNode::SetDirectSampleSink(SampleCallback sink) {
+  Impl& d = *impl_;
+  d.direct_sink = std::move(sink);
+  d.direct_take = [this] { TakeSamples(impl_->direct_sink); };
+  d.direct_enabled.store(true, std::memory_order_release);
+  TakeSamples(d.direct_sink);  // whatever arrived before
+}
+
+void DdsNode::ClearDirectSampleSink() {
+  Impl& d = *impl_;
+  d.direct_enabled.store(false, std::memory_order_release);
+  // A listener that saw `enabled` has raised the counter first: wait until every one has left.
+  while (d.direct_in_listener.load(std::memory_order_acquire) != 0) std::this_thread::yield();
+}
+
+std::size_t DdsNode::TakeAll(const SampleCallback& sink) {
+  // take_next_sample, not take(): on a keyed reader Fast DDS 2.9's take() walks every instance of
+  // the history per call, so with 1,000 channels and a few samples per wake-up it cost ~20 us per
+  // sample (bench/run.sh throughput: 34 k/s against a bare reader's 110 k/s);
+  // take_next_sample finds the next unread change directly. The two sample objects are reused:
+  // fixed_string ids and a vector whose capacity stays, so steady state does not allocate.
+  Impl& d = *impl_;
   std::size_t delivered = 0;
+  dds::SampleInfo info;
   if (d.sample_reader != nullptr) {
-    for (;;) {
-      dds::LoanableSequence<goniobias::AngleSample> data;
-      dds::SampleInfoSeq infos;
-      if (d.sample_reader->take(data, infos, 4096) != ReturnCode_t::RETCODE_OK) break;
-      for (dds::LoanableCollection::size_type i = 0; i < data.length(); ++i) {
-        if (!infos[i].valid_data) continue;
-        const goniobias::AngleSample& s = data[i];
+    goniobias::AngleSample& s = d.take_sample;
+    while (d.sample_reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      InputSample in;
+      in.seq = s.seq();
+      in.sample.t_ns = s.t_ns();
+      in.sample.beta_rad = s.beta_rad();
+      in.sample.alpha_rad = s.alpha_rad();
+      in.sample.sigma_beta_rad = s.sigma_beta_rad();
+      in.sample.sigma_alpha_rad = s.sigma_alpha_rad();
+      sink(IdView(s.channel_id()), in);
+      ++delivered;
+    }
+  }
+  if (d.batch_reader != nullptr) {
+    goniobias::AngleSampleBatch& b = d.take_batch;
+    while (d.batch_reader->take_next_sample(&b, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      const std::string_view id = IdView(b.channel_id());
+      for (const goniobias::AngleSampleItem& s : b.samples()) {
         InputSample in;
         in.seq = s.seq();
         in.sample.t_ns = s.t_ns();
@@ -702,34 +791,9 @@ std::size_t DdsNode::TakeSamples(const SampleCallback& sink) {
         in.sample.alpha_rad = s.alpha_rad();
         in.sample.sigma_beta_rad = s.sigma_beta_rad();
         in.sample.sigma_alpha_rad = s.sigma_alpha_rad();
-        sink(IdView(s.channel_id()), in);
+        sink(id, in);
         ++delivered;
       }
-      d.sample_reader->return_loan(data, infos);
-    }
-  }
-  if (d.batch_reader != nullptr) {
-    for (;;) {
-      dds::LoanableSequence<goniobias::AngleSampleBatch> data;
-      dds::SampleInfoSeq infos;
-      if (d.batch_reader->take(data, infos, 256) != ReturnCode_t::RETCODE_OK) break;
-      for (dds::LoanableCollection::size_type i = 0; i < data.length(); ++i) {
-        if (!infos[i].valid_data) continue;
-        const goniobias::AngleSampleBatch& b = data[i];
-        const std::string_view id = IdView(b.channel_id());
-        for (const goniobias::AngleSampleItem& s : b.samples()) {
-          InputSample in;
-          in.seq = s.seq();
-          in.sample.t_ns = s.t_ns();
-          in.sample.beta_rad = s.beta_rad();
-          in.sample.alpha_rad = s.alpha_rad();
-          in.sample.sigma_beta_rad = s.sigma_beta_rad();
-          in.sample.sigma_alpha_rad = s.sigma_alpha_rad();
-          sink(id, in);
-          ++delivered;
-        }
-      }
-      d.batch_reader->return_loan(data, infos);
     }
   }
   return delivered;

@@ -8,8 +8,9 @@
 // Errors: construction and Enable* throw std::runtime_error naming the entity that failed (edges
 // only). Write*/Take* never throw; they return false/0 and count.
 // Threads: WriteEstimate / WriteChannelStatus / WriteServiceStatus are thread-safe (serialised
-// per writer by a mutex: they run at the estimate cadence, never per sample). TakeSamples must be
-// called by one thread (the ingest thread). Listeners only bump atomics and signal a semaphore.
+// per writer by a mutex: they run at the estimate cadence, never per sample). TakeSamples is
+// guarded so that one thread takes at a time (see below). Listeners bump atomics and either signal
+// a semaphore or, with a direct sink set, take the samples themselves.
 #pragma once
 
 #include <cstdint>
@@ -91,10 +92,25 @@ class DdsNode {
 
   // Ingest: waits until a sample reader signals data (or timeout), then takes everything
   // available from both readers and calls `sink` once per sample, in arrival order per reader.
-  // Returns the number of samples delivered. One thread only.
+  // Returns the number of samples delivered.
+  //
+  // Any thread may call TakeSamples; at most one takes at a time (a lock-free combining guard:
+  // a caller that finds another taker at work leaves a `pending` mark and returns, and the taker
+  // loops until no mark is left), so `sink` is only ever called by one thread at a time, with
+  // happens-before between consecutive takers: the single-producer contract of the pool holds.
   using SampleCallback = std::function<void(std::string_view channel_id, const InputSample&)>;
   bool WaitForData(std::int64_t timeout_us);
   std::size_t TakeSamples(const SampleCallback& sink);
+
+  // Direct ingest: from now on the readers' listeners (Fast DDS receive threads) call
+  // TakeSamples(sink) themselves as data arrives, so the reader history stays near empty. Fast
+  // DDS 2.9 searches a reader's history linearly for every received change; when a separate
+  // thread takes later, thousands of changes pile up and per-sample cost grows with them (perf:
+  // History::get_change_nts 44 % + ReaderHistory::matches_change 21 % of the service's CPU at
+  // 1,000 channels). Clear() returns once no listener is inside TakeSamples any more; call it
+  // before stopping whatever `sink` feeds.
+  void SetDirectSampleSink(SampleCallback sink);
+  void ClearDirectSampleSink();
 
   bool WriteEstimate(std::string_view channel_id, const core::BiasEstimate& e,
                      std::uint64_t estimate_seq, std::int64_t published_t_ns);
@@ -118,6 +134,7 @@ class DdsNode {
   DdsCounters counters() const;
 
  private:
+  std::size_t TakeAll(const SampleCallback& sink);  // the take itself, under TakeSamples' guard
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -1,8 +1,10 @@
 #include "pool/worker_pool.h"
 
+#include <algorithm>
 #include <chrono>
 #include <concurrentqueue/blockingconcurrentqueue.h>
 #include <stdexcept>
+#include <thread>
 
 #include "pool/channel_hash.h"
 
@@ -91,14 +93,25 @@ class WorkerPool::Worker {
       moodycamel::ConsumerToken ctok(queue_);
       Message buf[kBulk];
       const std::int64_t period_ns = pool_->options_.estimate_period_ms * 1'000'000;
+      // 50 us: below the 1 ms latency budget, long enough to collect a burst per wake-up.
+      constexpr std::int64_t kMinParkUs = 50;
+      std::int64_t park_us = kMinParkUs;
       std::int64_t last_sweep_ns = SteadyNs();
       for (;;) {
         // Acquire before the dequeue: if stop was set, every message is already in the queue.
         const bool stopping = stop_.load(std::memory_order_acquire);
-        const std::size_t n =
-            stopping ? queue_.try_dequeue_bulk(ctok, buf, kBulk)
-                     : queue_.wait_dequeue_bulk_timed(ctok, buf, kBulk,
-                                                      pool_->options_.idle_wait_us);
+        // Park by sleeping with an exponential back-off instead of blocking on the queue's
+        // semaphore: a producer then never has to wake this thread (a futex wake and a context
+        // switch per sample when samples arrive one by one from the DDS receive thread: 35 % of
+        // the service's CPU in perf). Busy: polls every kMinParkUs; idle: backs off to
+        // idle_wait_us, so an idle worker wakes ~50 times a second.
+        const std::size_t n = queue_.try_dequeue_bulk(ctok, buf, kBulk);
+        if (n == 0 && !stopping) {
+          std::this_thread::sleep_for(std::chrono::microseconds(park_us));
+          park_us = std::min<std::int64_t>(park_us * 2, pool_->options_.idle_wait_us);
+        } else {
+          park_us = kMinParkUs;
+        }
         const std::int64_t t0 = SteadyNs();
         for (std::size_t i = 0; i < n; ++i) Process(buf[i], t0);
         std::int64_t t1 = SteadyNs();
