@@ -66,9 +66,20 @@ TEST(DdsCluster, ThreeShardsEstimateEveryChannelOnceAndAgreeWithOneInstance) {
              "channel_status": "RefChannelStatus", "service_status": "RefServiceStatus"}}})";
   }
   auto serve_args = [&](std::vector<std::string> extra) {
-    std::vector<std::string> a = {kExe, "serve", "--domain", std::to_string(domain), "--workers",
-                                  "1", "--max-channels", "400", "--estimate-period-ms", "500",
-                                  "--status-period-ms", "300", "--log-level", "info"};
+    std::vector<std::string> a = {kExe,
+                                  "serve",
+                                  "--domain",
+                                  std::to_string(domain),
+                                  "--workers",
+                                  "1",
+                                  "--max-channels",
+                                  "400",
+                                  "--estimate-period-ms",
+                                  "500",
+                                  "--status-period-ms",
+                                  "300",
+                                  "--log-level",
+                                  "info"};
     a.insert(a.end(), extra.begin(), extra.end());
     return a;
   };
@@ -84,16 +95,33 @@ TEST(DdsCluster, ThreeShardsEstimateEveryChannelOnceAndAgreeWithOneInstance) {
   Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
                  "--until-shutdown", "--shutdowns", "3", "--duration-s", "120"},
                 dir + "/monitor.out", dir + "/monitor.err");
-  Child ref_monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json",
-                     "--until-shutdown", "--estimates-topic", "RefBiasEstimates",
-                     "--channel-status-topic", "RefChannelStatus", "--service-status-topic",
-                     "RefServiceStatus", "--duration-s", "120"},
-                    dir + "/ref_monitor.out", dir + "/ref_monitor.err");
+  Child ref_monitor(
+      {kExe, "monitor", "--domain", std::to_string(domain), "--json", "--until-shutdown",
+       "--estimates-topic", "RefBiasEstimates", "--channel-status-topic", "RefChannelStatus",
+       "--service-status-topic", "RefServiceStatus", "--duration-s", "120"},
+      dir + "/ref_monitor.out", dir + "/ref_monitor.err");
   // 20 Hz for 6 s = 120 samples per channel in batches of 10; sent once all four services match.
-  Child sim({kExe, "simulate", "--domain", std::to_string(domain), "--channels",
-             std::to_string(kChannels), "--rate-hz", "20", "--duration-s", "6", "--batch", "10",
-             "--seed", "20261215", "--wait-readers", "4", "--wait-match-s", "30", "--truth-out",
-             dir + "/truth.json", "--no-truth-stdout"},
+  Child sim({kExe,
+             "simulate",
+             "--domain",
+             std::to_string(domain),
+             "--channels",
+             std::to_string(kChannels),
+             "--rate-hz",
+             "20",
+             "--duration-s",
+             "6",
+             "--batch",
+             "10",
+             "--seed",
+             "20261215",
+             "--wait-readers",
+             "4",
+             "--wait-match-s",
+             "30",
+             "--truth-out",
+             dir + "/truth.json",
+             "--no-truth-stdout"},
             dir + "/sim.out", dir + "/sim.err");
   const auto sim_rc = sim.Wait(seconds(90));
   ASSERT_TRUE(sim_rc.has_value()) << "simulate did not finish";
@@ -180,12 +208,13 @@ TEST(DdsCluster, ThreeShardsEstimateEveryChannelOnceAndAgreeWithOneInstance) {
         e.at("n_samples_window") == r.at("n_samples_window")) {
       ++same_input;
       EXPECT_EQ(e.at("status"), r.at("status")) << id;
-      const double d = std::abs(e.at("s_beta_rad").get<double>() - r.at("s_beta_rad").get<double>());
+      const double d =
+          std::abs(e.at("s_beta_rad").get<double>() - r.at("s_beta_rad").get<double>());
       max_diff = std::max(max_diff, d);
       EXPECT_LE(d, 1e-12) << id;
-      EXPECT_LE(std::abs(e.at("sigma_s_beta_rad").get<double>() -
-                         r.at("sigma_s_beta_rad").get<double>()),
-                1e-12)
+      EXPECT_LE(
+          std::abs(e.at("sigma_s_beta_rad").get<double>() - r.at("sigma_s_beta_rad").get<double>()),
+          1e-12)
           << id;
     }
     const std::string status = e.at("status");
@@ -198,9 +227,10 @@ TEST(DdsCluster, ThreeShardsEstimateEveryChannelOnceAndAgreeWithOneInstance) {
   }
   EXPECT_GE(same_input, kChannels * 95 / 100) << "inputs differ on too many channels";
   EXPECT_LE(outside, 1);
-  std::printf("[ info ] %d channels, wrong owner %d, same input as the reference %d, max |dS| %.3g "
-              "rad, beyond 4 sigma %d\n",
-              kChannels, wrong_owner, same_input, max_diff, outside);
+  std::printf(
+      "[ info ] %d channels, wrong owner %d, same input as the reference %d, max |dS| %.3g "
+      "rad, beyond 4 sigma %d\n",
+      kChannels, wrong_owner, same_input, max_diff, outside);
 }
 
 struct Seen {
@@ -234,9 +264,16 @@ TEST(DdsCluster, StandbyTakesOverWithinTheLeaseAndRestartedPrimaryTakesBackInOrd
              "status": {"period_ms": 300}})";
   }
   auto serve_args = [&](const std::string& name, int strength) {
-    return std::vector<std::string>{kExe, "serve", "--config", dir + "/pair.json", "--domain",
-                                    std::to_string(domain), "--service-name", name,
-                                    "--ownership-strength", std::to_string(strength)};
+    return std::vector<std::string>{kExe,
+                                    "serve",
+                                    "--config",
+                                    dir + "/pair.json",
+                                    "--domain",
+                                    std::to_string(domain),
+                                    "--service-name",
+                                    name,
+                                    "--ownership-strength",
+                                    std::to_string(strength)};
   };
   auto primary = std::make_unique<Child>(serve_args("primary", 20), dir + "/primary.out",
                                          dir + "/primary.err");
@@ -349,9 +386,10 @@ TEST(DdsCluster, StandbyTakesOverWithinTheLeaseAndRestartedPrimaryTakesBackInOrd
       const auto pub = v[i].at("published_t_ns").get<std::int64_t>();
       const std::string p = v[i].at("publisher");
       if (i > 0 && v[i - 1].at("publisher") == p && v[i - 1].at("sigma_s_beta_rad") > 0.0) {
-        max_step_sigma = std::max(max_step_sigma, std::abs(v[i].at("s_beta_rad").get<double>() -
-                                                           v[i - 1].at("s_beta_rad").get<double>()) /
-                                                      v[i - 1].at("sigma_s_beta_rad").get<double>());
+        max_step_sigma =
+            std::max(max_step_sigma, std::abs(v[i].at("s_beta_rad").get<double>() -
+                                              v[i - 1].at("s_beta_rad").get<double>()) /
+                                         v[i - 1].at("sigma_s_beta_rad").get<double>());
       }
       if (pub <= restart_ns) {
         prev = p;
@@ -361,11 +399,13 @@ TEST(DdsCluster, StandbyTakesOverWithinTheLeaseAndRestartedPrimaryTakesBackInOrd
         ++switches;
         if (s.names.count(p) && s.names.at(p) == "primary") {
           worst_takeover_s = std::max(worst_takeover_s, (pub - restart_ns) * 1e-9);
-          EXPECT_EQ(v[i].at("n_samples_window"), 64) << id << ": took over before its window was full";
+          EXPECT_EQ(v[i].at("n_samples_window"), 64)
+              << id << ": took over before its window was full";
           if (i > 0 && v[i - 1].at("sigma_s_beta_rad") > 0.0) {
-            max_jump_sigma = std::max(max_jump_sigma, std::abs(v[i].at("s_beta_rad").get<double>() -
-                                                               v[i - 1].at("s_beta_rad").get<double>()) /
-                                                          v[i - 1].at("sigma_s_beta_rad").get<double>());
+            max_jump_sigma =
+                std::max(max_jump_sigma, std::abs(v[i].at("s_beta_rad").get<double>() -
+                                                  v[i - 1].at("s_beta_rad").get<double>()) /
+                                             v[i - 1].at("sigma_s_beta_rad").get<double>());
           }
         }
       }
@@ -403,12 +443,13 @@ TEST(DdsCluster, StandbyTakesOverWithinTheLeaseAndRestartedPrimaryTakesBackInOrd
   const std::string summary = monitor.Stderr();
   const std::regex re("\"estimates_out_of_order_dropped\":([0-9]+)");
   const int dropped = std::regex_search(summary, m, re) ? std::stoi(m[1].str()) : -1;
-  std::printf("[ info ] %d channels: fail-over <= %.2f s after kill -9 (lease %.1f s); take-over "
-              "by the restarted primary <= %.2f s after its start, full window, jump <= %.2f sigma "
-              "(same-writer steps <= %.2f sigma); consumer: %d out of order, %d dropped by t_ns "
-              "order; raw DDS stream: %d backwards, %d duplicate t_ns\n",
-              kChannels, worst_failover_s, kLeaseS, worst_takeover_s, max_jump_sigma,
-              max_step_sigma, not_in_order, dropped, raw_backwards, raw_duplicates);
+  std::printf(
+      "[ info ] %d channels: fail-over <= %.2f s after kill -9 (lease %.1f s); take-over "
+      "by the restarted primary <= %.2f s after its start, full window, jump <= %.2f sigma "
+      "(same-writer steps <= %.2f sigma); consumer: %d out of order, %d dropped by t_ns "
+      "order; raw DDS stream: %d backwards, %d duplicate t_ns\n",
+      kChannels, worst_failover_s, kLeaseS, worst_takeover_s, max_jump_sigma, max_step_sigma,
+      not_in_order, dropped, raw_backwards, raw_duplicates);
 }
 
 }  // namespace

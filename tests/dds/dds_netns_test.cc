@@ -14,8 +14,8 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
-#include <sstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -44,8 +44,9 @@ int Run(const std::vector<std::string>& args, const std::string& dir, std::strin
 class NetnsLab {
  public:
   NetnsLab(const std::vector<std::string>& hosts, const std::string& dir)
-      : prefix_("gb" + std::to_string(::getpid()) + "x" +
-                std::to_string(std::chrono::steady_clock::now().time_since_epoch().count() % 100000)),
+      : prefix_(
+            "gb" + std::to_string(::getpid()) + "x" +
+            std::to_string(std::chrono::steady_clock::now().time_since_epoch().count() % 100000)),
         dir_(dir) {
     RemoveStale();
     if (!Add(prefix_ + "-br")) return;
@@ -59,8 +60,9 @@ class NetnsLab {
       const std::string ns = prefix_ + "-" + hosts[i];
       const std::string addr = "10.231.0." + std::to_string(i + 1);
       const std::string v = "v" + std::to_string(i);
-      if (!Add(ns) || !Ok({kIp, "-n", br, "link", "add", v, "type", "veth", "peer", "name", "eth0",
-                           "netns", ns}) ||
+      if (!Add(ns) ||
+          !Ok({kIp, "-n", br, "link", "add", v, "type", "veth", "peer", "name", "eth0", "netns",
+               ns}) ||
           !Ok({kIp, "-n", br, "link", "set", v, "master", "br0", "up"}) ||
           !Ok({kIp, "-n", ns, "addr", "add", addr + "/24", "dev", "eth0"}) ||
           !Ok({kIp, "-n", ns, "link", "set", "eth0", "multicast", "off", "up"}) ||
@@ -162,27 +164,43 @@ TEST(DdsNetns, ServiceSimulatorAndDiscoveryServerInSeparateNetworkNamespaces) {
 
   const std::string server = lab.addr("ds") + ":11811";
   const std::vector<std::string> client_env = {"ROS_DISCOVERY_SERVER=" + server};
-  Child discovery(lab.Exec("ds", {}, {kDiscoveryServer, "-i", "0", "-l", lab.addr("ds"), "-p",
-                                      "11811"}),
-                  dir + "/ds.out", dir + "/ds.err");
+  Child discovery(
+      lab.Exec("ds", {}, {kDiscoveryServer, "-i", "0", "-l", lab.addr("ds"), "-p", "11811"}),
+      dir + "/ds.out", dir + "/ds.err");
   ASSERT_TRUE(discovery.started());
   Child serve(lab.Exec("svc", client_env,
                        {kExe, "serve", "--domain", std::to_string(domain), "--profile",
                         "goniobias_udp", "--workers", "2", "--estimate-period-ms", "500",
                         "--status-period-ms", "300", "--log-level", "info"}),
               dir + "/serve.out", dir + "/serve.err");
-  Child monitor(lab.Exec("mon", client_env,
-                         {kExe, "monitor", "--domain", std::to_string(domain), "--profile",
-                          "goniobias_udp", "--json", "--status", "--until-shutdown",
-                          "--duration-s", "90"}),
-                dir + "/monitor.out", dir + "/monitor.err");
+  Child monitor(
+      lab.Exec("mon", client_env,
+               {kExe, "monitor", "--domain", std::to_string(domain), "--profile", "goniobias_udp",
+                "--json", "--status", "--until-shutdown", "--duration-s", "90"}),
+      dir + "/monitor.out", dir + "/monitor.err");
   const double rx_before = lab.RxBytes("svc");
   // 20 Hz for 8 s = 160 samples per channel, batches of 10.
   Child sim(lab.Exec("sim", client_env,
-                     {kExe, "simulate", "--domain", std::to_string(domain), "--profile",
-                      "goniobias_udp", "--channels", std::to_string(kChannels), "--rate-hz", "20",
-                      "--duration-s", "8", "--batch", "10", "--seed", "20261216",
-                      "--wait-match-s", "30", "--truth-out", dir + "/truth.json",
+                     {kExe,
+                      "simulate",
+                      "--domain",
+                      std::to_string(domain),
+                      "--profile",
+                      "goniobias_udp",
+                      "--channels",
+                      std::to_string(kChannels),
+                      "--rate-hz",
+                      "20",
+                      "--duration-s",
+                      "8",
+                      "--batch",
+                      "10",
+                      "--seed",
+                      "20261216",
+                      "--wait-match-s",
+                      "30",
+                      "--truth-out",
+                      dir + "/truth.json",
                       "--no-truth-stdout"}),
             dir + "/sim.out", dir + "/sim.err");
   const auto sim_rc = sim.Wait(seconds(60));
@@ -199,7 +217,8 @@ TEST(DdsNetns, ServiceSimulatorAndDiscoveryServerInSeparateNetworkNamespaces) {
 
   const json truth = json::parse(Child::Slurp(dir + "/truth.json"));
   std::uint64_t sent = 0;
-  for (const auto& [id, t] : truth.at("channels").items()) sent += t.at("samples_sent").get<std::uint64_t>();
+  for (const auto& [id, t] : truth.at("channels").items())
+    sent += t.at("samples_sent").get<std::uint64_t>();
   std::map<std::string, json> final_estimate;
   json service;
   for (json& j : testing::ReadJsonLines(monitor.Stdout())) {
@@ -233,11 +252,11 @@ TEST(DdsNetns, ServiceSimulatorAndDiscoveryServerInSeparateNetworkNamespaces) {
     }
   }
   EXPECT_LE(not_ok, 2);
-  std::printf("[ info ] %d channels across namespaces: %llu of %llu samples received, %.0f bytes "
-              "on the service's veth, %d not ok, %d beyond 4 sigma, worst %.2f sigma\n",
-              kChannels, static_cast<unsigned long long>(received),
-              static_cast<unsigned long long>(sent), rx_after - rx_before, not_ok, outside,
-              worst_z);
+  std::printf(
+      "[ info ] %d channels across namespaces: %llu of %llu samples received, %.0f bytes "
+      "on the service's veth, %d not ok, %d beyond 4 sigma, worst %.2f sigma\n",
+      kChannels, static_cast<unsigned long long>(received), static_cast<unsigned long long>(sent),
+      rx_after - rx_before, not_ok, outside, worst_z);
 }
 
 }  // namespace

@@ -48,7 +48,8 @@ TEST(ShardOfChannel, IsIndependentOfTheWorkerMapping) {
   }
   for (std::uint32_t s = 0; s < kShards; ++s) {
     for (std::uint32_t w = 0; w < kWorkers; ++w) {
-      EXPECT_NEAR(cell[std::make_pair(s, w)], kIds / 9, kIds / 90) << "shard " << s << " worker " << w;
+      EXPECT_NEAR(cell[std::make_pair(s, w)], kIds / 9, kIds / 90)
+          << "shard " << s << " worker " << w;
     }
   }
 }
@@ -66,8 +67,8 @@ TEST(ShardFilter, OwnsItsShardCountsTheOthersAndPassesInvalidIdsOn) {
   }
   EXPECT_GT(owned, 50);
   EXPECT_EQ(sut.other_shard_samples(), others);
-  EXPECT_TRUE(sut.Owns(""));                         // the pool counts it invalid
-  EXPECT_TRUE(sut.Owns(std::string(65, 'x')));       // longer than string<64>
+  EXPECT_TRUE(sut.Owns(""));                    // the pool counts it invalid
+  EXPECT_TRUE(sut.Owns(std::string(65, 'x')));  // longer than string<64>
   EXPECT_EQ(sut.other_shard_samples(), others);
   ShardFilter single(0, 1);
   EXPECT_TRUE(single.Owns("anything"));
