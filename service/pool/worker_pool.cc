@@ -96,6 +96,8 @@ class WorkerPool::Worker {
       // 50 us: below the 1 ms latency budget, long enough to collect a burst per wake-up.
       constexpr std::int64_t kMinParkUs = 50;
       std::int64_t park_us = kMinParkUs;
+      constexpr int kBusyPolls = 200;
+      int empty_polls = 0;
       std::int64_t last_sweep_ns = SteadyNs();
       for (;;) {
         // Acquire before the dequeue: if stop was set, every message is already in the queue.
@@ -103,14 +105,19 @@ class WorkerPool::Worker {
         // Park by sleeping with an exponential back-off instead of blocking on the queue's
         // semaphore: a producer then never has to wake this thread (a futex wake and a context
         // switch per sample when samples arrive one by one from the DDS receive thread: 35 % of
-        // the service's CPU in perf). Busy: polls every kMinParkUs; idle: backs off to
-        // idle_wait_us, so an idle worker wakes ~50 times a second.
+        // the service's CPU in perf). Busy: polls every kMinParkUs; idle for more than
+        // kBusyPolls polls: backs off to idle_wait_us, so an idle worker wakes ~50 times a second.
         const std::size_t n = queue_.try_dequeue_bulk(ctok, buf, kBulk);
         if (n == 0 && !stopping) {
           std::this_thread::sleep_for(std::chrono::microseconds(park_us));
-          park_us = std::min<std::int64_t>(park_us * 2, pool_->options_.idle_wait_us);
+          // Stay at the short park through gaps of a busy stream (kBusyPolls x 50 us = 10 ms);
+          // back off only when the stream has really stopped.
+          if (++empty_polls > kBusyPolls) {
+            park_us = std::min<std::int64_t>(park_us * 2, pool_->options_.idle_wait_us);
+          }
         } else {
           park_us = kMinParkUs;
+          empty_polls = 0;
         }
         const std::int64_t t0 = SteadyNs();
         for (std::size_t i = 0; i < n; ++i) Process(buf[i], t0);
