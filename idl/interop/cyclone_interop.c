@@ -21,6 +21,9 @@ int main(int argc, char** argv) {
   dds_qset_reliability(rq, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
   dds_qset_durability(rq, DDS_DURABILITY_TRANSIENT_LOCAL);
   dds_qset_history(rq, DDS_HISTORY_KEEP_LAST, 1);
+  // goniobias publishes estimates with EXCLUSIVE ownership (hot standby): a SHARED reader does
+  // not match an EXCLUSIVE writer.
+  dds_qset_ownership(rq, DDS_OWNERSHIP_EXCLUSIVE);
   dds_entity_t r = dds_create_reader(p, te, rq, NULL);
   // wait for the service's reader
   dds_set_status_mask(w, DDS_PUBLICATION_MATCHED_STATUS);
