@@ -151,7 +151,7 @@ def bench_accuracy(bld, out, quick):
     acc_dir = os.path.join(out, "accuracy")
     os.makedirs(acc_dir, exist_ok=True)
     log("accuracy: Monte Carlo grid" + (" (quick)" if quick else " (full: minutes)"))
-    subprocess.run([exe, *(["--quick"] if quick else []), acc_dir], check=True)
+    subprocess.run([exe, acc_dir, *(["--quick"] if quick else [])], check=True)
     plot = os.path.join(ROOT, "bench", "plot_accuracy.py")
     if os.path.exists(plot):
         subprocess.run([sys.executable, plot, acc_dir], check=True)

@@ -123,8 +123,14 @@ class WorkerPool::Worker {
         for (std::size_t i = 0; i < n; ++i) Process(buf[i], t0);
         std::int64_t t1 = SteadyNs();
         if (period_ns > 0 && t1 - last_sweep_ns >= period_ns) {
-          Sweep(t1, period_ns, false);
+          sweep_pos_ = 0;  // start a new pass over the owned channels
+          sweeping_ = true;
           last_sweep_ns = t1;
+        }
+        if (sweeping_) {
+          // A bounded slice per loop, so samples are not held behind a whole pass: at 10,000
+          // channels one pass is ~0.5 s of estimates and the queues overflowed behind it.
+          sweeping_ = SweepSlice(t1, period_ns, kSweepSlice);
           t1 = SteadyNs();
         }
         if (n > 0) {
@@ -180,6 +186,20 @@ class WorkerPool::Worker {
     if (st.estimator.EstimateDue()) Estimate(m.channel_index, st, now_ns, false);
   }
 
+  // Continues the current pass at sweep_pos_, estimating at most `slice` channels that are due
+  // (new samples, last estimate older than period_ns). Returns true while the pass is unfinished.
+  bool SweepSlice(std::int64_t now_ns, std::int64_t period_ns, int slice) {
+    int done = 0;
+    while (sweep_pos_ < owned_.size() && done < slice) {
+      const std::uint32_t idx = owned_[sweep_pos_++];
+      ChannelState& st = *states_[idx];
+      if (!st.dirty || now_ns - st.last_estimate_steady_ns < period_ns) continue;
+      Estimate(idx, st, now_ns, false);
+      ++done;
+    }
+    return sweep_pos_ < owned_.size();
+  }
+
   // Estimates channels with samples since their last estimate: all of them when `final`,
   // otherwise those whose last estimate is older than period_ns (wall-clock cadence).
   void Sweep(std::int64_t now_ns, std::int64_t period_ns, bool final_estimate) {
@@ -212,6 +232,10 @@ class WorkerPool::Worker {
   moodycamel::ProducerToken producer_token_;
   std::vector<std::unique_ptr<ChannelState>> states_;  // by channel index; only ours non-null
   std::vector<std::uint32_t> owned_;
+  // Wall-clock sweep in slices (worker thread only).
+  static constexpr int kSweepSlice = 16;  // ~1 ms of estimates between two dequeues
+  std::size_t sweep_pos_ = 0;
+  bool sweeping_ = false;
   std::vector<core::Sample> scratch_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
