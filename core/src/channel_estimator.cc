@@ -71,7 +71,9 @@ std::optional<ErrorCode> ChannelEstimator::Add(const Sample& sample) {
 }
 
 bool ChannelEstimator::EstimateDue() const {
-  if (size_ < config_.min_samples || since_estimate_ == 0) return false;
+  if (size_ < config_.min_samples || since_estimate_ == 0 || accepted_ < first_due_samples_)
+    return false;
+  if (accepted_ == first_due_samples_ && first_due_samples_ > 0) return true;  // staggered first
   if (config_.recompute_every_samples > 0 && since_estimate_ >= config_.recompute_every_samples)
     return true;
   return config_.recompute_every_ns > 0 &&

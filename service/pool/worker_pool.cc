@@ -205,7 +205,7 @@ class WorkerPool::Worker {
   void Sweep(std::int64_t now_ns, std::int64_t period_ns, bool final_estimate) {
     for (std::uint32_t idx : owned_) {
       ChannelState& st = *states_[idx];
-      if (!st.dirty) continue;
+      if (!st.dirty) continue;  // nothing new since the last estimate: no final duplicate
       if (!final_estimate && now_ns - st.last_estimate_steady_ns < period_ns) continue;
       Estimate(idx, st, now_ns, final_estimate);
     }

@@ -82,12 +82,12 @@ TEST(ChannelEstimator, ConfigValidationNamesTheBadField) {
 namespace goniobias::core {
 namespace {
 
-TEST(ChannelEstimator, StaggeredCadenceShiftsTheFirstEstimateOnly) {
+TEST(ChannelEstimator, StaggeredCadenceDelaysTheFirstEstimateBeyondMinSamples) {
   ChannelConfig cfg;
   cfg.min_samples = 3;
   cfg.recompute_every_samples = 10;
   ChannelEstimator sut(cfg);
-  sut.StaggerCadence(27);  // 27 mod 10 = 7: the first estimate after 3 samples, then every 10
+  sut.StaggerCadence(23);  // 23 mod 10 = 3: the first estimate after 3 + 3 samples, then every 10
   std::vector<Sample> scratch;
   std::vector<int> due_at;
   for (int t = 0; t < 30; ++t) {
@@ -97,7 +97,18 @@ TEST(ChannelEstimator, StaggeredCadenceShiftsTheFirstEstimateOnly) {
       sut.Estimate(scratch);
     }
   }
-  EXPECT_EQ(due_at, (std::vector<int>{3, 13, 23}));
+  EXPECT_EQ(due_at, (std::vector<int>{6, 16, 26}));
+  // Without the stagger the first estimate comes once min_samples and the count cadence agree.
+  ChannelEstimator plain(cfg);
+  due_at.clear();
+  for (int t = 0; t < 30; ++t) {
+    ASSERT_FALSE(plain.Add({t, 0.1, 0.05 * t, 0, 0}).has_value());
+    if (plain.EstimateDue()) {
+      due_at.push_back(t + 1);
+      plain.Estimate(scratch);
+    }
+  }
+  EXPECT_EQ(due_at, (std::vector<int>{10, 20, 30}));
 }
 
 }  // namespace

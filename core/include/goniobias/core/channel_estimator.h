@@ -47,9 +47,13 @@ class ChannelEstimator {
   // id. Without it a station of K channels published round robin crosses every channel's cadence
   // within one round, and each worker then computes a burst of estimates while samples wait
   // behind it (bench/run.sh latency). Call before the first Add(). Never allocates.
+  // The first estimate then comes after min_samples + (offset mod recompute_every_samples)
+  // samples instead of after min_samples, and the count cadence runs from there: the spread
+  // survives min_samples (offsetting the count alone did not: every channel whose offset exceeded
+  // recompute_every - min_samples became due at exactly min_samples).
   void StaggerCadence(std::uint32_t offset) {
     if (config_.recompute_every_samples > 0) {
-      since_estimate_ = offset % config_.recompute_every_samples;
+      first_due_samples_ = config_.min_samples + offset % config_.recompute_every_samples;
     }
   }
 
@@ -78,6 +82,7 @@ class ChannelEstimator {
   std::int64_t last_t_ns_ = 0;
   bool has_last_ = false;
   std::uint32_t since_estimate_ = 0;
+  std::uint64_t first_due_samples_ = 0;  // no estimate before this many accepted (StaggerCadence)
   std::int64_t last_estimate_t_ns_ = 0;
 };
 
