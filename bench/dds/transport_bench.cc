@@ -96,8 +96,20 @@ class Node {
   Node& operator=(const Node&) = delete;
   fdds::DomainParticipant* participant() { return participant_; }
 
+  // The input topic of the service: AngleSampleBatches when batched, else AngleSamples, with its
+  // type registered. Null on failure (the caller throws).
+  fdds::Topic* SampleTopic(bool batched) {
+    type_ = fdds::TypeSupport(batched ? static_cast<fdds::TopicDataType*>(
+                                            new goniobias::AngleSampleBatchPubSubType())
+                                      : new goniobias::AngleSamplePubSubType());
+    type_.register_type(participant_);
+    return participant_->create_topic(batched ? "AngleSampleBatches" : "AngleSamples",
+                                      type_.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  }
+
  private:
   fdds::DomainParticipant* participant_ = nullptr;
+  fdds::TypeSupport type_;
 };
 
 // Resource limits sized for K channels (the default allows 10 instances: FASTDDS-NOTES).
@@ -134,11 +146,7 @@ class MatchCounter : public fdds::DataWriterListener {
 int RunPub(const Options& o) {
   Node node(o);
   const bool batched = o.batch > 1;
-  fdds::TypeSupport type(batched ? static_cast<fdds::TopicDataType*>(new goniobias::AngleSampleBatchPubSubType())
-                                : new goniobias::AngleSamplePubSubType());
-  type.register_type(node.participant());
-  fdds::Topic* topic = node.participant()->create_topic(
-      batched ? "AngleSampleBatches" : "AngleSamples", type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  fdds::Topic* topic = node.SampleTopic(batched);
   fdds::Publisher* pub = node.participant()->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   if (topic == nullptr || pub == nullptr) throw std::runtime_error("cannot create topic/publisher");
   fdds::DataWriterQos wq = fdds::DATAWRITER_QOS_DEFAULT;
@@ -269,11 +277,7 @@ class CountingReader : public fdds::DataReaderListener {
 int RunSub(const Options& o) {
   Node node(o);
   const bool batched = o.batch > 1;
-  fdds::TypeSupport type(batched ? static_cast<fdds::TopicDataType*>(new goniobias::AngleSampleBatchPubSubType())
-                                : new goniobias::AngleSamplePubSubType());
-  type.register_type(node.participant());
-  fdds::Topic* topic = node.participant()->create_topic(
-      batched ? "AngleSampleBatches" : "AngleSamples", type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  fdds::Topic* topic = node.SampleTopic(batched);
   fdds::Subscriber* sub = node.participant()->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   if (topic == nullptr || sub == nullptr) throw std::runtime_error("cannot create topic/subscriber");
   fdds::DataReaderQos rq = fdds::DATAREADER_QOS_DEFAULT;
