@@ -3,6 +3,7 @@
 # needs first (scripts/install-deps.sh, idempotent). Extra arguments go to the CMake configure step.
 # Usage: scripts/build.sh [cmake args...]      env: BUILD_DIR, BUILD_TYPE (default RelWithDebInfo)
 set -euo pipefail
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,4p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${BUILD_DIR:-$root/build}
 "$root/scripts/install-deps.sh"

@@ -4,6 +4,7 @@
 # estimates every channel offline and prints the result beside the truth.
 # Usage: scripts/demo-offline.sh
 set -euo pipefail
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,5p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${BUILD_DIR:-$root/build}
 "$root/scripts/build.sh" >/dev/null

@@ -6,6 +6,7 @@
 # Usage: scripts/demo.sh [demo-live.sh options: --channels K --rate-hz R --duration-s T --batch B]
 # The offline estimator on a recorded file: scripts/demo-offline.sh
 set -euo pipefail
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${BUILD_DIR:-$root/build}
 "$root/scripts/build.sh" >/dev/null

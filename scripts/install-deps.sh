@@ -3,6 +3,7 @@
 # Idempotent: packages already present are skipped, so a second run costs only a dpkg query.
 # Usage: scripts/install-deps.sh [--runtime]   (--runtime: only what the built binary needs)
 set -euo pipefail
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,4p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 
 build_pkgs=(
   build-essential cmake ninja-build pkg-config git

@@ -5,6 +5,7 @@
 # test command and what CI runs (.ci/run).
 # Usage: scripts/test.sh [ctest args...]        env: BUILD_DIR, GONIOBIAS_SKIP_TSAN=1
 set -euo pipefail
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${BUILD_DIR:-$root/build}
 "$root/scripts/build.sh"
