@@ -910,109 +910,101 @@ bool DdsNode::WriteBatch(std::string_view channel_id, std::span<const InputSampl
   return false;
 }
 
-std::size_t DdsNode::TakeEstimates(const std::function<void(const EstimateRecord&)>& sink) {
-  Impl& d = *impl_;
+// Takes every valid sample of `reader` in loans of up to `max` and hands each (with its info) to
+// `deliver`, which returns whether it delivered it. Returns the number delivered.
+template <typename T, typename Deliver>
+std::size_t TakeLoaned(dds::DataReader* reader, std::int32_t max, Deliver&& deliver) {
+  if (reader == nullptr) return 0;
   std::size_t n = 0;
-  if (d.estimate_reader == nullptr) return 0;
   for (;;) {
-    dds::LoanableSequence<goniobias::BiasEstimate> data;
+    dds::LoanableSequence<T> data;
     dds::SampleInfoSeq infos;
-    if (d.estimate_reader->take(data, infos, 1024) != ReturnCode_t::RETCODE_OK) break;
+    if (reader->take(data, infos, max) != ReturnCode_t::RETCODE_OK) break;
     for (dds::LoanableCollection::size_type i = 0; i < data.length(); ++i) {
-      if (!infos[i].valid_data) continue;
-      EstimateRecord r = FromWire(data[i]);
-      if (d.opt.order_estimates_by_t_ns) {
-        // The consumer keeps each channel in t_ns order across owners (docs/deploy.md).
-        auto [it, inserted] = d.last_estimate_t_ns.try_emplace(r.channel_id, r.t_ns);
-        if (!inserted) {
-          if (r.t_ns <= it->second) {
-            d.estimates_out_of_order.fetch_add(1, std::memory_order_relaxed);
-            continue;
-          }
-          it->second = r.t_ns;
-        }
-      }
-      r.publisher = PublisherOf(infos[i]);
-      sink(r);
-      ++n;
+      if (infos[i].valid_data && deliver(data[i], infos[i])) ++n;
     }
-    d.estimate_reader->return_loan(data, infos);
+    reader->return_loan(data, infos);
   }
   return n;
+}
+
+std::size_t DdsNode::TakeEstimates(const std::function<void(const EstimateRecord&)>& sink) {
+  Impl& d = *impl_;
+  return TakeLoaned<goniobias::BiasEstimate>(
+      d.estimate_reader, 1024, [&](const goniobias::BiasEstimate& w, const dds::SampleInfo& info) {
+        EstimateRecord r = FromWire(w);
+        if (d.opt.order_estimates_by_t_ns) {
+          // The consumer keeps each channel in t_ns order across owners (docs/deploy.md).
+          auto [it, inserted] = d.last_estimate_t_ns.try_emplace(r.channel_id, r.t_ns);
+          if (!inserted) {
+            if (r.t_ns <= it->second) {
+              d.estimates_out_of_order.fetch_add(1, std::memory_order_relaxed);
+              return false;
+            }
+            it->second = r.t_ns;
+          }
+        }
+        r.publisher = PublisherOf(info);
+        sink(r);
+        return true;
+      });
 }
 
 std::size_t DdsNode::TakeChannelStatus(
     const std::function<void(const ChannelStatusRecord&)>& sink) {
   Impl& d = *impl_;
-  std::size_t n = 0;
-  if (d.channel_status_reader == nullptr) return 0;
-  for (;;) {
-    dds::LoanableSequence<goniobias::ChannelStatus> data;
-    dds::SampleInfoSeq infos;
-    if (d.channel_status_reader->take(data, infos, 1024) != ReturnCode_t::RETCODE_OK) break;
-    for (dds::LoanableCollection::size_type i = 0; i < data.length(); ++i) {
-      if (!infos[i].valid_data) continue;
-      const goniobias::ChannelStatus& w = data[i];
-      ChannelStatusRecord r;
-      r.channel_id = std::string(IdView(w.channel_id()));
-      r.published_t_ns = w.published_t_ns();
-      r.samples_received = w.samples_received();
-      r.samples_accepted = w.samples_accepted();
-      r.rejected_non_finite = w.rejected_non_finite();
-      r.rejected_beta_out_of_range = w.rejected_beta_out_of_range();
-      r.rejected_invalid_sigma = w.rejected_invalid_sigma();
-      r.rejected_time_backwards = w.rejected_time_backwards();
-      r.rejected_duplicate_seq = w.rejected_duplicate_seq();
-      r.rejected_queue_overflow = w.rejected_queue_overflow();
-      r.estimates_published = w.estimates_published();
-      r.last_sample_t_ns = w.last_sample_t_ns();
-      r.last_receive_t_ns = w.last_receive_t_ns();
-      r.stale = w.stale();
-      r.last_estimate_status = r.estimates_published == 0
-                                   ? std::string()
-                                   : std::string(core::ToString(FromWire(w.last_estimate_status())));
-      r.worker = w.worker();
-      r.seq_gaps = w.seq_gaps();
-      r.publisher = PublisherOf(infos[i]);
-      sink(r);
-      ++n;
-    }
-    d.channel_status_reader->return_loan(data, infos);
-  }
-  return n;
+  return TakeLoaned<goniobias::ChannelStatus>(
+      d.channel_status_reader, 1024,
+      [&](const goniobias::ChannelStatus& w, const dds::SampleInfo& info) {
+        ChannelStatusRecord r;
+        r.channel_id = std::string(IdView(w.channel_id()));
+        r.published_t_ns = w.published_t_ns();
+        r.samples_received = w.samples_received();
+        r.samples_accepted = w.samples_accepted();
+        r.rejected_non_finite = w.rejected_non_finite();
+        r.rejected_beta_out_of_range = w.rejected_beta_out_of_range();
+        r.rejected_invalid_sigma = w.rejected_invalid_sigma();
+        r.rejected_time_backwards = w.rejected_time_backwards();
+        r.rejected_duplicate_seq = w.rejected_duplicate_seq();
+        r.rejected_queue_overflow = w.rejected_queue_overflow();
+        r.estimates_published = w.estimates_published();
+        r.last_sample_t_ns = w.last_sample_t_ns();
+        r.last_receive_t_ns = w.last_receive_t_ns();
+        r.stale = w.stale();
+        r.last_estimate_status =
+            r.estimates_published == 0
+                ? std::string()
+                : std::string(core::ToString(FromWire(w.last_estimate_status())));
+        r.worker = w.worker();
+        r.seq_gaps = w.seq_gaps();
+        r.publisher = PublisherOf(info);
+        sink(r);
+        return true;
+      });
 }
 
 std::size_t DdsNode::TakeServiceStatus(
     const std::function<void(const ServiceStatusRecord&)>& sink) {
   Impl& d = *impl_;
-  std::size_t n = 0;
-  if (d.service_status_reader == nullptr) return 0;
-  for (;;) {
-    dds::LoanableSequence<goniobias::ServiceStatus> data;
-    dds::SampleInfoSeq infos;
-    if (d.service_status_reader->take(data, infos, 64) != ReturnCode_t::RETCODE_OK) break;
-    for (dds::LoanableCollection::size_type i = 0; i < data.length(); ++i) {
-      if (!infos[i].valid_data) continue;
-      const goniobias::ServiceStatus& w = data[i];
-      ServiceStatusRecord r;
-      r.service_name = std::string(IdView(w.service_name()));
-      r.published_t_ns = w.published_t_ns();
-      r.channels_active = w.channels_active();
-      r.max_channels = w.max_channels();
-      r.samples_received = w.samples_received();
-      r.samples_accepted = w.samples_accepted();
-      r.samples_rejected = w.samples_rejected();
-      r.rejected_channel_limit = w.rejected_channel_limit();
-      r.rejected_invalid_channel_id = w.rejected_invalid_channel_id();
-      r.estimates_published = w.estimates_published();
-      r.shutting_down = w.shutting_down();
-      r.publisher = PublisherOf(infos[i]);
-      sink(r);
-      ++n;
-    }
-    d.service_status_reader->return_loan(data, infos);
-  }
-  return n;
+  return TakeLoaned<goniobias::ServiceStatus>(
+      d.service_status_reader, 64,
+      [&](const goniobias::ServiceStatus& w, const dds::SampleInfo& info) {
+        ServiceStatusRecord r;
+        r.service_name = std::string(IdView(w.service_name()));
+        r.published_t_ns = w.published_t_ns();
+        r.channels_active = w.channels_active();
+        r.max_channels = w.max_channels();
+        r.samples_received = w.samples_received();
+        r.samples_accepted = w.samples_accepted();
+        r.samples_rejected = w.samples_rejected();
+        r.rejected_channel_limit = w.rejected_channel_limit();
+        r.rejected_invalid_channel_id = w.rejected_invalid_channel_id();
+        r.estimates_published = w.estimates_published();
+        r.shutting_down = w.shutting_down();
+        r.publisher = PublisherOf(info);
+        sink(r);
+        return true;
+      });
 }
 
 bool DdsNode::WaitSampleReadersMatched(std::uint32_t n, std::int64_t timeout_ms) {
