@@ -27,6 +27,14 @@ elseif(GONIOBIAS_SANITIZE STREQUAL "thread")
   add_link_options(-fsanitize=thread)
 endif()
 
+# ccache when present: rebuilds of the same sources (other build dirs, other checkouts of the tree)
+# come from the cache. CCACHE_BASEDIR makes paths relative, so checkouts at different places share.
+find_program(GONIOBIAS_CCACHE ccache)
+if(GONIOBIAS_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR}
+                                  ${GONIOBIAS_CCACHE})
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(core)

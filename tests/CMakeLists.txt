@@ -1,35 +1,45 @@
-# Test suites mirror the sources: tests/core/*_test.cc -> core_tests, tests/service/*_test.cc ->
-# service_tests. DDS integration tests (real participants on loopback) live in tests/dds/.
+# Test suites mirror the sources:
+#   tests/core/*_test.cc            -> core_tests        (label core)
+#   tests/core/alloc/               -> core_alloc_tests  (counting operator new: a binary of its own)
+#   tests/service/cli/              -> cli_tests         (estimate/plan subcommands, CSV)
+#   tests/service/{pool,config,shard}/ -> pool_tests     (no DDS; the TSan job runs these, label pool)
+#   tests/service/pool/*_alloc_test -> pool_alloc_tests  (counting operator new, label pool)
+#   tests/service/dds/              -> dds_tests         (the Fast DDS adapter on loopback, label dds)
+#   tests/integration/              -> integration_tests (live goniobias processes, label integration)
+#   tests/deploy/                   -> deploy lint       (label deploy)
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# goniobias_add_test(NAME SOURCES... LIBS ...): one GoogleTest executable, each TEST a ctest case.
+# goniobias_add_test(NAME SOURCES... LIBS ... LABELS ... [SERIAL]): one GoogleTest executable, each
+# TEST a ctest case. Includes resolve from tests/ ("service/cli/command_runner.h"). SERIAL: the
+# cases spawn processes and share the two cores, so they run one at a time with a longer timeout.
 function(goniobias_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "SERIAL" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_compile_options(${name} PRIVATE ${GONIOBIAS_WARNINGS})
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE
     GONIOBIAS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     GONIOBIAS_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
+  if(ARG_SERIAL)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+      PROPERTIES LABELS "${ARG_LABELS}" RUN_SERIAL TRUE TIMEOUT 300)
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
+  endif()
 endfunction()
 
 file(GLOB CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*_test.cc)
 goniobias_add_test(core_tests SOURCES ${CORE_TEST_SOURCES} LIBS goniobias::core LABELS core)
+if(NOT GONIOBIAS_SANITIZE)  # sanitizers replace operator new themselves
+  goniobias_add_test(core_alloc_tests SOURCES core/alloc/core_alloc_test.cc LIBS goniobias::core
+                     LABELS core)
+endif()
 
 if(GONIOBIAS_BUILD_SERVICE)
-  file(GLOB SERVICE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/service/*_test.cc)
-  goniobias_add_test(service_tests SOURCES ${SERVICE_TEST_SOURCES} LIBS goniobias::cli
-                     LABELS service)
-  add_dependencies(service_tests goniobias)
-  target_compile_definitions(service_tests PRIVATE GONIOBIAS_EXE="$<TARGET_FILE:goniobias>")
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dds/CMakeLists.txt)
-    add_subdirectory(dds)
-  endif()
+  add_subdirectory(service)
+  add_subdirectory(integration)
 endif()
 # Lint of the container and Kubernetes files (no Docker engine needed).
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/deploy/CMakeLists.txt)
-  add_subdirectory(deploy)
-endif()
+add_subdirectory(deploy)

@@ -16,7 +16,7 @@
 #include <set>
 #include <string>
 
-#include "dds_process_util.h"
+#include "integration/process_util.h"
 #include "shard/shard_filter.h"
 
 namespace goniobias::service {

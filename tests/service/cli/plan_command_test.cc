@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "service/command_runner.h"
+#include "service/cli/command_runner.h"
 #include <sys/wait.h>
 #include <unistd.h>
 

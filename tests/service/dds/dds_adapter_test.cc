@@ -10,7 +10,7 @@
 #include <thread>
 
 #include "dds/dds_node.h"
-#include "dds_process_util.h"
+#include "integration/process_util.h"
 
 namespace goniobias::service {
 namespace {

@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "dds_process_util.h"
+#include "integration/process_util.h"
 
 namespace goniobias::service {
 namespace {

@@ -12,7 +12,7 @@
 #include <string>
 #include <thread>
 
-#include "dds_process_util.h"
+#include "integration/process_util.h"
 
 namespace goniobias::service {
 namespace {

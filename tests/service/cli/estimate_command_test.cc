@@ -13,7 +13,7 @@
 #include <string>
 
 #include "cli/csv_reader.h"
-#include "service/command_runner.h"
+#include "service/cli/command_runner.h"
 
 namespace goniobias::cli {
 namespace {

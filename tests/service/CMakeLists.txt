@@ -1,0 +1,28 @@
+# Tests of service/, one folder per source folder.
+file(GLOB CLI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.cc)
+goniobias_add_test(cli_tests SOURCES ${CLI_TEST_SOURCES} LIBS goniobias::cli LABELS cli)
+add_dependencies(cli_tests goniobias)
+target_compile_definitions(cli_tests PRIVATE GONIOBIAS_EXE="$<TARGET_FILE:goniobias>")
+
+# Worker pool, registry, config and shard mapping: no DDS, so the TSan job can build them alone.
+file(GLOB POOL_TEST_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/pool/*_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/config/*_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/shard/*_test.cc)
+list(FILTER POOL_TEST_SOURCES EXCLUDE REGEX "_alloc_test\\.cc$")
+goniobias_add_test(pool_tests SOURCES ${POOL_TEST_SOURCES} LIBS goniobias::pool LABELS pool)
+target_compile_definitions(pool_tests PRIVATE
+  GONIOBIAS_SOURCE_DIR_CONFIG="${PROJECT_SOURCE_DIR}/deploy/config")
+if(GONIOBIAS_SANITIZE STREQUAL "thread")
+  target_sources(pool_tests PRIVATE pool/tsan_suppressions.cc)
+endif()
+if(NOT GONIOBIAS_SANITIZE)  # this binary replaces operator new; sanitizers do too
+  goniobias_add_test(pool_alloc_tests SOURCES pool/worker_pool_alloc_test.cc LIBS goniobias::pool
+                     LABELS pool)
+endif()
+
+# The Fast DDS adapter: real participants on loopback, test-only domains.
+file(GLOB DDS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dds/*_test.cc)
+goniobias_add_test(dds_tests SOURCES ${DDS_TEST_SOURCES} LIBS goniobias::service LABELS dds SERIAL)
+add_dependencies(dds_tests goniobias)
+target_compile_definitions(dds_tests PRIVATE GONIOBIAS_EXE="$<TARGET_FILE:goniobias>")
