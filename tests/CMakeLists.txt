@@ -43,3 +43,5 @@ if(GONIOBIAS_BUILD_SERVICE)
 endif()
 # Lint of the container and Kubernetes files (no Docker engine needed).
 add_subdirectory(deploy)
+# Documentation references (docs/, no notes outside the repository).
+add_subdirectory(docs)
