@@ -13,6 +13,7 @@ build_pkgs=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libconcurrentqueue-dev libcpp-httplib-dev libcli11-dev
   yamllint libxml2-utils iproute2 procps python3 gnuplot-nox
+  clang libclang-rt-14-dev clang-format clang-tidy
 )
 runtime_pkgs=(libfastrtps2.9 libspdlog1.10 libcpp-httplib0.11 fastdds-tools ca-certificates)
 
