@@ -11,10 +11,11 @@ build_pkgs=(
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
   libspdlog-dev libfmt-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libconcurrentqueue-dev libcpp-httplib-dev libcli11-dev
+  libconcurrentqueue-dev libcpp-httplib-dev libcli11-dev libtinyxml2-dev
   yamllint libxml2-utils iproute2 procps python3 gnuplot-nox
 )
-runtime_pkgs=(libfastrtps2.9 libspdlog1.10 libcpp-httplib0.11 fastdds-tools ca-certificates)
+runtime_pkgs=(libfastrtps2.9 libspdlog1.10 libcpp-httplib0.11 libtinyxml2-9 fastdds-tools
+  ca-certificates)
 
 pkgs=("${build_pkgs[@]}")
 if [[ "${1:-}" == "--runtime" ]]; then pkgs=("${runtime_pkgs[@]}"); fi

@@ -15,16 +15,71 @@ std::string_view Trim(std::string_view s) {
   return s;
 }
 
-std::vector<std::string_view> Split(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t start = 0;
+// One field of a record: unquoted fields are trimmed of blanks, quoted ones kept verbatim.
+struct Field {
+  std::string text;
+  bool quoted = false;
+};
+
+std::string_view StripCr(std::string_view line) {
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  return line;
+}
+
+// Splits one record (RFC 4180) starting with `first_line`. A quoted field may run over line ends:
+// further lines are read from `in` (each counted in *line_no). Returns false with *error set when
+// text follows a closing quote or the file ends inside quotes.
+bool SplitRecord(std::string_view first_line, std::istream& in, std::size_t* line_no,
+                 std::vector<Field>* fields, CsvError* error) {
+  const std::size_t record_line = *line_no;
+  std::string continued;  // owns the current line once the record spans several
+  std::string_view line = first_line;
+  fields->clear();
+  std::size_t i = 0;
   for (;;) {
-    const std::size_t comma = line.find(',', start);
-    out.push_back(Trim(line.substr(start, comma - start)));
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
+    Field f;
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+    if (i < line.size() && line[i] == '"') {
+      f.quoted = true;
+      ++i;
+      for (;;) {
+        if (i == line.size()) {
+          if (!std::getline(in, continued)) {
+            *error = {record_line, fields->size() + 1, "unterminated quoted field (the file ends inside quotes)"};
+            return false;
+          }
+          ++*line_no;
+          line = StripCr(continued);
+          i = 0;
+          f.text += '\n';
+          continue;
+        }
+        if (line[i] == '"') {
+          if (i + 1 < line.size() && line[i + 1] == '"') {
+            f.text += '"';
+            i += 2;
+            continue;
+          }
+          ++i;
+          break;
+        }
+        f.text += line[i++];
+      }
+      while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+      if (i < line.size() && line[i] != ',') {
+        *error = {*line_no, fields->size() + 1, "text after the closing quote of a quoted field"};
+        return false;
+      }
+    } else {
+      const std::size_t comma = line.find(',', i);
+      const std::size_t end = comma == std::string_view::npos ? line.size() : comma;
+      f.text = Trim(line.substr(i, end - i));
+      i = end;
+    }
+    fields->push_back(std::move(f));
+    if (i >= line.size()) return true;
+    ++i;  // the comma
   }
-  return out;
 }
 
 // Parses a floating-point field. "nan", "inf" are accepted as numbers (the estimator refuses
@@ -76,19 +131,25 @@ bool ReadCsv(std::istream& in, CsvData* data, CsvError* error) {
   Angle beta, alpha, sigma_beta, sigma_alpha;
   int col_channel = -1, col_t = -1;
 
+  std::size_t row_line = 0;  // where the current record starts
   auto fail = [&](std::size_t column, std::string message) {
-    *error = {line_no, column, std::move(message)};
+    *error = {row_line, column, std::move(message)};
     return false;
   };
 
+  std::vector<Field> fields;
+  data->format = "csv";
   while (std::getline(in, line)) {
     ++line_no;
-    const std::string_view trimmed = Trim(line);
+    std::string_view physical = StripCr(line);
+    if (line_no == 1 && physical.substr(0, 3) == "\xEF\xBB\xBF") physical.remove_prefix(3);  // BOM
+    const std::string_view trimmed = Trim(physical);
     if (trimmed.empty() || trimmed.front() == '#') continue;
-    const std::vector<std::string_view> fields = Split(trimmed);
+    row_line = line_no;
+    if (!SplitRecord(trimmed, in, &line_no, &fields, error)) return false;
     if (cols.empty()) {  // the header
       for (std::size_t i = 0; i < fields.size(); ++i) {
-        const std::string name(fields[i]);
+        const std::string& name = fields[i].text;
         if (name.empty()) return fail(i + 1, "empty column name in the header");
         if (!cols.emplace(name, static_cast<int>(i)).second)
           return fail(i + 1, "duplicate column '" + name + "'");
@@ -122,16 +183,16 @@ bool ReadCsv(std::istream& in, CsvData* data, CsvError* error) {
                          std::to_string(fields.size()));
     }
     CsvRow row;
-    row.line = line_no;
-    row.channel_id = std::string(fields[col_channel]);
+    row.line = row_line;
+    row.channel_id = fields[col_channel].text;
     if (row.channel_id.empty()) return fail(col_channel + 1, "empty channel_id");
     auto number = [&](int col, const char* what, bool optional, double* out) {
-      if (optional && fields[col].empty()) return true;
-      const auto v = ParseDouble(fields[col]);
+      const std::string_view text = fields[col].quoted ? Trim(fields[col].text) : fields[col].text;
+      if (optional && text.empty()) return true;
+      const auto v = ParseDouble(text);
       if (!v) {
-        *error = {line_no, static_cast<std::size_t>(col) + 1,
-                  std::string("field '") + what + "' is not a number: '" +
-                      std::string(fields[col]) + "'"};
+        *error = {row_line, static_cast<std::size_t>(col) + 1,
+                  std::string("field '") + what + "' is not a number: '" + fields[col].text + "'"};
         return false;
       }
       *out = *v;

@@ -7,9 +7,11 @@
 #include <iostream>
 #include <map>
 #include <random>
+#include <sstream>
 #include <unordered_map>
 #include <unistd.h>
 
+#include "cli/tdm_reader.h"
 #include "goniobias/core/synthetic.h"
 
 namespace goniobias::cli {
@@ -24,6 +26,36 @@ json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 // At most this many line numbers are listed per refusal reason (the count is always complete).
 constexpr std::size_t kMaxListedLines = 20;
+
+// What t_first_s/t_last_s count for a TDM input (tdm_reader.h converts every TIME_SYSTEM to it).
+constexpr const char* kTdmTimeScale = "TAI seconds since 1958-01-01T00:00:00 TAI";
+
+// What a TDM said about a channel: its angle type and the corrections its samples contain.
+json SourceToJson(const ChannelSource& src) {
+  json j;
+  j["angle_type"] = src.angle_type.empty() ? json(nullptr) : json(src.angle_type);
+  if (!src.reference_frame.empty()) j["reference_frame"] = src.reference_frame;
+  j["tdm_segments"] = src.segments;
+  // One set (the usual case): its numbers. Several (segments disagree): null numbers and the list.
+  json corr = {{"angle_1_deg", 0.0}, {"angle_2_deg", 0.0}, {"added_by_reader", false}};
+  if (src.corrections.size() == 1) {
+    corr = {{"angle_1_deg", src.corrections[0].angle_1_deg},
+            {"angle_2_deg", src.corrections[0].angle_2_deg},
+            {"added_by_reader", src.corrections[0].added_by_reader}};
+  } else if (src.corrections.size() > 1) {
+    corr = {{"angle_1_deg", nullptr}, {"angle_2_deg", nullptr}, {"added_by_reader", nullptr}};
+    json sets = json::array();
+    for (const CorrectionSet& c : src.corrections) {
+      sets.push_back({{"angle_1_deg", c.angle_1_deg},
+                      {"angle_2_deg", c.angle_2_deg},
+                      {"added_by_reader", c.added_by_reader},
+                      {"n_samples", c.n_samples}});
+    }
+    corr["sets"] = sets;
+  }
+  j["corrections_applied"] = corr;
+  return j;
+}
 
 }  // namespace
 
@@ -83,14 +115,33 @@ json ReportToJson(const core::BiasEstimate& e) {
 }
 
 json EstimateChannels(const CsvData& data, const EstimateSettings& settings) {
-  // Group row indices by channel, in order of first appearance.
-  std::vector<std::string> order;
+  // Group row indices by channel; channels in order of the first line naming them (a row, or an
+  // observation the reader refused).
   std::unordered_map<std::string, std::vector<std::size_t>> by_channel;
+  std::unordered_map<std::string, std::vector<std::size_t>> refused_by_channel;
+  std::unordered_map<std::string, std::size_t> first_line;
+  auto seen = [&](const std::string& id, std::size_t line) {
+    auto [it, inserted] = first_line.try_emplace(id, line);
+    if (!inserted) it->second = std::min(it->second, line);
+  };
+  std::vector<std::string> order;
   for (std::size_t i = 0; i < data.rows.size(); ++i) {
     auto [it, inserted] = by_channel.try_emplace(data.rows[i].channel_id);
     if (inserted) order.push_back(data.rows[i].channel_id);
     it->second.push_back(i);
+    seen(data.rows[i].channel_id, data.rows[i].line);
   }
+  for (std::size_t i = 0; i < data.refused.size(); ++i) {
+    auto [it, inserted] = refused_by_channel.try_emplace(data.refused[i].channel_id);
+    if (inserted && !by_channel.contains(data.refused[i].channel_id)) {
+      order.push_back(data.refused[i].channel_id);
+    }
+    it->second.push_back(i);
+    seen(data.refused[i].channel_id, data.refused[i].line);
+  }
+  std::stable_sort(order.begin(), order.end(), [&](const std::string& a, const std::string& b) {
+    return first_line[a] < first_line[b];
+  });
   const bool progress = order.size() >= 100 && isatty(STDERR_FILENO) != 0;
   json channels = json::array();
   std::vector<core::Sample> samples;
@@ -102,16 +153,22 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings) {
     samples.clear();
     std::map<std::string, std::pair<std::size_t, std::vector<std::size_t>>> refused;
     std::size_t n_refused = 0;
+    auto refuse = [&](const std::string& reason, std::size_t line) {
+      auto& [count, lines] = refused[reason];
+      ++count;
+      ++n_refused;
+      if (lines.size() < kMaxListedLines) lines.push_back(line);
+    };
+    for (std::size_t i : refused_by_channel[order[c]]) {
+      refuse(data.refused[i].reason, data.refused[i].line);
+    }
     for (std::size_t i : idx) {
       core::Sample s = data.rows[i].sample;
       if (s.sigma_beta_rad == 0.0) s.sigma_beta_rad = settings.default_sigma_beta_rad;
       if (s.sigma_alpha_rad == 0.0) s.sigma_alpha_rad = settings.default_sigma_alpha_rad;
       auto check = core::CheckSample(s);
       if (check.index() == 1) {
-        auto& [count, lines] = refused[std::string(core::ToString(std::get<1>(check)))];
-        ++count;
-        ++n_refused;
-        if (lines.size() < kMaxListedLines) lines.push_back(data.rows[i].line);
+        refuse(std::string(core::ToString(std::get<1>(check))), data.rows[i].line);
         continue;
       }
       s.alpha_rad = core::NormalizeAlphaRad(s.alpha_rad);
@@ -125,13 +182,23 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings) {
       rej["by_reason"][reason] = {{"count", v.first}, {"lines", v.second}};
     }
     j["rejected"] = rej;
+    j["input_format"] = data.format;
+    if (auto src = data.sources.find(order[c]); src != data.sources.end()) {
+      j.update(SourceToJson(src->second));
+    }
     channels.push_back(std::move(j));
     if (progress && (c + 1) % 100 == 0) {
       std::fprintf(stderr, "\restimate: %zu/%zu channels", c + 1, order.size());
     }
   }
   if (progress) std::fprintf(stderr, "\n");
-  return {{"channels", channels}};
+  json out = {{"channels", channels}};
+  if (data.format == "tdm") {
+    out["input_format"] = "tdm";
+    out["time_scale"] = kTdmTimeScale;
+    out["skipped_observables"] = data.skipped_observables;
+  }
+  return out;
 }
 
 void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
@@ -144,20 +211,30 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
     double max_sigma_arcsec = 1800.0;
     std::string method = "fit";
     bool table = false;
+    std::string format = "auto";
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
       "estimate",
-      "Estimate S_beta (measured - true elevation bias) per channel from a recorded CSV file.\n"
-      "Columns (header row, any order): channel_id,t_s,beta_deg,alpha_deg (or beta_rad,alpha_rad),\n"
-      "optional sigma_beta_deg|_rad|_arcsec, sigma_alpha_deg|_rad|_arcsec per row.\n"
+      "Estimate S_beta (measured - true elevation bias) per channel from a recorded CSV file or\n"
+      "CCSDS TDM (KVN or XML, 1.0/2.0; told apart by content, or --format).\n"
+      "CSV columns (header row, any order): channel_id,t_s,beta_deg,alpha_deg (or beta_rad,\n"
+      "alpha_rad), optional sigma_beta_deg|_rad|_arcsec, sigma_alpha_deg|_rad|_arcsec per row.\n"
+      "TDM: a channel per PARTICIPANT_1/PARTICIPANT_2, beta = ANGLE_2, alpha = ANGLE_1 (AZEL,\n"
+      "RADEC, XEYN, XSYE); CORRECTION_ANGLE_n added when CORRECTIONS_APPLIED = NO; times as TAI\n"
+      "seconds since 1958; other observables counted under \"skipped_observables\".\n"
       "Prints JSON: {\"channels\":[{\"channel_id\",\"status\",\"s_beta_rad\",\"sigma_s_beta_rad\",\n"
       "\"s_beta_arcsec\",\"sigma_s_beta_arcsec\",\"n_samples\",\"method\",...}]}. A channel that\n"
       "cannot be estimated gets a non-ok status and a reason; rows with unusable values are\n"
       "counted under \"rejected\" with their line numbers. A malformed file exits 2 with\n"
       "FILE:LINE:COL: message and prints no JSON.");
-  cmd->add_option("--input,-i", args->input, "CSV file to read ('-' for standard input)")
+  cmd->add_option("--input,-i", args->input, "CSV or TDM file to read ('-' for standard input)")
       ->required();
+  cmd->add_option("--format", args->format,
+                  "input format: auto (TDM when the file starts with CCSDS_TDM_VERS or '<'), "
+                  "csv or tdm")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "csv", "tdm"}));
   cmd->add_option("--sigma-beta-arcsec", args->sigma_beta_arcsec,
                   "1-sigma noise of beta where the file gives none")
       ->capture_default_str()
@@ -193,9 +270,14 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       }
       in = &file;
     }
-    CsvData data;
-    CsvError err;
-    if (!ReadCsv(*in, &data, &err)) {
+    std::ostringstream text_stream;
+    text_stream << in->rdbuf();
+    const std::string text = std::move(text_stream).str();
+    const bool tdm = args->format == "tdm" || (args->format == "auto" && LooksLikeTdm(text));
+    RecordedData data;
+    ReadError err;
+    std::istringstream text_in(text);
+    if (!(tdm ? ReadTdm(text, &data, &err) : ReadCsv(text_in, &data, &err))) {
       std::fprintf(stderr, "%s:%zu:%zu: %s\n", args->input.c_str(), err.line, err.column,
                    err.message.c_str());
       *exit_code = 2;

@@ -1,5 +1,5 @@
-// `goniobias estimate`: the offline estimator over a recorded CSV file, one JSON report per
-// channel; and `goniobias example`: writes a synthetic recorded file with known truth.
+// `goniobias estimate`: the offline estimator over a recorded CSV file or CCSDS TDM, one JSON
+// report per channel; and `goniobias example`: writes a synthetic recorded file with known truth.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -17,9 +17,13 @@ struct EstimateSettings {
   core::EstimatorOptions estimator;
 };
 
-// Estimates every channel of parsed CSV data. Channels appear in order of first appearance; a
-// channel's rows are taken in time order. Refused rows are counted per channel with their reason
-// and line numbers. Never throws on data.
+// Estimates every channel of parsed CSV or TDM data. Channels appear in order of first appearance;
+// a channel's rows are taken in time order. Refused rows (the reader's and the estimator's) are
+// counted per channel with their reason and line numbers. Each channel says its "input_format";
+// a TDM channel adds "angle_type", "tdm_segments" and "corrections_applied"
+// {"angle_1_deg","angle_2_deg","added_by_reader"} (null numbers and a "sets" list when its
+// segments disagree); a TDM report adds top-level "skipped_observables" {KEYWORD: lines} and
+// "time_scale". Never throws on data.
 nlohmann::json EstimateChannels(const CsvData& data, const EstimateSettings& settings);
 
 // One channel's report as JSON (units in every key; NaN is never written as a number).

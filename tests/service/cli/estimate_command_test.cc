@@ -181,7 +181,7 @@ TEST(GoniobiasEstimate, HelpDocumentsEveryFlag) {
   const ProcessResult sut = RunCommand(std::string(GONIOBIAS_EXE) + " estimate --help");
   EXPECT_EQ(sut.exit_code, 0);
   for (const char* flag : {"--input", "--sigma-beta-arcsec", "--sigma-alpha-arcsec",
-                           "--max-bias-deg", "--method", "--table", "--truth"}) {
+                           "--max-bias-deg", "--method", "--table", "--truth", "--format"}) {
     EXPECT_NE(sut.out.find(flag), std::string::npos) << flag;
   }
 }
