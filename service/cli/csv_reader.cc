@@ -45,7 +45,8 @@ bool SplitRecord(std::string_view first_line, std::istream& in, std::size_t* lin
       for (;;) {
         if (i == line.size()) {
           if (!std::getline(in, continued)) {
-            *error = {record_line, fields->size() + 1, "unterminated quoted field (the file ends inside quotes)"};
+            *error = {record_line, fields->size() + 1,
+                      "unterminated quoted field (the file ends inside quotes)"};
             return false;
           }
           ++*line_no;

@@ -15,8 +15,8 @@ namespace goniobias::cli {
 // One usable direction of one channel, in the order the file gave it.
 struct RecordedRow {
   std::string channel_id;
-  core::Sample sample;    // radians; sigma 0 = use the command-line default
-  std::size_t line = 0;   // 1-based line of the row (TDM: of the ANGLE_1 or ANGLE_2 line first seen)
+  core::Sample sample;   // radians; sigma 0 = use the command-line default
+  std::size_t line = 0;  // 1-based line of the row (TDM: of the ANGLE_1 or ANGLE_2 line first seen)
 };
 
 // An observation the reader could not turn into a sample although the file as a whole is sound
@@ -49,10 +49,10 @@ struct ChannelSource {
 struct RecordedData {
   std::string format = "csv";  // "csv" or "tdm"
   std::vector<RecordedRow> rows;
-  std::vector<RefusedRow> refused;            // reader refusals, in file order
-  std::vector<std::string> ignored_columns;   // CSV: header columns not used
+  std::vector<RefusedRow> refused;                         // reader refusals, in file order
+  std::vector<std::string> ignored_columns;                // CSV: header columns not used
   std::map<std::string, std::size_t> skipped_observables;  // TDM: data keyword -> lines skipped
-  std::map<std::string, ChannelSource> sources;             // TDM: channel_id -> metadata
+  std::map<std::string, ChannelSource> sources;            // TDM: channel_id -> metadata
 };
 
 // Why a file could not be read at all: "FILE:LINE:COL: message" once the caller adds FILE.

@@ -77,12 +77,15 @@ constexpr std::int64_t DaysFromCivil(std::int64_t y, unsigned m, unsigned d) {
 }
 
 constexpr std::int64_t kDays1958 = DaysFromCivil(1958, 1, 1);
-constexpr std::int64_t Days58(int y, unsigned m, unsigned d) { return DaysFromCivil(y, m, d) - kDays1958; }
+constexpr std::int64_t Days58(int y, unsigned m, unsigned d) {
+  return DaysFromCivil(y, m, d) - kDays1958;
+}
 
 bool IsLeapYear(int y) { return (y % 4 == 0 && y % 100 != 0) || y % 400 == 0; }
 
 unsigned DaysInMonth(int y, unsigned m) {
-  static constexpr std::array<unsigned, 12> kDays = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+  static constexpr std::array<unsigned, 12> kDays = {31, 28, 31, 30, 31, 30,
+                                                     31, 31, 30, 31, 30, 31};
   return m == 2 && IsLeapYear(y) ? 29 : kDays[m - 1];
 }
 
@@ -93,15 +96,15 @@ struct LeapEntry {
   int tai_minus_utc_s;
 };
 constexpr std::array<LeapEntry, 28> kLeapSeconds = {{
-    {Days58(1972, 1, 1), 10},  {Days58(1972, 7, 1), 11},  {Days58(1973, 1, 1), 12},
-    {Days58(1974, 1, 1), 13},  {Days58(1975, 1, 1), 14},  {Days58(1976, 1, 1), 15},
-    {Days58(1977, 1, 1), 16},  {Days58(1978, 1, 1), 17},  {Days58(1979, 1, 1), 18},
-    {Days58(1980, 1, 1), 19},  {Days58(1981, 7, 1), 20},  {Days58(1982, 7, 1), 21},
-    {Days58(1983, 7, 1), 22},  {Days58(1985, 7, 1), 23},  {Days58(1988, 1, 1), 24},
-    {Days58(1990, 1, 1), 25},  {Days58(1991, 1, 1), 26},  {Days58(1992, 7, 1), 27},
-    {Days58(1993, 7, 1), 28},  {Days58(1994, 7, 1), 29},  {Days58(1996, 1, 1), 30},
-    {Days58(1997, 7, 1), 31},  {Days58(1999, 1, 1), 32},  {Days58(2006, 1, 1), 33},
-    {Days58(2009, 1, 1), 34},  {Days58(2012, 7, 1), 35},  {Days58(2015, 7, 1), 36},
+    {Days58(1972, 1, 1), 10}, {Days58(1972, 7, 1), 11}, {Days58(1973, 1, 1), 12},
+    {Days58(1974, 1, 1), 13}, {Days58(1975, 1, 1), 14}, {Days58(1976, 1, 1), 15},
+    {Days58(1977, 1, 1), 16}, {Days58(1978, 1, 1), 17}, {Days58(1979, 1, 1), 18},
+    {Days58(1980, 1, 1), 19}, {Days58(1981, 7, 1), 20}, {Days58(1982, 7, 1), 21},
+    {Days58(1983, 7, 1), 22}, {Days58(1985, 7, 1), 23}, {Days58(1988, 1, 1), 24},
+    {Days58(1990, 1, 1), 25}, {Days58(1991, 1, 1), 26}, {Days58(1992, 7, 1), 27},
+    {Days58(1993, 7, 1), 28}, {Days58(1994, 7, 1), 29}, {Days58(1996, 1, 1), 30},
+    {Days58(1997, 7, 1), 31}, {Days58(1999, 1, 1), 32}, {Days58(2006, 1, 1), 33},
+    {Days58(2009, 1, 1), 34}, {Days58(2012, 7, 1), 35}, {Days58(2015, 7, 1), 36},
     {Days58(2017, 1, 1), 37},
 }};
 
@@ -112,10 +115,21 @@ struct TimeSystemInfo {
   std::optional<Scale> scale;  // nullopt: a standard value this reader does not convert
 };
 constexpr std::array<TimeSystemInfo, 15> kTimeSystems = {{
-    {"UTC", Scale::kUtc},  {"TAI", Scale::kTai},  {"GPS", Scale::kGps},    {"GST", Scale::kGps},
-    {"QZSST", Scale::kGps}, {"BDT", Scale::kBdt}, {"TT", Scale::kTt},      {"TDB", Scale::kTt},
-    {"UT1", Scale::kUt1},  {"TCB", std::nullopt}, {"TCG", std::nullopt},  {"GMST", std::nullopt},
-    {"MET", std::nullopt}, {"MRT", std::nullopt}, {"SCLK", std::nullopt},
+    {"UTC", Scale::kUtc},
+    {"TAI", Scale::kTai},
+    {"GPS", Scale::kGps},
+    {"GST", Scale::kGps},
+    {"QZSST", Scale::kGps},
+    {"BDT", Scale::kBdt},
+    {"TT", Scale::kTt},
+    {"TDB", Scale::kTt},
+    {"UT1", Scale::kUt1},
+    {"TCB", std::nullopt},
+    {"TCG", std::nullopt},
+    {"GMST", std::nullopt},
+    {"MET", std::nullopt},
+    {"MRT", std::nullopt},
+    {"SCLK", std::nullopt},
 }};
 
 const TimeSystemInfo* FindTimeSystem(std::string_view name) {
@@ -240,7 +254,8 @@ std::optional<std::int64_t> EpochToTaiNs(std::string_view epoch, std::string_vie
   const std::int64_t s = f->day58 * kSPerDay + f->hour * 3600 + f->minute * 60 + f->second;
   std::int64_t ns = s * kNsPerS + f->frac_ns;
   switch (*ts->scale) {
-    case Scale::kTai: break;
+    case Scale::kTai:
+      break;
     case Scale::kUtc:
     case Scale::kUt1: {  // UT1 taken as UTC: |UT1 - UTC| < 0.9 s (see the header)
       const auto dat = TaiMinusUtc(f->day58);
@@ -251,9 +266,15 @@ std::optional<std::int64_t> EpochToTaiNs(std::string_view epoch, std::string_vie
       ns += *dat * kNsPerS;
       break;
     }
-    case Scale::kGps: ns += 19 * kNsPerS; break;  // TAI - GPS = 19 s exactly
-    case Scale::kBdt: ns += 33 * kNsPerS; break;  // TAI - BDT = 33 s exactly
-    case Scale::kTt: ns -= 32'184'000'000; break;  // TT - TAI = 32.184 s exactly
+    case Scale::kGps:
+      ns += 19 * kNsPerS;
+      break;  // TAI - GPS = 19 s exactly
+    case Scale::kBdt:
+      ns += 33 * kNsPerS;
+      break;  // TAI - BDT = 33 s exactly
+    case Scale::kTt:
+      ns -= 32'184'000'000;
+      break;  // TT - TAI = 32.184 s exactly
   }
   return ns;
 }
@@ -274,7 +295,10 @@ class TdmBuilder {
  public:
   TdmBuilder(RecordedData* data, ReadError* error) : data_(data), error_(error) {}
 
-  void BeginSegment(Pos at) { seg_ = Segment{}; seg_.meta_at = at; }
+  void BeginSegment(Pos at) {
+    seg_ = Segment{};
+    seg_.meta_at = at;
+  }
 
   bool Meta(std::string_view key, std::string_view value, Pos key_at, Pos value_at) {
     if (key == "COMMENT") return true;
@@ -318,7 +342,8 @@ class TdmBuilder {
       seg_.has_correction = true;
     } else if (key == "CORRECTIONS_APPLIED") {
       if (value != "YES" && value != "NO") {
-        return Fail(value_at, "CORRECTIONS_APPLIED must be YES or NO, not '" + std::string(value) + "'");
+        return Fail(value_at,
+                    "CORRECTIONS_APPLIED must be YES or NO, not '" + std::string(value) + "'");
       }
       seg_.corrections_applied = value;
     }
@@ -350,7 +375,9 @@ class TdmBuilder {
     const int which = key == "ANGLE_1" ? 1 : 2;
     std::string_view v = value;
     const std::optional<double> deg = StripDegUnit(&v) ? ParseNumber(v) : std::nullopt;
-    if (!deg) return Fail(value_at, std::string(key) + " value is not a number: '" + std::string(value) + "'");
+    if (!deg)
+      return Fail(value_at,
+                  std::string(key) + " value is not a number: '" + std::string(value) + "'");
     if (!seg_.started) {
       if (!StartAngles(line_at)) return false;
     }
@@ -364,8 +391,8 @@ class TdmBuilder {
     if (reason == "malformed") {
       return Fail(epoch_at, "malformed epoch '" + std::string(epoch) +
                                 "' (expected YYYY-MM-DDThh:mm:ss[.f] or YYYY-DDDThh:mm:ss[.f], "
-                                "years " + std::to_string(kMinYear) + ".." +
-                                std::to_string(kMaxYear) + ")");
+                                "years " +
+                                std::to_string(kMinYear) + ".." + std::to_string(kMaxYear) + ")");
     }
     if (!t_ns) {
       Refuse(std::string(reason), line_at.line);
@@ -459,8 +486,10 @@ class TdmBuilder {
     double a1 = *p.angle_deg[0];
     double a2 = *p.angle_deg[1];
     // Non-finite values pass on, for the estimator to refuse as it does for CSV.
-    if (std::isfinite(a1) && !(a1 >= -180.0 && a1 < 360.0)) return Refuse("angle_1_out_of_range", p.line_of[0]);
-    if (std::isfinite(a2) && !(a2 >= -90.0 && a2 <= 90.0)) return Refuse("angle_2_out_of_range", p.line_of[1]);
+    if (std::isfinite(a1) && !(a1 >= -180.0 && a1 < 360.0))
+      return Refuse("angle_1_out_of_range", p.line_of[0]);
+    if (std::isfinite(a2) && !(a2 >= -90.0 && a2 <= 90.0))
+      return Refuse("angle_2_out_of_range", p.line_of[1]);
     if (seg_.last_t_ns && p.t_ns < *seg_.last_t_ns) return Refuse("epoch_out_of_order", p.line);
     seg_.last_t_ns = p.t_ns;
     if (seg_.add_corrections) {
@@ -523,9 +552,11 @@ bool ReadKvn(std::string_view text, RecordedData* data, ReadError* error) {
     if (first == "COMMENT") continue;
     const std::size_t eq = line.find('=');
     if (eq == std::string_view::npos) {
-      if (line != first) return fail(line_at, "expected KEYWORD = value, found '" + std::string(line) + "'");
+      if (line != first)
+        return fail(line_at, "expected KEYWORD = value, found '" + std::string(line) + "'");
       if (state == State::kStart) {
-        return fail(line_at, "a TDM starts with CCSDS_TDM_VERS, found '" + std::string(first) + "'");
+        return fail(line_at,
+                    "a TDM starts with CCSDS_TDM_VERS, found '" + std::string(first) + "'");
       }
       if (first == "META_START" && (state == State::kHeader || state == State::kAfterData)) {
         state = State::kMeta;
@@ -554,21 +585,25 @@ bool ReadKvn(std::string_view text, RecordedData* data, ReadError* error) {
     switch (state) {
       case State::kStart:
         if (key != "CCSDS_TDM_VERS") {
-          return fail(line_at, "a TDM starts with CCSDS_TDM_VERS, found '" + std::string(key) + "'");
+          return fail(line_at,
+                      "a TDM starts with CCSDS_TDM_VERS, found '" + std::string(key) + "'");
         }
         if (!CheckVersion(value)) {
-          return fail(value_at, "unsupported CCSDS_TDM_VERS '" + std::string(value) + "' (1.0 or 2.0)");
+          return fail(value_at,
+                      "unsupported CCSDS_TDM_VERS '" + std::string(value) + "' (1.0 or 2.0)");
         }
         state = State::kHeader;
         break;
       case State::kHeader:
         // CREATION_DATE, ORIGINATOR, MESSAGE_ID (2.0): the whole header; not needed here.
         if (key != "CREATION_DATE" && key != "ORIGINATOR" && key != "MESSAGE_ID") {
-          return fail(line_at, "unexpected '" + std::string(key) + "' in the header (META_START missing?)");
+          return fail(line_at,
+                      "unexpected '" + std::string(key) + "' in the header (META_START missing?)");
         }
         break;
       case State::kMeta:
-        if (value.empty()) return fail(value_at, "metadata keyword " + std::string(key) + " has no value");
+        if (value.empty())
+          return fail(value_at, "metadata keyword " + std::string(key) + " has no value");
         if (!b.Meta(key, value, line_at, value_at)) return false;
         break;
       case State::kData: {
@@ -583,8 +618,9 @@ bool ReadKvn(std::string_view text, RecordedData* data, ReadError* error) {
         if (key == "ANGLE_1" || key == "ANGLE_2") {
           const bool unit = rest.back() == ']';
           if (!unit && std::any_of(rest.begin(), rest.end(), IsSpace)) {
-            return fail(Pos{line_no, col_of(rest)}, "one observable per line: extra field after '" +
-                                                       std::string(rest.substr(0, rest.find_first_of(" \t"))) + "'");
+            return fail(Pos{line_no, col_of(rest)},
+                        "one observable per line: extra field after '" +
+                            std::string(rest.substr(0, rest.find_first_of(" \t"))) + "'");
           }
         }
         if (!b.Observation(key, epoch, rest, line_at, Pos{line_no, col_of(epoch)},
@@ -598,9 +634,12 @@ bool ReadKvn(std::string_view text, RecordedData* data, ReadError* error) {
     }
   }
   switch (state) {
-    case State::kAfterData: return true;
-    case State::kStart: return b.Fail({line_no, 0}, "empty file: no CCSDS_TDM_VERS");
-    case State::kHeader: return b.Fail({line_no, 0}, "no segment (META_START) in the message");
+    case State::kAfterData:
+      return true;
+    case State::kStart:
+      return b.Fail({line_no, 0}, "empty file: no CCSDS_TDM_VERS");
+    case State::kHeader:
+      return b.Fail({line_no, 0}, "no segment (META_START) in the message");
     default:
       return b.Fail({line_no, 0}, "file ends inside the segment opened at line " +
                                       std::to_string(segment_line) + " (DATA_STOP missing)");
@@ -647,8 +686,10 @@ class XmlReader {
     const tinyxml2::XMLElement* body = nullptr;
     for (auto* e = root->FirstChildElement(); e; e = e->NextSiblingElement()) {
       const std::string_view n = LocalName(e->Name());
-      if (n == "body" && body == nullptr) body = e;
-      else if (n != "header" && n != "COMMENT") return Unexpected(e, "<tdm>");
+      if (n == "body" && body == nullptr)
+        body = e;
+      else if (n != "header" && n != "COMMENT")
+        return Unexpected(e, "<tdm>");
     }
     if (body == nullptr) return b_.Fail(At(root), "<tdm> has no <body>");
     bool any = false;
@@ -685,9 +726,12 @@ class XmlReader {
     const tinyxml2::XMLElement* data = nullptr;
     for (auto* e = seg->FirstChildElement(); e; e = e->NextSiblingElement()) {
       const std::string_view n = LocalName(e->Name());
-      if (n == "metadata" && meta == nullptr && data == nullptr) meta = e;
-      else if (n == "data" && meta != nullptr && data == nullptr) data = e;
-      else if (n != "COMMENT") return Unexpected(e, "<segment> (expected <metadata> then <data>)");
+      if (n == "metadata" && meta == nullptr && data == nullptr)
+        meta = e;
+      else if (n == "data" && meta != nullptr && data == nullptr)
+        data = e;
+      else if (n != "COMMENT")
+        return Unexpected(e, "<segment> (expected <metadata> then <data>)");
     }
     if (meta == nullptr) return b_.Fail(At(seg), "<segment> has no <metadata>");
     if (data == nullptr) return b_.Fail(At(seg), "<segment> has no <data>");
@@ -707,15 +751,18 @@ class XmlReader {
       const tinyxml2::XMLElement* epoch = nullptr;
       std::vector<const tinyxml2::XMLElement*> values;
       for (auto* e = obs->FirstChildElement(); e; e = e->NextSiblingElement()) {
-        if (LocalName(e->Name()) == "EPOCH" && epoch == nullptr) epoch = e;
-        else values.push_back(e);
+        if (LocalName(e->Name()) == "EPOCH" && epoch == nullptr)
+          epoch = e;
+        else
+          values.push_back(e);
       }
       if (epoch == nullptr) return b_.Fail(At(obs), "<observation> has no <EPOCH>");
       if (values.empty()) return b_.Fail(At(obs), "<observation> has no observable");
       for (const tinyxml2::XMLElement* v : values) {
         const std::string_view key = LocalName(v->Name());
         if (key == "EPOCH") return b_.Fail(At(v), "<observation> has two <EPOCH>");
-        if (!IsKeyword(key)) return b_.Fail(At(v), "malformed observable <" + std::string(key) + ">");
+        if (!IsKeyword(key))
+          return b_.Fail(At(v), "malformed observable <" + std::string(key) + ">");
         if (Text(v).empty()) return b_.Fail(At(v), "<" + std::string(key) + "> has no value");
         if (!b_.Observation(key, Text(epoch), Text(v), At(v), At(epoch), At(v))) return false;
       }

@@ -59,10 +59,11 @@ TEST(CsvReader, AcceptsUtf8ByteOrderMarkBeforeTheHeader) {
 TEST(CsvReader, ParsesRfc4180QuotedFieldsWithCommasAndDoubledQuotes) {
   CsvData data;
   CsvError err;
-  ASSERT_TRUE(Parse("\"channel_id\",t_s,beta_deg,alpha_deg,note\n"
-                    "\"station 1, az \"\"A\"\"\",\"1.5\",10,20,\"x, y\"\n"
-                    "plain,2,11,21,\"\"\n",
-                    &data, &err))
+  ASSERT_TRUE(
+      Parse("\"channel_id\",t_s,beta_deg,alpha_deg,note\n"
+            "\"station 1, az \"\"A\"\"\",\"1.5\",10,20,\"x, y\"\n"
+            "plain,2,11,21,\"\"\n",
+            &data, &err))
       << err.line << ":" << err.column << ": " << err.message;
   ASSERT_EQ(data.rows.size(), 2u);
   EXPECT_EQ(data.rows[0].channel_id, "station 1, az \"A\"");
@@ -76,10 +77,11 @@ TEST(CsvReader, ParsesRfc4180QuotedFieldsWithCommasAndDoubledQuotes) {
 TEST(CsvReader, QuotedFieldMayHoldALineBreakAndRowsKeepTheirStartLine) {
   CsvData data;
   CsvError err;
-  ASSERT_TRUE(Parse("channel_id,t_s,beta_deg,alpha_deg,note\n"
-                    "a,0,1,2,\"two\nlines\"\n"
-                    "a,1,1,2,x\n",
-                    &data, &err))
+  ASSERT_TRUE(
+      Parse("channel_id,t_s,beta_deg,alpha_deg,note\n"
+            "a,0,1,2,\"two\nlines\"\n"
+            "a,1,1,2,x\n",
+            &data, &err))
       << err.line << ":" << err.column << ": " << err.message;
   ASSERT_EQ(data.rows.size(), 2u);
   EXPECT_EQ(data.rows[0].line, 2u);
@@ -102,11 +104,12 @@ TEST(CsvReader, MalformedQuotingNamesLineAndField) {
 TEST(CsvReader, AcceptsCrlfLineEnds) {
   CsvData data;
   CsvError err;
-  ASSERT_TRUE(Parse("# exported\r\nchannel_id,t_s,beta_deg,alpha_deg,sigma_beta_arcsec\r\n"
-                    "\r\n"
-                    "a,0,1,2,\r\n"
-                    "a,1,1,2,3\r\n",
-                    &data, &err))
+  ASSERT_TRUE(
+      Parse("# exported\r\nchannel_id,t_s,beta_deg,alpha_deg,sigma_beta_arcsec\r\n"
+            "\r\n"
+            "a,0,1,2,\r\n"
+            "a,1,1,2,3\r\n",
+            &data, &err))
       << err.line << ":" << err.column << ": " << err.message;
   ASSERT_EQ(data.rows.size(), 2u);
   EXPECT_EQ(data.rows[0].line, 4u);
@@ -118,11 +121,12 @@ TEST(CsvReader, AcceptsCrlfLineEnds) {
 TEST(CsvReader, AcceptsBomQuotingAndCrlfTogether) {
   CsvData data;
   CsvError err;
-  ASSERT_TRUE(Parse("\xEF\xBB\xBF"
-                    "\"channel_id\",t_s,beta_deg,alpha_deg,note\r\n"
-                    "\"a,1\",0,1,2,\"n\"\r\n"
-                    "\"a,1\",1,1,\"2\",\r\n",
-                    &data, &err))
+  ASSERT_TRUE(
+      Parse("\xEF\xBB\xBF"
+            "\"channel_id\",t_s,beta_deg,alpha_deg,note\r\n"
+            "\"a,1\",0,1,2,\"n\"\r\n"
+            "\"a,1\",1,1,\"2\",\r\n",
+            &data, &err))
       << err.line << ":" << err.column << ": " << err.message;
   ASSERT_EQ(data.rows.size(), 2u);
   EXPECT_EQ(data.rows[0].channel_id, "a,1");

@@ -5,12 +5,12 @@
 #include "cli/tdm_reader.h"
 
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 #include <string>
@@ -73,7 +73,8 @@ std::string Kvn(const std::string& meta, const std::string& data_lines) {
          meta + "META_STOP\nDATA_START\n" + data_lines + "DATA_STOP\n";
 }
 
-const std::string kMeta = "TIME_SYSTEM = UTC\nPARTICIPANT_1 = S\nPARTICIPANT_2 = T\nANGLE_TYPE = AZEL\n";
+const std::string kMeta =
+    "TIME_SYSTEM = UTC\nPARTICIPANT_1 = S\nPARTICIPANT_2 = T\nANGLE_TYPE = AZEL\n";
 
 // ---- time ------------------------------------------------------------------------------------
 
@@ -127,10 +128,10 @@ TEST(TdmEpoch, RefusesWhatItCannotConvertAndFlagsMalformedText) {
   EXPECT_TRUE(EpochToTaiNs("1971-12-31T00:00:00", "TAI", &reason));
   EXPECT_FALSE(EpochToTaiNs("2024-01-01T00:00:00", "TCB", &reason));
   EXPECT_EQ(reason, "unsupported_time_system");
-  for (const char* bad : {"2024-01-01", "2024-13-01T00:00:00", "2023-02-29T00:00:00",
-                          "2023-366T00:00:00", "2024-01-01T24:00:00", "2024-01-01 00:00:00",
-                          "2024-01-01T00:00:00.", "2024-01-01T00:00:00ZZ", "24-01-01T00:00:00",
-                          "2400-01-01T00:00:00"}) {
+  for (const char* bad :
+       {"2024-01-01", "2024-13-01T00:00:00", "2023-02-29T00:00:00", "2023-366T00:00:00",
+        "2024-01-01T24:00:00", "2024-01-01 00:00:00", "2024-01-01T00:00:00.",
+        "2024-01-01T00:00:00ZZ", "24-01-01T00:00:00", "2400-01-01T00:00:00"}) {
     reason = {};
     EXPECT_FALSE(EpochToTaiNs(bad, "TAI", &reason)) << bad;
     EXPECT_EQ(reason, "malformed") << bad;
@@ -267,8 +268,8 @@ TEST(TdmReader, RefusesUnusableObservationsByReasonWithTheirLines) {
 TEST(TdmReader, RefusesUtcBefore1972AndSegmentsWithoutTimeSystem) {
   RecordedData sut;
   ReadError err;
-  ASSERT_TRUE(ReadText(Kvn(kMeta, "ANGLE_1 = 1970-01-01T00:00:00 1\nANGLE_2 = 1970-01-01T00:00:00 2\n"),
-                       &sut, &err))
+  ASSERT_TRUE(ReadText(
+      Kvn(kMeta, "ANGLE_1 = 1970-01-01T00:00:00 1\nANGLE_2 = 1970-01-01T00:00:00 2\n"), &sut, &err))
       << Where(err);
   EXPECT_EQ(RefusedLines(sut, "utc_before_1972"), (std::vector<std::size_t>{11, 12}));
   RecordedData no_ts;
@@ -282,11 +283,13 @@ TEST(TdmReader, RefusesUtcBefore1972AndSegmentsWithoutTimeSystem) {
 TEST(TdmReader, AngleRangeEndsAreInclusiveWhereTheStandardSaysSo) {
   RecordedData sut;
   ReadError err;
-  ASSERT_TRUE(ReadText(Kvn(kMeta, "ANGLE_1 = 2024-01-01T00:00:00 -180\nANGLE_2 = 2024-01-01T00:00:00 -90\n"
-                                  "ANGLE_1 = 2024-01-01T00:00:01 359.999\nANGLE_2 = 2024-01-01T00:00:01 90\n"
-                                  "ANGLE_1 = 2024-01-01T00:00:02 -180.001\nANGLE_2 = 2024-01-01T00:00:02 0\n"
-                                  "ANGLE_1 = 2024-01-01T00:00:03 0\nANGLE_2 = 2024-01-01T00:00:03 -90.001\n"),
-                       &sut, &err))
+  ASSERT_TRUE(
+      ReadText(Kvn(kMeta,
+                   "ANGLE_1 = 2024-01-01T00:00:00 -180\nANGLE_2 = 2024-01-01T00:00:00 -90\n"
+                   "ANGLE_1 = 2024-01-01T00:00:01 359.999\nANGLE_2 = 2024-01-01T00:00:01 90\n"
+                   "ANGLE_1 = 2024-01-01T00:00:02 -180.001\nANGLE_2 = 2024-01-01T00:00:02 0\n"
+                   "ANGLE_1 = 2024-01-01T00:00:03 0\nANGLE_2 = 2024-01-01T00:00:03 -90.001\n"),
+               &sut, &err))
       << Where(err);
   EXPECT_EQ(sut.rows.size(), 2u);
   EXPECT_EQ(RefusedLines(sut, "angle_1_out_of_range"), (std::vector<std::size_t>{15}));
@@ -296,8 +299,9 @@ TEST(TdmReader, AngleRangeEndsAreInclusiveWhereTheStandardSaysSo) {
 TEST(TdmReader, NonFiniteAngleIsKeptForTheEstimatorToRefuse) {
   RecordedData sut;
   ReadError err;
-  ASSERT_TRUE(ReadText(Kvn(kMeta, "ANGLE_1 = 2024-01-01T00:00:00 nan\nANGLE_2 = 2024-01-01T00:00:00 2\n"),
-                       &sut, &err))
+  ASSERT_TRUE(
+      ReadText(Kvn(kMeta, "ANGLE_1 = 2024-01-01T00:00:00 nan\nANGLE_2 = 2024-01-01T00:00:00 2\n"),
+               &sut, &err))
       << Where(err);
   ASSERT_EQ(sut.rows.size(), 1u);
   EXPECT_TRUE(std::isnan(sut.rows[0].sample.alpha_rad));
@@ -345,9 +349,11 @@ TEST(TdmReader, EveryMalformedKvnConstructNamesLineAndColumn) {
       {"version", "CCSDS_TDM_VERS = 3.0\n", 1, 18, "CCSDS_TDM_VERS"},
       {"not first", "ORIGINATOR = X\nCCSDS_TDM_VERS = 2.0\n", 1, 1, "starts with CCSDS_TDM_VERS"},
       {"no segment", "CCSDS_TDM_VERS = 2.0\nORIGINATOR = X\n", 2, 0, "no segment"},
-      {"DATA before META_STOP", "CCSDS_TDM_VERS = 2.0\nMETA_START\nDATA_START\n", 3, 1, "META_STOP"},
-      {"unclosed", "CCSDS_TDM_VERS = 2.0\nMETA_START\n" + kMeta + "META_STOP\nDATA_START\n" + ok_data,
-       9, 0, "DATA_STOP missing"},
+      {"DATA before META_STOP", "CCSDS_TDM_VERS = 2.0\nMETA_START\nDATA_START\n", 3, 1,
+       "META_STOP"},
+      {"unclosed",
+       "CCSDS_TDM_VERS = 2.0\nMETA_START\n" + kMeta + "META_STOP\nDATA_START\n" + ok_data, 9, 0,
+       "DATA_STOP missing"},
       {"no '='", Kvn(kMeta + "ANGLE_TYPE AZEL\n", ""), 9, 1, "KEYWORD = value"},
       {"bad epoch", Kvn(kMeta, "ANGLE_1 = 2024-02-30T00:00:00 1\n"), 11, 11, "malformed epoch"},
       {"bad number", Kvn(kMeta, "ANGLE_2 = 2024-01-01T00:00:00 1.2.3\n"), 11, 31, "not a number"},
@@ -356,12 +362,14 @@ TEST(TdmReader, EveryMalformedKvnConstructNamesLineAndColumn) {
       {"duplicate", Kvn(kMeta + "ANGLE_TYPE = RADEC\n", ""), 9, 1, "given twice"},
       {"time system", Kvn("TIME_SYSTEM = MARS\n", ""), 5, 15, "unknown TIME_SYSTEM"},
       {"no participant 1", Kvn("TIME_SYSTEM = UTC\n", ""), 6, 1, "no PARTICIPANT_1"},
-      {"no participant 2", Kvn("TIME_SYSTEM = UTC\nPARTICIPANT_1 = S\nANGLE_TYPE = AZEL\n", ok_data),
-       10, 1, "without PARTICIPANT_2"},
+      {"no participant 2",
+       Kvn("TIME_SYSTEM = UTC\nPARTICIPANT_1 = S\nANGLE_TYPE = AZEL\n", ok_data), 10, 1,
+       "without PARTICIPANT_2"},
       {"correction alone", Kvn(kMeta + "CORRECTION_ANGLE_2 = 0.1\n", ""), 10, 1,
        "not CORRECTIONS_APPLIED"},
       {"applied value", Kvn(kMeta + "CORRECTIONS_APPLIED = MAYBE\n", ""), 9, 23, "YES or NO"},
-      {"header keyword", "CCSDS_TDM_VERS = 2.0\nANGLE_1 = 2024-01-01T00:00:00 1\n", 2, 1, "in the header"},
+      {"header keyword", "CCSDS_TDM_VERS = 2.0\nANGLE_1 = 2024-01-01T00:00:00 1\n", 2, 1,
+       "in the header"},
       {"data among metadata", "CCSDS_TDM_VERS = 2.0\nMETA_START\n" + kMeta + ok_data, 7, 1,
        "among the metadata"},
       {"data outside block", Kvn(kMeta, "") + ok_data, 12, 1, "outside a META or DATA block"},
@@ -385,14 +393,19 @@ TEST(TdmReader, EveryMalformedXmlConstructNamesItsLine) {
       {"root", "<?xml version=\"1.0\"?>\n<opm/>\n", 2, 1, "not <tdm>"},
       {"version", "<tdm id=\"CCSDS_TDM_VERS\" version=\"9.9\"><body/></tdm>\n", 1, 1, "version"},
       {"no body", head + "<header/>\n</tdm>\n", 2, 1, "no <body>"},
-      {"no EPOCH", head + "<body><segment>\n" + meta + "<data>\n<observation><ANGLE_1>1</ANGLE_1></observation>\n"
-                   "</data></segment></body></tdm>\n",
+      {"no EPOCH",
+       head + "<body><segment>\n" + meta +
+           "<data>\n<observation><ANGLE_1>1</ANGLE_1></observation>\n"
+           "</data></segment></body></tdm>\n",
        6, 1, "no <EPOCH>"},
-      {"bad epoch", head + "<body><segment>\n" + meta + "<data>\n<observation><EPOCH>2024-1-1T00:00:00</EPOCH>"
-                    "<ANGLE_1>1</ANGLE_1></observation>\n</data></segment></body></tdm>\n",
+      {"bad epoch",
+       head + "<body><segment>\n" + meta +
+           "<data>\n<observation><EPOCH>2024-1-1T00:00:00</EPOCH>"
+           "<ANGLE_1>1</ANGLE_1></observation>\n</data></segment></body></tdm>\n",
        6, 14, "malformed epoch"},
-      {"angle type", head + "<body><segment>\n<metadata><PARTICIPANT_1>S</PARTICIPANT_1>\n"
-                     "<ANGLE_TYPE>LATLON</ANGLE_TYPE></metadata><data/></segment></body></tdm>\n",
+      {"angle type",
+       head + "<body><segment>\n<metadata><PARTICIPANT_1>S</PARTICIPANT_1>\n"
+              "<ANGLE_TYPE>LATLON</ANGLE_TYPE></metadata><data/></segment></body></tdm>\n",
        5, 1, "unknown ANGLE_TYPE"},
       {"unclosed", head + "<body>\n", 3, 0, "XML"},
   };
@@ -481,7 +494,8 @@ void ExpectRecoversKnownBias(bool xml) {
   const double err_sigma =
       (ch["s_beta_rad"].get<double>() - spec.s_beta_rad) / ch["sigma_s_beta_rad"].get<double>();
   EXPECT_LE(std::abs(err_sigma), 4.0) << ch.dump();
-  EXPECT_NEAR(ch["t_first_s"].get<double>(), static_cast<double>(CivilNs(2025, 3, 1, 12)) * 1e-9, 1e-3);
+  EXPECT_NEAR(ch["t_first_s"].get<double>(), static_cast<double>(CivilNs(2025, 3, 1, 12)) * 1e-9,
+              1e-3);
   std::filesystem::remove(path);
 }
 
