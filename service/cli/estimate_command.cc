@@ -283,6 +283,9 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       *exit_code = 2;
       return;
     }
+    for (const std::string& note : data.notes) {
+      std::fprintf(stderr, "%s: note: %s\n", args->input.c_str(), note.c_str());
+    }
     for (const std::string& c : data.ignored_columns) {
       std::fprintf(stderr, "%s: note: column '%s' is not used\n", args->input.c_str(), c.c_str());
     }

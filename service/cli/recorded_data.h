@@ -53,6 +53,7 @@ struct RecordedData {
   std::vector<std::string> ignored_columns;                // CSV: header columns not used
   std::map<std::string, std::size_t> skipped_observables;  // TDM: data keyword -> lines skipped
   std::map<std::string, ChannelSource> sources;            // TDM: channel_id -> metadata
+  std::vector<std::string> notes;  // for people: approximations made (e.g. UT1 taken as UTC)
 };
 
 // Why a file could not be read at all: "FILE:LINE:COL: message" once the caller adds FILE.

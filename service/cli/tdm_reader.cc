@@ -362,6 +362,12 @@ class TdmBuilder {
     if (seg_.refuse_all.empty() && seg_.time_system.empty()) seg_.refuse_all = "no_time_system";
     if (seg_.refuse_all.empty() && seg_.angle_type.empty()) seg_.refuse_all = "no_angle_type";
     seg_.add_corrections = seg_.corrections_applied == "NO";
+    if (seg_.time_system == "UT1" || seg_.time_system == "TDB") {
+      data_->notes.push_back("line " + std::to_string(seg_.meta_at.line) + ": TIME_SYSTEM " +
+                             seg_.time_system +
+                             (seg_.time_system == "UT1" ? " taken as UTC (|UT1 - UTC| < 0.9 s)"
+                                                        : " taken as TT (|TDB - TT| < 1.7 ms)"));
+    }
     return true;
   }
 

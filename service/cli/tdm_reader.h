@@ -22,6 +22,7 @@
 //   UTC epochs before 1972 are refused); GPS, GST, QZSST + 19 s; BDT + 33 s; TT - 32.184 s;
 //   TDB treated as TT (|TDB - TT| < 1.7 ms); UT1 treated as UTC (|UT1 - UTC| < 0.9 s, held
 //   near-constant over a pass, so sample intervals are unaffected; absolute times are off by it).
+//   Each such approximation is recorded in RecordedData::notes.
 // Epochs are YYYY-MM-DDThh:mm:ss[.f...][Z] or YYYY-DDDThh:mm:ss[.f...][Z] (day of year);
 // second 60 only on a UTC leap-second day; fractions beyond nanoseconds are rounded.
 //

@@ -296,6 +296,21 @@ TEST(TdmReader, AngleRangeEndsAreInclusiveWhereTheStandardSaysSo) {
   EXPECT_EQ(RefusedLines(sut, "angle_2_out_of_range"), (std::vector<std::size_t>{18}));
 }
 
+TEST(TdmReader, Ut1AndTdbApproximationsAreNotedOncePerSegment) {
+  RecordedData sut;
+  ReadError err;
+  ASSERT_TRUE(
+      ReadText(Kvn("TIME_SYSTEM = UT1\nPARTICIPANT_1 = S\nPARTICIPANT_2 = T\nANGLE_TYPE = AZEL\n",
+                   "ANGLE_1 = 2024-03-01T06:00:00 1\nANGLE_2 = 2024-03-01T06:00:00 2\n"),
+               &sut, &err))
+      << Where(err);
+  ASSERT_EQ(sut.rows.size(), 1u);
+  EXPECT_EQ(sut.rows[0].sample.t_ns, CivilNs(2024, 3, 1, 6) + 37 * kNs);
+  ASSERT_EQ(sut.notes.size(), 1u);
+  EXPECT_NE(sut.notes[0].find("line 4: TIME_SYSTEM UT1 taken as UTC"), std::string::npos)
+      << sut.notes[0];
+}
+
 TEST(TdmReader, NonFiniteAngleIsKeptForTheEstimatorToRefuse) {
   RecordedData sut;
   ReadError err;
