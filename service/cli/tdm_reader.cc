@@ -314,6 +314,12 @@ class TdmBuilder {
       }
     }
     seg_.seen.emplace_back(std::string(key), key_at.line);
+    if ((key == "PARTICIPANT_1" || key == "PARTICIPANT_2") &&
+        value.find('/') != std::string_view::npos) {
+      // "/" joins the pair into channel_id: inside a name it would let two pairs collide.
+      return Fail(value_at, std::string(key) + " '" + std::string(value) +
+                                "' contains '/', which separates the pair in channel_id");
+    }
     if (key == "PARTICIPANT_1") {
       seg_.participant_1 = value;
     } else if (key == "PARTICIPANT_2") {

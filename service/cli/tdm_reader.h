@@ -33,7 +33,8 @@
 //     unclosed; a header keyword other than CREATION_DATE, ORIGINATOR, MESSAGE_ID; ANGLE_n among
 //     the metadata; a line that is not "KEYWORD = value" (data: "KEYWORD = EPOCH VALUE"); an epoch
 //     or angle that does not parse; an unknown ANGLE_TYPE or TIME_SYSTEM; a duplicated metadata
-//     keyword; a segment without PARTICIPANT_1, or angles in one without PARTICIPANT_2;
+//     keyword; a segment without PARTICIPANT_1, or angles in one without PARTICIPANT_2; a
+//     participant name containing '/' (it would make channel ids ambiguous);
 //     CORRECTION_ANGLE_n without CORRECTIONS_APPLIED (or a value other than YES/NO);
 //   - a well-formed observation that cannot be used: counted in RecordedData::refused with its
 //     line under one of these reasons:

@@ -380,6 +380,7 @@ TEST(TdmReader, EveryMalformedKvnConstructNamesLineAndColumn) {
       {"no participant 2",
        Kvn("TIME_SYSTEM = UTC\nPARTICIPANT_1 = S\nANGLE_TYPE = AZEL\n", ok_data), 10, 1,
        "without PARTICIPANT_2"},
+      {"slash in name", Kvn("TIME_SYSTEM = UTC\nPARTICIPANT_1 = A/B\n", ""), 6, 17, "contains '/'"},
       {"correction alone", Kvn(kMeta + "CORRECTION_ANGLE_2 = 0.1\n", ""), 10, 1,
        "not CORRECTIONS_APPLIED"},
       {"applied value", Kvn(kMeta + "CORRECTIONS_APPLIED = MAYBE\n", ""), 9, 23, "YES or NO"},
