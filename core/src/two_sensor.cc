@@ -53,6 +53,12 @@ constexpr std::string_view kReasonSigma = "a bias sigma is above the limit (max_
 constexpr std::string_view kReasonSingular = "singular Fisher information";
 constexpr std::string_view kReasonChi2 =
     "chi-square rejects the joint trajectory: mis-association or clock offset?";
+constexpr std::string_view kReasonClock =
+    "the clock-offset score test rejects a zero offset between the sensors' clocks: check the "
+    "time stamps or estimate the offset (estimate_clock_offset)";
+// Below this predicted chi2 decrease a step the damping cannot make acceptable is rounding, not a
+// failure: a 0.001-sigma move of the parameters.
+constexpr double kStallChi2 = 1e-6;
 
 struct Problem {
   std::array<std::span<const Sample>, 2> samples;
@@ -296,7 +302,10 @@ LmOutcome Minimise(const Problem& pr, const TwoSensorOptions& options, VecP* x, 
         }
       }
       lambda *= 10.0;
-      if (lambda > kLambdaMax) return LmOutcome::kDiverged;
+      if (lambda > kLambdaMax) {
+        return step.allFinite() && predicted < kStallChi2 ? LmOutcome::kConverged
+                                                          : LmOutcome::kDiverged;
+      }
     }
   }
   return LmOutcome::kDiverged;
@@ -358,6 +367,24 @@ std::string_view GeometricReason(const TwoSensorOptions& o, double tilt_rad, dou
   if (parallax_rad < o.min_parallax_rad) return kReasonParallax;
   if (overlap_fraction < o.min_overlap_fraction) return kReasonOverlap;
   return {};
+}
+
+// Rao's score statistic for a clock offset at the solution of a fit that held it fixed:
+// g^T H^-1 g of the problem extended by the offset column (g is ~0 in the other components at
+// convergence). Chi-square(1) under "no offset" and asymptotically the likelihood ratio; it needs
+// no second fit. NaN when the extended information is singular (offset unobservable).
+double ClockScoreChi2(const Problem& pr, const VecP& x, double min_rcond) {
+  Problem ext = pr;
+  ext.clock_index = pr.n_params;
+  ext.n_params = pr.n_params + 1;
+  VecP x_ext(ext.n_params);
+  x_ext.head(pr.n_params) = x;
+  x_ext[ext.clock_index] = pr.fixed_clock_s;
+  Normal normal;
+  if (!Evaluate(ext, x_ext, &normal)) return kNaN;
+  const Covariance cov = InvertFisher(normal.h);
+  if (!(cov.rcond >= min_rcond)) return kNaN;
+  return normal.g.dot(cov.cov * normal.g);
 }
 
 int ClampEpochs(int epochs) { return std::clamp(epochs, kMinStartPoints, kMaxStartEpochs); }
@@ -446,9 +473,16 @@ Result<TwoSensorEstimate> EstimateTwoSensor(const SensorTrack& sensor0, const Se
   for (const SensorBiases& s : out.sensors) {
     max_sigma = std::max({max_sigma, s.sigma_s_beta_rad, s.sigma_s_alpha_rad});
   }
+  if (pr.clock_index < 0) {
+    out.clock_score_chi2 = ClockScoreChi2(pr, x, options.min_reciprocal_condition);
+    out.clock_score_threshold = ChiSquareUpperQuantile(1, options.clock_false_alarm);
+  }
   if (out.dof > 0 && out.chi2 > out.chi2_threshold) {
     out.status = EstimateStatus::kNonPlanar;
     out.reason = kReasonChi2;
+  } else if (out.clock_score_chi2 > out.clock_score_threshold) {  // false when NaN
+    out.status = EstimateStatus::kNonPlanar;
+    out.reason = kReasonClock;
   } else if (!geometric.empty()) {
     out.status = EstimateStatus::kWeakGeometry;
     out.reason = geometric;

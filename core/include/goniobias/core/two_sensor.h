@@ -62,6 +62,10 @@ struct TwoSensorOptions {
   double min_chi2_decrement = 1e-8;
   double max_abs_bias_rad = 5.0 * kDegToRad;  // a bias leaving this bound: the fit diverged
   double chi2_false_alarm = 1e-3;             // of the joint chi-square test per fit
+  // Of the clock-offset score test (run when the offset is not estimated). The omnibus chi-square
+  // cannot see an offset whose effect the biases and the trajectory mostly absorb (0.5 s adds
+  // ~30 to a chi2 of ~12000 in the typical case); this directed test can.
+  double clock_false_alarm = 1e-3;
   // Observability (kWeakGeometry with the reason; see EstimateTwoSensor).
   double max_sigma_rad = 30.0 * kArcsecToRad;  // any bias sigma above: no useful calibration
   double min_parallax_rad = 1.0 * kDegToRad;   // median angle between the two rays at the target
@@ -109,6 +113,10 @@ struct TwoSensorEstimate {
   double chi2 = kNaN;
   int dof = 0;                   // 2 (N0 + N1) - number of parameters
   double chi2_threshold = kNaN;  // ChiSquareUpperQuantile(dof, chi2_false_alarm)
+  // Rao score statistic of a clock offset (chi-square(1) when the clocks agree), when the offset
+  // is not estimated; NaN when estimated or unobservable.
+  double clock_score_chi2 = kNaN;
+  double clock_score_threshold = kNaN;  // ChiSquareUpperQuantile(1, clock_false_alarm)
   int iterations = 0;
   // Observability diagnostics.
   double reciprocal_condition = kNaN;       // of the unit-diagonal Fisher information
@@ -130,7 +138,8 @@ struct TwoSensorEstimate {
 //  1. reciprocal condition < min_reciprocal_condition -> kDegenerateGeometry (reason from the
 //     geometric tests below when one fires, else "singular Fisher information");
 //  2. chi2 > chi2_threshold -> kNonPlanar "chi-square rejects the joint trajectory:
-//     mis-association or clock offset?";
+//     mis-association or clock offset?"; else clock_score_chi2 > clock_score_threshold ->
+//     kNonPlanar ("the clock-offset score test rejects a zero offset ...");
 //  3. baseline tilt < min_baseline_tilt_rad ("vertical baseline"), median parallax <
 //     min_parallax_rad ("target near the baseline line"), overlap fraction < min_overlap_fraction
 //     ("short overlap"), a bias sigma > max_sigma_rad ("bias sigma above the limit")
