@@ -131,7 +131,7 @@ bool Evaluate(const Problem& pr, const VecP& x, Normal* out) {
         if (k == 1 && pr.clock_index >= 0) {
           row[pr.clock_index] = -dr_dp.dot(dp_dtau) / pr.t_half_s;  // dtau/dclock = -1/T_half
         }
-        out->h.noalias() += row * row.transpose();
+        out->h.selfadjointView<Eigen::Lower>().rankUpdate(row);  // half the outer product
         out->g.noalias() += r * row;
         chi2 += r * r;
       };
@@ -149,6 +149,7 @@ bool Evaluate(const Problem& pr, const VecP& x, Normal* out) {
     if (!std::isfinite(chi2)) return false;
     out->chi2[static_cast<std::size_t>(k)] = chi2;
   }
+  out->h.triangularView<Eigen::StrictlyUpper>() = out->h.transpose();
   return true;
 }
 
@@ -319,9 +320,11 @@ struct Covariance {
 Covariance InvertFisher(const MatP& h) {
   Covariance out;
   const int np = static_cast<int>(h.rows());
-  const VecP d = h.diagonal();
-  if (!(d.minCoeff() > 0.0) || !d.allFinite()) return out;
-  const VecP inv_sqrt = d.cwiseSqrt().cwiseInverse();
+  VecP inv_sqrt(np);
+  for (int i = 0; i < np; ++i) {
+    if (!(h(i, i) > 0.0) || !std::isfinite(h(i, i))) return out;  // a parameter without information
+    inv_sqrt[i] = 1.0 / std::sqrt(h(i, i));
+  }
   const MatP c = inv_sqrt.asDiagonal() * h * inv_sqrt.asDiagonal();
   const Eigen::SelfAdjointEigenSolver<MatP> eig(c);
   if (eig.info() != Eigen::Success) return out;

@@ -32,9 +32,9 @@ struct GeodeticPosition {
 // Geodetic -> ECEF. Exact. Never allocates.
 Eigen::Vector3d GeodeticToEcef(const GeodeticPosition& position);
 
-// ECEF -> geodetic (Bowring's iteration; longitude in (-180, 180]). Accurate to < 1e-6 m in
-// height and < 1e-11 deg for points from the Earth's centre region excluded (|p| > 1 km) to far
-// beyond geostationary heights. Never allocates.
+// ECEF -> geodetic (Bowring's iteration; longitude in (-180, 180]). Round trip < 1e-6 m and
+// < 1e-11 deg in latitude from 500 m below the ellipsoid to 40 000 km above it (tested); not for
+// points near the Earth's centre. Never allocates.
 GeodeticPosition EcefToGeodetic(const Eigen::Vector3d& ecef_m);
 
 // Rotation whose columns are the station's east, north and up unit vectors in ECEF: ecef = R enu.
