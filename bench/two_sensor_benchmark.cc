@@ -3,7 +3,8 @@
 // triangulated start, Levenberg-Marquardt, covariance, clock-offset score test). And the plan
 // (expected Fisher information, no data). Run in Release:
 //   cmake -S . -B build-rel -G Ninja -DGONIOBIAS_BUILD_SERVICE=OFF -DCMAKE_BUILD_TYPE=Release
-//   cmake --build build-rel --target two_sensor_benchmark -j2 && build-rel/bench/two_sensor_benchmark
+//   cmake --build build-rel --target two_sensor_benchmark -j2
+//   build-rel/bench/two_sensor_benchmark --benchmark_repetitions=5
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -34,9 +35,8 @@ void RunFit(benchmark::State& state, const TwoSensorOptions& options) {
     benchmark::DoNotOptimize(fit);
   }
   state.counters["lm_iterations"] = iterations;
-  state.SetItemsProcessed(state.iterations() *
-                          static_cast<std::int64_t>(tracks.samples[0].size() +
-                                                    tracks.samples[1].size()));
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(tracks.samples[0].size() +
+                                                                         tracks.samples[1].size()));
 }
 
 void BM_TwoSensorFit(benchmark::State& state) { RunFit(state, TwoSensorOptions{}); }

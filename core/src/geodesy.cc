@@ -54,9 +54,9 @@ Eigen::Matrix3d EnuToEcefRotation(double lat_deg, double lon_deg) {
   const double sl = std::sin(lat), cl = std::cos(lat);
   const double so = std::sin(lon), co = std::cos(lon);
   Eigen::Matrix3d r;
-  r.col(0) << -so, co, 0.0;                 // east
-  r.col(1) << -sl * co, -sl * so, cl;       // north
-  r.col(2) << cl * co, cl * so, sl;         // up: the ellipsoid normal
+  r.col(0) << -so, co, 0.0;            // east
+  r.col(1) << -sl * co, -sl * so, cl;  // north
+  r.col(2) << cl * co, cl * so, sl;    // up: the ellipsoid normal
   return r;
 }
 

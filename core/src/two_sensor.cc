@@ -42,11 +42,13 @@ constexpr double kLambdaMax = 1e10;
 // zenith, where azimuth is undefined; that sample's azimuth carries no information.
 constexpr double kMinHorizontalFraction = 1e-9;
 
-constexpr std::string_view kReasonVertical = "vertical baseline: a common azimuth rotation of "
-                                             "both sensors about the shared vertical is "
-                                             "unobservable";
+constexpr std::string_view kReasonVertical =
+    "vertical baseline: a common azimuth rotation of "
+    "both sensors about the shared vertical is "
+    "unobservable";
 constexpr std::string_view kReasonParallax =
-    "target near the baseline line: the two rays are nearly parallel, range unobservable";
+    "small parallax: the two rays are nearly parallel (target near the baseline line, or a "
+    "baseline short for the range), range poorly observable";
 constexpr std::string_view kReasonOverlap =
     "short overlap: the biases rest on extrapolating the trajectory model";
 constexpr std::string_view kReasonSigma = "a bias sigma is above the limit (max_sigma_rad)";
@@ -446,8 +448,7 @@ Result<TwoSensorEstimate> EstimateTwoSensor(const SensorTrack& sensor0, const Se
   const Covariance cov = InvertFisher(normal.h);
   out.reciprocal_condition = cov.rcond;
   const std::string_view geometric = GeometricReason(options, out.baseline_tilt_rad,
-                                                     out.median_parallax_rad,
-                                                     out.overlap_fraction);
+                                                     out.median_parallax_rad, out.overlap_fraction);
   if (!(cov.rcond >= options.min_reciprocal_condition)) {
     out.status = EstimateStatus::kDegenerateGeometry;
     out.reason = geometric.empty() ? kReasonSingular : geometric;
@@ -558,13 +559,13 @@ Result<TwoSensorPlan> PlanTwoSensor(const TwoSensorPlanInput& input) {
   double max_sigma = 0.0;
   for (int k = 0; k < 2; ++k) {
     out.sigma_s_beta_rad[static_cast<std::size_t>(k)] = std::sqrt(cov.cov(kSBeta[k], kSBeta[k]));
-    out.sigma_s_alpha_rad[static_cast<std::size_t>(k)] =
-        std::sqrt(cov.cov(kSAlpha[k], kSAlpha[k]));
+    out.sigma_s_alpha_rad[static_cast<std::size_t>(k)] = std::sqrt(cov.cov(kSAlpha[k], kSAlpha[k]));
     max_sigma = std::max({max_sigma, out.sigma_s_beta_rad[static_cast<std::size_t>(k)],
                           out.sigma_s_alpha_rad[static_cast<std::size_t>(k)]});
   }
   out.bias_covariance_rad2 = cov.cov.topLeftCorner<4, 4>();
-  if (pr.clock_index >= 0) out.sigma_clock_offset_s = std::sqrt(cov.cov(pr.clock_index, pr.clock_index));
+  if (pr.clock_index >= 0)
+    out.sigma_clock_offset_s = std::sqrt(cov.cov(pr.clock_index, pr.clock_index));
   if (!geometric.empty()) {
     out.status = EstimateStatus::kWeakGeometry;
     out.reason = geometric;

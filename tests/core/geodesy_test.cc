@@ -40,8 +40,8 @@ TEST(EcefToGeodetic, RoundTripsToAMicrometreEverywhere) {
     if (trial < 4) p.lat_deg = (trial % 2 ? 1.0 : -1.0) * (90.0 - 1e-9 * trial);  // at the poles
     const Eigen::Vector3d ecef = GeodeticToEcef(p);
     const GeodeticPosition back = EcefToGeodetic(ecef);
-    EXPECT_LT((GeodeticToEcef(back) - ecef).norm(), kMicrometre) << "seed " << seed << " trial "
-                                                                << trial;
+    EXPECT_LT((GeodeticToEcef(back) - ecef).norm(), kMicrometre)
+        << "seed " << seed << " trial " << trial;
     EXPECT_NEAR(back.height_m, p.height_m, kMicrometre) << "seed " << seed << " trial " << trial;
     EXPECT_NEAR(back.lat_deg, p.lat_deg, 1e-11) << "seed " << seed << " trial " << trial;
     if (std::abs(p.lat_deg) < 89.9) {
@@ -57,8 +57,8 @@ TEST(EnuFrame, IsOrthonormalRightHandedWithUpAlongTheEllipsoidNormal) {
   EXPECT_LT((r.transpose() * r - Eigen::Matrix3d::Identity()).norm(), 1e-15);
   EXPECT_NEAR(r.determinant(), 1.0, 1e-15);
   // Up is the direction in which a height change moves the point.
-  const Eigen::Vector3d dh = GeodeticToEcef({p.lat_deg, p.lon_deg, p.height_m + 1.0}) -
-                             GeodeticToEcef(p);
+  const Eigen::Vector3d dh =
+      GeodeticToEcef({p.lat_deg, p.lon_deg, p.height_m + 1.0}) - GeodeticToEcef(p);
   EXPECT_LT((dh - r.col(2)).norm(), 1e-9);
   // North is the direction of increasing latitude, east of increasing longitude.
   const Eigen::Vector3d dn =
@@ -84,7 +84,8 @@ TEST(AzEl, RayAndPointRoundTrip) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   for (int trial = 0; trial < 500; ++trial) {
-    const StationFrame s = MakeStationFrame({-80.0 + 160.0 * u(rng), 360.0 * u(rng), 1000.0 * u(rng)});
+    const StationFrame s =
+        MakeStationFrame({-80.0 + 160.0 * u(rng), 360.0 * u(rng), 1000.0 * u(rng)});
     const double az = -kPi + 2.0 * kPi * u(rng), el = -1.4 + 2.8 * u(rng);
     const double range_m = 100.0 + 1e6 * u(rng);
     const AzEl back = AzElOfPoint(s, s.ecef_m + range_m * RayEcef(s, az, el));

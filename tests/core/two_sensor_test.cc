@@ -38,7 +38,7 @@ TwoSensorScenario ShortBaselineScenario() {
 }
 
 Result<TwoSensorEstimate> FitScenario(const TwoSensorScenario& sc, const TwoSensorTracks& tracks,
-                              const TwoSensorOptions& options = {}) {
+                                      const TwoSensorOptions& options = {}) {
   const SensorTrack a{sc.sensors[0], tracks.samples[0], 0.0};
   const SensorTrack b{sc.sensors[1], tracks.samples[1], 0.0};
   return EstimateTwoSensor(a, b, options);
@@ -132,8 +132,7 @@ TEST(TwoSensor, PlanGivesTheTypicalCaseBounds) {
   EXPECT_EQ(plan->n_samples_per_sensor, 3001);
   std::printf("typical-case CRLB (arcsec): S_beta %.3f %.3f  S_alpha %.3f %.3f\n",
               plan->sigma_s_beta_rad[0] * kRadToArcsec, plan->sigma_s_beta_rad[1] * kRadToArcsec,
-              plan->sigma_s_alpha_rad[0] * kRadToArcsec,
-              plan->sigma_s_alpha_rad[1] * kRadToArcsec);
+              plan->sigma_s_alpha_rad[0] * kRadToArcsec, plan->sigma_s_alpha_rad[1] * kRadToArcsec);
   for (double s : Sigmas(*plan)) {
     EXPECT_GT(s * kRadToArcsec, 0.2);
     EXPECT_LT(s * kRadToArcsec, 1.2);

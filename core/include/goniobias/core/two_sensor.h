@@ -20,8 +20,8 @@
 //   r_el = (el_i - S_beta_k - el_pred) / sigma_beta_i,  r_az = wrap(az_i - S_alpha_k - az_pred) /
 //   sigma_alpha_i
 // over all samples of both sensors, by Gauss-Newton with Levenberg-Marquardt damping and the exact
-// analytic Jacobian (d az / d l = (n, -e, 0) / h^2, d el / d l = (-e u / h, -n u / h, h) / rho^2 for
-// l = (e, n, u), h = |(e, n)|, rho = |l|). Start: the rays of both sensors (corrected by the
+// analytic Jacobian (d az / d l = (n, -e, 0) / h^2, d el / d l = (-e u / h, -n u / h, h) / rho^2
+// for l = (e, n, u), h = |(e, n)|, rho = |l|). Start: the rays of both sensors (corrected by the
 // caller's S_beta starts, S_alpha = 0) interpolated to common instants of the overlap and
 // triangulated (midpoint of their closest approach, rays meeting behind a sensor or nearly
 // parallel skipped), then a least-squares line through those points.
@@ -85,15 +85,15 @@ struct SensorTrack {
 };
 
 struct SensorBiases {
-  double s_beta_rad = kNaN, s_alpha_rad = kNaN;  // measured - true
+  double s_beta_rad = kNaN, s_alpha_rad = kNaN;              // measured - true
   double sigma_s_beta_rad = kNaN, sigma_s_alpha_rad = kNaN;  // sqrt(CRLB) at the estimate
   double chi2 = kNaN;  // this sensor's share of the joint chi2 (expected ~ 2 n_samples)
   int n_samples = 0;
 };
 
 struct TwoSensorEstimate {
-  // kOk; kWeakGeometry (reason: vertical baseline, target near the baseline line, short overlap,
-  // a sigma above max_sigma_rad); kNonPlanar, meaning here "model rejected" (chi-square test);
+  // kOk; kWeakGeometry (reason: vertical baseline, small parallax, short overlap, a sigma above
+  // max_sigma_rad); kNonPlanar, meaning here "model rejected" (chi-square test);
   // kDegenerateGeometry (singular information: the numbers below are NaN except the diagnostics).
   EstimateStatus status = EstimateStatus::kDegenerateGeometry;
   std::string_view reason;  // "" when ok
@@ -102,7 +102,7 @@ struct TwoSensorEstimate {
   // i.e. the Cramer-Rao bound there.
   Eigen::Matrix4d bias_covariance_rad2 = Eigen::Matrix4d::Constant(kNaN);
   bool clock_offset_estimated = false;
-  double clock_offset_s = 0.0;            // the start value when not estimated
+  double clock_offset_s = 0.0;  // the start value when not estimated
   double sigma_clock_offset_s = kNaN;
   // Trajectory at t_ref_ns, in ECEF.
   std::int64_t t_ref_ns = 0;
@@ -119,13 +119,13 @@ struct TwoSensorEstimate {
   double clock_score_threshold = kNaN;  // ChiSquareUpperQuantile(1, clock_false_alarm)
   int iterations = 0;
   // Observability diagnostics.
-  double reciprocal_condition = kNaN;       // of the unit-diagonal Fisher information
+  double reciprocal_condition = kNaN;  // of the unit-diagonal Fisher information
   double baseline_m = kNaN;
-  double baseline_tilt_rad = kNaN;          // angle of the baseline from sensor 0's vertical
-  double median_parallax_rad = kNaN;        // angle between the two rays at the fitted target
-  double overlap_s = kNaN;                  // common time span of the two sensors
-  double overlap_fraction = kNaN;           // overlap_s / union span
-  int n_start_points = 0;                   // triangulated start points used
+  double baseline_tilt_rad = kNaN;    // angle of the baseline from sensor 0's vertical
+  double median_parallax_rad = kNaN;  // angle between the two rays at the fitted target
+  double overlap_s = kNaN;            // common time span of the two sensors
+  double overlap_fraction = kNaN;     // overlap_s / union span
+  int n_start_points = 0;             // triangulated start points used
 };
 
 // Fits the two sensors' biases and the trajectory. Sample indices in errors count sensor 0's
@@ -141,9 +141,9 @@ struct TwoSensorEstimate {
 //     mis-association or clock offset?"; else clock_score_chi2 > clock_score_threshold ->
 //     kNonPlanar ("the clock-offset score test rejects a zero offset ...");
 //  3. baseline tilt < min_baseline_tilt_rad ("vertical baseline"), median parallax <
-//     min_parallax_rad ("target near the baseline line"), overlap fraction < min_overlap_fraction
-//     ("short overlap"), a bias sigma > max_sigma_rad ("bias sigma above the limit")
-//     -> kWeakGeometry;
+//     min_parallax_rad ("small parallax": target near the baseline line, or a baseline short for
+//     the range), overlap fraction < min_overlap_fraction ("short overlap"), a bias sigma >
+//     max_sigma_rad ("bias sigma above the limit") -> kWeakGeometry;
 //  4. kOk.
 // Thread-safe. Allocates nothing proportional to N (the normal equations are accumulated per
 // sample into fixed-capacity matrices).
@@ -161,7 +161,7 @@ struct TwoSensorLeg {
 
 struct TwoSensorPlanInput {
   std::array<GeodeticPosition, 2> sensors;
-  TwoSensorLeg leg;  // both sensors sample it over its whole duration
+  TwoSensorLeg leg;       // both sensors sample it over its whole duration
   double rate_hz = 10.0;  // per sensor
   double sigma_beta_rad = 5.0 * kArcsecToRad;
   double sigma_alpha_rad = 5.0 * kArcsecToRad;
