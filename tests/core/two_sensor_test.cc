@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -155,7 +156,7 @@ void CheckMonteCarlo(const char* name, const TwoSensorScenario& sc, unsigned see
   ASSERT_EQ(plan->status, EstimateStatus::kOk) << plan->reason;
   const std::array<double, 4> crlb = Sigmas(*plan);
   std::array<double, 4> sum_sq{}, sum_nees{};
-  int n_rejected = 0;
+  int n_rejected = 0, max_iterations = 0;
   std::mt19937_64 rng(seed);
   for (int t = 0; t < trials; ++t) {
     const TwoSensorTracks tracks = MakeTwoSensorTracks(sc, rng);
@@ -164,6 +165,7 @@ void CheckMonteCarlo(const char* name, const TwoSensorScenario& sc, unsigned see
                           << ToString(sut.error().code);
     ASSERT_TRUE(HasEstimate(sut->status)) << "seed " << seed << " trial " << t;
     if (sut->status == EstimateStatus::kNonPlanar) ++n_rejected;
+    max_iterations = std::max(max_iterations, sut->iterations);
     for (int i = 0; i < 4; ++i) {
       const double err = Biases(*sut)[i] - Truth(sc)[i];
       sum_sq[i] += err * err;
@@ -179,6 +181,8 @@ void CheckMonteCarlo(const char* name, const TwoSensorScenario& sc, unsigned see
     EXPECT_GT(nees, 0.8) << name << " " << kBiasNames[i] << " seed " << seed;
     EXPECT_LT(nees, 1.25) << name << " " << kBiasNames[i] << " seed " << seed;
   }
+  std::printf("%-16s rejected %d of %d, at most %d iterations\n", name, n_rejected, trials,
+              max_iterations);
   // The chi-square test false-alarms at 1e-3 per fit: a few in 400 would already be suspicious.
   EXPECT_LE(n_rejected, 3) << name << " seed " << seed;
 }
@@ -302,6 +306,8 @@ TEST(TwoSensorModelTest, UnmodelledClockOffsetFailsAChiSquareTest) {
     EXPECT_EQ(sut->status, EstimateStatus::kNonPlanar) << "seed " << seed << " " << sut->reason;
     EXPECT_GT(sut->clock_score_chi2, sut->clock_score_threshold) << "seed " << seed;
     EXPECT_NE(std::string(sut->reason).find("clock"), std::string::npos) << sut->reason;
+    std::printf("seed %u: chi2 %.1f (threshold %.1f), clock score %.1f (threshold %.1f)\n", seed,
+                sut->chi2, sut->chi2_threshold, sut->clock_score_chi2, sut->clock_score_threshold);
   }
 }
 
