@@ -79,7 +79,8 @@ double ClockOffsetS(const Problem& pr, const VecP& x) {
   return pr.clock_index >= 0 ? x[pr.clock_index] : pr.fixed_clock_s;
 }
 
-// Sensor 1's stamp -> sensor 0's (true) time, in ns relative to t_ref.
+// A sample's true time (sensor 0's clock) in seconds from t_ref: sensor 1's stamps run ahead by
+// the clock offset.
 double TrueTimeS(const Problem& pr, int sensor, std::int64_t t_ns, double clock_s) {
   const double t_s = static_cast<double>(t_ns - pr.t_ref_ns) * 1e-9;
   return sensor == 1 ? t_s - clock_s : t_s;

@@ -235,11 +235,10 @@ TEST(TwoSensorObservability, TargetAlongTheBaselineIsFlagged) {
   std::mt19937_64 rng(9);
   const TwoSensorTracks tracks = MakeTwoSensorTracks(sc, rng);
   const Result<TwoSensorEstimate> sut = FitScenario(sc, tracks);
-  if (sut.ok()) {
-    EXPECT_NE(sut->status, EstimateStatus::kOk);
-    EXPECT_NE(std::string(sut->reason).find("baseline"), std::string::npos) << sut->reason;
-    EXPECT_LT(sut->median_parallax_rad, 1.0 * kDegToRad);
-  }
+  ASSERT_TRUE(sut.ok()) << "seed 9 " << ToString(sut.error().code);
+  EXPECT_EQ(sut->status, EstimateStatus::kWeakGeometry) << "seed 9";
+  EXPECT_NE(std::string(sut->reason).find("baseline"), std::string::npos) << sut->reason;
+  EXPECT_LT(sut->median_parallax_rad, 0.1 * kDegToRad);
   const Result<TwoSensorPlan> plan = PlanTwoSensor(PlanFor(sc));
   ASSERT_TRUE(plan.ok());
   EXPECT_NE(plan->status, EstimateStatus::kOk);
@@ -273,11 +272,10 @@ TEST(TwoSensorModelTest, MisAssociationFailsTheChiSquareTest) {
   std::mt19937_64 rng(11);
   const TwoSensorTracks tracks = MakeTwoSensorTracks(sc, rng);
   const Result<TwoSensorEstimate> sut = FitScenario(sc, tracks);
-  if (sut.ok()) {
-    EXPECT_EQ(sut->status, EstimateStatus::kNonPlanar) << "seed 11 " << sut->reason;
-    EXPECT_GT(sut->chi2, sut->chi2_threshold);
-    EXPECT_NE(std::string(sut->reason).find("mis-association"), std::string::npos);
-  }
+  ASSERT_TRUE(sut.ok()) << "seed 11 " << ToString(sut.error().code);
+  EXPECT_EQ(sut->status, EstimateStatus::kNonPlanar) << "seed 11 " << sut->reason;
+  EXPECT_GT(sut->chi2, 100.0 * sut->chi2_threshold);
+  EXPECT_NE(std::string(sut->reason).find("mis-association"), std::string::npos);
 }
 
 TEST(TwoSensorModelTest, UnmodelledClockOffsetFailsAChiSquareTest) {

@@ -186,7 +186,8 @@ struct TwoSensorPlan {
 
 // The achievable sigmas of the four biases for a baseline, a leg, a rate and a noise, with no
 // data. Errors: kInvalidSigma (a sigma or the rate not > 0 / not finite), kTooFewSamples (fewer
-// than 3 samples per sensor), kDegenerateGeometry (the target passes through a station).
+// than 3 samples per sensor), kNonFinite (a non-finite leg), kDegenerateGeometry (the target passes
+// through a station). Thread-safe; allocates the noise-free samples (O(rate x duration)).
 Result<TwoSensorPlan> PlanTwoSensor(const TwoSensorPlanInput& input);
 
 }  // namespace goniobias::core
