@@ -103,6 +103,25 @@ TEST(TwoSensor, RecoversAllFourBiasesExactlyWithoutNoise) {
   }
 }
 
+TEST(TwoSensor, ConvergesFromZeroStartsWithDegreeSizeBiases) {
+  const unsigned seed = 4;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    TwoSensorScenario sc = trial % 2 ? TypicalScenario() : CrossingLegScenario();
+    sc.s_beta_rad = {0.5 * kDegToRad * u(rng), 0.5 * kDegToRad * u(rng)};
+    sc.s_alpha_rad = {2.0 * kDegToRad * u(rng), 2.0 * kDegToRad * u(rng)};
+    const TwoSensorTracks tracks = MakeTwoSensorTracks(sc, rng);
+    const Result<TwoSensorEstimate> sut = FitScenario(sc, tracks);  // starts: all biases 0
+    ASSERT_TRUE(sut.ok()) << "seed " << seed << " trial " << trial;
+    EXPECT_EQ(sut->status, EstimateStatus::kOk) << "seed " << seed << " trial " << trial;
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_LT(std::abs(Biases(*sut)[i] - Truth(sc)[i]), 5.0 * Sigmas(*sut)[i])
+          << kBiasNames[i] << " seed " << seed << " trial " << trial;
+    }
+  }
+}
+
 TEST(TwoSensor, QuadraticModelRecoversACurvedSpanExactly) {
   TwoSensorScenario sc = TypicalScenario();
   sc.leg.duration_s = 60.0;
