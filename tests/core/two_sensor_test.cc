@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -164,6 +165,63 @@ TEST(TwoSensor, PlanGivesTheTypicalCaseBounds) {
   const Result<TwoSensorPlan> plan2 = PlanTwoSensor(doubled);
   ASSERT_TRUE(plan2.ok());
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(Sigmas(*plan2)[i], 2.0 * Sigmas(*plan)[i], 1e-12);
+}
+
+// The bound from the analytic Jacobian (PlanTwoSensor) against one from central differences of
+// the geodesy functions alone, with another trajectory parametrisation (start point and velocity
+// in ENU; the bound of the biases does not depend on how the nuisance is parametrised).
+TEST(TwoSensor, PlanMatchesTheBoundFromNumericalDerivatives) {
+  for (const bool clock : {false, true}) {
+    const TwoSensorScenario sc = CrossingLegScenario();
+    TwoSensorPlanInput in = PlanFor(sc);
+    in.rate_hz = 1.0;
+    in.options.estimate_clock_offset = clock;
+    const Result<TwoSensorPlan> plan = PlanTwoSensor(in);
+    ASSERT_TRUE(plan.ok());
+    const StationFrame f0 = MakeStationFrame(sc.sensors[0]);
+    const std::array<StationFrame, 2> frames = {f0, MakeStationFrame(sc.sensors[1])};
+    const int n = static_cast<int>(std::floor(sc.leg.duration_s * in.rate_hz)) + 1;
+    const int np = clock ? 11 : 10;  // 4 biases, start (3), velocity (3), clock
+    Eigen::MatrixXd jac = Eigen::MatrixXd::Zero(4 * n, np);
+    // Predicted (el, az) of sensor k at time t for trajectory parameters theta (biases excluded).
+    const auto predict = [&](int k, double t_s, const Eigen::VectorXd& theta) {
+      const double t_true = k == 1 && clock ? t_s - theta[10] : t_s;
+      const Eigen::Vector3d p = theta.segment<3>(4) + theta.segment<3>(7) * t_true;
+      const AzEl d =
+          AzElOfPoint(frames[static_cast<std::size_t>(k)], f0.ecef_m + f0.enu_to_ecef * p);
+      return Eigen::Vector2d(d.el_rad, d.az_rad);
+    };
+    Eigen::VectorXd theta = Eigen::VectorXd::Zero(np);
+    theta.segment<3>(4) = sc.leg.start_enu_m;
+    theta.segment<3>(7) = sc.leg.velocity_enu_mps;
+    const std::array<double, 11> step = {0, 0, 0, 0, 1e-2, 1e-2, 1e-2, 1e-5, 1e-5, 1e-5, 1e-5};
+    for (int k = 0; k < 2; ++k) {
+      for (int i = 0; i < n; ++i) {
+        const int row = 4 * i + 2 * k;
+        const double t_s = i / in.rate_hz;
+        jac(row, 2 * k) = 1.0 / in.sigma_beta_rad;  // el depends on S_beta_k
+        jac(row + 1, 2 * k + 1) = 1.0 / in.sigma_alpha_rad;
+        for (int j = 4; j < np; ++j) {
+          Eigen::VectorXd hi = theta, lo = theta;
+          hi[j] += step[static_cast<std::size_t>(j)];
+          lo[j] -= step[static_cast<std::size_t>(j)];
+          const Eigen::Vector2d d = (predict(k, t_s, hi) - predict(k, t_s, lo)) /
+                                    (2.0 * step[static_cast<std::size_t>(j)]);
+          jac(row, j) = d[0] / in.sigma_beta_rad;
+          jac(row + 1, j) = NormalizeAlphaRad(d[1]) / in.sigma_alpha_rad;
+        }
+      }
+    }
+    const Eigen::MatrixXd cov = (jac.transpose() * jac).inverse();
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_NEAR(Sigmas(*plan)[i], std::sqrt(cov(i, i)), 1e-4 * std::sqrt(cov(i, i)))
+          << kBiasNames[i] << (clock ? " with clock offset" : "");
+    }
+    if (clock) {
+      EXPECT_NEAR(plan->sigma_clock_offset_s, std::sqrt(cov(10, 10)),
+                  1e-4 * std::sqrt(cov(10, 10)));
+    }
+  }
 }
 
 // Monte Carlo: the RMSE of each bias within 1.10x its CRLB (PlanTwoSensor at the truth) and the
