@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages goniobias needs to build, test and benchmark.
 # Idempotent: packages already present are skipped, so a second run costs only a dpkg query.
-# Usage: scripts/install-deps.sh [--runtime]   (--runtime: only what the built binary needs)
+# Usage: scripts/install-deps.sh [--runtime | --containers]
+#   --runtime:    only what the built binary needs (the container image's runtime stage)
+#   --containers: the container engine of scripts/container-test.sh (podman, buildah, runc,
+#                 podman-compose, debootstrap for the base image, promtool from prometheus)
 set -euo pipefail
-if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,4p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 
 build_pkgs=(
   build-essential cmake ninja-build pkg-config git ccache
@@ -15,9 +18,16 @@ build_pkgs=(
   yamllint libxml2-utils iproute2 procps python3 gnuplot-nox
 )
 runtime_pkgs=(libfastrtps2.9 libspdlog1.10 libcpp-httplib0.11 fastdds-tools ca-certificates)
+# runc: Debian's podman recommends crun, which --no-install-recommends leaves out (and
+# deploy/podman/containers.conf selects runc); the CNI plugins and dnsname give a podman network
+# its DNS names (compose service names).
+container_pkgs=(podman buildah runc podman-compose debootstrap prometheus
+  containernetworking-plugins golang-github-containernetworking-plugin-dnsname slirp4netns uidmap
+  curl)
 
 pkgs=("${build_pkgs[@]}")
 if [[ "${1:-}" == "--runtime" ]]; then pkgs=("${runtime_pkgs[@]}"); fi
+if [[ "${1:-}" == "--containers" ]]; then pkgs=("${container_pkgs[@]}"); fi
 
 missing=()
 for p in "${pkgs[@]}"; do

@@ -1,10 +1,19 @@
 ---
-# One station on one host: the Fast DDS discovery server, the goniobias service and the simulator,
-# all from the image of deploy/docker/Dockerfile. See docs/deploy.md.
+# One station on one host: the Fast DDS discovery server, the goniobias service and a simulated
+# station, all from the image of deploy/docker/Dockerfile. See docs/deploy.md.
 #
-#   docker compose -f deploy/compose/compose.yaml up --build            # discovery, service, simulator
-#   docker compose -f deploy/compose/compose.yaml run --rm monitor      # estimates as JSON lines
-#   curl -s localhost:8080/metrics                                      # Prometheus text
+#   docker compose -f deploy/compose/compose.yaml up -d             # or: podman-compose -f ... up -d
+#   curl -s localhost:8080/metrics                                  # Prometheus text
+#   docker compose -f deploy/compose/compose.yaml -f deploy/compose/monitor.yaml run --rm monitor
+#   docker compose -f deploy/compose/compose.yaml down -t 30        # podman-compose: down -t 30 too
+#
+# Written in the subset of the Compose spec that Debian 12's podman-compose 1.0.3 carries out as
+# Docker Compose does (scripts/container-test.sh runs it with podman-compose): no `profiles` (the
+# monitor and the standby are files of their own: monitor.yaml, standby.yaml), `depends_on` as a
+# list (start order only, no conditions: every DDS client waits for its peers by itself),
+# healthchecks as one shell string or ["NONE"] (1.0.3 joins list forms into a broken command),
+# `serve` inherits the image's HEALTHCHECK, no `init` (every process here stops on signals as
+# PID 1). 1.0.3 also ignores stop_grace_period and stops with 1 s by default: `down -t 30`.
 #
 # Discovery: every DDS client (serve, simulate, monitor) gets ROS_DISCOVERY_SERVER=discovery:11811;
 # Fast DDS 2.9 turns a participant whose profile keeps the default SIMPLE discovery into a client
@@ -18,7 +27,8 @@
 # network hides behind NAT; run the three services with `network_mode: host` instead (and
 # ROS_DISCOVERY_SERVER=127.0.0.1:11811), see docs/deploy.md.
 #
-# Note: Compose interpolates "$" in every string; a literal dollar (the healthchecks' shell) is "$$".
+# Variables: GONIOBIAS_HTTP_HOST_PORT (host port of /healthz and /metrics on 127.0.0.1, default
+# 8080). Compose interpolates "$" in every other string too; a literal dollar would be "$$".
 
 name: goniobias
 
@@ -34,8 +44,7 @@ x-goniobias-image: &goniobias-image
   cap_drop:
     - ALL
   security_opt:
-    - no-new-privileges:true
-  init: true
+    - no-new-privileges
   networks:
     - dds
 
@@ -57,24 +66,25 @@ services:
   discovery:
     <<: *goniobias-image
     # The binary `fastdds discovery` runs, started directly: the Python wrapper does not pass
-    # signals on. It stops on SIGINT only (SIGTERM is not handled and, as PID 1, ignored).
+    # signals on. It stops on SIGINT only (the image's STOPSIGNAL; SIGTERM is ignored as PID 1).
     entrypoint: ["fast-discovery-server"]
     command: ["-i", "0", "-l", "0.0.0.0", "-p", "11811"]
     stop_signal: SIGINT
     stop_grace_period: 5s
     healthcheck:
       # Ready once UDP port 11811 (hex 2E23) is bound; the image's /healthz check does not apply.
-      test: ["CMD", "/bin/bash", "-c", "grep -qsi ':2E23 ' /proc/net/udp /proc/net/udp6"]
+      # One string: /bin/sh -c under Docker Compose and podman-compose alike.
+      test: "grep -qsi ':2E23 ' /proc/net/udp /proc/net/udp6"
       interval: 5s
       timeout: 2s
       retries: 3
       start_period: 5s
     restart: unless-stopped
 
-  # Primary of a standby pair (the standby below is started with `--profile standby`): EXCLUSIVE
-  # ownership, the stronger writer; readers see the standby's estimates only while this one is
-  # down (1 s lease). After a restart it holds each channel until its window is full or spans
-  # 20 s of samples, then takes the channel back (docs/deploy.md "Standby pair").
+  # Primary of a standby pair (the standby is standby.yaml): EXCLUSIVE ownership, the stronger
+  # writer; readers see the standby's estimates only while this one is down (1 s lease). After a
+  # restart it holds each channel until its window is full or spans 20 s of samples, then takes
+  # the channel back (docs/deploy.md "Standby pair").
   goniobias:
     <<: *goniobias-image
     command: ["serve", "--config", "/etc/goniobias/goniobias.json",
@@ -84,58 +94,18 @@ services:
       GONIOBIAS_HTTP_PORT: "8080"
     volumes: *config-volumes
     ports:
-      - "127.0.0.1:8080:8080"
+      - "127.0.0.1:${GONIOBIAS_HTTP_HOST_PORT:-8080}:8080"
     depends_on:
-      discovery:
-        condition: service_healthy
-    healthcheck:
-      test:
-        - CMD
-        - /bin/bash
-        - -c
-        - >-
-          exec 3<>/dev/tcp/127.0.0.1/8080 &&
-          printf 'GET /healthz HTTP/1.0\r\nHost: localhost\r\n\r\n' >&3 &&
-          IFS= read -r -t 2 status <&3 && [[ $$status == *' 200 '* ]]
-      interval: 10s
-      timeout: 3s
-      retries: 3
-      start_period: 15s
-    # serve drains on SIGTERM: final estimates, final status, bounded wait for acknowledgments.
+      - discovery
+    # No healthcheck key: the image's HEALTHCHECK (GET /healthz with bash's /dev/tcp) applies.
+    # serve drains on SIGINT/SIGTERM: final estimates, final status, bounded wait for acks.
     stop_grace_period: 30s
     restart: unless-stopped
 
-  goniobias-standby:
-    <<: *goniobias-image
-    profiles: ["standby"]
-    command: ["serve", "--config", "/etc/goniobias/goniobias.json",
-              "--ownership-strength", "10", "--warmup-ms", "20000",
-              "--service-name", "goniobias-standby"]
-    environment:
-      <<: *dds-client-env
-      GONIOBIAS_HTTP_PORT: "8080"
-    volumes: *config-volumes
-    ports:
-      - "127.0.0.1:8081:8080"
-    depends_on:
-      discovery:
-        condition: service_healthy
-    healthcheck:
-      test:
-        - CMD
-        - /bin/bash
-        - -c
-        - >-
-          exec 3<>/dev/tcp/127.0.0.1/8080 &&
-          printf 'GET /healthz HTTP/1.0\r\nHost: localhost\r\n\r\n' >&3 &&
-          IFS= read -r -t 2 status <&3 && [[ $$status == *' 200 '* ]]
-      interval: 10s
-      timeout: 3s
-      retries: 3
-      start_period: 15s
-    stop_grace_period: 30s
-    restart: unless-stopped
-
+  # A simulated station: 100 channels at 20 Hz for 20 s, 90 degrees of arc in all, so a 256-sample
+  # window spans about 58 degrees (over an hour at 10 Hz it would see under 1 degree, and every
+  # estimate would be degenerate). Runs once; the service keeps every channel's last estimate for
+  # late readers (TRANSIENT_LOCAL). The truth it used is its log: `compose logs simulate`.
   simulate:
     <<: *goniobias-image
     command:
@@ -145,34 +115,21 @@ services:
       - --channels
       - "100"
       - --rate-hz
-      - "10"
+      - "20"
       - --duration-s
-      - "3600"
+      - "20"
+      - --seed
+      - "4242"
       - --profile
       - goniobias_udp
       - --wait-match-s
-      - "30"
-      - --no-truth-stdout
+      - "60"
     environment: *dds-client-env
     volumes: *config-volumes
     depends_on:
-      goniobias:
-        condition: service_healthy
+      - goniobias
     healthcheck:
-      disable: true
-    restart: "no"
-
-  monitor:
-    <<: *goniobias-image
-    profiles: ["tools"]
-    command: ["monitor", "--domain", "0", "--duration-s", "30", "--json", "--profile", "goniobias_udp"]
-    environment: *dds-client-env
-    volumes: *config-volumes
-    depends_on:
-      goniobias:
-        condition: service_healthy
-    healthcheck:
-      disable: true
+      test: ["NONE"]
     restart: "no"
 
 networks:

@@ -114,8 +114,31 @@ def check_dockerfile(root):
             p.add(rel, f"FROM {image}: not Debian 12")
     args = {a.split("=", 1)[0]: a.split("=", 1)[1] for i, a in ins if i == "ARG" and "=" in a}
     base = args.get("DEBIAN_IMAGE", "")
-    if "${DEBIAN_IMAGE}" in " ".join(froms) and not re.match(r"debian:(12|bookworm)", base):
-        p.add(rel, f"ARG DEBIAN_IMAGE={base}: not Debian 12")
+    if "${DEBIAN_IMAGE}" in " ".join(froms) and not re.match(
+            r"(debian|localhost/goniobias-base/debian|goniobias-base/debian):(12|bookworm)", base):
+        p.add(rel, f"ARG DEBIAN_IMAGE={base}: not Debian 12 (debian:12*, or the debootstrap-made "
+                   "localhost/goniobias-base/debian:12 of scripts/container-test.sh)")
+    # The same meaning under Docker and OCI builders: buildah/podman's default OCI format drops
+    # SHELL (RUN then runs under /bin/sh, dash) and HEALTHCHECK (built with --format docker).
+    if any(i == "SHELL" for i, _ in ins):
+        p.add(rel, "SHELL: the OCI image format has no such field (buildah drops it); write RUN in POSIX sh")
+    for r in runs:
+        body = re.sub(r"^(--mount=\S+\s+)+", "", r)
+        if body.startswith("["):
+            continue  # exec form: names its own interpreter
+        for bashism in ("[[", "set -o pipefail", "<(", "$'", "source ", "function "):
+            if bashism in body:
+                p.add(rel, f"RUN uses {bashism!r}, which /bin/sh (dash) does not know: {body[:60]!r}")
+    for i, a in ins:
+        if i == "HEALTHCHECK" and "CMD" in a and not re.search(r"CMD\s+\[", a) and ("[[" in a or "/dev/tcp" in a):
+            p.add(rel, "HEALTHCHECK in shell form runs under /bin/sh: use the exec form with /bin/bash")
+    stops = [a for i, a in ins if i == "STOPSIGNAL"]
+    if not stops or stops[-1].strip() not in ("SIGINT", "2"):
+        p.add(rel, "no STOPSIGNAL SIGINT: fast-discovery-server ignores SIGTERM as PID 1 (stop = kill after the grace period)")
+    if "# guard: runtime libraries" not in text:
+        p.add(rel, "no '# guard: runtime libraries' marker: scripts/container-test.sh tests the RUN after it")
+    elif not any("ldd " in r and "not found" in r and "exit 1" in r for r in runs):
+        p.add(rel, "the runtime-library guard (ldd ... not found ... exit 1) is gone")
     # The README's install and build scripts, as the README and CI run them.
     if not any(re.search(r"(^|[\s/])scripts/install-deps\.sh(\s|$|&|;)", r) for r in runs):
         p.add(rel, "no RUN of scripts/install-deps.sh (the README's install script)")
@@ -284,76 +307,156 @@ def env_map(env):
     return out
 
 
+# Variables the compose files interpolate on purpose (each with a default, documented in the file).
+COMPOSE_VARS = {"GONIOBIAS_HTTP_HOST_PORT", "GONIOBIAS_STANDBY_HOST_PORT"}
+COMPOSE_FILES = ("compose.yaml", "monitor.yaml", "standby.yaml")
+WINDOW_SAMPLES = 256  # the service's default window (core EstimatorOptions)
+
+
+def image_healthcheck(root):
+    ins = dockerfile_instructions(read(root, "deploy/docker/Dockerfile"))
+    return " ".join(a for i, a in ins if i == "HEALTHCHECK")
+
+
+def check_compose_subset(p, where, name, svc):
+    """What Debian 12's podman-compose 1.0.3 would silently ignore or mangle."""
+    if "profiles" in svc:
+        p.add(where, "profiles: podman-compose 1.0.3 ignores them (the service would start with every up); "
+                     "use a compose file of its own")
+    dep = svc.get("depends_on")
+    if isinstance(dep, dict):
+        p.add(where, "depends_on with conditions: podman-compose 1.0.3 ignores them; a list (start order)")
+    if "init" in svc:
+        p.add(where, "init: podman's --init needs catatonit, not installed with podman here; "
+                     "the processes stop on signals as PID 1")
+    hc = svc.get("healthcheck")
+    if isinstance(hc, dict):
+        if "disable" in hc:
+            p.add(where, "healthcheck.disable: podman-compose 1.0.3 ignores it; write test: [\"NONE\"]")
+        test = hc.get("test")
+        if isinstance(test, list) and test != ["NONE"]:
+            p.add(where, "healthcheck.test as a list: podman-compose 1.0.3 joins it into a broken "
+                         "command; one shell string (or [\"NONE\"])")
+        if isinstance(test, str) and ("[[" in test or "/dev/tcp" in test):
+            p.add(where, "healthcheck.test runs under /bin/sh (dash): no [[ ]] or /dev/tcp")
+
+
+def check_compose_service(p, root, where, name, svc, services, port, image_hc):
+    compose_dir = os.path.join(root, "deploy/compose")
+    if not svc.get("image") and not svc.get("build"):
+        p.add(where, "neither image nor build")
+    if svc.get("read_only") is not True:
+        p.add(where, "read_only is not true")
+    if not svc.get("tmpfs"):
+        p.add(where, "no tmpfs (/tmp) with a read-only root")
+    user = str(svc.get("user", "")).split(":")[0]
+    if user in ("", "root", "0"):
+        p.add(where, "user is not a fixed non-root uid")
+    if "ALL" not in (svc.get("cap_drop") or []):
+        p.add(where, "cap_drop does not include ALL")
+    check_compose_subset(p, where, name, svc)
+    hc = svc.get("healthcheck")
+    cmd = as_list(svc.get("command"))
+    if cmd[:1] == ["serve"]:
+        test = " ".join(as_list((hc or {}).get("test"))) if isinstance(hc, dict) else ""
+        if hc is None:
+            if "/healthz" not in image_hc:
+                p.add(where, "serve inherits the image's healthcheck, which is not on /healthz")
+        elif "/healthz" not in test:
+            p.add(where, "serve without a /healthz healthcheck")
+    elif hc is None:
+        p.add(where, "no healthcheck (the image's /healthz check only fits `serve`): define one or "
+                     "test: [\"NONE\"]")
+    elif not hc.get("test"):
+        p.add(where, "healthcheck without test")
+    if name != "discovery":
+        env = env_map(svc.get("environment"))
+        ds = env.get("ROS_DISCOVERY_SERVER", "")
+        if ds != f"discovery:{port}":
+            p.add(where, f"ROS_DISCOVERY_SERVER={ds!r}, expected 'discovery:{port}'")
+        prof = cmd[cmd.index("--profile") + 1] if "--profile" in cmd else None
+        if cmd[:1] in (["simulate"], ["monitor"]) and prof is None:
+            p.add(where, f"{cmd[0]} without --profile: its default (goniobias_udp_loopback) cannot leave the container")
+        if prof in ("goniobias_shm", "goniobias_default") and not svc.get("shm_size"):
+            p.add(where, f"--profile {prof} uses shared memory: set shm_size (Docker's /dev/shm is 64 MiB)")
+    if cmd[:1] == ["simulate"]:
+        # The simulator sweeps --arc-deg (default 90) over the whole run: a window of 256 samples
+        # must see enough of it, or every estimate is degenerate (short arc below 5 degrees).
+        def opt(flag, default):
+            return float(cmd[cmd.index(flag) + 1]) if flag in cmd else default
+        rate, dur, arc = opt("--rate-hz", 0), opt("--duration-s", 0), opt("--arc-deg", 90.0)
+        if rate > 0 and dur > 0:
+            window_deg = arc * min(1.0, WINDOW_SAMPLES / (rate * dur))
+            if window_deg < 20:
+                p.add(where, f"a {WINDOW_SAMPLES}-sample window sees {window_deg:.1f} deg of the "
+                             f"simulated arc (--arc-deg {arc:g} over {rate:g} Hz x {dur:g} s): "
+                             "estimates would be degenerate; shorten the run or widen the arc")
+    for v in svc.get("volumes") or []:
+        src = v.get("source") if isinstance(v, dict) else str(v).split(":")[0]
+        typ = v.get("type", "bind") if isinstance(v, dict) else "bind"
+        if typ == "bind" and src and not os.path.exists(os.path.normpath(os.path.join(compose_dir, src))):
+            p.add(where, f"bind source {src} does not exist")
+    for dep in as_list(svc.get("depends_on")) if isinstance(svc.get("depends_on"), list) else (svc.get("depends_on") or {}):
+        if dep not in services:
+            p.add(where, f"depends_on unknown service {dep}")
+
+
 def check_compose(root):
     p = Problems("compose")
-    rel = "deploy/compose/compose.yaml"
-    docs = load_yaml_docs(os.path.join(root, rel))
-    if len(docs) != 1:
-        p.add(rel, f"{len(docs)} YAML documents, expected 1")
+    compose_dir = os.path.join(root, "deploy/compose")
+    docs_by_file = {}
+    for f in COMPOSE_FILES:
+        rel = f"deploy/compose/{f}"
+        if not os.path.exists(os.path.join(root, rel)):
+            p.add(rel, "missing")
+            continue
+        docs = load_yaml_docs(os.path.join(root, rel))
+        if len(docs) != 1:
+            p.add(rel, f"{len(docs)} YAML documents, expected 1")
+            continue
+        docs_by_file[f] = docs[0]
+    doc = docs_by_file.get("compose.yaml")
+    if doc is None:
         return p.finish()
-    doc = docs[0]
     services = doc.get("services") or {}
     for s in ("discovery", "goniobias", "simulate"):
         if s not in services:
-            p.add(rel, f"no service {s!r}")
-    # Compose interpolates $VAR and ${VAR} everywhere; this file means none of them.
-    for s in all_strings(doc):
-        if "$" in s.replace("$$", ""):
-            p.add(rel, f"unescaped '$' (Compose would interpolate it; write $$): {s[:60]!r}")
+            p.add("deploy/compose/compose.yaml", f"no service {s!r}")
+    merged = dict(services)
+    for f in COMPOSE_FILES[1:]:
+        merged.update((docs_by_file.get(f) or {}).get("services") or {})
+    for f, d in docs_by_file.items():
+        # Compose interpolates $VAR and ${VAR} everywhere; only the documented variables are meant.
+        for s in all_strings(d):
+            rest = s.replace("$$", "")
+            for m in re.finditer(r"\$(\{([A-Za-z_][A-Za-z0-9_]*)(:?-[^}]*)?\}|[A-Za-z_][A-Za-z0-9_]*)?", rest):
+                var = m.group(2)
+                if var is None or var not in COMPOSE_VARS or not m.group(3):
+                    p.add(f"deploy/compose/{f}", f"'$' that Compose would interpolate (write $$, or a "
+                                                 f"documented variable with a default): {s[:60]!r}")
+                    break
     disc = services.get("discovery", {})
     disc_cmd = as_list(disc.get("entrypoint")) + as_list(disc.get("command"))
     if not disc_cmd or os.path.basename(disc_cmd[0]) not in ("fast-discovery-server", "fastdds"):
-        p.add(rel, "discovery does not run fast-discovery-server / fastdds discovery")
+        p.add("deploy/compose/compose.yaml", "discovery does not run fast-discovery-server / fastdds discovery")
     port = disc_cmd[disc_cmd.index("-p") + 1] if "-p" in disc_cmd else "11811"
     if disc_cmd and os.path.basename(disc_cmd[0]) == "fast-discovery-server" and disc.get("stop_signal") != "SIGINT":
-        p.add(rel, "discovery: fast-discovery-server stops on SIGINT only; set stop_signal: SIGINT")
-    compose_dir = os.path.join(root, "deploy/compose")
-    for name, svc in services.items():
-        where = f"{rel} services.{name}"
-        if not svc.get("image") and not svc.get("build"):
-            p.add(where, "neither image nor build")
-        if svc.get("read_only") is not True:
-            p.add(where, "read_only is not true")
-        if not svc.get("tmpfs"):
-            p.add(where, "no tmpfs (/tmp) with a read-only root")
-        user = str(svc.get("user", "")).split(":")[0]
-        if user in ("", "root", "0"):
-            p.add(where, "user is not a fixed non-root uid")
-        if "ALL" not in (svc.get("cap_drop") or []):
-            p.add(where, "cap_drop does not include ALL")
-        hc = svc.get("healthcheck")
-        if hc is None:
-            p.add(where, "no healthcheck (the image's /healthz check only fits `serve`): define or disable it")
-        elif not hc.get("disable") and not hc.get("test"):
-            p.add(where, "healthcheck without test")
-        cmd = as_list(svc.get("command"))
-        if name != "discovery":
-            env = env_map(svc.get("environment"))
-            ds = env.get("ROS_DISCOVERY_SERVER", "")
-            if ds != f"discovery:{port}":
-                p.add(where, f"ROS_DISCOVERY_SERVER={ds!r}, expected 'discovery:{port}'")
-            if cmd[:1] == ["serve"] and (not hc or hc.get("disable") or "/healthz" not in " ".join(as_list(hc.get("test")))):
-                p.add(where, "serve without a /healthz healthcheck")
-            prof = cmd[cmd.index("--profile") + 1] if "--profile" in cmd else None
-            if cmd[:1] in (["simulate"], ["monitor"]) and prof is None:
-                p.add(where, f"{cmd[0]} without --profile: its default (goniobias_udp_loopback) cannot leave the container")
-            if prof in ("goniobias_shm", "goniobias_default") and not svc.get("shm_size"):
-                p.add(where, f"--profile {prof} uses shared memory: set shm_size (Docker's /dev/shm is 64 MiB)")
-        for v in svc.get("volumes") or []:
-            src = v.get("source") if isinstance(v, dict) else str(v).split(":")[0]
-            typ = v.get("type", "bind") if isinstance(v, dict) else "bind"
-            if typ == "bind" and src and not os.path.exists(os.path.normpath(os.path.join(compose_dir, src))):
-                p.add(where, f"bind source {src} does not exist")
-        for dep in (svc.get("depends_on") or {}):
-            if dep not in services:
-                p.add(where, f"depends_on unknown service {dep}")
+        p.add("deploy/compose/compose.yaml", "discovery: fast-discovery-server stops on SIGINT only; set stop_signal: SIGINT")
+    image_hc = image_healthcheck(root)
+    for f, d in docs_by_file.items():
+        for name, svc in (d.get("services") or {}).items():
+            check_compose_service(p, root, f"deploy/compose/{f} services.{name}", name, svc, merged, port, image_hc)
+    for f in COMPOSE_FILES[1:]:
+        for name, svc in ((docs_by_file.get(f) or {}).get("services") or {}).items():
+            if "dds" not in (svc.get("networks") or []):
+                p.add(f"deploy/compose/{f} services.{name}", "not on the network dds of compose.yaml")
     build = (services.get("goniobias") or {}).get("build") or {}
     if isinstance(build, dict):
         ctx = os.path.normpath(os.path.join(compose_dir, build.get("context", ".")))
         if not os.path.exists(os.path.join(ctx, build.get("dockerfile", "Dockerfile"))):
-            p.add(rel, f"build: {build.get('dockerfile')} not found under context {build.get('context')}")
+            p.add("deploy/compose/compose.yaml", f"build: {build.get('dockerfile')} not found under context {build.get('context')}")
         if os.path.normpath(ctx) != os.path.normpath(root):
-            p.add(rel, "build context is not the repository root (the Dockerfile copies the whole tree)")
+            p.add("deploy/compose/compose.yaml", "build context is not the repository root (the Dockerfile copies the whole tree)")
     return p.finish()
 
 
