@@ -151,7 +151,7 @@ fi
 
 # ---- the live system in containers -----------------------------------------------------------
 SECURE=(--read-only --user 10001:10001 --cap-drop=ALL --security-opt no-new-privileges
-        --ulimit nofile=20000:20000 --tmpfs /tmp:size=16m,mode=1777)
+        --ulimit nofile=20000:20000 --ulimit nproc=4096:4096 --tmpfs /tmp:size=16m,mode=1777)
 CHANNELS=60 RATE_HZ=20 DURATION_S=20 SEED=4242
 DS_HEALTH="grep -qsi ':2E23 ' /proc/net/udp /proc/net/udp6"
 phase "live: network $NET, discovery + serve + monitor + simulate ($CHANNELS channels, $RATE_HZ Hz, $DURATION_S s)"
@@ -285,8 +285,58 @@ CONTAINERS=()
 podman network rm -f "$NET" >/dev/null 2>&1 || true
 
 # ---- compose ---------------------------------------------------------------------------------
-if ((COMPOSE)); then
-  source "$ROOT/scripts/container-test-compose.sh"
+# deploy/compose/compose.yaml as written, run by podman-compose (Debian 12: 1.0.3): up, the
+# service healthy, the station's estimates within 4 sigma of the truth it logs, /metrics on the
+# published host port, stop with exit code 0 in the grace period, down.
+if ((COMPOSE)) && ! command -v podman-compose >/dev/null; then
+  fail "podman-compose is missing (scripts/install-deps.sh --containers); the compose file was not run"
+elif ((COMPOSE)); then
+  CDIR=$ROOT/deploy/compose
+  HOST_PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+  pc() { (cd "$CDIR" && GONIOBIAS_HTTP_HOST_PORT=$HOST_PORT podman-compose -p "$PROJECT" -f compose.yaml "$@"); }
+  phase "compose: $(podman-compose --version 2>/dev/null | grep -i 'podman-compose' | head -1): up -d (project $PROJECT, /metrics on 127.0.0.1:$HOST_PORT)"
+  COMPOSE_UP=1
+  if ! pc up -d >"$WORK/compose-up.log" 2>&1; then
+    tail -20 "$WORK/compose-up.log" >&2
+    fail "compose: podman-compose up -d failed"
+  fi
+  c_disc=${PROJECT}_discovery_1 c_serve=${PROJECT}_goniobias_1 c_sim=${PROJECT}_simulate_1
+  for c in "$c_disc" "$c_serve" "$c_sim"; do
+    podman container exists "$c" || fail "compose: no container $c after up"
+  done
+  if wait_healthy "$c_disc" 30; then echo "container-test: compose: discovery healthy"; else fail "compose: discovery not healthy"; fi
+  if wait_healthy "$c_serve" 60; then echo "container-test: compose: goniobias healthy (the image's HEALTHCHECK)"
+  else fail "compose: goniobias not healthy within 60 s"; fi
+  sim_rc=$(timeout 180 podman wait "$c_sim" || echo timeout)
+  [[ "$sim_rc" == 0 ]] || { fail "compose: simulate exited with $sim_rc"; podman logs "$c_sim" 2>&1 | tail -5; }
+  podman logs "$c_sim" 2>/dev/null >"$WORK/compose-truth.json"
+  n_ch=$(python3 -c 'import json,sys; t=open(sys.argv[1]).read(); print(len(json.loads(t[t.index("{"):])["channels"]))' \
+    "$WORK/compose-truth.json" 2>/dev/null || echo 0)
+  # A reader that joins after the station stopped gets every channel's latest estimate.
+  timeout 120 podman run --rm --network "${PROJECT}_dds" "${SECURE[@]}" -e ROS_DISCOVERY_SERVER=discovery:11811 \
+    "$IMAGE" monitor --domain 0 --profile goniobias_udp --json --until-channels "$n_ch" --duration-s 90 \
+    >"$WORK/compose-estimates.jsonl" 2>"$WORK/compose-monitor.log" || true
+  judge "$WORK/compose-truth.json" "$WORK/compose-estimates.jsonl" "compose" || FAILED=$((FAILED + 1))
+  if python3 - "$HOST_PORT" <<'PY'
+import sys, urllib.request
+body = urllib.request.urlopen(f"http://127.0.0.1:{sys.argv[1]}/metrics", timeout=5).read().decode()
+sys.exit(0 if "goniobias_" in body else 1)
+PY
+  then echo "container-test: compose: /metrics answers on the published port 127.0.0.1:$HOST_PORT"
+  else fail "compose: no /metrics on the published port 127.0.0.1:$HOST_PORT"; fi
+  # podman-compose 1.0.3 ignores stop_grace_period (1 s by default for down): -t 30 explicitly.
+  phase "compose: stop -t 30, exit codes, down"
+  t=$(date +%s%N)
+  pc stop -t 30 >"$WORK/compose-stop.log" 2>&1 || fail "compose: podman-compose stop failed"
+  ms=$((($(date +%s%N) - t) / 1000000))
+  for c in "$c_sim" "$c_serve" "$c_disc"; do
+    code=$(podman inspect --format '{{.State.ExitCode}}' "$c" 2>/dev/null || echo none)
+    [[ "$code" == 0 ]] || fail "compose: $c exit code $code after stop (137 = killed at the end of the grace period)"
+  done
+  echo "container-test: compose: stop took $ms ms in all; exit codes: simulate, goniobias, discovery 0"
+  pc down -t 30 >"$WORK/compose-down.log" 2>&1 || fail "compose: podman-compose down failed"
+  COMPOSE_UP=0
+  podman network rm -f "${PROJECT}_dds" >/dev/null 2>&1 || true
 fi
 
 if ((FAILED)); then

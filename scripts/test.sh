@@ -18,3 +18,5 @@ if [[ "${GONIOBIAS_SKIP_TSAN:-0}" != 1 ]]; then
   cmake --build "$tsan_dir" -j"$(nproc)" --target pool_tests
   ctest --test-dir "$tsan_dir" -L pool --output-on-failure --timeout 900
 fi
+# Image build and the live system in containers (podman); exit 77 = skipped, no engine can run here.
+rc=0; "$root/scripts/container-test.sh" || rc=$?; if ((rc == 77)); then echo "test: container test SKIPPED (reason above)"; elif ((rc != 0)); then exit "$rc"; fi

@@ -36,13 +36,15 @@ WORKDIR /src
 # The install script alone first, so the package layer is cached across source changes.
 COPY scripts/install-deps.sh scripts/install-deps.sh
 RUN scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
-# Only what the Release build reads (no tests/, bench/, docs/): editing those keeps this layer.
+# Only what the Release build reads: editing tests/, bench/, docs/, the compose and Kubernetes
+# files or the other scripts keeps the compiled layer.
 COPY CMakeLists.txt ./
 COPY idl idl
 COPY core core
 COPY service service
-COPY deploy deploy
-COPY scripts scripts
+COPY deploy/qos deploy/qos
+COPY deploy/config deploy/config
+COPY scripts/build.sh scripts/build.sh
 # Release, no tests or benchmarks (option names from the top-level CMakeLists.txt). build.sh runs
 # install-deps.sh again, which only checks that every package is present. ccache (found by the
 # top-level CMakeLists.txt) keeps its files in a build cache mount, outside the image: a rebuild

@@ -58,7 +58,21 @@ foreach(_pair dockerfile:dockerfile configs:configs compose:compose k8s:k8s conf
   set_tests_properties(deploy_${_name} PROPERTIES LABELS deploy TIMEOUT 60 SKIP_RETURN_CODE 77)
 endforeach()
 
+# kubectl kustomize deploy/k8s renders offline (kubectl is not a Debian package: skipped without it).
+add_test(NAME deploy_kustomize
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/kustomize_render.sh ${_src} ${GONIOBIAS_DEPLOY_PYTHON})
+set_tests_properties(deploy_kustomize PROPERTIES LABELS deploy TIMEOUT 60 SKIP_RETURN_CODE 77)
+
 if(TARGET goniobias)
+  # promtool check metrics on the /metrics text of a running serve (loopback UDP, a spare port and
+  # domain). promtool comes with scripts/install-deps.sh --containers (Debian's prometheus);
+  # skipped without it. Fails while a gauge's name ends in a suffix reserved for histograms and
+  # summaries (_count, _sum, _bucket).
+  add_test(NAME deploy_metrics_promtool
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/metrics_promtool.sh $<TARGET_FILE:goniobias>)
+  set_tests_properties(deploy_metrics_promtool PROPERTIES LABELS "deploy;integration" TIMEOUT 60
+                       SKIP_RETURN_CODE 77)
+
   # The service itself validates the cluster config: `serve --print-config` parses and validates
   # the file and the flags (all problems in one message) and exits without starting DDS.
   add_test(NAME deploy_k8s_config_accepted
