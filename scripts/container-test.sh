@@ -10,7 +10,7 @@
 # podman-compose. Makes the Debian 12 base image with debootstrap when it is missing (cached).
 #
 # Usage: scripts/container-test.sh [--no-compose] [--no-cache] [--keep] [--base-only]
-#   --no-compose  skip the podman-compose part     --no-cache  cold image build (no layer cache)
+#   --no-compose  skip the podman-compose part     --no-cache  no layer cache (the ccache mount stays)
 #   --keep        keep the work directory          --base-only make the base image and stop
 # Exit status: 0 passed, 1 failed, 77 skipped (no container engine can run here; message says why).
 # Environment: GONIOBIAS_IMAGE (default goniobias:dev), GONIOBIAS_BASE_IMAGE
@@ -186,6 +186,18 @@ check_stop() {  # name, grace seconds
   else echo "container-test: $1 stopped: exit 0 after $ms ms (grace $2 s)"; fi
 }
 
+# Inside a running container: uid 10001, no effective capability, the root filesystem read-only.
+check_hardening() {  # name
+  local r
+  r=$(podman exec "$1" /bin/sh -c 'id -u; grep ^CapEff: /proc/self/status | tr -d "[:space:]"; echo;
+       if (echo >/probe) 2>/dev/null; then echo writable; else echo read-only; fi' 2>&1 | tr '\n' ' ') || true
+  if [[ "$r" == "10001 CapEff:0000000000000000 read-only " ]]; then
+    echo "container-test: $1: uid 10001, no capabilities, read-only root"
+  else
+    fail "$1: expected 'uid 10001, CapEff 0, read-only root', got: $r"
+  fi
+}
+
 DDS_ENV=(-e ROS_DISCOVERY_SERVER=discovery:11811)
 run_bg "$RUN_ID-discovery" --network-alias discovery --health-cmd "$DS_HEALTH" \
   --entrypoint fast-discovery-server "$IMAGE" -i 0 -l 0.0.0.0 -p 11811
@@ -197,6 +209,8 @@ if wait_healthy "$RUN_ID-serve" 60; then
 else
   fail "serve: the image's health check did not pass within 60 s"; podman logs "$RUN_ID-serve" 2>&1 | tail -5
 fi
+check_hardening "$RUN_ID-discovery"
+check_hardening "$RUN_ID-serve"
 run_bg "$RUN_ID-monitor" "${DDS_ENV[@]}" "$IMAGE" \
   monitor --domain 0 --profile goniobias_udp --json --duration-s 300
 run_bg "$RUN_ID-simulate" "${DDS_ENV[@]}" "$IMAGE" \
@@ -280,6 +294,28 @@ sys.exit(0 if not bad and numbers == len(truth) else 1)
 PY
 }
 judge "$WORK/truth.json" "$WORK/estimates.jsonl" "live" || FAILED=$((FAILED + 1))
+
+# Kubernetes sends SIGTERM whatever the image says: the preStop hook of deploy/k8s/discovery.yaml
+# must stop the discovery server in this image (exit 0) before that.
+phase "k8s: the discovery server's preStop hook, run in the image"
+prestop=$(python3 -c 'import json,sys,yaml
+for d in yaml.safe_load_all(open(sys.argv[1])):
+    if d and d.get("kind") == "Deployment":
+        for c in d["spec"]["template"]["spec"]["containers"]:
+            print(json.dumps(c["lifecycle"]["preStop"]["exec"]["command"]))' "$ROOT/deploy/k8s/discovery.yaml" 2>/dev/null || true)
+if [[ -z "$prestop" ]]; then
+  fail "no preStop exec command in deploy/k8s/discovery.yaml"
+else
+  run_bg "$RUN_ID-prestop" --entrypoint fast-discovery-server "$IMAGE" -i 0 -l 0.0.0.0 -p 11811
+  sleep 1
+  mapfile -t hook < <(python3 -c 'import json,sys; print("\n".join(json.loads(sys.argv[1])))' "$prestop")
+  podman exec "$RUN_ID-prestop" "${hook[@]}" || fail "preStop ${hook[*]} failed in the image"
+  code=$(timeout 10 podman wait "$RUN_ID-prestop" || echo "still running")
+  if [[ "$code" == 0 ]]; then echo "container-test: preStop ${hook[*]}: the discovery server exited 0"
+  else fail "preStop ${hook[*]}: the discovery server did not exit 0 within 10 s ($code)"; fi
+  podman rm -f "$RUN_ID-prestop" >/dev/null 2>&1 || true
+fi
+
 for c in "${CONTAINERS[@]}"; do podman rm -f "$c" >/dev/null 2>&1 || true; done
 CONTAINERS=()
 podman network rm -f "$NET" >/dev/null 2>&1 || true
@@ -307,6 +343,8 @@ elif ((COMPOSE)); then
   if wait_healthy "$c_disc" 30; then echo "container-test: compose: discovery healthy"; else fail "compose: discovery not healthy"; fi
   if wait_healthy "$c_serve" 60; then echo "container-test: compose: goniobias healthy (the image's HEALTHCHECK)"
   else fail "compose: goniobias not healthy within 60 s"; fi
+  check_hardening "$c_disc"
+  check_hardening "$c_serve"
   sim_rc=$(timeout 180 podman wait "$c_sim" || echo timeout)
   [[ "$sim_rc" == 0 ]] || { fail "compose: simulate exited with $sim_rc"; podman logs "$c_sim" 2>&1 | tail -5; }
   podman logs "$c_sim" 2>/dev/null >"$WORK/compose-truth.json"

@@ -28,15 +28,21 @@
 # ROS_DISCOVERY_SERVER=127.0.0.1:11811), see docs/deploy.md.
 #
 # Variables: GONIOBIAS_HTTP_HOST_PORT (host port of /healthz and /metrics on 127.0.0.1, default
-# 8080). Compose interpolates "$" in every other string too; a literal dollar would be "$$".
+# 8080), GONIOBIAS_DEBIAN_IMAGE (base of a build, e.g. debian:12-slim where a registry is reachable;
+# default the debootstrap-made localhost/goniobias-base/debian:12 of scripts/container-test.sh).
+# Compose interpolates "$" in every other string too; a literal dollar would be "$$".
 
 name: goniobias
 
 x-goniobias-image: &goniobias-image
   image: goniobias:dev
+  # Build the image first where you can (podman build --format docker, docs/deploy.md): Compose
+  # builds only a missing image, and podman-compose in the OCI format, without the HEALTHCHECK.
   build:
     context: ../..
     dockerfile: deploy/docker/Dockerfile
+    args:
+      DEBIAN_IMAGE: "${GONIOBIAS_DEBIAN_IMAGE:-localhost/goniobias-base/debian:12}"
   user: "10001:10001"
   read_only: true
   tmpfs:

@@ -69,7 +69,8 @@ if(TARGET goniobias)
   # skipped without it. Fails while a gauge's name ends in a suffix reserved for histograms and
   # summaries (_count, _sum, _bucket).
   add_test(NAME deploy_metrics_promtool
-           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/metrics_promtool.sh $<TARGET_FILE:goniobias>)
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/metrics_promtool.sh $<TARGET_FILE:goniobias>
+                   ${_src}/deploy/qos/goniobias_qos.xml)
   set_tests_properties(deploy_metrics_promtool PROPERTIES LABELS "deploy;integration" TIMEOUT 60
                        SKIP_RETURN_CODE 77)
 

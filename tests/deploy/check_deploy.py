@@ -308,7 +308,7 @@ def env_map(env):
 
 
 # Variables the compose files interpolate on purpose (each with a default, documented in the file).
-COMPOSE_VARS = {"GONIOBIAS_HTTP_HOST_PORT", "GONIOBIAS_STANDBY_HOST_PORT"}
+COMPOSE_VARS = {"GONIOBIAS_HTTP_HOST_PORT", "GONIOBIAS_STANDBY_HOST_PORT", "GONIOBIAS_DEBIAN_IMAGE"}
 COMPOSE_FILES = ("compose.yaml", "monitor.yaml", "standby.yaml")
 WINDOW_SAMPLES = 256  # the service's default window (core EstimatorOptions)
 
@@ -708,15 +708,8 @@ def check_configmap(root, write):
 
 # ---- the service accepts what the files pass it --------------------------------------------------
 
-def serve_invocations(root):
-    """(where, args after the executable, {container path: repository path})."""
+def compose_serve_invocations(root, rel, mapping):
     out = []
-    mapping = {CONFIG_IN_CONTAINER: K8S_CONFIG, QOS_IN_CONTAINER: QOS_FILE}
-    ins = dockerfile_instructions(read(root, "deploy/docker/Dockerfile"))
-    cmd = [a for i, a in ins if i == "CMD"]
-    if cmd:
-        out.append(("deploy/docker/Dockerfile CMD", json.loads(cmd[-1]), dict(mapping)))
-    rel = "deploy/compose/compose.yaml"
     doc = load_yaml_docs(os.path.join(root, rel))[0]
     for name, svc in (doc.get("services") or {}).items():
         args = as_list(svc.get("command"))
@@ -727,6 +720,21 @@ def serve_invocations(root):
                     src = os.path.normpath(os.path.join("deploy/compose", v["source"]))
                     m[v["target"]] = src
             out.append((f"{rel} services.{name}", args, m))
+    return out
+
+
+def serve_invocations(root):
+    """(where, args after the executable, {container path: repository path})."""
+    out = []
+    mapping = {CONFIG_IN_CONTAINER: K8S_CONFIG, QOS_IN_CONTAINER: QOS_FILE}
+    ins = dockerfile_instructions(read(root, "deploy/docker/Dockerfile"))
+    cmd = [a for i, a in ins if i == "CMD"]
+    if cmd:
+        out.append(("deploy/docker/Dockerfile CMD", json.loads(cmd[-1]), dict(mapping)))
+    for f in COMPOSE_FILES:
+        rel = f"deploy/compose/{f}"
+        if os.path.exists(os.path.join(root, rel)):
+            out += compose_serve_invocations(root, rel, mapping)
     for where, d in k8s_docs(root):
         if not isinstance(d, dict) or d.get("kind") not in ("StatefulSet", "Deployment"):
             continue

@@ -3,18 +3,19 @@
 # deploy_metrics_promtool). Starts serve on a spare TCP port and an unused DDS domain with
 # loopback-only UDP, fetches /metrics once it answers, lets promtool lint it (metric names, HELP
 # and TYPE lines, reserved suffixes such as _count on a gauge), stops serve with SIGTERM.
-# Usage: metrics_promtool.sh GONIOBIAS_EXE [DOMAIN]
+# Usage: metrics_promtool.sh GONIOBIAS_EXE QOS_FILE [DOMAIN]
 # Exit: 0 promtool accepts the text, 1 it does not (its findings printed), 77 promtool is missing.
 set -eu
 exe=$1
-domain=${2:-$((150 + $$ % 70))}
+qos=$2
+domain=${3:-$((150 + $$ % 70))}
 if ! command -v promtool >/dev/null 2>&1; then
   echo "SKIP: promtool not found: scripts/install-deps.sh --containers installs it (Debian package prometheus)"
   exit 77
 fi
 port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 work=$(mktemp -d)
-"$exe" serve --domain "$domain" --profile goniobias_udp_loopback --http-port "$port" \
+"$exe" serve --domain "$domain" --qos-file "$qos" --profile goniobias_udp_loopback --http-port "$port" \
   --log-level warn >"$work/serve.out" 2>"$work/serve.err" &
 pid=$!
 trap 'kill -TERM $pid 2>/dev/null || true; wait $pid 2>/dev/null || true; rm -rf "$work"' EXIT
