@@ -50,7 +50,6 @@ command -v podman >/dev/null || skip "podman is not installed and scripts/instal
 if ! info=$(podman info 2>&1); then
   skip "podman cannot run here (podman info failed: $(echo "$info" | tail -1))"
 fi
-# A container that starts at all (kernel, cgroups, runtime): otherwise nothing below can run.
 phase "engine: $(podman --version), $(buildah --version 2>/dev/null | cut -d' ' -f1-3), runtime $(podman info --format '{{.Host.OCIRuntime.Name}}'), cgroups $(podman info --format '{{.Host.CgroupManager}}')"
 
 WORK=$(mktemp -d -t goniobias-ct.XXXXXX)
