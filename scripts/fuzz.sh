@@ -13,6 +13,7 @@ targets=("$@")
 ((${#targets[@]})) || targets=(fuzz_csv fuzz_tdm fuzz_config fuzz_ingest)
 build_dir=${FUZZ_BUILD_DIR:-$root/build-fuzz}
 "$root/scripts/install-deps.sh" >/dev/null
+"$root/scripts/install-deps.sh" --dev >/dev/null
 CC=clang CXX=clang++ cmake -S "$root" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DGONIOBIAS_FUZZ=ON -DGONIOBIAS_BUILD_TESTS=OFF -DGONIOBIAS_BUILD_BENCH=OFF >/dev/null
 cmake --build "$build_dir" -j"$(nproc)" --target "${targets[@]}"

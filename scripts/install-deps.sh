@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages goniobias needs to build, test and benchmark.
 # Idempotent: packages already present are skipped, so a second run costs only a dpkg query.
-# Usage: scripts/install-deps.sh [--runtime | --containers]
+# Usage: scripts/install-deps.sh [--runtime | --containers | --dev]
 #   --runtime:    only what the built binary needs (the container image's runtime stage)
 #   --containers: the container engine of scripts/container-test.sh (podman, buildah, runc,
 #                 podman-compose, debootstrap for the base image, promtool from prometheus)
+#   --dev:        clang (libFuzzer), clang-format and clang-tidy for scripts/fuzz.sh and lint.sh
 set -euo pipefail
-if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 
 build_pkgs=(
   build-essential cmake ninja-build pkg-config git ccache
@@ -16,10 +17,11 @@ build_pkgs=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libconcurrentqueue-dev libcpp-httplib-dev libcli11-dev libtinyxml2-dev
   yamllint libxml2-utils iproute2 procps python3 gnuplot-nox
-  clang libclang-rt-14-dev clang-format clang-tidy
 )
 runtime_pkgs=(libfastrtps2.9 libspdlog1.10 libcpp-httplib0.11 libtinyxml2-9 fastdds-tools
   ca-certificates)
+# The checks of scripts/lint.sh and scripts/fuzz.sh (not needed to build, so not in the image).
+dev_pkgs=(clang libclang-rt-14-dev clang-format clang-tidy)
 # runc: Debian's podman recommends crun, which --no-install-recommends leaves out (and
 # deploy/podman/containers.conf selects runc); the CNI plugins and dnsname give a podman network
 # its DNS names (compose service names).
@@ -30,6 +32,7 @@ container_pkgs=(podman buildah runc podman-compose debootstrap prometheus
 pkgs=("${build_pkgs[@]}")
 if [[ "${1:-}" == "--runtime" ]]; then pkgs=("${runtime_pkgs[@]}"); fi
 if [[ "${1:-}" == "--containers" ]]; then pkgs=("${container_pkgs[@]}"); fi
+if [[ "${1:-}" == "--dev" ]]; then pkgs=("${dev_pkgs[@]}"); fi
 
 missing=()
 for p in "${pkgs[@]}"; do

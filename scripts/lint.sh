@@ -9,6 +9,7 @@ if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,6p' "$0" | sed
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${BUILD_DIR:-$root/build}
 cd "$root"
+"$root/scripts/install-deps.sh" --dev >/dev/null
 mapfile -t files < <(git ls-files -- 'core/*.cc' 'core/*.h' 'service/*.cc' 'service/*.h' \
   'tests/*.cc' 'tests/*.h' 'bench/*.cc' 'bench/*.h' 'fuzz/*.cc' 'fuzz/*.h')
 if [[ "${1:-}" == "--fix-format" ]]; then
