@@ -1,22 +1,65 @@
 #!/usr/bin/env bash
 # Runs every test: installs what is needed, builds, and runs ctest (unit tests, the CLI contract
-# tests, the deploy lint tests and the DDS integration tests on loopback), then the worker pool's
-# stress tests under ThreadSanitizer in a build of their own (build-tsan/). This is the README's
-# test command and what CI runs (.ci/run).
-# Usage: scripts/test.sh [ctest args...]        env: BUILD_DIR, GONIOBIAS_SKIP_TSAN=1
+# tests, the deploy lint tests, the DDS adapter and the live integration tests on loopback); then
+# the worker pool under ThreadSanitizer (build-tsan/); the unit, pool, CLI and DDS tests under
+# AddressSanitizer + UBSan (build-asan/); clang-format and clang-tidy (scripts/lint.sh); each
+# libFuzzer target for a bounded time (scripts/fuzz.sh); and the container image built and run
+# (scripts/container-test.sh, skipped only where no container engine can run). This is the
+# README's test command and what CI runs (.ci/run). A line per phase says how long it took.
+# Usage: scripts/test.sh [ctest args for the main build...]
+# env: BUILD_DIR; GONIOBIAS_SKIP_{TSAN,ASAN,LINT,FUZZ,CONTAINERS}=1; GONIOBIAS_FUZZ_SECONDS (60)
 set -euo pipefail
-if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${BUILD_DIR:-$root/build}
+t0=$SECONDS
+phase() { echo "test: [$((SECONDS - t0)) s] $*"; }
+skip() { [[ "${!1:-0}" == 1 ]]; }
+
+phase "build and ctest ($build_dir)"
 "$root/scripts/build.sh"
 (cd "$build_dir" && ctest --output-on-failure --timeout 900 "$@")
-if [[ "${GONIOBIAS_SKIP_TSAN:-0}" != 1 ]]; then
-  tsan_dir=${TSAN_BUILD_DIR:-$root/build-tsan}
-  echo "test: worker pool under ThreadSanitizer ($tsan_dir)"
-  cmake -S "$root" -B "$tsan_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DGONIOBIAS_SANITIZE=thread -DGONIOBIAS_BUILD_SERVICE=ON -DGONIOBIAS_BUILD_BENCH=OFF >/dev/null
-  cmake --build "$tsan_dir" -j"$(nproc)" --target pool_tests
-  ctest --test-dir "$tsan_dir" -L pool --output-on-failure --timeout 900
+
+sanitizer_build() {  # dir, sanitizer, targets...
+  local dir=$1 sanitizer=$2
+  shift 2
+  cmake -S "$root" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DGONIOBIAS_SANITIZE="$sanitizer" -DGONIOBIAS_BUILD_SERVICE=ON -DGONIOBIAS_BUILD_BENCH=OFF >/dev/null
+  cmake --build "$dir" -j"$(nproc)" --target "$@"
+}
+if ! skip GONIOBIAS_SKIP_TSAN; then
+  phase "worker pool under ThreadSanitizer (build-tsan)"
+  sanitizer_build "${TSAN_BUILD_DIR:-$root/build-tsan}" thread pool_tests
+  ctest --test-dir "${TSAN_BUILD_DIR:-$root/build-tsan}" -L pool --output-on-failure --timeout 900
 fi
-# Image build and the live system in containers (podman); exit 77 = skipped, no engine can run here.
-rc=0; "$root/scripts/container-test.sh" || rc=$?; if ((rc == 77)); then echo "test: container test SKIPPED (reason above)"; elif ((rc != 0)); then exit "$rc"; fi
+if ! skip GONIOBIAS_SKIP_ASAN; then
+  phase "unit, pool, CLI and DDS adapter tests under ASan + UBSan (build-asan)"
+  sanitizer_build "${ASAN_BUILD_DIR:-$root/build-asan}" address core_tests cli_tests pool_tests \
+    dds_tests goniobias
+  # new_delete_type_mismatch=0: Debian's Fast DDS 2.9.1 deletes its StatisticsWriterImpl through a
+  # base pointer of another size inside delete_contained_entities (a finding in the library, not
+  # ours; docs/service.md, sanitizers). Every other ASan and UBSan check stays on.
+  ASAN_OPTIONS=new_delete_type_mismatch=0:detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+    ctest --test-dir "${ASAN_BUILD_DIR:-$root/build-asan}" -L 'core|cli|pool|dds' \
+    --output-on-failure --timeout 900
+fi
+if ! skip GONIOBIAS_SKIP_LINT; then
+  phase "clang-format and clang-tidy (scripts/lint.sh)"
+  BUILD_DIR=$build_dir "$root/scripts/lint.sh"
+fi
+if ! skip GONIOBIAS_SKIP_FUZZ; then
+  phase "fuzz targets, ${GONIOBIAS_FUZZ_SECONDS:-60} s each (scripts/fuzz.sh)"
+  "$root/scripts/fuzz.sh" --seconds "${GONIOBIAS_FUZZ_SECONDS:-60}"
+fi
+if ! skip GONIOBIAS_SKIP_CONTAINERS; then
+  # Image build and the live system in containers (podman); exit 77 = skipped, no engine runs here.
+  phase "container image and the live system in containers (scripts/container-test.sh)"
+  rc=0
+  "$root/scripts/container-test.sh" || rc=$?
+  if ((rc == 77)); then
+    echo "test: container test SKIPPED (reason above)"
+  elif ((rc != 0)); then
+    exit "$rc"
+  fi
+fi
+phase "all passed"
