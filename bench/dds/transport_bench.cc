@@ -1,5 +1,5 @@
 // Raw Fast DDS load generator and counting subscriber: the transport ceiling against which the
-// service's throughput is measured (issue 5). Same types, topics and QoS profiles as the service
+// service's throughput is measured. Same types, topics and QoS profiles as the service
 // (deploy/qos/goniobias_qos.xml); nothing else in the loop.
 //
 //   transport_bench pub --domain N --channels K [--batch B] [--duration-s T] [--rate-hz R]
@@ -35,6 +35,7 @@
 #include <mutex>
 #include <vector>
 
+#include "common/clock.h"
 #include "goniobias.h"
 #include "goniobiasPubSubTypes.h"
 #include "goniobias/core/synthetic.h"
@@ -46,11 +47,7 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 
-long long WallNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
+using goniobias::service::WallNs;
 
 // p50 / p99 / max of latencies in microseconds (sorts a copy).
 std::string LatencyJson(std::vector<double> us) {
@@ -112,7 +109,7 @@ class Node {
   fdds::TypeSupport type_;
 };
 
-// Resource limits sized for K channels (the default allows 10 instances: FASTDDS-NOTES).
+// Resource limits sized for K channels (the default allows 10 instances: docs/fastdds.md).
 template <typename Qos>
 void SizeLimits(Qos& q, int channels, int depth) {
   q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;

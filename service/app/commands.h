@@ -1,5 +1,5 @@
-// The DDS subcommands of the goniobias executable (issue 4). Each registers itself on the CLI11
-// app; main.cc only parses and dispatches. `exit_code` receives the command's result.
+// The DDS subcommands of the goniobias executable. Each registers itself on the CLI11 app;
+// main.cc only parses and dispatches. `exit_code` receives the command's result.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -9,8 +9,5 @@ namespace goniobias::service {
 void RegisterServeCommand(CLI::App& app, int* exit_code);     // goniobias serve
 void RegisterSimulateCommand(CLI::App& app, int* exit_code);  // goniobias simulate
 void RegisterMonitorCommand(CLI::App& app, int* exit_code);   // goniobias monitor
-
-// Sets up spdlog (stderr, level by name) once per process.
-void SetupLogging(const std::string& level);
 
 }  // namespace goniobias::service

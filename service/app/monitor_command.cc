@@ -13,8 +13,13 @@
 #include <set>
 
 #include "app/commands.h"
+#include "app/logging.h"
 #include "app/stop_signals.h"
-#include "dds/dds_node.h"
+#include "dds/fastdds_log.h"
+#include "dds/monitor_reader.h"
+#include "dds/participant.h"
+#include "dds/records.h"
+#include "goniobias/core/types.h"
 
 namespace goniobias::service {
 
@@ -40,77 +45,14 @@ struct MonitorFlags {
   bool unordered = false;
 };
 
-constexpr double kRadToArcsec = 180.0 / 3.14159265358979323846 * 3600.0;
+using core::kRadToArcsec;
 
-nlohmann::json ToJson(const EstimateRecord& r) {
-  return {{"type", "estimate"},
-          {"channel_id", r.channel_id},
-          {"status", r.status},
-          {"s_beta_rad", r.s_beta_rad},
-          {"sigma_s_beta_rad", r.sigma_s_beta_rad},
-          {"n_samples", r.n_samples},
-          {"t_ns", r.t_ns},
-          {"t_first_ns", r.t_first_ns},
-          {"method", r.method},
-          {"crlb_sigma_s_beta_rad", r.crlb_sigma_s_beta_rad},
-          {"chi2", r.chi2},
-          {"dof", r.dof},
-          {"plane_inclination_rad", r.plane_inclination_rad},
-          {"plane_node_rad", r.plane_node_rad},
-          {"drift_lr_chi2", r.drift_lr_chi2},
-          {"triple_s_beta_rad", r.triple_s_beta_rad},
-          {"triple_sigma_s_beta_rad", r.triple_sigma_s_beta_rad},
-          {"n_triples_used", r.n_triples_used},
-          {"n_triples_rejected", r.n_triples_rejected},
-          {"estimate_seq", r.estimate_seq},
-          {"published_t_ns", r.published_t_ns},
-          {"arc_rad", r.arc_rad},
-          {"n_samples_window", r.n_samples_window},
-          {"n_outliers", r.n_outliers},
-          {"change_point_t_ns", r.change_point_t_ns},
-          {"fit_s_beta_rad", r.fit_s_beta_rad},
-          {"fit_sigma_s_beta_rad", r.fit_sigma_s_beta_rad},
-          {"reason", r.reason},
-          {"publisher", r.publisher}};
-}
-
-nlohmann::json ToJson(const ChannelStatusRecord& r) {
-  return {{"type", "channel_status"},
-          {"channel_id", r.channel_id},
-          {"published_t_ns", r.published_t_ns},
-          {"samples_received", r.samples_received},
-          {"samples_accepted", r.samples_accepted},
-          {"rejected",
-           {{"non_finite", r.rejected_non_finite},
-            {"beta_out_of_range", r.rejected_beta_out_of_range},
-            {"invalid_sigma", r.rejected_invalid_sigma},
-            {"time_backwards", r.rejected_time_backwards},
-            {"duplicate_seq", r.rejected_duplicate_seq},
-            {"queue_overflow", r.rejected_queue_overflow}}},
-          {"estimates_published", r.estimates_published},
-          {"last_sample_t_ns", r.last_sample_t_ns},
-          {"last_receive_t_ns", r.last_receive_t_ns},
-          {"stale", r.stale},
-          {"last_estimate_status", r.last_estimate_status},
-          {"worker", r.worker},
-          {"seq_gaps", r.seq_gaps},
-          {"publisher", r.publisher}};
-}
-
-nlohmann::json ToJson(const ServiceStatusRecord& r) {
-  return {{"type", "service_status"},
-          {"service_name", r.service_name},
-          {"published_t_ns", r.published_t_ns},
-          {"channels_active", r.channels_active},
-          {"max_channels", r.max_channels},
-          {"samples_received", r.samples_received},
-          {"samples_accepted", r.samples_accepted},
-          {"samples_rejected", r.samples_rejected},
-          {"rejected_channel_limit", r.rejected_channel_limit},
-          {"rejected_invalid_channel_id", r.rejected_invalid_channel_id},
-          {"estimates_published", r.estimates_published},
-          {"shutting_down", r.shutting_down},
-          {"publisher", r.publisher}};
+// One JSON object per line: the record's fields (dds/records.h) plus its "type".
+template <typename Record>
+std::string JsonLine(const char* type, const Record& r) {
+  nlohmann::json j = r;
+  j["type"] = type;
+  return j.dump();
 }
 
 void PrintTable(const std::map<std::string, EstimateRecord>& latest, std::uint64_t received,
@@ -123,9 +65,10 @@ void PrintTable(const std::map<std::string, EstimateRecord>& latest, std::uint64
   std::size_t shown = 0;
   std::map<std::string, int> by_status;
   for (const auto& [id, r] : latest) {
-    ++by_status[r.status];
+    const std::string status(core::ToString(r.status));
+    ++by_status[status];
     if (shown++ >= 40) continue;
-    std::printf("%-24s %-16s %14.3f %12.3f %8u %8llu\n", id.c_str(), r.status.c_str(),
+    std::printf("%-24s %-16s %14.3f %12.3f %8u %8llu\n", id.c_str(), status.c_str(),
                 r.s_beta_rad * kRadToArcsec, r.sigma_s_beta_rad * kRadToArcsec, r.n_samples,
                 static_cast<unsigned long long>(r.estimate_seq));
   }
@@ -139,18 +82,19 @@ void PrintTable(const std::map<std::string, EstimateRecord>& latest, std::uint64
 int RunMonitor(const MonitorFlags& f) {
   StopSignals signals;
   SetupLogging(f.log_level);
-  RouteFastDdsLogToSpdlog("error");
-  DdsNodeOptions dopt;
-  dopt.domain_id = f.domain;
-  dopt.qos_file = f.qos_file;
-  dopt.participant_profile = f.profile;
-  dopt.participant_name = "goniobias-monitor";
-  dopt.max_channels = f.max_channels;
-  dopt.estimates_topic = f.estimates_topic;
-  dopt.channel_status_topic = f.channel_status_topic;
-  dopt.service_status_topic = f.service_status_topic;
-  dopt.exclusive_ownership = !f.shared_ownership;
-  dopt.order_estimates_by_t_ns = !f.unordered;
+  const FastDdsLogToSpdlog fastdds_log("error");  // outlives the participant
+  ParticipantOptions popt;
+  popt.domain_id = f.domain;
+  popt.qos_file = f.qos_file;
+  popt.participant_profile = f.profile;
+  popt.participant_name = "goniobias-monitor";
+  MonitorReaderOptions ropt;
+  ropt.topics.estimates = f.estimates_topic;
+  ropt.topics.channel_status = f.channel_status_topic;
+  ropt.topics.service_status = f.service_status_topic;
+  ropt.max_channels = f.max_channels;
+  ropt.exclusive_ownership = !f.shared_ownership;
+  ropt.order_estimates_by_t_ns = !f.unordered;
   const bool table = !f.json && isatty(STDOUT_FILENO);
   std::map<std::string, EstimateRecord> latest;
   std::set<std::string> complete;  // channels with an estimate of >= min_n_samples samples
@@ -159,27 +103,27 @@ int RunMonitor(const MonitorFlags& f) {
   std::uint64_t out_of_order = 0;
   std::set<std::string> shut_down;  // service names that announced shutting_down
   {
-    DdsNode node(dopt);
-    node.EnableMonitor();
+    Participant participant(popt);
+    MonitorReader reader(participant, ropt);
     const auto start = std::chrono::steady_clock::now();
     auto last_draw = start - std::chrono::seconds(10);
     bool done = false;
     while (!done) {
-      node.TakeEstimates([&](const EstimateRecord& r) {
+      reader.TakeEstimates([&](const EstimateRecord& r) {
         if (f.count > 0 && received >= f.count) return;
         ++received;
-        if (f.json) std::printf("%s\n", ToJson(r).dump().c_str());
+        if (f.json) std::printf("%s\n", JsonLine("estimate", r).c_str());
         if (r.n_samples >= f.min_n_samples) complete.insert(r.channel_id);
         latest[r.channel_id] = r;
       });
       if (f.status) {
-        node.TakeChannelStatus([&](const ChannelStatusRecord& r) {
-          if (f.json) std::printf("%s\n", ToJson(r).dump().c_str());
+        reader.TakeChannelStatus([&](const ChannelStatusRecord& r) {
+          if (f.json) std::printf("%s\n", JsonLine("channel_status", r).c_str());
         });
       }
       if (f.status || f.until_shutdown) {
-        node.TakeServiceStatus([&](const ServiceStatusRecord& r) {
-          if (f.json && f.status) std::printf("%s\n", ToJson(r).dump().c_str());
+        reader.TakeServiceStatus([&](const ServiceStatusRecord& r) {
+          if (f.json && f.status) std::printf("%s\n", JsonLine("service_status", r).c_str());
           if (r.shutting_down) shut_down.insert(r.service_name);
           if (f.until_shutdown && shut_down.size() >= f.shutdowns) done = true;
         });
@@ -196,7 +140,7 @@ int RunMonitor(const MonitorFlags& f) {
       if (f.duration_s > 0 && elapsed >= f.duration_s) done = true;
       if (signals.Wait(20) != 0) done = true;
     }
-    out_of_order = node.counters().estimates_out_of_order;
+    out_of_order = reader.counters().estimates_out_of_order;
   }
   // On stderr, so that stdout stays one record per estimate/status: what the consumer-side t_ns
   // order dropped (an artefact of a fail-over or take-over between replicas).
@@ -211,12 +155,11 @@ int RunMonitor(const MonitorFlags& f) {
     // Not a terminal and not JSON: one summary line per channel.
     for (const auto& [id, r] : latest) {
       std::printf("%s %s s_beta_arcsec=%.3f sigma_arcsec=%.3f n=%u\n", id.c_str(),
-                  r.status.c_str(), r.s_beta_rad * kRadToArcsec, r.sigma_s_beta_rad * kRadToArcsec,
-                  r.n_samples);
+                  std::string(core::ToString(r.status)).c_str(), r.s_beta_rad * kRadToArcsec,
+                  r.sigma_s_beta_rad * kRadToArcsec, r.n_samples);
     }
   }
   std::fflush(stdout);
-  ShutdownFastDdsLog();
   return 0;
 }
 

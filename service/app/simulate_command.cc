@@ -6,13 +6,18 @@
 #include <chrono>
 #include <fstream>
 #include <memory>
-#include <sstream>
 #include <thread>
+#include <vector>
 
 #include "app/commands.h"
+#include "app/logging.h"
 #include "app/simulator.h"
 #include "app/stop_signals.h"
-#include "dds/dds_node.h"
+#include "common/clock.h"
+#include "dds/fastdds_log.h"
+#include "dds/participant.h"
+#include "dds/sample_writer.h"
+#include "goniobias/core/types.h"
 
 namespace goniobias::service {
 
@@ -22,7 +27,7 @@ struct SimulateFlags {
   int domain = 0;
   SimulatorOptions sim;
   std::string truth_out;
-  std::string faults;  // comma list: nan,dup,backwards,dropout,nonplanar
+  std::vector<std::string> faults;  // nan, dup (or duplicates), backwards, dropout, nonplanar
   std::uint32_t batch = 1;
   std::string profile = "goniobias_udp_loopback";
   std::string qos_file;
@@ -35,47 +40,46 @@ struct SimulateFlags {
   std::string log_level = "info";
 };
 
-std::int64_t WallNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
+// The names --faults accepts (checked by CLI11 before RunSimulate).
+const std::vector<std::string> kFaultNames = {"nan",     "dup",     "duplicates",
+                                              "backwards", "dropout", "nonplanar"};
+
+FaultKinds ParseFaults(const std::vector<std::string>& names) {
+  FaultKinds k;
+  for (const std::string& n : names) {
+    if (n == "nan") k.nan = true;
+    if (n == "dup" || n == "duplicates") k.duplicate = true;
+    if (n == "backwards") k.backwards = true;
+    if (n == "dropout") k.dropout = true;
+    if (n == "nonplanar") k.nonplanar = true;
+  }
+  return k;
 }
 
 int RunSimulate(SimulateFlags f) {
   StopSignals signals;
   SetupLogging(f.log_level);
-  RouteFastDdsLogToSpdlog("error");
-  {
-    std::stringstream ss(f.faults);
-    std::string item;
-    while (std::getline(ss, item, ',')) {
-      if (item.empty()) continue;
-      if (item == "nan") f.sim.faults.nan = true;
-      else if (item == "dup" || item == "duplicates") f.sim.faults.duplicate = true;
-      else if (item == "backwards") f.sim.faults.backwards = true;
-      else if (item == "dropout") f.sim.faults.dropout = true;
-      else if (item == "nonplanar") f.sim.faults.nonplanar = true;
-      else throw std::runtime_error("simulate: unknown fault '" + item + "'");
-    }
-  }
-  if (f.batch == 0 || f.batch > 1024) throw std::runtime_error("simulate: --batch 1..1024");
+  const FastDdsLogToSpdlog fastdds_log("error");  // outlives the participant
+  f.sim.faults = ParseFaults(f.faults);
   if (f.sim.t0_ns == 0) f.sim.t0_ns = WallNs();
   Simulator sim(f.sim);
 
-  DdsNodeOptions dopt;
-  dopt.domain_id = f.domain;
-  dopt.qos_file = f.qos_file;
-  dopt.participant_profile = f.profile;
-  dopt.participant_name = "goniobias-simulate";
-  dopt.max_channels = f.sim.channels;
-  dopt.samples_topic = f.samples_topic;
-  dopt.batches_topic = f.batches_topic;
+  ParticipantOptions popt;
+  popt.domain_id = f.domain;
+  popt.qos_file = f.qos_file;
+  popt.participant_profile = f.profile;
+  popt.participant_name = "goniobias-simulate";
+  SampleWriterOptions wopt;
+  wopt.topics.samples = f.samples_topic;
+  wopt.topics.batches = f.batches_topic;
+  wopt.max_channels = f.sim.channels;
   std::uint64_t sent = 0, messages = 0, failures = 0;
   bool interrupted = false;
   {
-    DdsNode node(dopt);
-    node.EnableSampleWriters();
-    if (!node.WaitSampleReadersMatched(f.wait_readers, static_cast<std::int64_t>(f.wait_match_s * 1000))) {
+    Participant participant(popt);
+    SampleWriter writer(participant, wopt);
+    if (!writer.WaitReadersMatched(f.wait_readers,
+                                   static_cast<std::int64_t>(f.wait_match_s * 1000))) {
       spdlog::warn("simulate: no subscriber matched within {} s; publishing anyway",
                    f.wait_match_s);
     } else if (f.settle_ms > 0) {
@@ -99,13 +103,13 @@ int RunSimulate(SimulateFlags f) {
         if (f.batch == 1) {
           for (const InputSample& s : out) {
             ++messages;
-            if (node.WriteSample(id, s)) ++sent; else ++failures;
+            if (writer.WriteSample(id, s)) ++sent; else ++failures;
           }
         } else {
           pending[k].insert(pending[k].end(), out.begin(), out.end());
           if (flush && !pending[k].empty()) {
             ++messages;
-            if (node.WriteBatch(id, pending[k])) sent += pending[k].size(); else ++failures;
+            if (writer.WriteBatch(id, pending[k])) sent += pending[k].size(); else ++failures;
             pending[k].clear();
           }
         }
@@ -125,7 +129,6 @@ int RunSimulate(SimulateFlags f) {
     if (!o) throw std::runtime_error("simulate: cannot write " + f.truth_out);
   }
   if (!f.quiet_truth) std::printf("%s\n", truth.c_str());
-  ShutdownFastDdsLog();
   return 0;
 }
 
@@ -145,19 +148,22 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--seed", f->sim.seed, "random seed (deterministic truth and noise)");
   cmd->add_option("--prefix", f->sim.channel_prefix, "channel id prefix (ids are PREFIX00000..)");
   cmd->add_option("--batch", f->batch,
-                  "samples per AngleSampleBatch message (1 = one AngleSample per message)");
+                  "samples per AngleSampleBatch message (1 = one AngleSample per message)")
+      ->check(CLI::Range(1u, SampleWriter::kMaxBatchSamples));
   cmd->add_option("--sigma-arcsec", [f](const std::vector<std::string>& v) {
-    const double a = std::stod(v.at(0)) * 3.14159265358979323846 / 180.0 / 3600.0;
+    const double a = std::stod(v.at(0)) * core::kArcsecToRad;
     f->sim.sigma_beta_rad = f->sim.sigma_alpha_rad = a;
     return true;
   }, "noise 1-sigma of both angles, arcsec (default 10)");
   cmd->add_option("--arc-deg", [f](const std::vector<std::string>& v) {
-    f->sim.arc_rad = std::stod(v.at(0)) * 3.14159265358979323846 / 180.0;
+    f->sim.arc_rad = std::stod(v.at(0)) * core::kDegToRad;
     return true;
   }, "alpha swept over the run, degrees (default 90)");
   cmd->add_flag("!--send-sigmas", f->sim.send_sigmas,
                 "send sigma 0 (the service's default sigmas apply)");
-  cmd->add_option("--faults", f->faults, "comma list of nan,dup,backwards,dropout,nonplanar");
+  cmd->add_option("--faults", f->faults, "comma list of nan,dup,backwards,dropout,nonplanar")
+      ->delimiter(',')
+      ->check(CLI::IsMember(kFaultNames));
   cmd->add_option("--fault-channels", f->sim.fault_channels,
                   "the first N channels get the faults (the others stay clean)");
   cmd->add_option("--fault-rate", f->sim.fault_rate, "fault probability per sample (0..1)");

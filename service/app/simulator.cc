@@ -5,19 +5,19 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "goniobias/core/types.h"
+
 namespace goniobias::service {
 
-namespace {
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
-}  // namespace
+using core::kDegToRad;
+using core::kPi;
 
 Simulator::Simulator(const SimulatorOptions& o)
     : opt_(o),
       ticks_(static_cast<std::uint64_t>(std::llround(o.rate_hz * o.duration_s))),
       rng_(o.seed) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  std::uniform_real_distribution<double> incl(20.0 * kDeg, 70.0 * kDeg);
+  std::uniform_real_distribution<double> incl(20.0 * kDegToRad, 70.0 * kDegToRad);
   std::uniform_real_distribution<double> angle(-kPi, kPi);
   truth_.resize(o.channels);
   state_.resize(o.channels);
@@ -52,7 +52,7 @@ void Simulator::Emit(std::uint32_t k, std::uint64_t tick, std::vector<InputSampl
   if (t.faulty && opt_.faults.nonplanar && tick >= ticks_ / 3 && tick < 2 * ticks_ / 3) {
     // Leaves the plane smoothly: up to 0.2 deg in the middle of the segment.
     const double phase = static_cast<double>(tick - ticks_ / 3) / static_cast<double>(ticks_ / 3);
-    beta_true += 0.2 * kDeg * std::sin(kPi * phase);
+    beta_true += 0.2 * kDegToRad * std::sin(kPi * phase);
     ++t.nonplanar_samples;
   }
   // Noise is drawn for every sample of every channel so that faults do not shift the streams.

@@ -1,5 +1,5 @@
 // Synthetic station for `goniobias simulate` and the tests: K channels, each a planar trajectory
-// tan(beta) = tan(theta) sin(alpha + mu) (METHOD.md §1, eq. 5) swept at constant alpha rate,
+// tan(beta) = tan(theta) sin(alpha + mu) (docs/method.md §1, eq. 5) swept at constant alpha rate,
 // measured with known biases S_beta, S_alpha (measured - true) and Gaussian noise, plus optional
 // faults on the first `fault_channels` channels. Deterministic for a given seed. No DDS here.
 #pragma once
@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "goniobias/core/types.h"
 #include "pool/worker_pool.h"
 
 namespace goniobias::service {
@@ -27,11 +28,11 @@ struct SimulatorOptions {
   double duration_s = 10.0;
   std::uint64_t seed = 1;
   std::string channel_prefix = "ch";
-  double max_abs_s_beta_rad = 0.5 * 3.14159265358979323846 / 180.0;   // |S_beta| uniform below
-  double max_abs_s_alpha_rad = 1.0 * 3.14159265358979323846 / 180.0;
-  double sigma_beta_rad = 10.0 * 3.14159265358979323846 / 180.0 / 3600.0;  // 10 arcsec
-  double sigma_alpha_rad = 10.0 * 3.14159265358979323846 / 180.0 / 3600.0;
-  double arc_rad = 90.0 * 3.14159265358979323846 / 180.0;  // alpha swept over the run
+  double max_abs_s_beta_rad = 0.5 * core::kDegToRad;  // |S_beta| uniform below
+  double max_abs_s_alpha_rad = 1.0 * core::kDegToRad;
+  double sigma_beta_rad = 10.0 * core::kArcsecToRad;
+  double sigma_alpha_rad = 10.0 * core::kArcsecToRad;
+  double arc_rad = 90.0 * core::kDegToRad;  // alpha swept over the run
   bool send_sigmas = true;         // false: samples carry sigma 0 (the service's default applies)
   std::uint32_t fault_channels = 0;
   double fault_rate = 0.05;        // per sample of a fault channel

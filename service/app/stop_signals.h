@@ -1,7 +1,7 @@
 // SIGINT/SIGTERM without a handler: the constructor blocks both signals in the calling thread
 // (and so in every thread created afterwards, e.g. Fast DDS's), and Wait() collects them with
-// sigtimedwait on the main thread. Nothing runs in signal context (STYLE.md: handlers only set
-// flags; here there is no handler at all). Construct it before any thread is started.
+// sigtimedwait on the main thread. Nothing runs in signal context (there is no handler at
+// all, so nothing async-signal-unsafe can run in one). Construct it before any thread is started.
 #pragma once
 
 #include <csignal>

@@ -1,16 +1,86 @@
 // Plain C++ mirrors of the wire types in idl/goniobias.idl, so that code outside service/dds/
-// never sees Fast DDS or generated types. Conversions live in dds_node.cc.
+// never sees Fast DDS or generated types. Statuses and methods stay core's enums; they become
+// strings only in JSON (below) and text output. Conversions to and from the wire: dds/wire.h.
+//
+// JSON (the monitor's output, parsed by tests/integration and bench/): each record serialises
+// under its member names; the caller adds "type". A new field is declared here, listed in its
+// NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE, and mapped in dds/wire.cc.
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
+
+#include "goniobias/core/estimator.h"
+
+// core's enums as their stable names (core::ToString); core itself stays free of JSON. Parsing
+// an unknown name throws nlohmann::json::other_error.
+namespace nlohmann {
+
+template <>
+struct adl_serializer<goniobias::core::EstimateStatus> {
+  static void to_json(json& j, goniobias::core::EstimateStatus s) {
+    j = std::string(goniobias::core::ToString(s));
+  }
+  static void from_json(const json& j, goniobias::core::EstimateStatus& s) {
+    const std::string& name = j.get_ref<const std::string&>();
+    for (int i = 0; i <= static_cast<int>(goniobias::core::EstimateStatus::kModelSensitive); ++i) {
+      const auto candidate = static_cast<goniobias::core::EstimateStatus>(i);
+      if (goniobias::core::ToString(candidate) == name) {
+        s = candidate;
+        return;
+      }
+    }
+    throw json::other_error::create(501, "unknown estimate status '" + name + "'", &j);
+  }
+};
+
+template <>
+struct adl_serializer<goniobias::core::EstimateMethod> {
+  static void to_json(json& j, goniobias::core::EstimateMethod m) {
+    j = std::string(goniobias::core::ToString(m));
+  }
+  static void from_json(const json& j, goniobias::core::EstimateMethod& m) {
+    const std::string& name = j.get_ref<const std::string&>();
+    for (int i = 0; i <= static_cast<int>(goniobias::core::EstimateMethod::kFit); ++i) {
+      const auto candidate = static_cast<goniobias::core::EstimateMethod>(i);
+      if (goniobias::core::ToString(candidate) == name) {
+        m = candidate;
+        return;
+      }
+    }
+    throw json::other_error::create(501, "unknown estimate method '" + name + "'", &j);
+  }
+};
+
+// ChannelStatus.last_estimate_status: "" while the channel has no estimate yet.
+template <>
+struct adl_serializer<std::optional<goniobias::core::EstimateStatus>> {
+  static void to_json(json& j, const std::optional<goniobias::core::EstimateStatus>& s) {
+    if (s) {
+      j = *s;
+    } else {
+      j = "";
+    }
+  }
+  static void from_json(const json& j, std::optional<goniobias::core::EstimateStatus>& s) {
+    if (j.is_string() && j.get_ref<const std::string&>().empty()) {
+      s.reset();
+    } else {
+      s = j.get<goniobias::core::EstimateStatus>();
+    }
+  }
+};
+
+}  // namespace nlohmann
 
 namespace goniobias::service {
 
 struct EstimateRecord {
   std::string channel_id;
-  std::string status;  // core::ToString(EstimateStatus): ok, weak_geometry, ...
-  std::string method;  // none, triples, ml_fit
+  core::EstimateStatus status = core::EstimateStatus::kTooFewSamples;
+  core::EstimateMethod method = core::EstimateMethod::kNone;
   std::string reason;
   std::int64_t t_ns = 0, t_first_ns = 0;
   double s_beta_rad = 0, sigma_s_beta_rad = 0, crlb_sigma_s_beta_rad = 0, chi2 = 0;
@@ -30,17 +100,24 @@ struct EstimateRecord {
   std::string publisher;
 };
 
+// ChannelStatus.rejected_*: one counter per reason (totals since service start).
+struct ChannelRejections {
+  std::uint64_t non_finite = 0, beta_out_of_range = 0, invalid_sigma = 0;
+  std::uint64_t time_backwards = 0, duplicate_seq = 0;
+  std::uint64_t queue_overflow = 0;
+};
+
 struct ChannelStatusRecord {
   std::string channel_id;
   std::int64_t published_t_ns = 0;
   std::uint64_t samples_received = 0, samples_accepted = 0;
-  std::uint64_t rejected_non_finite = 0, rejected_beta_out_of_range = 0, rejected_invalid_sigma = 0;
-  std::uint64_t rejected_time_backwards = 0, rejected_duplicate_seq = 0;
-  std::uint64_t rejected_queue_overflow = 0;
+  ChannelRejections rejected;
   std::uint64_t estimates_published = 0;
   std::int64_t last_sample_t_ns = 0, last_receive_t_ns = 0;
   bool stale = false;
-  std::string last_estimate_status;  // "" when none yet
+  // None until the channel's first estimate (the wire cannot say "none": a reader infers it from
+  // estimates_published == 0; JSON shows "").
+  std::optional<core::EstimateStatus> last_estimate_status;
   std::uint32_t worker = 0;
   std::uint64_t seq_gaps = 0;
   std::string publisher;  // reader side only, as in EstimateRecord
@@ -56,5 +133,25 @@ struct ServiceStatusRecord {
   bool shutting_down = false;
   std::string publisher;  // reader side only, as in EstimateRecord
 };
+
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(EstimateRecord, channel_id, status, method, reason, t_ns,
+                                   t_first_ns, s_beta_rad, sigma_s_beta_rad,
+                                   crlb_sigma_s_beta_rad, chi2, n_samples, dof,
+                                   plane_inclination_rad, plane_node_rad, drift_lr_chi2,
+                                   triple_s_beta_rad, triple_sigma_s_beta_rad, n_triples_used,
+                                   n_triples_rejected, estimate_seq, published_t_ns, arc_rad,
+                                   n_samples_window, n_outliers, change_point_t_ns,
+                                   fit_s_beta_rad, fit_sigma_s_beta_rad, publisher)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelRejections, non_finite, beta_out_of_range,
+                                   invalid_sigma, time_backwards, duplicate_seq, queue_overflow)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelStatusRecord, channel_id, published_t_ns,
+                                   samples_received, samples_accepted, rejected,
+                                   estimates_published, last_sample_t_ns, last_receive_t_ns,
+                                   stale, last_estimate_status, worker, seq_gaps, publisher)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ServiceStatusRecord, service_name, published_t_ns,
+                                   channels_active, max_channels, samples_received,
+                                   samples_accepted, samples_rejected, rejected_channel_limit,
+                                   rejected_invalid_channel_id, estimates_published,
+                                   shutting_down, publisher)
 
 }  // namespace goniobias::service

@@ -12,7 +12,9 @@
 
 namespace goniobias::service {
 
-inline constexpr std::size_t kMaxChannelIdLength = 64;  // = string<64> in idl/goniobias.idl
+// Bound of a channel id in bytes: the IDL's kChannelIdMaxLength (idl/goniobias.idl). The pool
+// cannot include generated code; dds/wire.cc static_asserts that the two agree.
+inline constexpr std::size_t kMaxChannelIdLength = 64;
 
 class ChannelRegistry {
  public:

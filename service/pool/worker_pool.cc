@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "common/clock.h"
 #include "pool/channel_hash.h"
 
 namespace goniobias::service {
@@ -21,12 +22,6 @@ static_assert(std::is_trivially_copyable_v<Message>, "messages are copied throug
 // Messages a worker takes per dequeue: amortises the queue's per-call cost and the two clock
 // reads of the busy-time accounting.
 constexpr std::size_t kBulk = 64;
-
-std::int64_t SteadyNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
 
 RejectReason FromCore(core::ErrorCode code) {
   switch (code) {

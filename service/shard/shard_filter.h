@@ -21,6 +21,7 @@
 #include <string_view>
 
 #include "pool/channel_hash.h"
+#include "pool/channel_registry.h"
 
 namespace goniobias::service {
 
@@ -48,11 +49,11 @@ class ShardFilter {
   ShardFilter(std::uint32_t index, std::uint32_t count) : index_(index), count_(count) {}
 
   // True when this instance owns `channel_id`; otherwise counts `samples` other-shard samples.
-  // A bounded id (<= 64 bytes, string<64>) is hashed in place: no allocation, no lock. An invalid
-  // id (empty, or longer than the bound) belongs to no shard: every instance passes it on, so that
-  // the pool refuses and counts it (invalid_channel_id) wherever it arrives.
+  // A bounded id (<= kMaxChannelIdLength bytes) is hashed in place: no allocation, no lock. An
+  // invalid id (empty, or longer than the bound) belongs to no shard: every instance passes it
+  // on, so that the pool refuses and counts it (invalid_channel_id) wherever it arrives.
   bool Owns(std::string_view channel_id, std::uint64_t samples = 1) {
-    if (count_ == 1 || channel_id.empty() || channel_id.size() > kMaxIdBytes) return true;
+    if (count_ == 1 || channel_id.empty() || channel_id.size() > kMaxChannelIdLength) return true;
     if (ShardOfChannel(channel_id, count_) == index_) return true;
     other_shard_.store(other_shard_.load(std::memory_order_relaxed) + samples,
                        std::memory_order_relaxed);  // single writer
@@ -64,7 +65,6 @@ class ShardFilter {
   std::uint64_t other_shard_samples() const { return other_shard_.load(std::memory_order_relaxed); }
 
  private:
-  static constexpr std::size_t kMaxIdBytes = 64;  // string<64> in idl/goniobias.idl
   std::uint32_t index_;
   std::uint32_t count_;
   std::atomic<std::uint64_t> other_shard_{0};

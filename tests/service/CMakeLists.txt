@@ -23,6 +23,8 @@ endif()
 
 # The Fast DDS adapter: real participants on loopback, test-only domains.
 file(GLOB DDS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dds/*_test.cc)
-goniobias_add_test(dds_tests SOURCES ${DDS_TEST_SOURCES} LIBS goniobias::service LABELS dds SERIAL)
+# goniobias::idl: wire_test.cc converts to and from the generated types.
+goniobias_add_test(dds_tests SOURCES ${DDS_TEST_SOURCES} LIBS goniobias::service goniobias::idl
+                   LABELS dds SERIAL)
 add_dependencies(dds_tests goniobias)
 target_compile_definitions(dds_tests PRIVATE GONIOBIAS_EXE="$<TARGET_FILE:goniobias>")

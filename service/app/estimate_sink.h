@@ -1,0 +1,46 @@
+// The worker pool's EstimateSink in `serve`: publishes every estimate through the
+// EstimatePublisher, except that with ownership.warmup_ms > 0 a channel's estimates are held back
+// while its window is still filling: fewer than window_samples samples AND spanning less than
+// warmup_ms of sample time.
+//
+// Why: a restarted primary (stronger) would otherwise take a channel over from the standby with
+// an estimate of a dozen samples; held back, it takes over once its window holds what the
+// standby's holds (the same samples: the same numbers, the estimator being deterministic). The
+// gate is stateless (a window only grows until it is full), so it needs no per-channel table
+// shared between workers.
+//
+// Threads: OnEstimate runs on the workers (concurrently for different channels); counters from
+// any thread.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string_view>
+
+#include "dds/estimate_publisher.h"
+#include "pool/worker_pool.h"
+
+namespace goniobias::service {
+
+class DdsEstimateSink final : public EstimateSink {
+ public:
+  // `publisher` must outlive every OnEstimate call (declare the pool after both).
+  DdsEstimateSink(EstimatePublisher* publisher, std::size_t window_samples,
+                  std::int64_t warmup_ms)
+      : publisher_(publisher), window_samples_(window_samples), warmup_ns_(warmup_ms * 1'000'000) {}
+
+  void OnEstimate(std::string_view channel_id, std::uint32_t worker, const core::BiasEstimate& e,
+                  std::uint64_t estimate_seq, bool final_estimate) noexcept override;
+
+  std::uint64_t failures() const { return failures_.load(std::memory_order_relaxed); }
+  std::uint64_t held() const { return held_.load(std::memory_order_relaxed); }
+
+ private:
+  EstimatePublisher* const publisher_;
+  const std::size_t window_samples_;
+  const std::int64_t warmup_ns_;
+  std::atomic<std::uint64_t> failures_{0};  // exceptions while publishing, counted in /metrics
+  std::atomic<std::uint64_t> held_{0};
+};
+
+}  // namespace goniobias::service

@@ -1,0 +1,43 @@
+// HTTP /healthz and /metrics (see http_endpoint.h).
+#include "app/http_endpoint.h"
+
+#include <spdlog/spdlog.h>
+
+#include <stdexcept>
+#include <thread>
+// Last: httplib pulls in <resolv.h>, whose `_res` macro breaks headers included after it.
+#include <httplib.h>
+
+namespace goniobias::service {
+
+struct HttpEndpoint::Impl {
+  httplib::Server server;
+  std::jthread thread;  // declared after the server: joined before the server is destroyed
+};
+
+HttpEndpoint::HttpEndpoint(const std::string& address, int port, std::function<bool()> healthy,
+                           std::function<std::string()> metrics_text)
+    : impl_(std::make_unique<Impl>()) {
+  httplib::Server& s = impl_->server;
+  s.Get("/healthz", [healthy = std::move(healthy)](const httplib::Request&,
+                                                   httplib::Response& res) {
+    const bool ok = healthy();
+    res.status = ok ? 200 : 503;
+    res.set_content(ok ? "ok\n" : "shutting down\n", "text/plain");
+  });
+  s.Get("/metrics", [metrics_text = std::move(metrics_text)](const httplib::Request&,
+                                                            httplib::Response& res) {
+    res.set_content(metrics_text(), "text/plain; version=0.0.4");
+  });
+  if (!s.bind_to_port(address, port)) {
+    throw std::runtime_error("http: cannot bind " + address + ":" + std::to_string(port));
+  }
+  impl_->thread = std::jthread([&s] { s.listen_after_bind(); });
+  spdlog::info("serve: http on {}:{} (/healthz, /metrics)", address, port);
+}
+
+HttpEndpoint::~HttpEndpoint() {
+  impl_->server.stop();  // listen_after_bind returns; the jthread then joins
+}
+
+}  // namespace goniobias::service

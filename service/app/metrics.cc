@@ -1,0 +1,93 @@
+// Prometheus text of `serve` (see metrics.h).
+#include "app/metrics.h"
+
+#include <sstream>
+
+#include "app/pool_totals.h"
+
+namespace goniobias::service {
+
+std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
+  const WorkerPool& pool = m.pool;
+  const PoolTotals t = SumPoolCounters(pool);
+  const SampleIngest::Counters in = m.ingest.counters();
+  const EstimatePublisher::Counters out = m.publisher.counters();
+  std::ostringstream os;
+  auto head = [&](const char* name, const char* type, const char* help) {
+    os << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
+  };
+  // One sample per worker, labelled worker="w".
+  auto per_worker = [&](const char* name, auto value) {
+    for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
+      os << name << "{worker=\"" << w << "\"} " << value(w) << '\n';
+    }
+  };
+  head("goniobias_up", "gauge", "1 while serving, 0 while shutting down");
+  os << "goniobias_up " << (shutting_down ? 0 : 1) << '\n';
+  head("goniobias_channels_active", "gauge", "channels seen since start");
+  os << "goniobias_channels_active " << pool.registry().size() << '\n';
+  head("goniobias_channels_max", "gauge", "configured max_channels");
+  os << "goniobias_channels_max " << pool.registry().capacity() << '\n';
+  head("goniobias_samples_received_total", "counter", "samples of known channels received");
+  os << "goniobias_samples_received_total " << t.received << '\n';
+  head("goniobias_samples_accepted_total", "counter", "samples stored in a channel window");
+  os << "goniobias_samples_accepted_total " << t.accepted << '\n';
+  head("goniobias_samples_rejected_total", "counter", "samples refused, by reason");
+  for (std::size_t r = 0; r < kRejectReasonCount; ++r) {
+    os << "goniobias_samples_rejected_total{reason=\"" << ToString(static_cast<RejectReason>(r))
+       << "\"} " << t.rejected[r] << '\n';
+  }
+  os << "goniobias_samples_rejected_total{reason=\"channel_limit\"} " << t.rejected_channel_limit
+     << '\n';
+  os << "goniobias_samples_rejected_total{reason=\"invalid_channel_id\"} "
+     << t.rejected_invalid_channel_id << '\n';
+  head("goniobias_samples_other_shard_total", "counter",
+       "samples of channels another shard owns (not refusals: dropped before any channel state)");
+  os << "goniobias_samples_other_shard_total " << m.shard.other_shard_samples() << '\n';
+  head("goniobias_shard_index", "gauge", "this instance's shard (shard.index)");
+  os << "goniobias_shard_index " << m.shard.index() << '\n';
+  head("goniobias_shard_count", "gauge", "number of shards (shard.count)");
+  os << "goniobias_shard_count " << m.shard.count() << '\n';
+  head("goniobias_ownership_strength", "gauge", "OWNERSHIP_STRENGTH of the estimate writers");
+  os << "goniobias_ownership_strength " << m.ownership_strength << '\n';
+  head("goniobias_estimates_held_warmup_total", "counter",
+       "estimates not published because the channel's window was warming up");
+  os << "goniobias_estimates_held_warmup_total " << m.sink.held() << '\n';
+  head("goniobias_estimates_total", "counter", "estimates computed");
+  os << "goniobias_estimates_total " << t.estimates << '\n';
+  head("goniobias_estimates_published_total", "counter", "estimates written to DDS");
+  os << "goniobias_estimates_published_total " << out.estimates_written << '\n';
+  head("goniobias_queue_depth", "gauge", "messages waiting in a worker queue (approximate)");
+  per_worker("goniobias_queue_depth", [&](std::uint32_t w) { return pool.queue_depth(w); });
+  head("goniobias_queue_capacity", "gauge", "capacity of each worker queue");
+  os << "goniobias_queue_capacity " << pool.options().queue_capacity << '\n';
+  head("goniobias_worker_processed_total", "counter", "messages processed by a worker");
+  per_worker("goniobias_worker_processed_total", [&](std::uint32_t w) {
+    return pool.worker_counters(w).processed.load(std::memory_order_relaxed);
+  });
+  head("goniobias_worker_busy_seconds_total", "counter", "time a worker spent processing");
+  per_worker("goniobias_worker_busy_seconds_total", [&](std::uint32_t w) {
+    return static_cast<double>(pool.worker_counters(w).busy_ns.load(std::memory_order_relaxed)) *
+           1e-9;
+  });
+  head("goniobias_worker_channels", "gauge", "channels owned by a worker");
+  per_worker("goniobias_worker_channels", [&](std::uint32_t w) {
+    return pool.worker_counters(w).channels.load(std::memory_order_relaxed);
+  });
+  head("goniobias_worker_errors_total", "counter", "exceptions caught in a worker (bugs)");
+  per_worker("goniobias_worker_errors_total", [&](std::uint32_t w) {
+    return pool.worker_counters(w).errors.load(std::memory_order_relaxed);
+  });
+  head("goniobias_dds_samples_lost_total", "counter", "samples DDS reported lost before us");
+  os << "goniobias_dds_samples_lost_total " << in.samples_lost << '\n';
+  head("goniobias_dds_samples_rejected_total", "counter",
+       "samples the DDS reader refused (resource limits)");
+  os << "goniobias_dds_samples_rejected_total " << in.samples_rejected << '\n';
+  head("goniobias_dds_write_failures_total", "counter", "DDS write() calls that failed");
+  os << "goniobias_dds_write_failures_total " << out.write_failures + m.sink.failures() << '\n';
+  head("goniobias_dds_sample_writers_matched", "gauge", "sample publishers matched");
+  os << "goniobias_dds_sample_writers_matched " << in.sample_writers_matched << '\n';
+  return os.str();
+}
+
+}  // namespace goniobias::service

@@ -1,0 +1,27 @@
+// Pool totals (see pool_totals.h).
+#include "app/pool_totals.h"
+
+namespace goniobias::service {
+
+PoolTotals SumPoolCounters(const WorkerPool& pool) {
+  PoolTotals t;
+  const std::uint32_t n = pool.registry().size();
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const ChannelCounters& c = pool.channel_counters(i);
+    t.received += c.received.load(std::memory_order_relaxed);
+    t.accepted += c.accepted.load(std::memory_order_relaxed);
+    t.estimates += c.estimates.load(std::memory_order_relaxed);
+    for (std::size_t r = 0; r < kRejectReasonCount; ++r) {
+      t.rejected[r] += c.rejected[r].load(std::memory_order_relaxed);
+    }
+  }
+  t.rejected_channel_limit =
+      pool.ingest_counters().rejected_channel_limit.load(std::memory_order_relaxed);
+  t.rejected_invalid_channel_id =
+      pool.ingest_counters().rejected_invalid_channel_id.load(std::memory_order_relaxed);
+  for (std::uint64_t r : t.rejected) t.rejected_all += r;
+  t.rejected_all += t.rejected_channel_limit + t.rejected_invalid_channel_id;
+  return t;
+}
+
+}  // namespace goniobias::service

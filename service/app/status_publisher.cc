@@ -1,0 +1,76 @@
+// Status publication of `serve` (see status_publisher.h).
+#include "app/status_publisher.h"
+
+#include <utility>
+
+#include "app/pool_totals.h"
+#include "common/clock.h"
+
+namespace goniobias::service {
+
+StatusPublisher::StatusPublisher(std::string service_name, std::int64_t stale_after_ms,
+                                 const WorkerPool& pool, EstimatePublisher& publisher)
+    : service_name_(std::move(service_name)),
+      stale_ns_(stale_after_ms * 1'000'000),
+      pool_(pool),
+      publisher_(publisher),
+      last_(pool.registry().capacity()) {}
+
+void StatusPublisher::PublishChannels(bool force) {
+  const std::int64_t now = WallNs();
+  const std::uint32_t n = pool_.registry().size();
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const ChannelCounters& c = pool_.channel_counters(i);
+    auto rejected = [&](RejectReason why) {
+      return c.rejected[static_cast<std::size_t>(why)].load(std::memory_order_relaxed);
+    };
+    ChannelStatusRecord r;
+    r.channel_id = std::string(pool_.registry().id(i));
+    r.published_t_ns = now;
+    r.samples_received = c.received.load(std::memory_order_relaxed);
+    r.samples_accepted = c.accepted.load(std::memory_order_relaxed);
+    // The wire has no "other" reason: a refusal code core added later counts as non_finite.
+    r.rejected.non_finite = rejected(RejectReason::kNonFinite) + rejected(RejectReason::kOther);
+    r.rejected.beta_out_of_range = rejected(RejectReason::kBetaOutOfRange);
+    r.rejected.invalid_sigma = rejected(RejectReason::kInvalidSigma);
+    r.rejected.time_backwards = rejected(RejectReason::kTimeBackwards);
+    r.rejected.duplicate_seq = rejected(RejectReason::kDuplicateSeq);
+    r.rejected.queue_overflow = rejected(RejectReason::kQueueOverflow);
+    r.estimates_published = c.estimates.load(std::memory_order_relaxed);
+    r.last_sample_t_ns = c.last_sample_t_ns.load(std::memory_order_relaxed);
+    r.last_receive_t_ns = c.last_receive_wall_ns.load(std::memory_order_relaxed);
+    r.stale = r.last_receive_t_ns == 0 || now - r.last_receive_t_ns > stale_ns_;
+    const std::uint8_t status = c.last_estimate_status.load(std::memory_order_relaxed);
+    if (status != 0xFF) r.last_estimate_status = static_cast<core::EstimateStatus>(status);
+    r.worker = pool_.WorkerOf(i);
+    r.seq_gaps = c.seq_gaps.load(std::memory_order_relaxed);
+    Snapshot& s = last_[i];
+    const std::uint64_t rejected_total = c.rejected_total();
+    if (!force && s.valid && s.received == r.samples_received && s.rejected == rejected_total &&
+        s.estimates == r.estimates_published && s.stale == r.stale) {
+      continue;
+    }
+    if (publisher_.WriteChannelStatus(r)) {
+      s = Snapshot{true, r.samples_received, rejected_total, r.estimates_published, r.stale};
+    }
+  }
+}
+
+void StatusPublisher::PublishService(bool shutting_down) {
+  const PoolTotals t = SumPoolCounters(pool_);
+  ServiceStatusRecord r;
+  r.service_name = service_name_;
+  r.published_t_ns = WallNs();
+  r.channels_active = pool_.registry().size();
+  r.max_channels = pool_.registry().capacity();
+  r.samples_received = t.received;
+  r.samples_accepted = t.accepted;
+  r.samples_rejected = t.rejected_all;
+  r.rejected_channel_limit = t.rejected_channel_limit;
+  r.rejected_invalid_channel_id = t.rejected_invalid_channel_id;
+  r.estimates_published = t.estimates;
+  r.shutting_down = shutting_down;
+  publisher_.WriteServiceStatus(r);
+}
+
+}  // namespace goniobias::service

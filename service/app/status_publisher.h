@@ -1,0 +1,47 @@
+// ChannelStatus and ServiceStatus of `serve`, built from the pool's counters and published
+// through the EstimatePublisher. A channel's status is published when its counters or its
+// staleness changed since the last publication (or for all channels when forced), so that a
+// quiet service does not repeat itself.
+//
+// Threads: one caller at a time (the main thread); reads the pool's counters with relaxed loads.
+// Allocates (records, strings): status cadence only.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "dds/estimate_publisher.h"
+#include "pool/worker_pool.h"
+
+namespace goniobias::service {
+
+class StatusPublisher {
+ public:
+  // stale_after_ms: a channel with nothing received for longer is published as stale. `pool` and
+  // `publisher` must outlive this object.
+  StatusPublisher(std::string service_name, std::int64_t stale_after_ms, const WorkerPool& pool,
+                  EstimatePublisher& publisher);
+
+  void Publish(bool force, bool shutting_down) {
+    PublishChannels(force);
+    PublishService(shutting_down);
+  }
+  void PublishChannels(bool force);
+  void PublishService(bool shutting_down);
+
+ private:
+  // What the last published status of a channel said (valid = published at least once).
+  struct Snapshot {
+    bool valid = false;
+    std::uint64_t received = 0, rejected = 0, estimates = 0;
+    bool stale = false;
+  };
+  const std::string service_name_;
+  const std::int64_t stale_ns_;
+  const WorkerPool& pool_;
+  EstimatePublisher& publisher_;
+  std::vector<Snapshot> last_;  // per channel index, sized for max_channels
+};
+
+}  // namespace goniobias::service

@@ -1,0 +1,170 @@
+// Shared endpoint helpers of the DDS adapter (see endpoints.h).
+#include "dds/endpoints.h"
+
+#include <algorithm>
+#include <chrono>
+#include <fastdds/dds/log/Log.hpp>
+#include <fastdds/rtps/common/Guid.h>
+#include <spdlog/spdlog.h>
+#include <stdexcept>
+
+#include "common/clock.h"
+
+namespace goniobias::service {
+
+using ReturnCode_t = eprosima::fastrtps::types::ReturnCode_t;
+
+fdds::Topic* Participant::Entities::Topic(const std::string& name,
+                                          const fdds::TypeSupport& type) {
+  std::lock_guard<std::mutex> lock(topics_mutex_);
+  if (auto it = topics_.find(name); it != topics_.end()) {
+    if (it->second->get_type_name() != type.get_type_name()) {
+      endpoints::Fail("dds: topic " + name + " exists with type " + it->second->get_type_name());
+    }
+    return it->second;
+  }
+  fdds::Topic* topic = participant->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  if (topic == nullptr) endpoints::Fail("dds: cannot create topic " + name);
+  topics_.emplace(name, topic);
+  return topic;
+}
+
+namespace endpoints {
+
+void Fail(const std::string& what) {
+  fdds::Log::Flush();
+  throw std::runtime_error(what);
+}
+
+eprosima::fastrtps::Duration_t DurationMs(std::int64_t ms) {
+  ms = std::max<std::int64_t>(0, ms);
+  return eprosima::fastrtps::Duration_t(static_cast<std::int32_t>(ms / 1000),
+                                        static_cast<std::uint32_t>((ms % 1000) * 1'000'000));
+}
+
+std::int32_t Instances(std::uint32_t max_channels, bool headroom) {
+  const std::int64_t n =
+      static_cast<std::int64_t>(max_channels) * (headroom ? 2 : 1) + (headroom ? 256 : 0);
+  return static_cast<std::int32_t>(std::min<std::int64_t>(n, 1 << 24));
+}
+
+namespace {
+
+template <typename Qos>
+void SizeHistory(std::int32_t depth, std::int32_t instances, Qos* qos) {
+  qos->history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  qos->history().depth = depth;
+  qos->resource_limits().max_instances = instances;
+  qos->resource_limits().max_samples_per_instance = depth;
+  qos->resource_limits().max_samples = instances * depth;
+  qos->resource_limits().allocated_samples = std::min<std::int32_t>(instances * depth, 4096);
+}
+
+}  // namespace
+
+fdds::DataReaderQos ReaderQos(const Participant::Entities& e, const char* profile,
+                              std::int32_t depth, std::int32_t instances) {
+  fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
+  if (e.subscriber->get_datareader_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK) {
+    spdlog::warn("dds: no data_reader profile '{}' loaded, using built-in QoS", profile);
+    qos = fdds::DATAREADER_QOS_DEFAULT;
+  }
+  SizeHistory(depth, instances, &qos);
+  return qos;
+}
+
+fdds::DataWriterQos WriterQos(const Participant::Entities& e, const char* profile,
+                              std::int32_t depth, std::int32_t instances) {
+  fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
+  if (e.publisher->get_datawriter_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK) {
+    spdlog::warn("dds: no data_writer profile '{}' loaded, using built-in QoS", profile);
+    qos = fdds::DATAWRITER_QOS_DEFAULT;
+  }
+  SizeHistory(depth, instances, &qos);
+  return qos;
+}
+
+void ApplyOwnership(const OwnershipOptions& o, fdds::DataWriterQos* qos) {
+  qos->ownership().kind = o.exclusive ? fdds::EXCLUSIVE_OWNERSHIP_QOS : fdds::SHARED_OWNERSHIP_QOS;
+  qos->ownership_strength().value = o.exclusive ? o.strength : 0;
+  qos->liveliness().kind = fdds::AUTOMATIC_LIVELINESS_QOS;
+  qos->liveliness().lease_duration = DurationMs(o.liveliness_lease_ms);
+  // Assert three times per lease: one lost announcement does not cost the ownership.
+  qos->liveliness().announcement_period =
+      DurationMs(std::max<std::int64_t>(1, o.liveliness_lease_ms / 3));
+}
+
+void ApplyOwnership(const OwnershipOptions& o, fdds::DataReaderQos* qos) {
+  qos->ownership().kind = o.exclusive ? fdds::EXCLUSIVE_OWNERSHIP_QOS : fdds::SHARED_OWNERSHIP_QOS;
+  // Requested liveliness stays the profile's (infinite: matches any offered lease). Measured
+  // with Fast DDS 2.9.1: a reader does NOT move an instance to the next strongest writer when
+  // the owner's writer liveliness lease runs out (finite requested lease or not); it does when
+  // the owner is unmatched, i.e. when the owner's PARTICIPANT lease expires. Hence
+  // ParticipantOptions::participant_lease_ms on the writing side.
+}
+
+fdds::DataReader* MakeReader(const Participant::Entities& e, fdds::Topic* topic,
+                             const fdds::DataReaderQos& qos, fdds::DataReaderListener* listener,
+                             const std::string& what) {
+  fdds::DataReader* r = e.subscriber->create_datareader(
+      topic, qos, listener, listener != nullptr ? fdds::StatusMask::all() : fdds::StatusMask::none());
+  if (r == nullptr) Fail("dds: cannot create reader " + what);
+  return r;
+}
+
+fdds::DataWriter* MakeWriter(const Participant::Entities& e, fdds::Topic* topic,
+                             const fdds::DataWriterQos& qos, fdds::DataWriterListener* listener,
+                             const std::string& what) {
+  fdds::DataWriter* w = e.publisher->create_datawriter(
+      topic, qos, listener, listener != nullptr ? fdds::StatusMask::all() : fdds::StatusMask::none());
+  if (w == nullptr) Fail("dds: cannot create writer " + what);
+  return w;
+}
+
+void DeleteReader(const Participant::Entities& e, fdds::DataReader* reader) noexcept {
+  if (reader == nullptr) return;
+  reader->set_listener(nullptr);  // no callback into a listener that is about to go away
+  if (e.subscriber->delete_datareader(reader) != ReturnCode_t::RETCODE_OK) {
+    spdlog::error("dds: delete_datareader failed");
+  }
+}
+
+void DeleteWriter(const Participant::Entities& e, fdds::DataWriter* writer) noexcept {
+  if (writer == nullptr) return;
+  writer->set_listener(nullptr);
+  if (e.publisher->delete_datawriter(writer) != ReturnCode_t::RETCODE_OK) {
+    spdlog::error("dds: delete_datawriter failed");
+  }
+}
+
+void MatchListener::Set(std::int32_t current_count) {
+  {
+    // Under the mutex: a waiter between its check and its wait would otherwise miss the notify.
+    std::lock_guard<std::mutex> lock(mutex_);
+    matched_.store(static_cast<std::uint32_t>(std::max(0, current_count)),
+                   std::memory_order_relaxed);
+  }
+  cv_.notify_all();
+}
+
+bool MatchListener::WaitAtLeast(std::uint32_t n, std::int64_t deadline_steady_ms) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  return cv_.wait_for(lock, std::chrono::milliseconds(std::max<std::int64_t>(0, deadline_steady_ms - SteadyMs())),
+                      [&] { return matched_.load(std::memory_order_relaxed) >= n; });
+}
+
+std::string PublisherOf(const fdds::SampleInfo& info) {
+  const eprosima::fastrtps::rtps::GUID_t guid =
+      eprosima::fastrtps::rtps::iHandle2GUID(info.publication_handle);
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out;
+  out.reserve(24);
+  for (const auto b : guid.guidPrefix.value) {
+    out.push_back(kHex[(b >> 4) & 0xF]);
+    out.push_back(kHex[b & 0xF]);
+  }
+  return out;
+}
+
+}  // namespace endpoints
+}  // namespace goniobias::service

@@ -1,0 +1,132 @@
+// What the endpoint roles share, private to service/dds/ (it includes Fast DDS): the
+// participant's entities, QoS from named profiles sized for the channel count, ownership,
+// create-or-throw, the match listener, and the loaned take loop. Fast DDS's snake_case stays
+// in service/dds/.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <fastdds/dds/core/LoanableSequence.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <map>
+#include <mutex>
+#include <string>
+
+#include "dds/participant.h"
+
+namespace goniobias::service {
+
+namespace fdds = eprosima::fastdds::dds;
+
+struct Participant::Entities {
+  fdds::DomainParticipant* participant = nullptr;
+  fdds::Publisher* publisher = nullptr;
+  fdds::Subscriber* subscriber = nullptr;
+  fdds::TypeSupport sample_type, batch_type, estimate_type, channel_status_type,
+      service_status_type;  // registered by the Participant constructor
+
+  // The topic `name` of `type`, created on first use (two roles of one participant may share a
+  // topic). Throws when it cannot be created or exists with another type.
+  fdds::Topic* Topic(const std::string& name, const fdds::TypeSupport& type);
+
+ private:
+  std::mutex topics_mutex_;
+  std::map<std::string, fdds::Topic*> topics_;
+};
+
+namespace endpoints {
+
+// Throws after Fast DDS's asynchronous log has been written out, so that its explanation
+// appears before our one-line error, not after it.
+[[noreturn]] void Fail(const std::string& what);
+
+eprosima::fastrtps::Duration_t DurationMs(std::int64_t ms);
+
+// Instances a keyed endpoint must hold. Readers of samples get headroom beyond max_channels so
+// that new channels over the limit reach the pool, which counts them (instead of DDS refusing
+// them silently); the rest is counted as samples_rejected by the ingest listener.
+std::int32_t Instances(std::uint32_t max_channels, bool headroom);
+
+// QoS from the named profile when it is loaded, else the defaults (with a warning); then KEEP_LAST
+// `depth` and resource limits for `instances` (Fast DDS 2.9 allows 10 instances by default and
+// refuses the 11th silently: docs/fastdds.md).
+fdds::DataReaderQos ReaderQos(const Participant::Entities& e, const char* profile,
+                              std::int32_t depth, std::int32_t instances);
+fdds::DataWriterQos WriterQos(const Participant::Entities& e, const char* profile,
+                              std::int32_t depth, std::int32_t instances);
+
+// Ownership and liveliness from the options, applied after the XML profile so that the flags
+// and config keys decide, on both sides.
+void ApplyOwnership(const OwnershipOptions& o, fdds::DataWriterQos* qos);
+void ApplyOwnership(const OwnershipOptions& o, fdds::DataReaderQos* qos);
+
+// Create or throw naming `what`. With a listener, every status is delivered to it.
+fdds::DataReader* MakeReader(const Participant::Entities& e, fdds::Topic* topic,
+                             const fdds::DataReaderQos& qos, fdds::DataReaderListener* listener,
+                             const std::string& what);
+fdds::DataWriter* MakeWriter(const Participant::Entities& e, fdds::Topic* topic,
+                             const fdds::DataWriterQos& qos, fdds::DataWriterListener* listener,
+                             const std::string& what);
+// Detach the listener, then delete (null is ignored). For the roles' destructors: never throw.
+void DeleteReader(const Participant::Entities& e, fdds::DataReader* reader) noexcept;
+void DeleteWriter(const Participant::Entities& e, fdds::DataWriter* writer) noexcept;
+
+// The current match count of the reader or writer it is attached to, and a wait on it
+// (condition, not sleep: matching takes 10 ms to seconds). One class for both kinds of endpoint.
+// Callbacks come from a discovery thread and are rare: the mutex is not on a data path.
+class MatchListener final : public fdds::DataReaderListener, public fdds::DataWriterListener {
+ public:
+  void on_subscription_matched(fdds::DataReader*,
+                               const fdds::SubscriptionMatchedStatus& s) override {
+    Set(s.current_count);
+  }
+  void on_publication_matched(fdds::DataWriter*,
+                              const fdds::PublicationMatchedStatus& s) override {
+    Set(s.current_count);
+  }
+  std::uint32_t matched() const { return matched_.load(std::memory_order_relaxed); }
+  // True once matched() >= n; false at the steady-clock deadline (milliseconds, clock.h).
+  bool WaitAtLeast(std::uint32_t n, std::int64_t deadline_steady_ms);
+
+ private:
+  void Set(std::int32_t current_count);
+  std::atomic<std::uint32_t> matched_{0};
+  std::mutex mutex_;
+  std::condition_variable cv_;
+};
+
+// GUID prefix (12 bytes, hex) of the participant that wrote a sample: the publication handle of
+// a Fast DDS sample is the writer's GUID, whose prefix is shared by every writer of that
+// participant (so an instance's estimates and its ServiceStatus carry the same prefix).
+std::string PublisherOf(const fdds::SampleInfo& info);
+
+// Takes every valid sample of `reader` in loans of up to `max` and hands each (with its info) to
+// `deliver`, which returns whether it delivered it. Returns the number delivered.
+template <typename T, typename Deliver>
+std::size_t TakeLoaned(fdds::DataReader* reader, std::int32_t max, Deliver&& deliver) {
+  using ReturnCode_t = eprosima::fastrtps::types::ReturnCode_t;
+  std::size_t n = 0;
+  for (;;) {
+    fdds::LoanableSequence<T> data;
+    fdds::SampleInfoSeq infos;
+    if (reader->take(data, infos, max) != ReturnCode_t::RETCODE_OK) break;
+    for (fdds::LoanableCollection::size_type i = 0; i < data.length(); ++i) {
+      if (infos[i].valid_data && deliver(data[i], infos[i])) ++n;
+    }
+    reader->return_loan(data, infos);
+  }
+  return n;
+}
+
+}  // namespace endpoints
+}  // namespace goniobias::service

@@ -1,0 +1,106 @@
+// Estimate and status publication (see estimate_publisher.h).
+#include "dds/estimate_publisher.h"
+
+#include <atomic>
+#include <mutex>
+
+#include "common/clock.h"
+#include "dds/endpoints.h"
+#include "dds/wire.h"
+
+namespace goniobias::service {
+
+struct EstimatePublisher::Impl {
+  explicit Impl(Participant& p) : e(p.entities()) {}
+
+  // Writes `w` with `writer` under `mutex`; counts the outcome.
+  template <typename Wire>
+  bool Write(fdds::DataWriter* writer, std::mutex& mutex, Wire* w) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (writer->write(w)) return true;
+    write_failures.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+
+  Participant::Entities& e;
+  fdds::DataWriter* estimate_writer = nullptr;
+  fdds::DataWriter* channel_status_writer = nullptr;
+  fdds::DataWriter* service_status_writer = nullptr;
+  std::mutex estimate_mutex;
+  std::mutex status_mutex;  // both status writers: the status cadence is one thread anyway
+  std::atomic<std::uint64_t> write_failures{0}, estimates_written{0};
+};
+
+EstimatePublisher::EstimatePublisher(Participant& participant,
+                                     const EstimatePublisherOptions& options)
+    : impl_(std::make_unique<Impl>(participant)) {
+  Impl& d = *impl_;
+  const std::int32_t channels = endpoints::Instances(options.max_channels, false);
+  auto make = [&](const std::string& topic, const fdds::TypeSupport& type, const char* profile,
+                  std::int32_t instances) {
+    fdds::DataWriterQos qos = endpoints::WriterQos(d.e, profile, 1, instances);
+    endpoints::ApplyOwnership(options.ownership, &qos);
+    return endpoints::MakeWriter(d.e, d.e.Topic(topic, type), qos, nullptr, topic);
+  };
+  try {
+    d.estimate_writer = make(options.topics.estimates, d.e.estimate_type,
+                             "goniobias_estimates_writer", channels);
+    d.channel_status_writer = make(options.topics.channel_status, d.e.channel_status_type,
+                                   "goniobias_status_writer", channels);
+    // One instance per service name; a few in case a process publishes under more than one.
+    d.service_status_writer = make(options.topics.service_status, d.e.service_status_type,
+                                   "goniobias_status_writer", 4);
+  } catch (...) {
+    endpoints::DeleteWriter(d.e, d.channel_status_writer);
+    endpoints::DeleteWriter(d.e, d.estimate_writer);
+    throw;
+  }
+}
+
+EstimatePublisher::~EstimatePublisher() {
+  Impl& d = *impl_;
+  endpoints::DeleteWriter(d.e, d.service_status_writer);
+  endpoints::DeleteWriter(d.e, d.channel_status_writer);
+  endpoints::DeleteWriter(d.e, d.estimate_writer);
+}
+
+bool EstimatePublisher::WriteEstimate(std::string_view channel_id, const core::BiasEstimate& e,
+                                      std::uint64_t estimate_seq, std::int64_t published_t_ns) {
+  Impl& d = *impl_;
+  wire::idl::BiasEstimate w;
+  wire::ToWire(wire::ToRecord(channel_id, e, estimate_seq, published_t_ns), &w);
+  if (!d.Write(d.estimate_writer, d.estimate_mutex, &w)) return false;
+  d.estimates_written.fetch_add(1, std::memory_order_relaxed);
+  return true;
+}
+
+bool EstimatePublisher::WriteChannelStatus(const ChannelStatusRecord& r) {
+  Impl& d = *impl_;
+  wire::idl::ChannelStatus w;
+  wire::ToWire(r, &w);
+  return d.Write(d.channel_status_writer, d.status_mutex, &w);
+}
+
+bool EstimatePublisher::WriteServiceStatus(const ServiceStatusRecord& r) {
+  Impl& d = *impl_;
+  wire::idl::ServiceStatus w;
+  wire::ToWire(r, &w);
+  return d.Write(d.service_status_writer, d.status_mutex, &w);
+}
+
+void EstimatePublisher::Flush(std::int64_t timeout_ms) {
+  Impl& d = *impl_;
+  const std::int64_t deadline = SteadyMs() + timeout_ms;
+  for (fdds::DataWriter* w : {d.estimate_writer, d.channel_status_writer, d.service_status_writer}) {
+    (void)w->wait_for_acknowledgments(endpoints::DurationMs(deadline - SteadyMs()));
+  }
+}
+
+EstimatePublisher::Counters EstimatePublisher::counters() const {
+  Counters c;
+  c.write_failures = impl_->write_failures.load(std::memory_order_relaxed);
+  c.estimates_written = impl_->estimates_written.load(std::memory_order_relaxed);
+  return c;
+}
+
+}  // namespace goniobias::service

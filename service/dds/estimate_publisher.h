@@ -1,0 +1,57 @@
+// The service's output: writers of BiasEstimates, ChannelStatus and ServiceStatus (RELIABLE,
+// TRANSIENT_LOCAL, KEEP_LAST 1 per channel, from the XML profiles), with the configured ownership.
+//
+// Threads: every Write* is thread-safe; writes are serialised per writer by a mutex (one
+// generated PubSubType is not safe for concurrent key computation, docs/fastdds.md). They run at
+// the estimate and status cadence, never per sample. Write* never throw: they return false and
+// count. Errors: the constructor throws std::runtime_error naming the entity that failed.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string_view>
+
+#include "dds/participant.h"
+#include "dds/records.h"
+#include "goniobias/core/estimator.h"
+
+namespace goniobias::service {
+
+struct EstimatePublisherOptions {
+  EstimateTopics topics;
+  std::uint32_t max_channels = 1024;  // instances of the per-channel writers
+  OwnershipOptions ownership;
+};
+
+class EstimatePublisher {
+ public:
+  struct Counters {
+    std::uint64_t write_failures = 0;  // write() returned an error, any of the three writers
+    std::uint64_t estimates_written = 0;
+  };
+
+  // `participant` must outlive this object.
+  EstimatePublisher(Participant& participant, const EstimatePublisherOptions& options);
+  ~EstimatePublisher();
+  EstimatePublisher(const EstimatePublisher&) = delete;
+  EstimatePublisher& operator=(const EstimatePublisher&) = delete;
+
+  // Publishes core's estimate under the wire's rules (dds/wire.h: never NaN; a status claiming
+  // numbers it does not have goes out as fit_diverged). published_t_ns: wall clock, ns.
+  bool WriteEstimate(std::string_view channel_id, const core::BiasEstimate& e,
+                     std::uint64_t estimate_seq, std::int64_t published_t_ns);
+  bool WriteChannelStatus(const ChannelStatusRecord& r);
+  bool WriteServiceStatus(const ServiceStatusRecord& r);
+
+  // Blocks until every writer had its samples acknowledged by every matched reader, or the
+  // timeout (milliseconds, shared by the three writers).
+  void Flush(std::int64_t timeout_ms);
+
+  Counters counters() const;  // any thread
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace goniobias::service

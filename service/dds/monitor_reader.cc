@@ -1,0 +1,122 @@
+// Monitor reading (see monitor_reader.h).
+#include "dds/monitor_reader.h"
+
+#include <atomic>
+#include <string>
+#include <unordered_map>
+
+#include "common/clock.h"
+#include "dds/endpoints.h"
+#include "dds/wire.h"
+
+namespace goniobias::service {
+
+struct MonitorReader::Impl {
+  Impl(Participant& p, const MonitorReaderOptions& o) : e(p.entities()), opt(o) {}
+
+  // Delivers `r` unless an estimate of its channel with the same or a newer t_ns was delivered.
+  bool InOrder(const EstimateRecord& r) {
+    if (!opt.order_estimates_by_t_ns) return true;
+    auto [it, inserted] = last_t_ns.try_emplace(r.channel_id, r.t_ns);
+    if (inserted) return true;
+    if (r.t_ns <= it->second) {
+      out_of_order.fetch_add(1, std::memory_order_relaxed);
+      return false;
+    }
+    it->second = r.t_ns;
+    return true;
+  }
+
+  Participant::Entities& e;
+  const MonitorReaderOptions opt;
+  endpoints::MatchListener estimate_matches;
+  fdds::DataReader* estimate_reader = nullptr;
+  fdds::DataReader* channel_status_reader = nullptr;
+  fdds::DataReader* service_status_reader = nullptr;
+  std::unordered_map<std::string, std::int64_t> last_t_ns;  // per channel, delivered
+  std::atomic<std::uint64_t> out_of_order{0};
+};
+
+MonitorReader::MonitorReader(Participant& participant, const MonitorReaderOptions& options)
+    : impl_(std::make_unique<Impl>(participant, options)) {
+  Impl& d = *impl_;
+  OwnershipOptions ownership;
+  ownership.exclusive = options.exclusive_ownership;
+  const std::int32_t channels = endpoints::Instances(options.max_channels, false);
+  auto make = [&](const std::string& topic, const fdds::TypeSupport& type, std::int32_t depth,
+                  std::int32_t instances, fdds::DataReaderListener* listener) {
+    fdds::DataReaderQos qos =
+        endpoints::ReaderQos(d.e, "goniobias_estimates_reader", depth, instances);
+    endpoints::ApplyOwnership(ownership, &qos);
+    return endpoints::MakeReader(d.e, d.e.Topic(topic, type), qos, listener, topic);
+  };
+  try {
+    d.estimate_reader =
+        make(options.topics.estimates, d.e.estimate_type, 4, channels, &d.estimate_matches);
+    d.channel_status_reader =
+        make(options.topics.channel_status, d.e.channel_status_type, 1, channels, nullptr);
+    d.service_status_reader =
+        make(options.topics.service_status, d.e.service_status_type, 1, 64, nullptr);
+  } catch (...) {
+    endpoints::DeleteReader(d.e, d.channel_status_reader);
+    endpoints::DeleteReader(d.e, d.estimate_reader);
+    throw;
+  }
+}
+
+MonitorReader::~MonitorReader() {
+  Impl& d = *impl_;
+  endpoints::DeleteReader(d.e, d.service_status_reader);
+  endpoints::DeleteReader(d.e, d.channel_status_reader);
+  endpoints::DeleteReader(d.e, d.estimate_reader);
+}
+
+std::size_t MonitorReader::TakeEstimates(
+    const std::function<void(const EstimateRecord&)>& sink) {
+  Impl& d = *impl_;
+  return endpoints::TakeLoaned<wire::idl::BiasEstimate>(
+      d.estimate_reader, 1024, [&](const wire::idl::BiasEstimate& w, const fdds::SampleInfo& info) {
+        EstimateRecord r = wire::FromWire(w);
+        if (!d.InOrder(r)) return false;
+        r.publisher = endpoints::PublisherOf(info);
+        sink(r);
+        return true;
+      });
+}
+
+std::size_t MonitorReader::TakeChannelStatus(
+    const std::function<void(const ChannelStatusRecord&)>& sink) {
+  return endpoints::TakeLoaned<wire::idl::ChannelStatus>(
+      impl_->channel_status_reader, 1024,
+      [&](const wire::idl::ChannelStatus& w, const fdds::SampleInfo& info) {
+        ChannelStatusRecord r = wire::FromWire(w);
+        r.publisher = endpoints::PublisherOf(info);
+        sink(r);
+        return true;
+      });
+}
+
+std::size_t MonitorReader::TakeServiceStatus(
+    const std::function<void(const ServiceStatusRecord&)>& sink) {
+  return endpoints::TakeLoaned<wire::idl::ServiceStatus>(
+      impl_->service_status_reader, 64,
+      [&](const wire::idl::ServiceStatus& w, const fdds::SampleInfo& info) {
+        ServiceStatusRecord r = wire::FromWire(w);
+        r.publisher = endpoints::PublisherOf(info);
+        sink(r);
+        return true;
+      });
+}
+
+bool MonitorReader::WaitEstimateWritersMatched(std::uint32_t n, std::int64_t timeout_ms) {
+  return impl_->estimate_matches.WaitAtLeast(n, SteadyMs() + timeout_ms);
+}
+
+MonitorReader::Counters MonitorReader::counters() const {
+  Counters c;
+  c.estimates_out_of_order = impl_->out_of_order.load(std::memory_order_relaxed);
+  c.estimate_writers_matched = impl_->estimate_matches.matched();
+  return c;
+}
+
+}  // namespace goniobias::service

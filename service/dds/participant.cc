@@ -1,0 +1,108 @@
+// The DomainParticipant owner (see participant.h).
+#include "dds/participant.h"
+
+#include <cstdlib>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <filesystem>
+#include <spdlog/spdlog.h>
+
+#include "dds/endpoints.h"
+#include "goniobiasPubSubTypes.h"
+
+namespace goniobias::service {
+
+using ReturnCode_t = eprosima::fastrtps::types::ReturnCode_t;
+using endpoints::DurationMs;
+using endpoints::Fail;
+
+std::string DefaultQosFile() {
+  if (const char* env = std::getenv("GONIOBIAS_QOS_FILE"); env != nullptr && *env != '\0') {
+    return env;
+  }
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = exe.parent_path() / "../share/goniobias/qos/goniobias_qos.xml";
+    if (fs::exists(installed, ec)) return installed.lexically_normal().string();
+  }
+#ifdef GONIOBIAS_SOURCE_QOS_FILE
+  return GONIOBIAS_SOURCE_QOS_FILE;
+#else
+  return "deploy/qos/goniobias_qos.xml";
+#endif
+}
+
+namespace {
+
+void Destroy(fdds::DomainParticipant* participant) noexcept {
+  if (participant == nullptr) return;
+  if (participant->delete_contained_entities() != ReturnCode_t::RETCODE_OK) {
+    spdlog::error("dds: delete_contained_entities failed");
+  }
+  if (fdds::DomainParticipantFactory::get_instance()->delete_participant(participant) !=
+      ReturnCode_t::RETCODE_OK) {
+    spdlog::error("dds: delete_participant failed");
+  }
+}
+
+}  // namespace
+
+Participant::Participant(const ParticipantOptions& options)
+    : entities_(std::make_unique<Entities>()) {
+  Entities& e = *entities_;
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  const std::string qos_file = options.qos_file.empty() ? DefaultQosFile() : options.qos_file;
+  if (factory->load_XML_profiles_file(qos_file) != ReturnCode_t::RETCODE_OK) {
+    Fail("dds: cannot load QoS profiles from " + qos_file);
+  }
+  // From the profile as loaded, not a copy of PARTICIPANT_QOS_DEFAULT: only then does the XML
+  // apply (docs/fastdds.md).
+  fdds::DomainParticipantQos pqos;
+  if (factory->get_participant_qos_from_profile(options.participant_profile, pqos) !=
+      ReturnCode_t::RETCODE_OK) {
+    Fail("dds: no participant profile '" + options.participant_profile + "' in " + qos_file);
+  }
+  pqos.name(options.participant_name);
+  if (options.participant_lease_ms > 0) {
+    // What bounds an ownership fail-over in Fast DDS 2.9: peers drop this participant, and its
+    // writers lose their instances, once it is silent this long. Announce four times per lease
+    // so that a late or lost announcement does not unmatch a live process.
+    auto& dc = pqos.wire_protocol().builtin.discovery_config;
+    dc.leaseDuration = DurationMs(options.participant_lease_ms);
+    dc.leaseDuration_announcementperiod =
+        DurationMs(std::max<std::int64_t>(1, options.participant_lease_ms / 4));
+  }
+  e.participant =
+      factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id), pqos);
+  if (e.participant == nullptr) {
+    Fail("dds: cannot create participant on domain " + std::to_string(options.domain_id) +
+         " with profile " + options.participant_profile);
+  }
+  try {
+    e.sample_type = fdds::TypeSupport(new goniobias::AngleSamplePubSubType());
+    e.batch_type = fdds::TypeSupport(new goniobias::AngleSampleBatchPubSubType());
+    e.estimate_type = fdds::TypeSupport(new goniobias::BiasEstimatePubSubType());
+    e.channel_status_type = fdds::TypeSupport(new goniobias::ChannelStatusPubSubType());
+    e.service_status_type = fdds::TypeSupport(new goniobias::ServiceStatusPubSubType());
+    for (fdds::TypeSupport* t : {&e.sample_type, &e.batch_type, &e.estimate_type,
+                                 &e.channel_status_type, &e.service_status_type}) {
+      if (t->register_type(e.participant) != ReturnCode_t::RETCODE_OK) {
+        Fail(std::string("dds: cannot register type ") + t->get_type_name());
+      }
+    }
+    e.publisher = e.participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+    if (e.publisher == nullptr) Fail("dds: cannot create publisher");
+    e.subscriber = e.participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+    if (e.subscriber == nullptr) Fail("dds: cannot create subscriber");
+  } catch (...) {
+    Destroy(e.participant);
+    throw;
+  }
+  spdlog::debug("dds: participant on domain {} with profile {} ({})", options.domain_id,
+                options.participant_profile, qos_file);
+}
+
+Participant::~Participant() { Destroy(entities_->participant); }
+
+}  // namespace goniobias::service

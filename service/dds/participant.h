@@ -1,0 +1,69 @@
+// The process's DomainParticipant (RAII) and the options every endpoint role shares. Fast DDS
+// types stay out of this header: the endpoint roles (sample_ingest.h, estimate_publisher.h,
+// monitor_reader.h, sample_writer.h) reach the entities through dds/endpoints.h, private to
+// service/dds/.
+//
+// Construction loads the XML profiles (QoS and transports), creates the participant from the
+// named profile, registers the five wire types and creates one publisher and one subscriber.
+// Destruction: delete_contained_entities(), then delete_participant(). Every endpoint role
+// object refers to its Participant and must be destroyed before it.
+// Errors: the constructor throws std::runtime_error naming what failed (edges only).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace goniobias::service {
+
+struct ParticipantOptions {
+  int domain_id = 0;
+  std::string qos_file;  // "" = DefaultQosFile()
+  std::string participant_profile = "goniobias_udp_loopback";
+  std::string participant_name = "goniobias";
+  // > 0: the participant's discovery lease (Fast DDS default 20 s). In Fast DDS 2.9 this, not the
+  // writer liveliness lease, is what hands a dead owner's instances to the next strongest writer
+  // (docs/fastdds.md).
+  std::int64_t participant_lease_ms = 0;
+};
+
+// Topic names; the defaults are the public contract (docs/service.md).
+struct SampleTopics {
+  std::string samples = "AngleSamples";
+  std::string batches = "AngleSampleBatches";
+};
+struct EstimateTopics {
+  std::string estimates = "BiasEstimates";
+  std::string channel_status = "ChannelStatus";
+  std::string service_status = "ServiceStatus";
+};
+
+// Ownership of BiasEstimates / ChannelStatus / ServiceStatus, applied to writers and readers
+// alike (an EXCLUSIVE reader does not match a SHARED writer). Writers offer OWNERSHIP_STRENGTH
+// `strength` and AUTOMATIC liveliness with `liveliness_lease_ms`; what actually moves ownership
+// in Fast DDS 2.9 is ParticipantOptions::participant_lease_ms.
+struct OwnershipOptions {
+  bool exclusive = true;
+  std::uint32_t strength = 0;
+  std::int64_t liveliness_lease_ms = 1000;
+};
+
+// Path of deploy/qos/goniobias_qos.xml: $GONIOBIAS_QOS_FILE, else next to the executable
+// (../share/goniobias/qos), else the source tree it was built from.
+std::string DefaultQosFile();
+
+class Participant {
+ public:
+  explicit Participant(const ParticipantOptions& options);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  struct Entities;  // dds/endpoints.h
+  Entities& entities() const { return *entities_; }
+
+ private:
+  std::unique_ptr<Entities> entities_;
+};
+
+}  // namespace goniobias::service

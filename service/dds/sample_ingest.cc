@@ -1,0 +1,210 @@
+// Sample ingest (see sample_ingest.h).
+#include "dds/sample_ingest.h"
+
+#include <atomic>
+#include <concurrentqueue/blockingconcurrentqueue.h>  // LightweightSemaphore (needs its macros)
+#include <spdlog/spdlog.h>
+#include <stop_token>
+#include <thread>
+
+#include "dds/endpoints.h"
+#include "dds/wire.h"
+
+namespace goniobias::service {
+
+using ReturnCode_t = eprosima::fastrtps::types::ReturnCode_t;
+
+// One listener for both readers: it counts, and either takes (started) or wakes WaitForData.
+struct SampleIngest::Impl final : fdds::DataReaderListener {
+  Impl(Participant& p, const SampleIngestOptions& o) : e(p.entities()), opt(o) {}
+
+  std::size_t TakeSamples(const SampleCallback& sink);
+  std::size_t TakeAll(const SampleCallback& sink);  // under TakeSamples' guard
+
+  void on_data_available(fdds::DataReader*) override {
+    // SYNC POINT with Stop(): the increment of in_listener and the load of direct_enabled here,
+    // the store of direct_enabled and the load of in_listener there, are seq_cst: at least one
+    // side sees the other's write (a store-load pair; acquire/release would allow both to miss).
+    if (direct_enabled.load(std::memory_order_seq_cst)) {
+      in_listener.fetch_add(1, std::memory_order_seq_cst);
+      if (direct_enabled.load(std::memory_order_seq_cst)) {
+        try {
+          TakeSamples(direct_sink);
+        } catch (...) {
+          // Never across a listener: counted.
+          listener_errors.fetch_add(1, std::memory_order_relaxed);
+        }
+      }
+      in_listener.fetch_sub(1, std::memory_order_release);
+      return;
+    }
+    // Wake WaitForData at most once per burst: the flag collapses repeated signals.
+    if (!data_pending.exchange(true, std::memory_order_acq_rel)) data_sem.signal();
+  }
+  void on_subscription_matched(fdds::DataReader*,
+                               const fdds::SubscriptionMatchedStatus& s) override {
+    writers_matched.store(static_cast<std::uint32_t>(s.current_count), std::memory_order_relaxed);
+  }
+  void on_sample_lost(fdds::DataReader*, const fdds::SampleLostStatus& s) override {
+    samples_lost.store(static_cast<std::uint64_t>(s.total_count), std::memory_order_relaxed);
+  }
+  void on_sample_rejected(fdds::DataReader*, const fdds::SampleRejectedStatus& s) override {
+    samples_rejected.store(s.total_count, std::memory_order_relaxed);
+  }
+
+  Participant::Entities& e;
+  const SampleIngestOptions opt;
+  fdds::DataReader* sample_reader = nullptr;
+  fdds::DataReader* batch_reader = nullptr;
+  // Taken into by whoever holds the take guard: fixed_string ids and a vector whose capacity
+  // stays, so a warm take does not allocate.
+  wire::idl::AngleSample take_sample;
+  wire::idl::AngleSampleBatch take_batch;
+
+  std::atomic<std::uint64_t> samples_lost{0}, samples_rejected{0}, listener_errors{0};
+  std::atomic<std::uint32_t> writers_matched{0};
+
+  moodycamel::LightweightSemaphore data_sem;
+  std::atomic<bool> data_pending{false};
+  // The combining guard: `take_busy` is held by the one taker; `take_again` is the mark a caller
+  // leaves when it finds the guard held.
+  std::atomic<bool> take_busy{false};
+  std::atomic<bool> take_again{false};
+  // Started: the listeners take with `direct_sink`.
+  std::atomic<bool> direct_enabled{false};
+  std::atomic<int> in_listener{0};
+  SampleCallback direct_sink;
+  std::jthread fallback;
+};
+
+std::size_t SampleIngest::Impl::TakeSamples(const SampleCallback& sink) {
+  // SYNC POINT: the release of take_again pairs with the taker's acq_rel exchange below; the
+  // acquire on take_busy pairs with the previous taker's release, so consecutive takers see each
+  // other's writes (the sink's queue producer state, the channel registry).
+  take_again.store(true, std::memory_order_release);
+  std::size_t total = 0;
+  while (!take_busy.exchange(true, std::memory_order_acquire)) {
+    try {
+      while (take_again.exchange(false, std::memory_order_acq_rel)) total += TakeAll(sink);
+    } catch (...) {
+      take_busy.store(false, std::memory_order_release);  // a throwing sink must not wedge it
+      throw;
+    }
+    take_busy.store(false, std::memory_order_release);
+    // A mark left between our last check and the release would otherwise wait for the next call.
+    if (!take_again.load(std::memory_order_acquire)) break;
+  }
+  return total;
+}
+
+std::size_t SampleIngest::Impl::TakeAll(const SampleCallback& sink) {
+  // take_next_sample, not take(): on a keyed reader Fast DDS 2.9's take() walks every instance of
+  // the history per call; take_next_sample finds the next unread change directly.
+  std::size_t delivered = 0;
+  fdds::SampleInfo info;
+  while (sample_reader->take_next_sample(&take_sample, &info) == ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    sink(wire::View(take_sample.channel_id()), wire::SampleFromWire(take_sample));
+    ++delivered;
+  }
+  while (batch_reader->take_next_sample(&take_batch, &info) == ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    const std::string_view id = wire::View(take_batch.channel_id());
+    for (const wire::idl::AngleSampleItem& item : take_batch.samples()) {
+      sink(id, wire::SampleFromWire(item));
+      ++delivered;
+    }
+  }
+  return delivered;
+}
+
+SampleIngest::SampleIngest(Participant& participant, const SampleIngestOptions& options)
+    : impl_(std::make_unique<Impl>(participant, options)) {
+  Impl& d = *impl_;
+  const auto depth = static_cast<std::int32_t>(options.sample_history_depth);
+  const std::int32_t instances = endpoints::Instances(options.max_channels, true);
+  try {
+    d.sample_reader = endpoints::MakeReader(
+        d.e, d.e.Topic(options.topics.samples, d.e.sample_type),
+        endpoints::ReaderQos(d.e, "goniobias_samples_reader", depth, instances), &d,
+        options.topics.samples);
+    // A batch carries up to 1024 samples: a shallower history per channel suffices. Its payload
+    // is up to 49 KiB, so preallocating every slot at that size costs ~0.8 MB of memory per
+    // channel: slots start small, grow to the largest batch seen (PREALLOCATED_WITH_REALLOC) and
+    // are reused, and few are preallocated.
+    fdds::DataReaderQos batch_qos = endpoints::ReaderQos(
+        d.e, "goniobias_samples_reader", std::max<std::int32_t>(2, depth / 8), instances);
+    batch_qos.endpoint().history_memory_policy =
+        eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+    constexpr std::int32_t kBatchSlotsPreallocated = 64;
+    batch_qos.resource_limits().allocated_samples =
+        std::min(batch_qos.resource_limits().allocated_samples, kBatchSlotsPreallocated);
+    d.batch_reader = endpoints::MakeReader(d.e, d.e.Topic(options.topics.batches, d.e.batch_type),
+                                           batch_qos, &d, options.topics.batches);
+  } catch (...) {
+    endpoints::DeleteReader(d.e, d.sample_reader);
+    throw;
+  }
+}
+
+SampleIngest::~SampleIngest() {
+  Stop();
+  endpoints::DeleteReader(impl_->e, impl_->batch_reader);
+  endpoints::DeleteReader(impl_->e, impl_->sample_reader);
+}
+
+void SampleIngest::Start(SampleCallback sink) {
+  Impl& d = *impl_;
+  d.direct_sink = std::move(sink);
+  // SYNC POINT: pairs with the listener's load: the sink is fully constructed when seen.
+  d.direct_enabled.store(true, std::memory_order_seq_cst);
+  d.TakeSamples(d.direct_sink);  // whatever arrived before
+  d.fallback = std::jthread([&d](std::stop_token stop) {
+    try {
+      while (!stop.stop_requested()) {
+        d.data_sem.wait(50'000);
+        d.data_pending.store(false, std::memory_order_release);
+        d.TakeSamples(d.direct_sink);
+      }
+      d.TakeSamples(d.direct_sink);  // what arrived before the stop was requested
+    } catch (const std::exception& ex) {
+      spdlog::error("dds: ingest thread: {}", ex.what());
+    }
+  });
+}
+
+void SampleIngest::Stop() {
+  Impl& d = *impl_;
+  d.direct_enabled.store(false, std::memory_order_seq_cst);
+  // A listener that saw `enabled` raised the counter first: wait until every one has left.
+  while (d.in_listener.load(std::memory_order_seq_cst) != 0) std::this_thread::yield();
+  if (d.fallback.joinable()) {
+    d.fallback.request_stop();
+    d.data_sem.signal();  // wake it now rather than at its next timeout
+    d.fallback.join();
+  }
+}
+
+bool SampleIngest::WaitForData(std::int64_t timeout_us) {
+  Impl& d = *impl_;
+  const bool signalled = d.data_sem.wait(timeout_us);
+  // Clear before taking: a sample arriving during the take re-signals (no lost wake-up).
+  d.data_pending.store(false, std::memory_order_release);
+  return signalled;
+}
+
+std::size_t SampleIngest::TakeSamples(const SampleCallback& sink) {
+  return impl_->TakeSamples(sink);
+}
+
+SampleIngest::Counters SampleIngest::counters() const {
+  const Impl& d = *impl_;
+  Counters c;
+  c.samples_lost = d.samples_lost.load(std::memory_order_relaxed);
+  c.samples_rejected = d.samples_rejected.load(std::memory_order_relaxed);
+  c.sample_writers_matched = d.writers_matched.load(std::memory_order_relaxed);
+  c.listener_errors = d.listener_errors.load(std::memory_order_relaxed);
+  return c;
+}
+
+}  // namespace goniobias::service

@@ -1,0 +1,275 @@
+// Conversions between IDL types and goniobias types (see wire.h).
+#include "dds/wire.h"
+
+#include <algorithm>
+#include <cmath>
+#include <type_traits>
+#include <utility>
+
+#include "pool/channel_registry.h"
+
+namespace goniobias::service::wire {
+
+// One channel-id bound everywhere. pool/ and shard/ cannot include generated code, and the IDL
+// spells the bound as a literal in each struct (see idl/goniobias.idl): checked here.
+static_assert(kMaxChannelIdLength == idl::kChannelIdMaxLength,
+              "pool/channel_registry.h's kMaxChannelIdLength must equal the IDL's constant");
+template <typename Wire>
+constexpr std::size_t kChannelIdBound =
+    std::remove_cvref_t<decltype(std::declval<Wire&>().channel_id())>::max_size;
+static_assert(kChannelIdBound<idl::AngleSample> == idl::kChannelIdMaxLength &&
+                  kChannelIdBound<idl::AngleSampleBatch> == idl::kChannelIdMaxLength &&
+                  kChannelIdBound<idl::BiasEstimate> == idl::kChannelIdMaxLength &&
+                  kChannelIdBound<idl::ChannelStatus> == idl::kChannelIdMaxLength,
+              "every channel_id in idl/goniobias.idl must be string<kChannelIdMaxLength>");
+
+namespace {
+
+double Finite(double x) { return std::isfinite(x) ? x : 0.0; }
+
+std::uint32_t NonNegative(int x) { return x < 0 ? 0u : static_cast<std::uint32_t>(x); }
+
+template <typename FixedString>
+void Assign(FixedString& dst, std::string_view s) {
+  dst.assign(s.data(), std::min(s.size(), FixedString::max_size));
+}
+
+}  // namespace
+
+idl::EstimateStatus ToWire(core::EstimateStatus s) {
+  switch (s) {
+    case core::EstimateStatus::kOk: return idl::ESTIMATE_OK;
+    case core::EstimateStatus::kWeakGeometry: return idl::ESTIMATE_WEAK_GEOMETRY;
+    case core::EstimateStatus::kNonPlanar: return idl::ESTIMATE_NON_PLANAR;
+    case core::EstimateStatus::kTooFewSamples: return idl::ESTIMATE_TOO_FEW_SAMPLES;
+    case core::EstimateStatus::kDegenerateGeometry: return idl::ESTIMATE_DEGENERATE_GEOMETRY;
+    case core::EstimateStatus::kNoRootInBound: return idl::ESTIMATE_NO_ROOT_IN_BOUND;
+    case core::EstimateStatus::kFitDiverged: return idl::ESTIMATE_FIT_DIVERGED;
+    case core::EstimateStatus::kSegmented: return idl::ESTIMATE_SEGMENTED;
+    case core::EstimateStatus::kModelSensitive: return idl::ESTIMATE_MODEL_SENSITIVE;
+  }
+  return idl::ESTIMATE_FIT_DIVERGED;  // a status the IDL does not know yet: carries no numbers
+}
+
+core::EstimateStatus FromWire(idl::EstimateStatus s) {
+  switch (s) {
+    case idl::ESTIMATE_OK: return core::EstimateStatus::kOk;
+    case idl::ESTIMATE_WEAK_GEOMETRY: return core::EstimateStatus::kWeakGeometry;
+    case idl::ESTIMATE_NON_PLANAR: return core::EstimateStatus::kNonPlanar;
+    case idl::ESTIMATE_TOO_FEW_SAMPLES: return core::EstimateStatus::kTooFewSamples;
+    case idl::ESTIMATE_DEGENERATE_GEOMETRY: return core::EstimateStatus::kDegenerateGeometry;
+    case idl::ESTIMATE_NO_ROOT_IN_BOUND: return core::EstimateStatus::kNoRootInBound;
+    case idl::ESTIMATE_SEGMENTED: return core::EstimateStatus::kSegmented;
+    case idl::ESTIMATE_MODEL_SENSITIVE: return core::EstimateStatus::kModelSensitive;
+    default: return core::EstimateStatus::kFitDiverged;
+  }
+}
+
+idl::EstimateMethod ToWire(core::EstimateMethod m) {
+  switch (m) {
+    case core::EstimateMethod::kTriples: return idl::METHOD_TRIPLES;
+    case core::EstimateMethod::kFit: return idl::METHOD_ML_FIT;
+    default: return idl::METHOD_NONE;
+  }
+}
+
+core::EstimateMethod FromWire(idl::EstimateMethod m) {
+  switch (m) {
+    case idl::METHOD_TRIPLES: return core::EstimateMethod::kTriples;
+    case idl::METHOD_ML_FIT: return core::EstimateMethod::kFit;
+    default: return core::EstimateMethod::kNone;
+  }
+}
+
+void ToWire(std::string_view channel_id, const InputSample& in, idl::AngleSample* w) {
+  Assign(w->channel_id(), channel_id);
+  SampleToWire(in, w);
+}
+
+std::size_t ToWire(std::string_view channel_id, std::span<const InputSample> samples,
+                   idl::AngleSampleBatch* w) {
+  Assign(w->channel_id(), channel_id);
+  const std::size_t n = std::min<std::size_t>(samples.size(), idl::kBatchMaxSamples);
+  w->samples().resize(n);
+  for (std::size_t i = 0; i < n; ++i) SampleToWire(samples[i], &w->samples()[i]);
+  return n;
+}
+
+EstimateRecord ToRecord(std::string_view channel_id, const core::BiasEstimate& e,
+                        std::uint64_t estimate_seq, std::int64_t published_t_ns) {
+  EstimateRecord r;
+  r.channel_id = std::string(channel_id);
+  r.status = e.status;
+  r.method = e.method;
+  r.reason = std::string(e.reason);
+  r.t_ns = e.t_last_ns;
+  r.t_first_ns = e.t_first_ns;
+  r.s_beta_rad = e.s_beta_rad;
+  r.sigma_s_beta_rad = e.sigma_s_beta_rad;
+  r.crlb_sigma_s_beta_rad = e.crlb_sigma_s_beta_rad;
+  r.chi2 = e.chi2;
+  r.n_samples = NonNegative(e.n_samples);
+  r.dof = NonNegative(e.dof);
+  r.plane_inclination_rad = e.plane_inclination_rad;
+  r.plane_node_rad = e.plane_node_rad;
+  r.drift_lr_chi2 = e.drift_lr_chi2;
+  r.triple_s_beta_rad = e.triple_s_beta_rad;
+  r.triple_sigma_s_beta_rad = e.triple_sigma_s_beta_rad;
+  r.n_triples_used = NonNegative(e.n_triples_used);
+  r.n_triples_rejected = NonNegative(e.n_triples_rejected);
+  r.estimate_seq = estimate_seq;
+  r.published_t_ns = published_t_ns;
+  r.arc_rad = e.arc_rad;
+  r.n_samples_window = NonNegative(e.n_samples_window);
+  r.n_outliers = NonNegative(e.n_outliers);
+  r.change_point_t_ns = e.change_point_t_ns;
+  r.fit_s_beta_rad = e.fit_s_beta_rad;
+  r.fit_sigma_s_beta_rad = e.fit_sigma_s_beta_rad;
+  return r;
+}
+
+void ToWire(const EstimateRecord& r, idl::BiasEstimate* w) {
+  core::EstimateStatus status = r.status;
+  std::string_view reason = r.reason;
+  if (core::HasEstimate(status) &&
+      !(std::isfinite(r.s_beta_rad) && std::isfinite(r.sigma_s_beta_rad))) {
+    status = core::EstimateStatus::kFitDiverged;  // never publish NaN as a usable number
+    if (reason.empty()) reason = "estimate not finite";
+  }
+  const bool numbers = core::HasEstimate(status);
+  Assign(w->channel_id(), r.channel_id);
+  w->t_ns(r.t_ns);
+  w->t_first_ns(r.t_first_ns);
+  w->s_beta_rad(numbers ? r.s_beta_rad : 0.0);
+  w->sigma_s_beta_rad(numbers ? r.sigma_s_beta_rad : 0.0);
+  w->status(ToWire(status));
+  w->method(ToWire(r.method));
+  w->n_samples(r.n_samples);
+  w->crlb_sigma_s_beta_rad(Finite(r.crlb_sigma_s_beta_rad));
+  w->chi2(Finite(r.chi2));
+  w->dof(r.dof);
+  w->plane_inclination_rad(Finite(r.plane_inclination_rad));
+  w->plane_node_rad(Finite(r.plane_node_rad));
+  w->drift_lr_chi2(Finite(r.drift_lr_chi2));
+  w->triple_s_beta_rad(Finite(r.triple_s_beta_rad));
+  w->triple_sigma_s_beta_rad(Finite(r.triple_sigma_s_beta_rad));
+  w->n_triples_used(r.n_triples_used);
+  w->n_triples_rejected(r.n_triples_rejected);
+  w->estimate_seq(r.estimate_seq);
+  w->published_t_ns(r.published_t_ns);
+  w->arc_rad(Finite(r.arc_rad));
+  w->n_samples_window(r.n_samples_window);
+  w->n_outliers(r.n_outliers);
+  w->change_point_t_ns(r.change_point_t_ns);
+  w->fit_s_beta_rad(Finite(r.fit_s_beta_rad));
+  w->fit_sigma_s_beta_rad(Finite(r.fit_sigma_s_beta_rad));
+  Assign(w->reason(), reason);
+}
+
+EstimateRecord FromWire(const idl::BiasEstimate& w) {
+  EstimateRecord r;
+  r.channel_id = std::string(View(w.channel_id()));
+  r.status = FromWire(w.status());
+  r.method = FromWire(w.method());
+  r.reason = std::string(View(w.reason()));
+  r.t_ns = w.t_ns();
+  r.t_first_ns = w.t_first_ns();
+  r.s_beta_rad = w.s_beta_rad();
+  r.sigma_s_beta_rad = w.sigma_s_beta_rad();
+  r.crlb_sigma_s_beta_rad = w.crlb_sigma_s_beta_rad();
+  r.chi2 = w.chi2();
+  r.n_samples = w.n_samples();
+  r.dof = w.dof();
+  r.plane_inclination_rad = w.plane_inclination_rad();
+  r.plane_node_rad = w.plane_node_rad();
+  r.drift_lr_chi2 = w.drift_lr_chi2();
+  r.triple_s_beta_rad = w.triple_s_beta_rad();
+  r.triple_sigma_s_beta_rad = w.triple_sigma_s_beta_rad();
+  r.n_triples_used = w.n_triples_used();
+  r.n_triples_rejected = w.n_triples_rejected();
+  r.estimate_seq = w.estimate_seq();
+  r.published_t_ns = w.published_t_ns();
+  r.arc_rad = w.arc_rad();
+  r.n_samples_window = w.n_samples_window();
+  r.n_outliers = w.n_outliers();
+  r.change_point_t_ns = w.change_point_t_ns();
+  r.fit_s_beta_rad = w.fit_s_beta_rad();
+  r.fit_sigma_s_beta_rad = w.fit_sigma_s_beta_rad();
+  return r;
+}
+
+void ToWire(const ChannelStatusRecord& r, idl::ChannelStatus* w) {
+  Assign(w->channel_id(), r.channel_id);
+  w->published_t_ns(r.published_t_ns);
+  w->samples_received(r.samples_received);
+  w->samples_accepted(r.samples_accepted);
+  w->rejected_non_finite(r.rejected.non_finite);
+  w->rejected_beta_out_of_range(r.rejected.beta_out_of_range);
+  w->rejected_invalid_sigma(r.rejected.invalid_sigma);
+  w->rejected_time_backwards(r.rejected.time_backwards);
+  w->rejected_duplicate_seq(r.rejected.duplicate_seq);
+  w->rejected_queue_overflow(r.rejected.queue_overflow);
+  w->estimates_published(r.estimates_published);
+  w->last_sample_t_ns(r.last_sample_t_ns);
+  w->last_receive_t_ns(r.last_receive_t_ns);
+  w->stale(r.stale);
+  // The wire has no "none": readers infer it from estimates_published == 0 (FromWire below).
+  w->last_estimate_status(
+      ToWire(r.last_estimate_status.value_or(core::EstimateStatus::kTooFewSamples)));
+  w->worker(r.worker);
+  w->seq_gaps(r.seq_gaps);
+}
+
+ChannelStatusRecord FromWire(const idl::ChannelStatus& w) {
+  ChannelStatusRecord r;
+  r.channel_id = std::string(View(w.channel_id()));
+  r.published_t_ns = w.published_t_ns();
+  r.samples_received = w.samples_received();
+  r.samples_accepted = w.samples_accepted();
+  r.rejected.non_finite = w.rejected_non_finite();
+  r.rejected.beta_out_of_range = w.rejected_beta_out_of_range();
+  r.rejected.invalid_sigma = w.rejected_invalid_sigma();
+  r.rejected.time_backwards = w.rejected_time_backwards();
+  r.rejected.duplicate_seq = w.rejected_duplicate_seq();
+  r.rejected.queue_overflow = w.rejected_queue_overflow();
+  r.estimates_published = w.estimates_published();
+  r.last_sample_t_ns = w.last_sample_t_ns();
+  r.last_receive_t_ns = w.last_receive_t_ns();
+  r.stale = w.stale();
+  if (r.estimates_published > 0) r.last_estimate_status = FromWire(w.last_estimate_status());
+  r.worker = w.worker();
+  r.seq_gaps = w.seq_gaps();
+  return r;
+}
+
+void ToWire(const ServiceStatusRecord& r, idl::ServiceStatus* w) {
+  Assign(w->service_name(), r.service_name);
+  w->published_t_ns(r.published_t_ns);
+  w->channels_active(r.channels_active);
+  w->max_channels(r.max_channels);
+  w->samples_received(r.samples_received);
+  w->samples_accepted(r.samples_accepted);
+  w->samples_rejected(r.samples_rejected);
+  w->rejected_channel_limit(r.rejected_channel_limit);
+  w->rejected_invalid_channel_id(r.rejected_invalid_channel_id);
+  w->estimates_published(r.estimates_published);
+  w->shutting_down(r.shutting_down);
+}
+
+ServiceStatusRecord FromWire(const idl::ServiceStatus& w) {
+  ServiceStatusRecord r;
+  r.service_name = std::string(View(w.service_name()));
+  r.published_t_ns = w.published_t_ns();
+  r.channels_active = w.channels_active();
+  r.max_channels = w.max_channels();
+  r.samples_received = w.samples_received();
+  r.samples_accepted = w.samples_accepted();
+  r.samples_rejected = w.samples_rejected();
+  r.rejected_channel_limit = w.rejected_channel_limit();
+  r.rejected_invalid_channel_id = w.rejected_invalid_channel_id();
+  r.estimates_published = w.estimates_published();
+  r.shutting_down = w.shutting_down();
+  return r;
+}
+
+}  // namespace goniobias::service::wire
