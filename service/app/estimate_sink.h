@@ -25,8 +25,7 @@ namespace goniobias::service {
 class DdsEstimateSink final : public EstimateSink {
  public:
   // `publisher` must outlive every OnEstimate call (declare the pool after both).
-  DdsEstimateSink(EstimatePublisher* publisher, std::size_t window_samples,
-                  std::int64_t warmup_ms)
+  DdsEstimateSink(EstimatePublisher* publisher, std::size_t window_samples, std::int64_t warmup_ms)
       : publisher_(publisher), window_samples_(window_samples), warmup_ns_(warmup_ms * 1'000'000) {}
 
   void OnEstimate(std::string_view channel_id, std::uint32_t worker, const core::BiasEstimate& e,

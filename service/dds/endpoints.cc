@@ -1,11 +1,12 @@
 // Shared endpoint helpers of the DDS adapter (see endpoints.h).
 #include "dds/endpoints.h"
 
+#include <fastdds/rtps/common/Guid.h>
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <chrono>
 #include <fastdds/dds/log/Log.hpp>
-#include <fastdds/rtps/common/Guid.h>
-#include <spdlog/spdlog.h>
 #include <stdexcept>
 
 #include "common/clock.h"
@@ -14,8 +15,7 @@ namespace goniobias::service {
 
 using ReturnCode_t = eprosima::fastrtps::types::ReturnCode_t;
 
-fdds::Topic* Participant::Entities::Topic(const std::string& name,
-                                          const fdds::TypeSupport& type) {
+fdds::Topic* Participant::Entities::Topic(const std::string& name, const fdds::TypeSupport& type) {
   std::lock_guard<std::mutex> lock(topics_mutex_);
   if (auto it = topics_.find(name); it != topics_.end()) {
     if (it->second->get_type_name() != type.get_type_name()) {
@@ -23,7 +23,8 @@ fdds::Topic* Participant::Entities::Topic(const std::string& name,
     }
     return it->second;
   }
-  fdds::Topic* topic = participant->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  fdds::Topic* topic =
+      participant->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
   if (topic == nullptr) endpoints::Fail("dds: cannot create topic " + name);
   topics_.emplace(name, topic);
   return topic;
@@ -107,7 +108,8 @@ fdds::DataReader* MakeReader(const Participant::Entities& e, fdds::Topic* topic,
                              const fdds::DataReaderQos& qos, fdds::DataReaderListener* listener,
                              const std::string& what) {
   fdds::DataReader* r = e.subscriber->create_datareader(
-      topic, qos, listener, listener != nullptr ? fdds::StatusMask::all() : fdds::StatusMask::none());
+      topic, qos, listener,
+      listener != nullptr ? fdds::StatusMask::all() : fdds::StatusMask::none());
   if (r == nullptr) Fail("dds: cannot create reader " + what);
   return r;
 }
@@ -116,7 +118,8 @@ fdds::DataWriter* MakeWriter(const Participant::Entities& e, fdds::Topic* topic,
                              const fdds::DataWriterQos& qos, fdds::DataWriterListener* listener,
                              const std::string& what) {
   fdds::DataWriter* w = e.publisher->create_datawriter(
-      topic, qos, listener, listener != nullptr ? fdds::StatusMask::all() : fdds::StatusMask::none());
+      topic, qos, listener,
+      listener != nullptr ? fdds::StatusMask::all() : fdds::StatusMask::none());
   if (w == nullptr) Fail("dds: cannot create writer " + what);
   return w;
 }
@@ -149,8 +152,9 @@ void MatchListener::Set(std::int32_t current_count) {
 
 bool MatchListener::WaitAtLeast(std::uint32_t n, std::int64_t deadline_steady_ms) {
   std::unique_lock<std::mutex> lock(mutex_);
-  return cv_.wait_for(lock, std::chrono::milliseconds(std::max<std::int64_t>(0, deadline_steady_ms - SteadyMs())),
-                      [&] { return matched_.load(std::memory_order_relaxed) >= n; });
+  return cv_.wait_for(
+      lock, std::chrono::milliseconds(std::max<std::int64_t>(0, deadline_steady_ms - SteadyMs())),
+      [&] { return matched_.load(std::memory_order_relaxed) >= n; });
 }
 
 std::string PublisherOf(const fdds::SampleInfo& info) {

@@ -90,8 +90,7 @@ class MatchListener final : public fdds::DataReaderListener, public fdds::DataWr
                                const fdds::SubscriptionMatchedStatus& s) override {
     Set(s.current_count);
   }
-  void on_publication_matched(fdds::DataWriter*,
-                              const fdds::PublicationMatchedStatus& s) override {
+  void on_publication_matched(fdds::DataWriter*, const fdds::PublicationMatchedStatus& s) override {
     Set(s.current_count);
   }
   std::uint32_t matched() const { return matched_.load(std::memory_order_relaxed); }

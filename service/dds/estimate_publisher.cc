@@ -43,13 +43,13 @@ EstimatePublisher::EstimatePublisher(Participant& participant,
     return endpoints::MakeWriter(d.e, d.e.Topic(topic, type), qos, nullptr, topic);
   };
   try {
-    d.estimate_writer = make(options.topics.estimates, d.e.estimate_type,
-                             "goniobias_estimates_writer", channels);
+    d.estimate_writer =
+        make(options.topics.estimates, d.e.estimate_type, "goniobias_estimates_writer", channels);
     d.channel_status_writer = make(options.topics.channel_status, d.e.channel_status_type,
                                    "goniobias_status_writer", channels);
     // One instance per service name; a few in case a process publishes under more than one.
-    d.service_status_writer = make(options.topics.service_status, d.e.service_status_type,
-                                   "goniobias_status_writer", 4);
+    d.service_status_writer =
+        make(options.topics.service_status, d.e.service_status_type, "goniobias_status_writer", 4);
   } catch (...) {
     endpoints::DeleteWriter(d.e, d.channel_status_writer);
     endpoints::DeleteWriter(d.e, d.estimate_writer);
@@ -91,7 +91,8 @@ bool EstimatePublisher::WriteServiceStatus(const ServiceStatusRecord& r) {
 void EstimatePublisher::Flush(std::int64_t timeout_ms) {
   Impl& d = *impl_;
   const std::int64_t deadline = SteadyMs() + timeout_ms;
-  for (fdds::DataWriter* w : {d.estimate_writer, d.channel_status_writer, d.service_status_writer}) {
+  for (fdds::DataWriter* w :
+       {d.estimate_writer, d.channel_status_writer, d.service_status_writer}) {
     (void)w->wait_for_acknowledgments(endpoints::DurationMs(deadline - SteadyMs()));
   }
 }

@@ -1,10 +1,11 @@
 // Fast DDS -> spdlog (see fastdds_log.h).
 #include "dds/fastdds_log.h"
 
+#include <spdlog/spdlog.h>
+
 #include <fastdds/dds/log/Log.hpp>
 #include <memory>
 #include <mutex>
-#include <spdlog/spdlog.h>
 
 namespace goniobias::service {
 
@@ -17,9 +18,15 @@ class SpdlogConsumer : public fdds::LogConsumer {
   void Consume(const fdds::Log::Entry& e) override {
     const char* cat = e.context.category != nullptr ? e.context.category : "";
     switch (e.kind) {
-      case fdds::Log::Kind::Error: spdlog::error("[fastdds {}] {}", cat, e.message); break;
-      case fdds::Log::Kind::Warning: spdlog::warn("[fastdds {}] {}", cat, e.message); break;
-      default: spdlog::info("[fastdds {}] {}", cat, e.message); break;
+      case fdds::Log::Kind::Error:
+        spdlog::error("[fastdds {}] {}", cat, e.message);
+        break;
+      case fdds::Log::Kind::Warning:
+        spdlog::warn("[fastdds {}] {}", cat, e.message);
+        break;
+      default:
+        spdlog::info("[fastdds {}] {}", cat, e.message);
+        break;
     }
   }
 };

@@ -71,8 +71,7 @@ MonitorReader::~MonitorReader() {
   endpoints::DeleteReader(d.e, d.estimate_reader);
 }
 
-std::size_t MonitorReader::TakeEstimates(
-    const std::function<void(const EstimateRecord&)>& sink) {
+std::size_t MonitorReader::TakeEstimates(const std::function<void(const EstimateRecord&)>& sink) {
   Impl& d = *impl_;
   return endpoints::TakeLoaned<wire::idl::BiasEstimate>(
       d.estimate_reader, 1024, [&](const wire::idl::BiasEstimate& w, const fdds::SampleInfo& info) {

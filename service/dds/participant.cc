@@ -1,10 +1,11 @@
 // The DomainParticipant owner (see participant.h).
 #include "dds/participant.h"
 
+#include <spdlog/spdlog.h>
+
 #include <cstdlib>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <filesystem>
-#include <spdlog/spdlog.h>
 
 #include "dds/endpoints.h"
 #include "goniobiasPubSubTypes.h"

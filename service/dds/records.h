@@ -15,7 +15,8 @@
 #include "goniobias/core/estimator.h"
 
 // core's enums as their stable names (core::ToString); core itself stays free of JSON. Parsing
-// an unknown name throws nlohmann::json::other_error.
+// an unknown name throws nlohmann::json::other_error; parsing walks the values up to the last one
+// declared (kModelSensitive, kFit), to be moved when core appends one.
 namespace nlohmann {
 
 template <>
@@ -135,23 +136,22 @@ struct ServiceStatusRecord {
 };
 
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(EstimateRecord, channel_id, status, method, reason, t_ns,
-                                   t_first_ns, s_beta_rad, sigma_s_beta_rad,
-                                   crlb_sigma_s_beta_rad, chi2, n_samples, dof,
-                                   plane_inclination_rad, plane_node_rad, drift_lr_chi2,
-                                   triple_s_beta_rad, triple_sigma_s_beta_rad, n_triples_used,
-                                   n_triples_rejected, estimate_seq, published_t_ns, arc_rad,
-                                   n_samples_window, n_outliers, change_point_t_ns,
+                                   t_first_ns, s_beta_rad, sigma_s_beta_rad, crlb_sigma_s_beta_rad,
+                                   chi2, n_samples, dof, plane_inclination_rad, plane_node_rad,
+                                   drift_lr_chi2, triple_s_beta_rad, triple_sigma_s_beta_rad,
+                                   n_triples_used, n_triples_rejected, estimate_seq, published_t_ns,
+                                   arc_rad, n_samples_window, n_outliers, change_point_t_ns,
                                    fit_s_beta_rad, fit_sigma_s_beta_rad, publisher)
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelRejections, non_finite, beta_out_of_range,
-                                   invalid_sigma, time_backwards, duplicate_seq, queue_overflow)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelRejections, non_finite, beta_out_of_range, invalid_sigma,
+                                   time_backwards, duplicate_seq, queue_overflow)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelStatusRecord, channel_id, published_t_ns,
                                    samples_received, samples_accepted, rejected,
-                                   estimates_published, last_sample_t_ns, last_receive_t_ns,
-                                   stale, last_estimate_status, worker, seq_gaps, publisher)
+                                   estimates_published, last_sample_t_ns, last_receive_t_ns, stale,
+                                   last_estimate_status, worker, seq_gaps, publisher)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ServiceStatusRecord, service_name, published_t_ns,
                                    channels_active, max_channels, samples_received,
                                    samples_accepted, samples_rejected, rejected_channel_limit,
-                                   rejected_invalid_channel_id, estimates_published,
-                                   shutting_down, publisher)
+                                   rejected_invalid_channel_id, estimates_published, shutting_down,
+                                   publisher)
 
 }  // namespace goniobias::service

@@ -1,9 +1,10 @@
 // Sample ingest (see sample_ingest.h).
 #include "dds/sample_ingest.h"
 
-#include <atomic>
 #include <concurrentqueue/blockingconcurrentqueue.h>  // LightweightSemaphore (needs its macros)
 #include <spdlog/spdlog.h>
+
+#include <atomic>
 #include <stop_token>
 #include <thread>
 

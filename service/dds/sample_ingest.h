@@ -23,8 +23,8 @@ namespace goniobias::service {
 
 struct SampleIngestOptions {
   SampleTopics topics;
-  std::uint32_t max_channels = 1024;         // sizes the readers (with headroom: endpoints.h)
-  std::uint32_t sample_history_depth = 64;   // per channel, single samples; batches: depth / 8
+  std::uint32_t max_channels = 1024;        // sizes the readers (with headroom: endpoints.h)
+  std::uint32_t sample_history_depth = 64;  // per channel, single samples; batches: depth / 8
 };
 
 class SampleIngest {
@@ -32,10 +32,10 @@ class SampleIngest {
   using SampleCallback = std::function<void(std::string_view channel_id, const InputSample&)>;
 
   struct Counters {
-    std::uint64_t samples_lost = 0;         // DDS-level loss reported by the readers
-    std::uint64_t samples_rejected = 0;     // refused by the readers' resource limits
+    std::uint64_t samples_lost = 0;            // DDS-level loss reported by the readers
+    std::uint64_t samples_rejected = 0;        // refused by the readers' resource limits
     std::uint32_t sample_writers_matched = 0;  // current publications matched
-    std::uint64_t listener_errors = 0;      // exceptions caught around the callback
+    std::uint64_t listener_errors = 0;         // exceptions caught around the callback
   };
 
   // `participant` must outlive this object.

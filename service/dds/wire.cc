@@ -38,46 +38,70 @@ void Assign(FixedString& dst, std::string_view s) {
 
 idl::EstimateStatus ToWire(core::EstimateStatus s) {
   switch (s) {
-    case core::EstimateStatus::kOk: return idl::ESTIMATE_OK;
-    case core::EstimateStatus::kWeakGeometry: return idl::ESTIMATE_WEAK_GEOMETRY;
-    case core::EstimateStatus::kNonPlanar: return idl::ESTIMATE_NON_PLANAR;
-    case core::EstimateStatus::kTooFewSamples: return idl::ESTIMATE_TOO_FEW_SAMPLES;
-    case core::EstimateStatus::kDegenerateGeometry: return idl::ESTIMATE_DEGENERATE_GEOMETRY;
-    case core::EstimateStatus::kNoRootInBound: return idl::ESTIMATE_NO_ROOT_IN_BOUND;
-    case core::EstimateStatus::kFitDiverged: return idl::ESTIMATE_FIT_DIVERGED;
-    case core::EstimateStatus::kSegmented: return idl::ESTIMATE_SEGMENTED;
-    case core::EstimateStatus::kModelSensitive: return idl::ESTIMATE_MODEL_SENSITIVE;
+    case core::EstimateStatus::kOk:
+      return idl::ESTIMATE_OK;
+    case core::EstimateStatus::kWeakGeometry:
+      return idl::ESTIMATE_WEAK_GEOMETRY;
+    case core::EstimateStatus::kNonPlanar:
+      return idl::ESTIMATE_NON_PLANAR;
+    case core::EstimateStatus::kTooFewSamples:
+      return idl::ESTIMATE_TOO_FEW_SAMPLES;
+    case core::EstimateStatus::kDegenerateGeometry:
+      return idl::ESTIMATE_DEGENERATE_GEOMETRY;
+    case core::EstimateStatus::kNoRootInBound:
+      return idl::ESTIMATE_NO_ROOT_IN_BOUND;
+    case core::EstimateStatus::kFitDiverged:
+      return idl::ESTIMATE_FIT_DIVERGED;
+    case core::EstimateStatus::kSegmented:
+      return idl::ESTIMATE_SEGMENTED;
+    case core::EstimateStatus::kModelSensitive:
+      return idl::ESTIMATE_MODEL_SENSITIVE;
   }
   return idl::ESTIMATE_FIT_DIVERGED;  // a status the IDL does not know yet: carries no numbers
 }
 
 core::EstimateStatus FromWire(idl::EstimateStatus s) {
   switch (s) {
-    case idl::ESTIMATE_OK: return core::EstimateStatus::kOk;
-    case idl::ESTIMATE_WEAK_GEOMETRY: return core::EstimateStatus::kWeakGeometry;
-    case idl::ESTIMATE_NON_PLANAR: return core::EstimateStatus::kNonPlanar;
-    case idl::ESTIMATE_TOO_FEW_SAMPLES: return core::EstimateStatus::kTooFewSamples;
-    case idl::ESTIMATE_DEGENERATE_GEOMETRY: return core::EstimateStatus::kDegenerateGeometry;
-    case idl::ESTIMATE_NO_ROOT_IN_BOUND: return core::EstimateStatus::kNoRootInBound;
-    case idl::ESTIMATE_SEGMENTED: return core::EstimateStatus::kSegmented;
-    case idl::ESTIMATE_MODEL_SENSITIVE: return core::EstimateStatus::kModelSensitive;
-    default: return core::EstimateStatus::kFitDiverged;
+    case idl::ESTIMATE_OK:
+      return core::EstimateStatus::kOk;
+    case idl::ESTIMATE_WEAK_GEOMETRY:
+      return core::EstimateStatus::kWeakGeometry;
+    case idl::ESTIMATE_NON_PLANAR:
+      return core::EstimateStatus::kNonPlanar;
+    case idl::ESTIMATE_TOO_FEW_SAMPLES:
+      return core::EstimateStatus::kTooFewSamples;
+    case idl::ESTIMATE_DEGENERATE_GEOMETRY:
+      return core::EstimateStatus::kDegenerateGeometry;
+    case idl::ESTIMATE_NO_ROOT_IN_BOUND:
+      return core::EstimateStatus::kNoRootInBound;
+    case idl::ESTIMATE_SEGMENTED:
+      return core::EstimateStatus::kSegmented;
+    case idl::ESTIMATE_MODEL_SENSITIVE:
+      return core::EstimateStatus::kModelSensitive;
+    default:
+      return core::EstimateStatus::kFitDiverged;
   }
 }
 
 idl::EstimateMethod ToWire(core::EstimateMethod m) {
   switch (m) {
-    case core::EstimateMethod::kTriples: return idl::METHOD_TRIPLES;
-    case core::EstimateMethod::kFit: return idl::METHOD_ML_FIT;
-    default: return idl::METHOD_NONE;
+    case core::EstimateMethod::kTriples:
+      return idl::METHOD_TRIPLES;
+    case core::EstimateMethod::kFit:
+      return idl::METHOD_ML_FIT;
+    default:
+      return idl::METHOD_NONE;
   }
 }
 
 core::EstimateMethod FromWire(idl::EstimateMethod m) {
   switch (m) {
-    case idl::METHOD_TRIPLES: return core::EstimateMethod::kTriples;
-    case idl::METHOD_ML_FIT: return core::EstimateMethod::kFit;
-    default: return core::EstimateMethod::kNone;
+    case idl::METHOD_TRIPLES:
+      return core::EstimateMethod::kTriples;
+    case idl::METHOD_ML_FIT:
+      return core::EstimateMethod::kFit;
+    default:
+      return core::EstimateMethod::kNone;
   }
 }
 

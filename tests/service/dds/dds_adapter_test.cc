@@ -228,10 +228,11 @@ TEST(MonitorReader, DropsAndCountsAnEstimateNotNewerThanTheChannelsLast) {
     ASSERT_TRUE(sut.WriteEstimate("c", e, seq, 0));
     std::size_t before = t_ns.size();
     const std::uint64_t dropped = monitor.counters().estimates_out_of_order;
-    PollUntil([&] { monitor.TakeEstimates([&](const EstimateRecord& r) { t_ns.push_back(r.t_ns); }); },
-              [&] {
-                return t_ns.size() > before || monitor.counters().estimates_out_of_order > dropped;
-              });
+    PollUntil(
+        [&] { monitor.TakeEstimates([&](const EstimateRecord& r) { t_ns.push_back(r.t_ns); }); },
+        [&] {
+          return t_ns.size() > before || monitor.counters().estimates_out_of_order > dropped;
+        });
   };
   write_and_take(100, 1);
   write_and_take(90, 2);   // older: dropped

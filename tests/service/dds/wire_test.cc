@@ -16,12 +16,15 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Every status core knows (core/include/goniobias/core/estimator.h, in declaration order).
-const std::vector<core::EstimateStatus> kStatuses = {
-    core::EstimateStatus::kOk,           core::EstimateStatus::kWeakGeometry,
-    core::EstimateStatus::kNonPlanar,    core::EstimateStatus::kTooFewSamples,
-    core::EstimateStatus::kDegenerateGeometry, core::EstimateStatus::kNoRootInBound,
-    core::EstimateStatus::kFitDiverged,  core::EstimateStatus::kSegmented,
-    core::EstimateStatus::kModelSensitive};
+const std::vector<core::EstimateStatus> kStatuses = {core::EstimateStatus::kOk,
+                                                     core::EstimateStatus::kWeakGeometry,
+                                                     core::EstimateStatus::kNonPlanar,
+                                                     core::EstimateStatus::kTooFewSamples,
+                                                     core::EstimateStatus::kDegenerateGeometry,
+                                                     core::EstimateStatus::kNoRootInBound,
+                                                     core::EstimateStatus::kFitDiverged,
+                                                     core::EstimateStatus::kSegmented,
+                                                     core::EstimateStatus::kModelSensitive};
 
 // A record with a distinct value in every wire field.
 EstimateRecord DistinctEstimate() {
@@ -133,10 +136,10 @@ TEST(WireEstimate, NoNonFiniteNumberReachesTheWireFromCoresDefaultEstimate) {
   idl::BiasEstimate w;
   ToWire(ToRecord("c", e, 1, 2), &w);
   EXPECT_EQ(w.status(), idl::ESTIMATE_TOO_FEW_SAMPLES);
-  for (double x : {w.s_beta_rad(), w.sigma_s_beta_rad(), w.crlb_sigma_s_beta_rad(), w.chi2(),
-                   w.plane_inclination_rad(), w.plane_node_rad(), w.drift_lr_chi2(),
-                   w.triple_s_beta_rad(), w.triple_sigma_s_beta_rad(), w.arc_rad(),
-                   w.fit_s_beta_rad(), w.fit_sigma_s_beta_rad()}) {
+  for (double x :
+       {w.s_beta_rad(), w.sigma_s_beta_rad(), w.crlb_sigma_s_beta_rad(), w.chi2(),
+        w.plane_inclination_rad(), w.plane_node_rad(), w.drift_lr_chi2(), w.triple_s_beta_rad(),
+        w.triple_sigma_s_beta_rad(), w.arc_rad(), w.fit_s_beta_rad(), w.fit_sigma_s_beta_rad()}) {
     EXPECT_EQ(x, 0.0);
   }
 }
