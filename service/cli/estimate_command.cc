@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "cli/tdm_reader.h"
+#include "cli/tdm_writer.h"
 #include "goniobias/core/synthetic.h"
 
 namespace goniobias::cli {
@@ -114,7 +115,9 @@ json ReportToJson(const core::BiasEstimate& e) {
   return j;
 }
 
-json EstimateChannels(const CsvData& data, const EstimateSettings& settings) {
+json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
+                      std::vector<EstimatedChannel>* estimated) {
+  if (estimated != nullptr) estimated->clear();
   // Group row indices by channel; channels in order of the first line naming them (a row, or an
   // observation the reader refused).
   std::unordered_map<std::string, std::vector<std::size_t>> by_channel;
@@ -145,12 +148,14 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings) {
   const bool progress = order.size() >= 100 && isatty(STDERR_FILENO) != 0;
   json channels = json::array();
   std::vector<core::Sample> samples;
+  std::vector<core::Sample> samples_as_read;  // alpha not normalized: what --tdm-out writes
   for (std::size_t c = 0; c < order.size(); ++c) {
     std::vector<std::size_t>& idx = by_channel[order[c]];
     std::stable_sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) {
       return data.rows[a].sample.t_ns < data.rows[b].sample.t_ns;
     });
     samples.clear();
+    samples_as_read.clear();
     std::map<std::string, std::pair<std::size_t, std::vector<std::size_t>>> refused;
     std::size_t n_refused = 0;
     auto refuse = [&](const std::string& reason, std::size_t line) {
@@ -171,10 +176,12 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings) {
         refuse(std::string(core::ToString(std::get<1>(check))), data.rows[i].line);
         continue;
       }
+      if (estimated != nullptr) samples_as_read.push_back(s);
       s.alpha_rad = core::NormalizeAlphaRad(s.alpha_rad);
       samples.push_back(s);
     }
     const core::BiasEstimate e = core::EstimateBias(samples, settings.estimator);
+    if (estimated != nullptr) estimated->push_back({order[c], samples_as_read, e, n_refused});
     json j = {{"channel_id", order[c]}};
     j.update(ReportToJson(e));
     json rej = {{"count", n_refused}, {"by_reason", json::object()}};
@@ -201,6 +208,53 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings) {
   return out;
 }
 
+namespace {
+
+// Writes the --tdm-out file; on failure says why on stderr and returns false.
+template <typename Args>
+bool WriteTdmOut(const Args& args, const std::string& input_text, const RecordedData& data,
+                 const std::vector<EstimatedChannel>& estimated) {
+  std::vector<TdmOutChannel> channels;
+  channels.reserve(estimated.size());
+  for (const EstimatedChannel& e : estimated) {
+    TdmOutChannel ch;
+    ch.channel_id = e.channel_id;
+    ch.samples = e.samples;
+    ch.status = core::ToString(e.estimate.status);
+    ch.reason = e.estimate.reason;
+    ch.method = core::ToString(e.estimate.method);
+    ch.has_estimate = core::HasEstimate(e.estimate.status);
+    ch.s_beta_rad = e.estimate.s_beta_rad;
+    ch.sigma_s_beta_rad = e.estimate.sigma_s_beta_rad;
+    ch.n_samples = e.estimate.n_samples;
+    ch.n_refused = e.n_refused;
+    channels.push_back(std::move(ch));
+  }
+  TdmOutOptions options;
+  options.apply_correction = args.tdm_out_applied;
+  options.csv_angle_type = args.tdm_angle_type;
+  options.csv_t0 = args.tdm_t0;
+  const std::map<std::string, std::string> time_systems =
+      data.format == "tdm" ? TdmChannelTimeSystems(input_text, data)
+                           : std::map<std::string, std::string>{};
+  std::string tdm;
+  std::string error;
+  if (!WriteTdmKvn(data, channels, time_systems, options, &tdm, &error)) {
+    std::fprintf(stderr, "%s: %s\n", args.tdm_out.c_str(), error.c_str());
+    return false;
+  }
+  std::ofstream file(args.tdm_out);
+  file << tdm;
+  file.close();
+  if (!file) {
+    std::fprintf(stderr, "%s: cannot write file\n", args.tdm_out.c_str());
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
   struct Args {
     std::string input;
@@ -212,6 +266,10 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
     std::string method = "fit";
     bool table = false;
     std::string format = "auto";
+    std::string tdm_out;
+    bool tdm_out_applied = false;
+    std::string tdm_angle_type = "AZEL";
+    std::string tdm_t0 = "1970-01-01T00:00:00";
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
@@ -258,6 +316,22 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
                   "truth JSON {\"channels\":{ID:{\"s_beta_rad\":...}}} (from `goniobias example` or "
                   "`simulate --truth-out`): adds the error and error/sigma per channel");
   cmd->add_flag("--table", args->table, "print a table for people instead of JSON");
+  CLI::Option* tdm_out =
+      cmd->add_option("--tdm-out", args->tdm_out,
+                      "also write a CCSDS TDM 2.0 (KVN): per channel the angles estimated from, "
+                      "CORRECTION_ANGLE_2 = -S_beta (CORRECTIONS_APPLIED = NO), status and sigma "
+                      "in COMMENTs (docs/design.md)");
+  cmd->add_flag("--tdm-out-applied", args->tdm_out_applied,
+                "with --tdm-out: write ANGLE_2 = beta - S_beta and CORRECTIONS_APPLIED = YES")
+      ->needs(tdm_out);
+  cmd->add_option("--tdm-angle-type", args->tdm_angle_type,
+                  "ANGLE_TYPE written for a CSV input (a TDM input keeps its own)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"AZEL", "RADEC", "XEYN", "XSYE"}));
+  cmd->add_option("--tdm-t0", args->tdm_t0,
+                  "CSV input: the UTC instant of t_s = 0 (t_s counted as POSIX seconds); the "
+                  "default makes t_s Unix time")
+      ->capture_default_str();
   cmd->callback([args, exit_code]() {
     std::ifstream file;
     std::istream* in = &std::cin;
@@ -306,7 +380,12 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
     settings.estimator.window.max_abs_bias_rad = args->max_bias_deg * core::kDegToRad;
     settings.estimator.max_sigma_rad = args->max_sigma_arcsec * core::kArcsecToRad;
     settings.estimator.use_fit = args->method == "fit";
-    json out = EstimateChannels(data, settings);
+    std::vector<EstimatedChannel> estimated;
+    json out = EstimateChannels(data, settings, args->tdm_out.empty() ? nullptr : &estimated);
+    if (!args->tdm_out.empty() && !WriteTdmOut(*args, text, data, estimated)) {
+      *exit_code = 2;
+      return;
+    }
     if (!truth.is_null()) {
       for (json& ch : out["channels"]) {
         const json* t = nullptr;

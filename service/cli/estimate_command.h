@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "cli/csv_reader.h"
 #include "goniobias/core/estimator.h"
@@ -24,7 +25,17 @@ struct EstimateSettings {
 // {"angle_1_deg","angle_2_deg","added_by_reader"} (null numbers and a "sets" list when its
 // segments disagree); a TDM report adds top-level "skipped_observables" {KEYWORD: lines} and
 // "time_scale". Never throws on data.
-nlohmann::json EstimateChannels(const CsvData& data, const EstimateSettings& settings);
+//
+// *estimated (when given) receives, per channel in the same order, the samples the estimator was
+// given and its estimate: what `--tdm-out` writes.
+struct EstimatedChannel {
+  std::string channel_id;
+  std::vector<core::Sample> samples;  // time order; sigma defaults filled in; alpha as read
+  core::BiasEstimate estimate;
+  std::size_t n_refused = 0;  // rows refused by the reader or the estimator
+};
+nlohmann::json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
+                                std::vector<EstimatedChannel>* estimated = nullptr);
 
 // One channel's report as JSON (units in every key; NaN is never written as a number).
 nlohmann::json ReportToJson(const core::BiasEstimate& e);

@@ -6,6 +6,7 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <iterator>
 #include <sstream>
 #include <string>
@@ -233,6 +234,28 @@ bool IsLeapSecondDay(std::int64_t day58) {
   return today && tomorrow && *tomorrow > *today;
 }
 
+// The proleptic Gregorian date of a day count since 1970-01-01 (H. Hinnant's civil_from_days).
+struct CivilDate {
+  std::int64_t year;
+  unsigned month, day;
+};
+constexpr CivilDate CivilFromDays(std::int64_t z) {
+  z += 719468;
+  const std::int64_t era = (z >= 0 ? z : z - 146096) / 146097;
+  const auto doe = static_cast<unsigned>(z - era * 146097);
+  const unsigned yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
+  const unsigned doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+  const unsigned mp = (5 * doy + 2) / 153;
+  const unsigned d = doy - (153 * mp + 2) / 5 + 1;
+  const unsigned m = mp < 10 ? mp + 3 : mp - 9;
+  return {static_cast<std::int64_t>(yoe) + era * 400 + (m <= 2 ? 1 : 0), m, d};
+}
+
+// Floor division and its remainder in [0, d): epochs before 1958 are negative.
+constexpr std::int64_t FloorDiv(std::int64_t a, std::int64_t d) {
+  return a / d - ((a % d != 0 && (a < 0) != (d < 0)) ? 1 : 0);
+}
+
 }  // namespace
 
 std::optional<std::int64_t> EpochToTaiNs(std::string_view epoch, std::string_view time_system,
@@ -277,6 +300,68 @@ std::optional<std::int64_t> EpochToTaiNs(std::string_view epoch, std::string_vie
       break;  // TT - TAI = 32.184 s exactly
   }
   return ns;
+}
+
+std::optional<std::string> TaiNsToEpoch(std::int64_t tai_ns, std::string_view time_system,
+                                        std::string_view* reason) {
+  const TimeSystemInfo* ts = FindTimeSystem(time_system);
+  if (ts == nullptr || !ts->scale) {
+    *reason = "unsupported_time_system";
+    return std::nullopt;
+  }
+  // Nanoseconds of the scale's own calendar count since 1958-01-01 (each day 86400 s), and
+  // whether the instant is a UTC leap second (shown as second 60 of the day before).
+  std::int64_t ns = tai_ns;
+  bool leap_second = false;
+  switch (*ts->scale) {
+    case Scale::kTai:
+      break;
+    case Scale::kUtc:
+    case Scale::kUt1: {  // UT1 written as UTC, the inverse of what EpochToTaiNs does
+      // The entry in force: the last whose first instant (its UTC midnight, in TAI) is <= tai_ns.
+      const auto after = std::upper_bound(
+          kLeapSeconds.begin(), kLeapSeconds.end(), tai_ns, [](std::int64_t t, const LeapEntry& e) {
+            return t < (e.day58 * kSPerDay + e.tai_minus_utc_s) * kNsPerS;
+          });
+      if (after == kLeapSeconds.begin()) {
+        *reason = "utc_before_1972";
+        return std::nullopt;
+      }
+      const LeapEntry& in_force = *std::prev(after);
+      ns -= in_force.tai_minus_utc_s * kNsPerS;
+      // The last second before the next entry is the inserted one: counted with the old
+      // offset it lands on the next day's first second, which is really 23:59:60 of this day.
+      if (after != kLeapSeconds.end() && ns >= after->day58 * kSPerDay * kNsPerS) {
+        leap_second = true;
+        ns -= kNsPerS;
+      }
+      break;
+    }
+    case Scale::kGps:
+      ns -= 19 * kNsPerS;
+      break;
+    case Scale::kBdt:
+      ns -= 33 * kNsPerS;
+      break;
+    case Scale::kTt:
+      ns += 32'184'000'000;
+      break;
+  }
+  const std::int64_t day58 = FloorDiv(ns, kSPerDay * kNsPerS);
+  const std::int64_t of_day_ns = ns - day58 * kSPerDay * kNsPerS;
+  const CivilDate date = CivilFromDays(day58 + kDays1958);
+  if (date.year < kMinYear || date.year > kMaxYear) {
+    *reason = "malformed";  // EpochToTaiNs would not read it back
+    return std::nullopt;
+  }
+  const std::int64_t s = of_day_ns / kNsPerS;  // 23:59:59 within a leap second, shown as :60
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%04lld-%02u-%02uT%02lld:%02lld:%02lld.%09lld",
+                static_cast<long long>(date.year), date.month, date.day,
+                static_cast<long long>(s / 3600), static_cast<long long>(s / 60 % 60),
+                static_cast<long long>(s % 60 + (leap_second ? 1 : 0)),
+                static_cast<long long>(of_day_ns % kNsPerS));
+  return std::string(buf);
 }
 
 namespace {

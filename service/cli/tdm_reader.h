@@ -56,6 +56,7 @@
 #include <cstdint>
 #include <istream>
 #include <optional>
+#include <string>
 #include <string_view>
 
 #include "cli/recorded_data.h"
@@ -77,5 +78,13 @@ bool ReadTdm(std::istream& in, RecordedData* data, ReadError* error);
 // reason of the list above (unsupported_time_system, utc_before_1972).
 std::optional<std::int64_t> EpochToTaiNs(std::string_view epoch, std::string_view time_system,
                                          std::string_view* reason);
+
+// The inverse of EpochToTaiNs: TAI ns since 1958 -> "YYYY-MM-DDThh:mm:ss.fffffffff" in
+// `time_system` (nanosecond digits, so EpochToTaiNs gives back the same t_ns). UTC shows an
+// instant inside an inserted leap second as second 60 (2016-12-31T23:59:60.5); UT1 and TDB are
+// written as UTC and TT, as they are read. Returns nullopt with *reason set:
+// "unsupported_time_system", "utc_before_1972", or "malformed" (a year outside 1900..2199).
+std::optional<std::string> TaiNsToEpoch(std::int64_t tai_ns, std::string_view time_system,
+                                        std::string_view* reason);
 
 }  // namespace goniobias::cli
