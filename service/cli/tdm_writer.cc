@@ -165,7 +165,7 @@ bool WriteTdmKvn(const RecordedData& data, const std::vector<TdmOutChannel>& cha
   text += "COMMENT written by goniobias estimate: one segment per channel; S_beta = measured -\n";
   text += "COMMENT true elevation (ANGLE_2) bias; CORRECTION_ANGLE_2 = -S_beta corrects ANGLE_2\n";
   text += options.apply_correction
-              ? "COMMENT ANGLE_2 below is corrected already (CORRECTIONS_APPLIED = YES)\n"
+              ? "COMMENT where a segment has CORRECTIONS_APPLIED = YES its ANGLE_2 is corrected\n"
               : "COMMENT ANGLE_2 below is as estimated (CORRECTIONS_APPLIED = NO)\n";
   if (csv) {
     text += "COMMENT input CSV: epochs are " + options.csv_t0 +

@@ -185,6 +185,47 @@ TEST(TdmWriter, FixturesReadBackToTheSameSamplesInTheirOwnTimeSystems) {
   EXPECT_EQ(TdmChannelTimeSystems(gps, data).begin()->second, "GPS");
 }
 
+TEST(TdmWriter, ChannelOverSeveralTimeSystemsIsWrittenInTai) {
+  const std::string seg =
+      "META_START\nTIME_SYSTEM = %s\nPARTICIPANT_1 = S\nPARTICIPANT_2 = T\n"
+      "ANGLE_TYPE = AZEL\nMETA_STOP\nDATA_START\n"
+      "ANGLE_1 = 2024-01-01T00:00:0%d 10\nANGLE_2 = 2024-01-01T00:00:0%d 20\n"
+      "DATA_STOP\n";
+  char utc[256], gps[256];
+  std::snprintf(utc, sizeof utc, seg.c_str(), "UTC", 1, 1);
+  std::snprintf(gps, sizeof gps, seg.c_str(), "GPS", 2, 2);
+  const std::string input = std::string(
+                                "CCSDS_TDM_VERS = 2.0\nCREATION_DATE = 2024-01-01T00:00:00\n"
+                                "ORIGINATOR = T\n") +
+                            utc + gps;
+  RecordedData data;
+  ReadError err;
+  ASSERT_TRUE(ReadTdm(std::string_view(input), &data, &err)) << err.message;
+  EXPECT_TRUE(TdmChannelTimeSystems(input, data).empty());
+  std::vector<EstimatedChannel> first;
+  const std::string written = EstimateAndWrite(data, input, &first);
+  EXPECT_NE(written.find("TIME_SYSTEM = TAI\n"), std::string::npos) << written;
+  RecordedData back;
+  ASSERT_TRUE(ReadTdm(std::string_view(written), &back, &err)) << err.message;
+  ASSERT_EQ(back.rows.size(), 2u);
+  // Time order: 00:00:02 GPS (TAI + 19 s) comes before 00:00:01 UTC (TAI + 37 s).
+  EXPECT_EQ(back.rows[0].sample.t_ns, data.rows[1].sample.t_ns);
+  EXPECT_EQ(back.rows[1].sample.t_ns, data.rows[0].sample.t_ns);
+  // One XML line holding both segments: which one a row belongs to cannot be told by line.
+  const std::string one_line =
+      "<tdm version=\"2.0\"><body><segment><metadata><TIME_SYSTEM>UTC</TIME_SYSTEM>"
+      "<PARTICIPANT_1>S</PARTICIPANT_1><PARTICIPANT_2>T</PARTICIPANT_2><ANGLE_TYPE>AZEL"
+      "</ANGLE_TYPE></metadata><data><observation><EPOCH>2024-01-01T00:00:01</EPOCH><ANGLE_1>10"
+      "</ANGLE_1></observation><observation><EPOCH>2024-01-01T00:00:01</EPOCH><ANGLE_2>20"
+      "</ANGLE_2></observation></data></segment><segment><metadata>"
+      "<TIME_SYSTEM>GPS</TIME_SYSTEM><PARTICIPANT_1>S</PARTICIPANT_1></metadata><data>"
+      "</data></segment></body></tdm>";
+  data = {};
+  ASSERT_TRUE(ReadTdm(std::string_view(one_line), &data, &err)) << err.message;
+  ASSERT_EQ(data.rows.size(), 1u);
+  EXPECT_TRUE(TdmChannelTimeSystems(one_line, data).empty());
+}
+
 TEST(TdmWriter, InputCorrectionsStayInTheAnglesAndAreNotRepeated) {
   const std::string input = ReadAll(DataPath("radec_tai_v1.kvn"));
   ASSERT_NE(input.find("CORRECTIONS_APPLIED = NO"), std::string::npos);
