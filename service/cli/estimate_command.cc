@@ -213,13 +213,13 @@ namespace {
 // Writes the --tdm-out file; on failure says why on stderr and returns false.
 template <typename Args>
 bool WriteTdmOut(const Args& args, const std::string& input_text, const RecordedData& data,
-                 const std::vector<EstimatedChannel>& estimated) {
+                 std::vector<EstimatedChannel> estimated) {
   std::vector<TdmOutChannel> channels;
   channels.reserve(estimated.size());
-  for (const EstimatedChannel& e : estimated) {
+  for (EstimatedChannel& e : estimated) {
     TdmOutChannel ch;
-    ch.channel_id = e.channel_id;
-    ch.samples = e.samples;
+    ch.channel_id = std::move(e.channel_id);
+    ch.samples = std::move(e.samples);
     ch.status = core::ToString(e.estimate.status);
     ch.reason = e.estimate.reason;
     ch.method = core::ToString(e.estimate.method);
@@ -320,7 +320,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       cmd->add_option("--tdm-out", args->tdm_out,
                       "also write a CCSDS TDM 2.0 (KVN): per channel the angles estimated from, "
                       "CORRECTION_ANGLE_2 = -S_beta (CORRECTIONS_APPLIED = NO), status and sigma "
-                      "in COMMENTs (docs/design.md)");
+                      "in COMMENTs (docs/design.md); if it cannot be written: exit 2, no JSON");
   cmd->add_flag("--tdm-out-applied", args->tdm_out_applied,
                 "with --tdm-out: write ANGLE_2 = beta - S_beta and CORRECTIONS_APPLIED = YES")
       ->needs(tdm_out);
@@ -382,7 +382,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
     settings.estimator.use_fit = args->method == "fit";
     std::vector<EstimatedChannel> estimated;
     json out = EstimateChannels(data, settings, args->tdm_out.empty() ? nullptr : &estimated);
-    if (!args->tdm_out.empty() && !WriteTdmOut(*args, text, data, estimated)) {
+    if (!args->tdm_out.empty() && !WriteTdmOut(*args, text, data, std::move(estimated))) {
       *exit_code = 2;
       return;
     }
