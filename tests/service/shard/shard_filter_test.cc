@@ -4,9 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <cstdio>
 #include <map>
 #include <string>
+#include <string_view>
 
 namespace goniobias::service {
 namespace {
@@ -17,12 +19,48 @@ std::string Id(int i) {
   return buf;
 }
 
+// The mapping written out from its definition (FNV-1a 64 of the id's bytes, then murmur3 fmix64,
+// then (h ^ h >> 32) mod n), independently of shard_filter.h and channel_hash.h.
+std::uint32_t ReferenceShard(std::string_view id, std::uint32_t n) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a 64 offset basis
+  for (const unsigned char c : id) {
+    h ^= c;
+    h *= 0x100000001b3ULL;  // FNV-1a 64 prime
+  }
+  h ^= h >> 33;
+  h *= 0xff51afd7ed558ccdULL;
+  h ^= h >> 33;
+  h *= 0xc4ceb9fe1a85ec53ULL;
+  h ^= h >> 33;
+  return static_cast<std::uint32_t>((h ^ (h >> 32)) % n);
+}
+
 TEST(ShardOfChannel, IsStableAcrossCallsAndPinnedForKnownIds) {
-  // Pinned: the mapping is a contract between processes (and versions) of one deployment.
-  EXPECT_EQ(ShardOfChannel("ch00000", 3), ShardOfChannel(std::string("ch00000"), 3));
+  // Pinned: the mapping is a contract between processes (and versions) of one deployment. A change
+  // of the hash, the finaliser or the fold moves channels between running instances.
+  // FNV-1a 64 test vectors of its specification.
+  static_assert(Fnv1a64("") == 0xcbf29ce484222325ULL);
+  static_assert(Fnv1a64("a") == 0xaf63dc4c8601ec8cULL);
+  static_assert(Fnv1a64("foobar") == 0x85944171f73967e8ULL);
+  // Known ids, computed by hand from the definition (and by ReferenceShard below); compile time:
+  // constexpr, no heap.
   static_assert(ShardOfChannel("ch00000", 1) == 0);
-  constexpr std::uint32_t k = ShardOfChannel("ch00000", 3);  // compile time: constexpr, no heap
-  EXPECT_LT(k, 3u);
+  static_assert(ShardOfChannel("ch00000", 3) == 0);
+  static_assert(ShardOfChannel("ch00001", 3) == 1);
+  static_assert(ShardOfChannel("ch00042", 3) == 2);
+  EXPECT_EQ(ShardOfChannel("ch00000", 16), 4u);
+  EXPECT_EQ(ShardOfChannel("ch00001", 16), 9u);
+  EXPECT_EQ(ShardOfChannel("ch00002", 7), 5u);
+  EXPECT_EQ(ShardOfChannel("ch12345", 5), 0u);
+  EXPECT_EQ(ShardOfChannel("radar-7/az", 7), 5u);
+  EXPECT_EQ(ShardOfChannel("ch00000", 3), ShardOfChannel(std::string("ch00000"), 3));
+  // And the definition over many ids and shard counts.
+  for (int i = 0; i < 2000; ++i) {
+    const std::string id = Id(i);
+    for (std::uint32_t n = 1; n <= 16; ++n) {
+      ASSERT_EQ(ShardOfChannel(id, n), ReferenceShard(id, n)) << id << " of " << n;
+    }
+  }
 }
 
 TEST(ShardOfChannel, SpreadsSequentialIdsEvenlyOverShards) {
