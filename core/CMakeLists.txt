@@ -1,5 +1,11 @@
 # goniobias::core: the estimator. Depends on Eigen only: no DDS, no JSON, no logging, no exceptions
-# on data. Sources are globbed so that new numerics files need no edit here.
+# on data.
+# Sources are globbed so that new numerics files need no edit here.
+#
+# Headers: the public API is include/goniobias/core/ (what service/ and bench/ use). Internal
+# headers (test hooks, kernels, helpers) are src/internal/, namespace goniobias::core::internal,
+# included as "internal/....h": by core's own sources (PRIVATE include dir) and, through the
+# goniobias::core_internal target, by core's tests only.
 file(GLOB GONIOBIAS_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
 add_library(goniobias_core STATIC ${GONIOBIAS_CORE_SOURCES})
 add_library(goniobias::core ALIAS goniobias_core)
@@ -10,3 +16,9 @@ target_compile_features(goniobias_core PUBLIC cxx_std_20)
 target_compile_options(goniobias_core PRIVATE ${GONIOBIAS_WARNINGS})
 target_link_libraries(goniobias_core PUBLIC Eigen3::Eigen)
 set_target_properties(goniobias_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# For core's tests: the internal headers on top of the public API.
+add_library(goniobias_core_internal INTERFACE)
+add_library(goniobias::core_internal ALIAS goniobias_core_internal)
+target_include_directories(goniobias_core_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(goniobias_core_internal INTERFACE goniobias::core)

@@ -31,7 +31,9 @@ function(goniobias_add_test name)
 endfunction()
 
 file(GLOB CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*_test.cc)
-goniobias_add_test(core_tests SOURCES ${CORE_TEST_SOURCES} LIBS goniobias::core LABELS core)
+# Core's tests may use its internal headers (core/src/internal/); nothing else may.
+goniobias_add_test(core_tests SOURCES ${CORE_TEST_SOURCES} LIBS goniobias::core_internal
+                   LABELS core)
 if(NOT GONIOBIAS_SANITIZE)  # sanitizers replace operator new themselves
   goniobias_add_test(core_alloc_tests SOURCES core/alloc/core_alloc_test.cc LIBS goniobias::core
                      LABELS core)

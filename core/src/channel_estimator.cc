@@ -2,47 +2,60 @@
 
 #include <cmath>
 
+#include "internal/expects.h"
+
 namespace goniobias::core {
 
-bool IsValid(const ChannelConfig& c, const char** field) {
-  const char* bad = nullptr;
-  if (c.window_samples < 3) bad = "window_samples";
-  else if (c.window_ns < 0) bad = "window_ns";
-  else if (c.min_samples < 3 || c.min_samples > c.window_samples) bad = "min_samples";
-  else if (c.recompute_every_ns < 0) bad = "recompute_every_ns";
-  else if (c.recompute_every_samples == 0 && c.recompute_every_ns == 0) bad = "recompute_every";
-  else if (!(c.default_sigma_beta_rad > 0.0) || !std::isfinite(c.default_sigma_beta_rad))
-    bad = "default_sigma_beta_rad";
-  else if (!(c.default_sigma_alpha_rad > 0.0) || !std::isfinite(c.default_sigma_alpha_rad))
-    bad = "default_sigma_alpha_rad";
-  else if (!(c.estimator.window.max_abs_bias_rad > 0.0) ||
-           c.estimator.window.max_abs_bias_rad >= kPi / 4.0)
-    bad = "max_abs_bias_rad";
-  else if (!(c.estimator.max_sigma_rad > 0.0)) bad = "max_sigma_rad";
-  else if (!(c.estimator.chi2_false_alarm > 0.0 && c.estimator.chi2_false_alarm < 0.5))
-    bad = "chi2_false_alarm";
-  else if (!(c.estimator.drift_false_alarm > 0.0 && c.estimator.drift_false_alarm < 0.5))
-    bad = "drift_false_alarm";
-  else if (!(c.estimator.plane_turn_prior_rad >= 0.0) ||
-           !std::isfinite(c.estimator.plane_turn_prior_rad))
-    bad = "plane_turn_prior_rad";
-  else if (c.estimator.fit.max_iterations < 1) bad = "fit.max_iterations";
-  else if (!(c.estimator.fit.huber_k > 0.0)) bad = "fit.huber_k";
-  else if (!(c.estimator.fit.outlier_threshold >= 0.0)) bad = "fit.outlier_threshold";
-  else if (!(c.estimator.fit.max_outlier_fraction >= 0.0 &&
-             c.estimator.fit.max_outlier_fraction < 0.5))
-    bad = "fit.max_outlier_fraction";
-  if (field != nullptr) *field = bad;
-  return bad == nullptr;
+Result<void, ConfigProblems> Validate(const ChannelConfig& c) {
+  ConfigProblems problems;
+  const auto check = [&problems](bool ok, std::string_view field, std::string_view message) {
+    if (!ok) problems.push_back({field, message});
+  };
+  const EstimatorOptions& e = c.estimator;
+  check(c.window_samples >= 3, "window_samples", "must be >= 3");
+  check(c.window_ns >= 0, "window_ns", "must be >= 0 (0 = no time bound)");
+  check(c.min_samples >= 3 && c.min_samples <= c.window_samples, "min_samples",
+        "must be in [3, window_samples]");
+  check(c.recompute_every_ns >= 0, "recompute_every_ns", "must be >= 0 (0 = off)");
+  check(c.recompute_every_samples > 0 || c.recompute_every_ns != 0, "recompute_every",
+        "recompute_every_samples and recompute_every_ns must not both be 0");
+  check(c.default_sigma_beta_rad > 0.0 && std::isfinite(c.default_sigma_beta_rad),
+        "default_sigma_beta_rad", "must be finite and > 0");
+  check(c.default_sigma_alpha_rad > 0.0 && std::isfinite(c.default_sigma_alpha_rad),
+        "default_sigma_alpha_rad", "must be finite and > 0");
+  check(e.window.max_abs_bias_rad > 0.0 && e.window.max_abs_bias_rad < kPi / 4.0,
+        "max_abs_bias_rad", "must be in (0, 45 deg)");
+  check(e.max_sigma_rad > 0.0, "max_sigma_rad", "must be > 0");
+  check(e.chi2_false_alarm > 0.0 && e.chi2_false_alarm < 0.5, "chi2_false_alarm",
+        "must be in (0, 0.5)");
+  check(e.drift_false_alarm > 0.0 && e.drift_false_alarm < 0.5, "drift_false_alarm",
+        "must be in (0, 0.5)");
+  check(e.plane_turn_prior_rad >= 0.0 && std::isfinite(e.plane_turn_prior_rad),
+        "plane_turn_prior_rad", "must be finite and >= 0 (0 = no prior)");
+  check(e.fit.max_iterations >= 1, "fit.max_iterations", "must be >= 1");
+  check(e.fit.huber_k > 0.0, "fit.huber_k", "must be > 0");
+  check(e.fit.outlier_threshold >= 0.0, "fit.outlier_threshold", "must be >= 0 (0 = off)");
+  check(e.fit.max_outlier_fraction >= 0.0 && e.fit.max_outlier_fraction < 0.5,
+        "fit.max_outlier_fraction", "must be in [0, 0.5)");
+  if (problems.empty()) return {};
+  return problems;
 }
 
 ChannelEstimator::ChannelEstimator(const ChannelConfig& config)
-    : config_(config), ring_(config.window_samples < 3 ? 3 : config.window_samples) {}
+    : config_(config), ring_(config.window_samples < 3 ? 3 : config.window_samples) {
+  GONIOBIAS_EXPECTS(Validate(config).ok());
+}
 
-std::optional<ErrorCode> ChannelEstimator::Add(const Sample& sample) {
-  auto check = CheckSample(sample);
-  if (check.index() == 1) return std::get<1>(check);
-  if (has_last_ && sample.t_ns < last_t_ns_) return ErrorCode::kTimeBackwards;
+void ChannelEstimator::StaggerCadence(std::uint32_t offset) {
+  GONIOBIAS_EXPECTS(accepted_ == 0);
+  if (config_.recompute_every_samples > 0) {
+    first_due_samples_ = config_.min_samples + offset % config_.recompute_every_samples;
+  }
+}
+
+Status ChannelEstimator::Add(const Sample& sample) {
+  if (Status check = CheckSample(sample); !check) return check;
+  if (has_last_ && sample.t_ns < last_t_ns_) return Error{ErrorCode::kTimeBackwards};
 
   Sample s = sample;
   s.alpha_rad = NormalizeAlphaRad(s.alpha_rad);
@@ -67,7 +80,7 @@ std::optional<ErrorCode> ChannelEstimator::Add(const Sample& sample) {
   has_last_ = true;
   ++accepted_;
   ++since_estimate_;
-  return std::nullopt;
+  return {};
 }
 
 bool ChannelEstimator::EstimateDue() const {

@@ -7,7 +7,12 @@
 #include <cstdint>
 #include <utility>
 
+#include "internal/cubic.h"
+
 namespace goniobias::core {
+
+using internal::kDoubleRootRelTol;
+
 namespace {
 
 // Horner evaluation of the cubic and its derivative at x, plus the deflated quadratic
@@ -162,7 +167,7 @@ CubicRoots SolveRealCubic(double a, double b, double c, double d) {
   return out;
 }
 
-CubicRoots SolveRealCubicNear(double a, double b, double c, double d, double hint) {
+CubicRoots internal::SolveRealCubicNear(double a, double b, double c, double d, double hint) {
   if (!std::isfinite(hint) || a == 0.0 || !std::isfinite(a) || !std::isfinite(b) ||
       !std::isfinite(c) || !std::isfinite(d)) {
     return SolveRealCubic(a, b, c, d);

@@ -5,10 +5,15 @@
 #include <algorithm>
 #include <cmath>
 
-#include "goniobias/core/validity.h"
+#include "internal/expects.h"
+#include "internal/validity.h"
 
 namespace goniobias::core {
 namespace {
+
+using internal::ChangePoint;
+using internal::ChiSquareUpperQuantile;
+using internal::FindPlaneChangePoint;
 
 // A split must beat the single plane by more than the 1e-7 upper quantile of chi2(3) (~35.6; the
 // second segment's own plane and S add three parameters). Stricter than a Bonferroni 1e-3 over
@@ -254,8 +259,9 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
   // --- non-planar, not a clean split: the honest (larger) uncertainty ---
   out.status = EstimateStatus::kNonPlanar;
   // The planar estimate is kept (it is the efficient one if the rejection is a false alarm, and
-  // the drift model's own S is often nearly unobservable, METHOD.md §6); its sigma grows to cover
-  // the residual misfit (sqrt(chi2 / dof) when above 1) and the disagreement with the drift model.
+  // the drift model's own S is often nearly unobservable: docs/method.md, validity tests); its
+  // sigma grows to cover the residual misfit (sqrt(chi2 / dof) when above 1) and the disagreement
+  // with the drift model.
   const double scale = std::sqrt(std::max(1.0, fit->chi2 / std::max(1, fit->dof)));
   double sigma = fit->sigma_s_beta_rad * scale;
   if (drift_rejects && drift) {
@@ -273,6 +279,8 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
 }  // namespace
 
 BiasEstimate EstimateBias(std::span<const Sample> samples, const EstimatorOptions& options) {
+  GONIOBIAS_EXPECTS(internal::IsTimeOrdered(samples));
+  GONIOBIAS_EXPECTS(internal::AreValidWithResolvedSigmas(samples));
   return EstimateWindow(samples, options, 0);
 }
 

@@ -8,8 +8,13 @@
 #include <limits>
 
 #include "goniobias/core/synthetic.h"
+#include "internal/expects.h"
+#include "internal/fit.h"
 
 namespace goniobias::core {
+
+using internal::TangentBasis;
+
 namespace {
 
 using Row = FitWorkspace::Row;
@@ -110,8 +115,9 @@ double IrlsWeight(double r, const FitOptions& o) {
 // Angle between two unit-ish vectors, accurate at every size.
 double Angle(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
 
-// Angular momentum direction of the track (first -> middle -> last).
+// Angular momentum direction of the track (first -> middle -> last). Precondition: rows not empty.
 Vec3 MotionAxis(std::span<const Row> rows) {
+  GONIOBIAS_EXPECTS(!rows.empty());
   const std::size_t n = rows.size();
   const Vec3 a(rows[0].u[0], rows[0].u[1], rows[0].u[2]);
   const Vec3 m(rows[n / 2].u[0], rows[n / 2].u[1], rows[n / 2].u[2]);
@@ -217,7 +223,8 @@ Converge RunPlanar(std::span<const Row> rows, const FitOptions& o, PlanarState* 
 }  // namespace
 
 // Built from the coordinate axis least aligned with n, so never degenerate.
-void TangentBasis(const Eigen::Vector3d& n, Eigen::Vector3d* t1, Eigen::Vector3d* t2) {
+void internal::TangentBasis(const Eigen::Vector3d& n, Eigen::Vector3d* t1, Eigen::Vector3d* t2) {
+  GONIOBIAS_EXPECTS(t1 != nullptr && t2 != nullptr);
   Eigen::Index i = 0;
   n.cwiseAbs().minCoeff(&i);
   const Vec3 axis = Vec3::Unit(i);
@@ -225,13 +232,16 @@ void TangentBasis(const Eigen::Vector3d& n, Eigen::Vector3d* t1, Eigen::Vector3d
   *t2 = n.cross(*t1);
 }
 
-SampsonResidual EvaluateSampsonResidual(const Sample& sample, double s_beta_rad,
-                                        const Eigen::Vector3d& normal) {
+internal::SampsonResidual internal::EvaluateSampsonResidual(const Sample& sample,
+                                                            double s_beta_rad,
+                                                            const Eigen::Vector3d& normal) {
+  GONIOBIAS_EXPECTS(sample.sigma_beta_rad > 0.0 && sample.sigma_alpha_rad > 0.0);
   const Vec3 n = normal.normalized();
   Vec3 t1, t2;
   TangentBasis(n, &t1, &t2);
   const Row w = MakeRow(sample, 0.0);
-  const Residual res = Evaluate(w, Correct(w, std::cos(s_beta_rad), std::sin(s_beta_rad)), n, t1, t2);
+  const Residual res =
+      Evaluate(w, Correct(w, std::cos(s_beta_rad), std::sin(s_beta_rad)), n, t1, t2);
   SampsonResidual out;
   out.r = res.r;
   out.gradient = Eigen::Vector3d(res.dr_ds, res.dr_dc[0], res.dr_dc[1]);
@@ -259,6 +269,7 @@ Eigen::Vector3d PlaneNormalFromAngles(double inclination_rad, double node_rad) {
 
 void PlaneAnglesFromNormal(const Eigen::Vector3d& normal, double* inclination_rad,
                            double* node_rad) {
+  GONIOBIAS_EXPECTS(inclination_rad != nullptr && node_rad != nullptr);
   const Vec3 n = normal.normalized();
   *inclination_rad = std::atan2(std::hypot(n[0], n[1]), -n[2]);
   *node_rad = std::atan2(n[0], n[1]);
@@ -285,6 +296,8 @@ Eigen::Vector3d AlgebraicPlaneNormal(std::span<const Sample> samples, double s_b
 Result<PlaneFit> FitPlane(std::span<const Sample> samples, double s_start_rad,
                           const Eigen::Vector3d& normal_start, const FitOptions& options,
                           FitWorkspace& ws) {
+  GONIOBIAS_EXPECTS(internal::IsTimeOrdered(samples));
+  GONIOBIAS_EXPECTS(internal::AreValidWithResolvedSigmas(samples));
   if (samples.size() < 4) return Error{ErrorCode::kTooFewSamples, -1};
   ws.Prepare(samples);
   const std::span<const Row> rows(ws.rows);
@@ -455,7 +468,7 @@ Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFi
     }
   }
   if (mode == DriftFitMode::kIterate) {
-    // The drift direction is often nearly confounded with S (METHOD.md §6): the likelihood is
+    // The drift direction is often nearly confounded with S (docs/method.md, validity tests): the likelihood is
     // then flat and curved along it, and Gauss-Newton creeps. The best state after a few
     // iterations is kept (its likelihood ratio is a lower bound of the converged one; the score
     // statistic above does not depend on it).
@@ -490,8 +503,10 @@ Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFi
   return out;
 }
 
-Eigen::Matrix3d PlaneFisherInformation(std::span<const Sample> samples, double s_beta_rad,
-                                       const Eigen::Vector3d& normal) {
+Eigen::Matrix3d internal::PlaneFisherInformation(std::span<const Sample> samples,
+                                                 double s_beta_rad,
+                                                 const Eigen::Vector3d& normal) {
+  GONIOBIAS_EXPECTS(internal::AreValidWithResolvedSigmas(samples));
   const Vec3 n = normal.normalized();
   Vec3 t1, t2;
   TangentBasis(n, &t1, &t2);
@@ -521,7 +536,7 @@ double SigmaFromInformation(const Mat3& h) {
 
 double CrlbSigmaSBetaRad(std::span<const Sample> samples, double s_beta_rad,
                          const Eigen::Vector3d& normal) {
-  return SigmaFromInformation(PlaneFisherInformation(samples, s_beta_rad, normal));
+  return SigmaFromInformation(internal::PlaneFisherInformation(samples, s_beta_rad, normal));
 }
 
 double CrlbSigmaSBetaRad(const PassGeometry& g) {

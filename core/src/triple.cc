@@ -1,12 +1,21 @@
-// Triple solver: the corrected cubic of METHOD.md §2, its roots, and their delta-method sigma.
+// Triple solver: the corrected cubic (docs/method.md, the corrected cubic), its roots, and their
+// delta-method sigma.
 #include "goniobias/core/triple.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include "goniobias/core/cubic.h"
+#include "internal/cubic.h"
+#include "internal/triple.h"
 
 namespace goniobias::core {
+
+using internal::CubicCoefficients;
+using internal::kMaxAbsBetaRad;
+using internal::kMinAlphaSeparationSin;
+using internal::TripleCubic;
+
 namespace {
 
 // The three alpha weights w_n of F(S) = sum_n w_n tan(beta_n - S).
@@ -21,7 +30,7 @@ constexpr double kVanishingCubicRelTol = 1e-13;
 
 }  // namespace
 
-CubicCoefficients TripleCubic(const Sample& i, const Sample& j, const Sample& k) {
+CubicCoefficients internal::TripleCubic(const Sample& i, const Sample& j, const Sample& k) {
   const std::array<double, 3> w = Weights(i, j, k);
   const std::array<double, 3> b = {std::tan(i.beta_rad), std::tan(j.beta_rad),
                                    std::tan(k.beta_rad)};
@@ -39,7 +48,8 @@ CubicCoefficients TripleCubic(const Sample& i, const Sample& j, const Sample& k)
   return c;
 }
 
-double TripleResidual(const Sample& i, const Sample& j, const Sample& k, double s_beta_rad) {
+double internal::TripleResidual(const Sample& i, const Sample& j, const Sample& k,
+                                double s_beta_rad) {
   const std::array<double, 3> w = Weights(i, j, k);
   return w[0] * std::tan(i.beta_rad - s_beta_rad) + w[1] * std::tan(j.beta_rad - s_beta_rad) +
          w[2] * std::tan(k.beta_rad - s_beta_rad);
@@ -49,8 +59,7 @@ Result<TripleRoots> SolveTriple(const Sample& i, const Sample& j, const Sample& 
                                 const TripleOptions& options) {
   const Sample* s[3] = {&i, &j, &k};
   for (int n = 0; n < 3; ++n) {
-    auto check = CheckSample(*s[n]);
-    if (check.index() == 1) return Error{std::get<1>(check), n};
+    if (const Status check = CheckSample(*s[n]); !check) return Error{check.error().code, n};
     if (std::abs(s[n]->beta_rad) > kMaxAbsBetaRad) return Error{ErrorCode::kDegenerateGeometry, n};
   }
   const std::array<double, 3> w = Weights(i, j, k);
@@ -64,7 +73,7 @@ Result<TripleRoots> SolveTriple(const Sample& i, const Sample& j, const Sample& 
     return Error{ErrorCode::kDegenerateGeometry, -1};
   }
   // The linearised solution (19), -A0/A1, lies near the true root: start there.
-  const CubicRoots roots = SolveRealCubicNear(c.a3, c.a2, c.a1, c.a0, -c.a0 / c.a1);
+  const CubicRoots roots = internal::SolveRealCubicNear(c.a3, c.a2, c.a1, c.a0, -c.a0 / c.a1);
   // Roots far outside the bound are dropped before the (costly) arctangent; the bound is < 90 deg,
   // so |t| <= tan(bound) * (1 + 1e-12) keeps every root that might be inside.
   const double t_limit = std::tan(std::min(options.max_abs_bias_rad, kPi / 2.0 - 1e-9)) * (1.0 + 1e-12);
@@ -114,7 +123,7 @@ TripleSensitivity TripleSigma(const Sample& i, const Sample& j, const Sample& k,
   return out;
 }
 
-namespace paper {
+namespace internal::paper {
 
 std::optional<double> ClosedFormSBetaRad(const CubicCoefficients& c) {
   if (c.a3 == 0.0) return std::nullopt;
@@ -139,5 +148,5 @@ std::optional<double> ClosedFormSBetaRad(const CubicCoefficients& c) {
 
 double LinearisedSBetaRad(const CubicCoefficients& c) { return std::atan(-c.a0 / c.a1); }
 
-}  // namespace paper
+}  // namespace internal::paper
 }  // namespace goniobias::core

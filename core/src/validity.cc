@@ -1,14 +1,17 @@
-// Chi-square quantiles and the change-point search; see validity.h.
-#include "goniobias/core/validity.h"
+// Chi-square quantiles and the change-point search; see internal/validity.h.
+#include "internal/validity.h"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-namespace goniobias::core {
+#include "internal/expects.h"
+
+namespace goniobias::core::internal {
 
 double NormalUpperQuantile(double p) {
+  GONIOBIAS_EXPECTS(p > 0.0 && p < 1.0);
   // Start from the tail asymptote, then Newton on Q(z) = erfc(z / sqrt 2) / 2 = p.
   const bool upper = p < 0.5;
   const double q = upper ? p : 1.0 - p;
@@ -67,6 +70,7 @@ double UpperRegularizedGamma(double a, double x) {
 }  // namespace
 
 double ChiSquareUpperQuantile(int dof, double p) {
+  GONIOBIAS_EXPECTS(dof >= 1 && p > 0.0 && p < 1.0);
   if (dof == 2) return -2.0 * std::log(p);
   if (dof == 1) {
     const double z = NormalUpperQuantile(0.5 * p);
@@ -92,6 +96,8 @@ double ChiSquareUpperQuantile(int dof, double p) {
 
 ChangePoint FindPlaneChangePoint(std::span<const Sample> samples, double s_beta_rad,
                                  const Eigen::Vector3d& normal, int min_segment) {
+  GONIOBIAS_EXPECTS(AreValidWithResolvedSigmas(samples));
+  GONIOBIAS_EXPECTS(normal.squaredNorm() > 0.0);
   ChangePoint out;
   const int n = static_cast<int>(samples.size());
   if (min_segment < 3 || n < 2 * min_segment) return out;
@@ -131,4 +137,4 @@ ChangePoint FindPlaneChangePoint(std::span<const Sample> samples, double s_beta_
   return out;
 }
 
-}  // namespace goniobias::core
+}  // namespace goniobias::core::internal

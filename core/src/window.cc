@@ -6,12 +6,14 @@
 #include <vector>
 
 #include "goniobias/core/triple.h"
+#include "internal/expects.h"
 
 namespace goniobias::core {
 namespace {
 
 // Median of a scratch vector (reorders it). Precondition: not empty.
 double Median(std::vector<double>& v) {
+  GONIOBIAS_EXPECTS(!v.empty());
   const std::size_t mid = v.size() / 2;
   std::nth_element(v.begin(), v.begin() + mid, v.end());
   double m = v[mid];
@@ -33,6 +35,8 @@ struct Candidate {
 
 Result<TripleWindowEstimate> EstimateByTriples(std::span<const Sample> samples,
                                                const WindowOptions& options) {
+  GONIOBIAS_EXPECTS(internal::IsTimeOrdered(samples));
+  GONIOBIAS_EXPECTS(internal::AreValidWithResolvedSigmas(samples));
   const int n = static_cast<int>(samples.size());
   if (n < 3) return Error{ErrorCode::kTooFewSamples, -1};
   const int m = n / 3;

@@ -106,9 +106,8 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings) {
       core::Sample s = data.rows[i].sample;
       if (s.sigma_beta_rad == 0.0) s.sigma_beta_rad = settings.default_sigma_beta_rad;
       if (s.sigma_alpha_rad == 0.0) s.sigma_alpha_rad = settings.default_sigma_alpha_rad;
-      auto check = core::CheckSample(s);
-      if (check.index() == 1) {
-        auto& [count, lines] = refused[std::string(core::ToString(std::get<1>(check)))];
+      if (const core::Status check = core::CheckSample(s); !check) {
+        auto& [count, lines] = refused[std::string(core::ToString(check.error().code))];
         ++count;
         ++n_refused;
         if (lines.size() < kMaxListedLines) lines.push_back(data.rows[i].line);

@@ -132,10 +132,10 @@ std::string Join(const std::vector<std::string>& v) {
 }
 
 void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
-  const char* field = nullptr;
-  if (!core::IsValid(c.channel, &field)) {
-    errors->push_back(std::string("estimator: invalid combination, field ") +
-                      (field ? field : "?"));
+  if (const auto valid = core::Validate(c.channel); !valid) {
+    for (const core::ConfigProblem& p : valid.error()) {
+      errors->push_back("estimator." + std::string(p.field) + ": " + std::string(p.message));
+    }
   }
   if (c.dds.domain_id < 0 || c.dds.domain_id > 232) errors->push_back("dds.domain_id: 0..232");
   if (!IsLogLevel(c.log_level)) errors->push_back("log.level: one of trace debug info warn error critical off");

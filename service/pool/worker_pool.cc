@@ -4,6 +4,7 @@
 #include <chrono>
 #include <concurrentqueue/blockingconcurrentqueue.h>
 #include <stdexcept>
+#include <string>
 #include <thread>
 
 #include "pool/channel_hash.h"
@@ -174,8 +175,8 @@ class WorkerPool::Worker {
       Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);
       return;
     }
-    if (const auto err = st.estimator.Add(m.input.sample)) {
-      Bump(cc.rejected[static_cast<std::size_t>(FromCore(*err))]);
+    if (const core::Status added = st.estimator.Add(m.input.sample); !added) {
+      Bump(cc.rejected[static_cast<std::size_t>(FromCore(added.error().code))]);
       return;
     }
     st.last_seq = seq;
@@ -250,10 +251,12 @@ WorkerPool::WorkerPool(const PoolOptions& options, EstimateSink* sink)
   if (options.workers == 0) throw std::invalid_argument("pool: workers must be >= 1");
   if (options.max_channels == 0) throw std::invalid_argument("pool: max_channels must be >= 1");
   if (options.queue_capacity < 64) throw std::invalid_argument("pool: queue_capacity < 64");
-  const char* field = nullptr;
-  if (!core::IsValid(options.channel, &field)) {
-    throw std::invalid_argument(std::string("pool: invalid channel config field ") +
-                                (field ? field : "?"));
+  if (const auto valid = core::Validate(options.channel); !valid) {
+    std::string what = "pool: invalid channel config";
+    for (const core::ConfigProblem& p : valid.error()) {
+      what.append("; ").append(p.field).append(": ").append(p.message);
+    }
+    throw std::invalid_argument(what);
   }
   workers_.reserve(options.workers);
   for (std::uint32_t w = 0; w < options.workers; ++w) {

@@ -3,7 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
+#include <string_view>
+#include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "goniobias/core/synthetic.h"
 
@@ -12,11 +17,11 @@ namespace {
 
 TEST(ChannelEstimator, RefusesBadSamplesWithTheirReasonAndKeepsTheWindow) {
   ChannelEstimator sut(ChannelConfig{});
-  ASSERT_FALSE(sut.Add({100, 0.1, 0.2, 0, 0}).has_value());
-  EXPECT_EQ(sut.Add({101, NAN, 0.2, 0, 0}), ErrorCode::kNonFinite);
-  EXPECT_EQ(sut.Add({102, 2.0, 0.2, 0, 0}), ErrorCode::kBetaOutOfRange);
-  EXPECT_EQ(sut.Add({103, 0.1, 0.2, -1, 0}), ErrorCode::kInvalidSigma);
-  EXPECT_EQ(sut.Add({99, 0.1, 0.2, 0, 0}), ErrorCode::kTimeBackwards);
+  ASSERT_TRUE(sut.Add({100, 0.1, 0.2, 0, 0}).ok());
+  EXPECT_EQ(sut.Add({101, NAN, 0.2, 0, 0}).error().code, ErrorCode::kNonFinite);
+  EXPECT_EQ(sut.Add({102, 2.0, 0.2, 0, 0}).error().code, ErrorCode::kBetaOutOfRange);
+  EXPECT_EQ(sut.Add({103, 0.1, 0.2, -1, 0}).error().code, ErrorCode::kInvalidSigma);
+  EXPECT_EQ(sut.Add({99, 0.1, 0.2, 0, 0}).error().code, ErrorCode::kTimeBackwards);
   EXPECT_EQ(sut.size(), 1u);
   EXPECT_EQ(sut.accepted(), 1u);
 }
@@ -27,13 +32,13 @@ TEST(ChannelEstimator, SlidesByCountAndByTime) {
   cfg.min_samples = 3;
   cfg.window_ns = 5;
   ChannelEstimator sut(cfg);
-  for (int t = 0; t < 4; ++t) ASSERT_FALSE(sut.Add({t, 0.1, 0.1 * t, 0, 0}).has_value());
+  for (int t = 0; t < 4; ++t) ASSERT_TRUE(sut.Add({t, 0.1, 0.1 * t, 0, 0}).ok());
   EXPECT_EQ(sut.size(), 4u);
-  ASSERT_FALSE(sut.Add({20, 0.1, 1.0, 0, 0}).has_value());  // all older ones leave the window
+  ASSERT_TRUE(sut.Add({20, 0.1, 1.0, 0, 0}).ok());  // all older ones leave the window
   EXPECT_EQ(sut.size(), 1u);
   cfg.window_ns = 0;
   ChannelEstimator by_count(cfg);
-  for (int t = 0; t < 25; ++t) ASSERT_FALSE(by_count.Add({t, 0.1, 0.01 * t, 0, 0}).has_value());
+  for (int t = 0; t < 25; ++t) ASSERT_TRUE(by_count.Add({t, 0.1, 0.01 * t, 0, 0}).ok());
   EXPECT_EQ(by_count.size(), 10u);
   EXPECT_EQ(by_count.heap_bytes(), 10 * sizeof(Sample));
 }
@@ -54,7 +59,7 @@ TEST(ChannelEstimator, EstimatesOnTheCadenceAndConvergesToTheTruth) {
   BiasEstimate last;
   for (Sample s : track) {
     s.sigma_beta_rad = s.sigma_alpha_rad = 0.0;  // 0 = the channel's default (10 arcsec)
-    ASSERT_FALSE(sut.Add(s).has_value());
+    ASSERT_TRUE(sut.Add(s).ok());
     if (sut.EstimateDue()) {
       last = sut.Estimate(scratch);
       ++estimates;
@@ -67,13 +72,50 @@ TEST(ChannelEstimator, EstimatesOnTheCadenceAndConvergesToTheTruth) {
   EXPECT_LT(std::abs(last.s_beta_rad - spec.s_beta_rad), 4.0 * last.sigma_s_beta_rad);
 }
 
+std::vector<std::string_view> Fields(const ConfigProblems& problems) {
+  std::vector<std::string_view> out;
+  for (const ConfigProblem& p : problems) {
+    EXPECT_FALSE(p.message.empty()) << p.field;
+    out.push_back(p.field);
+  }
+  return out;
+}
+
 TEST(ChannelEstimator, ConfigValidationNamesTheBadField) {
   ChannelConfig cfg;
-  const char* field = nullptr;
-  EXPECT_TRUE(IsValid(cfg, &field));
+  EXPECT_TRUE(Validate(cfg).ok());
   cfg.min_samples = 1000;
-  EXPECT_FALSE(IsValid(cfg, &field));
-  EXPECT_STREQ(field, "min_samples");
+  const auto sut = Validate(cfg);
+  ASSERT_FALSE(sut.ok());
+  EXPECT_EQ(Fields(sut.error()), std::vector<std::string_view>{"min_samples"});
+}
+
+TEST(ChannelEstimator, ConfigValidationReportsEveryBadFieldAtOnce) {
+  ChannelConfig cfg;
+  cfg.window_samples = 2;  // and so min_samples (12) > window_samples
+  cfg.recompute_every_samples = 0;
+  cfg.recompute_every_ns = 0;
+  cfg.default_sigma_alpha_rad = std::numeric_limits<double>::quiet_NaN();
+  cfg.estimator.drift_false_alarm = 0.5;
+  cfg.estimator.fit.huber_k = 0.0;
+  const auto sut = Validate(cfg);
+  ASSERT_FALSE(sut.ok());
+  EXPECT_EQ(Fields(sut.error()),
+            (std::vector<std::string_view>{"window_samples", "min_samples", "recompute_every",
+                                           "default_sigma_alpha_rad", "drift_false_alarm",
+                                           "fit.huber_k"}));
+}
+
+TEST(ChannelEstimator, AddReturnsAStatusThatFitsInRegisters) {
+  // The per-sample hot path: success or an 8-byte error, no allocation (core_alloc_test counts).
+  static_assert(std::is_same_v<decltype(std::declval<ChannelEstimator&>().Add(Sample{})), Status>);
+  static_assert(std::is_trivially_copyable_v<Status> && sizeof(Status) <= 16);
+  ChannelEstimator sut(ChannelConfig{});
+  const Status ok = sut.Add({1, 0.1, 0.2, 0, 0});
+  EXPECT_TRUE(ok.ok());
+  const Status refused = sut.Add({0, 0.1, 0.2, 0, 0});
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error(), (Error{ErrorCode::kTimeBackwards, -1}));
 }
 
 }  // namespace
@@ -91,7 +133,7 @@ TEST(ChannelEstimator, StaggeredCadenceDelaysTheFirstEstimateBeyondMinSamples) {
   std::vector<Sample> scratch;
   std::vector<int> due_at;
   for (int t = 0; t < 30; ++t) {
-    ASSERT_FALSE(sut.Add({t, 0.1, 0.05 * t, 0, 0}).has_value());
+    ASSERT_TRUE(sut.Add({t, 0.1, 0.05 * t, 0, 0}).ok());
     if (sut.EstimateDue()) {
       due_at.push_back(t + 1);
       sut.Estimate(scratch);
@@ -102,7 +144,7 @@ TEST(ChannelEstimator, StaggeredCadenceDelaysTheFirstEstimateBeyondMinSamples) {
   ChannelEstimator plain(cfg);
   due_at.clear();
   for (int t = 0; t < 30; ++t) {
-    ASSERT_FALSE(plain.Add({t, 0.1, 0.05 * t, 0, 0}).has_value());
+    ASSERT_TRUE(plain.Add({t, 0.1, 0.05 * t, 0, 0}).ok());
     if (plain.EstimateDue()) {
       due_at.push_back(t + 1);
       plain.Estimate(scratch);

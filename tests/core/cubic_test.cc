@@ -6,8 +6,12 @@
 #include <cmath>
 #include <random>
 
+#include "internal/cubic.h"
+
 namespace goniobias::core {
 namespace {
+
+using internal::SolveRealCubicNear;
 
 // Coefficients of a * (x - r0)(x - r1)(x - r2).
 void FromRoots(double a, double r0, double r1, double r2, double* c) {

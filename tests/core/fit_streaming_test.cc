@@ -1,11 +1,12 @@
-// The fit in its streaming form (issue 3, item 5): ChannelEstimator re-estimates on a cadence by
-// count or by time, over a window bounded by count and by time, with fixed memory; the window
-// that holds a manoeuvre is split and the latest planar segment is reported.
+// The fit in its streaming form: ChannelEstimator re-estimates on a cadence by count or by time,
+// over a window bounded by count and by time, with fixed memory; the window that holds a manoeuvre
+// is split and the latest planar segment is reported.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <string_view>
 
 #include "goniobias/core/channel_estimator.h"
 #include "goniobias/core/estimator.h"
@@ -15,21 +16,23 @@
 namespace goniobias::core {
 namespace {
 
+// The one field Validate reports, or "" when it reports none or several.
+std::string_view OnlyBadField(const ChannelConfig& cfg) {
+  const auto r = Validate(cfg);
+  return !r.ok() && r.error().size() == 1 ? r.error().front().field : std::string_view{};
+}
+
 TEST(ChannelFit, ConfigValidationNamesTheBadFitOption) {
   ChannelConfig cfg;
-  const char* field = nullptr;
-  ASSERT_TRUE(IsValid(cfg, &field));
+  ASSERT_TRUE(Validate(cfg).ok());
   cfg.estimator.chi2_false_alarm = 0.0;
-  EXPECT_FALSE(IsValid(cfg, &field));
-  EXPECT_STREQ(field, "chi2_false_alarm");
+  EXPECT_EQ(OnlyBadField(cfg), "chi2_false_alarm");
   cfg.estimator.chi2_false_alarm = 1e-3;
   cfg.estimator.plane_turn_prior_rad = -1.0;
-  EXPECT_FALSE(IsValid(cfg, &field));
-  EXPECT_STREQ(field, "plane_turn_prior_rad");
+  EXPECT_EQ(OnlyBadField(cfg), "plane_turn_prior_rad");
   cfg.estimator.plane_turn_prior_rad = 0.0;
   cfg.estimator.fit.max_iterations = 0;
-  EXPECT_FALSE(IsValid(cfg, &field));
-  EXPECT_STREQ(field, "fit.max_iterations");
+  EXPECT_EQ(OnlyBadField(cfg), "fit.max_iterations");
 }
 
 TEST(ChannelFit, ReestimatesOnTheTimeCadenceWithIrregularSampling) {
@@ -52,7 +55,7 @@ TEST(ChannelFit, ReestimatesOnTheTimeCadenceWithIrregularSampling) {
   for (Sample s : track) {
     t_ns += 1'000'000'000LL + jitter_ms(rng) * 1'000'000LL;  // 1.0-1.9 s apart
     s.t_ns = t_ns;
-    ASSERT_FALSE(sut.Add(s).has_value());
+    ASSERT_TRUE(sut.Add(s).ok());
     if (!sut.EstimateDue()) continue;
     if (last_estimate_t_ns >= 0) {
       EXPECT_GE(t_ns - last_estimate_t_ns, cfg.recompute_every_ns);
@@ -76,7 +79,7 @@ TEST(ChannelFit, TimeWindowBoundsTheSamplesTheFitUses) {
   TrackSpec spec;
   spec.n_samples = 300;
   std::mt19937_64 rng(5);
-  for (const Sample& s : MakeTrack(spec, rng)) ASSERT_FALSE(sut.Add(s).has_value());
+  for (const Sample& s : MakeTrack(spec, rng)) ASSERT_TRUE(sut.Add(s).ok());
   std::vector<Sample> scratch;
   const BiasEstimate e = sut.Estimate(scratch);
   EXPECT_EQ(sut.size(), 100u);
@@ -104,7 +107,7 @@ TEST(ChannelFit, SlidingWindowSplitsAtAManoeuvreAndRecoversWhenItLeaves) {
   std::vector<Sample> scratch;
   int segmented = 0, clean_after = 0, violations = 0;
   for (const Sample& s : track) {
-    ASSERT_FALSE(sut.Add(s).has_value());
+    ASSERT_TRUE(sut.Add(s).ok());
     if (!sut.EstimateDue()) continue;
     const BiasEstimate e = sut.Estimate(scratch);
     ASSERT_TRUE(HasEstimate(e.status));

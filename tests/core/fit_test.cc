@@ -10,9 +10,14 @@
 
 #include "goniobias/core/synthetic.h"
 #include "goniobias/core/window.h"
+#include "internal/fit.h"
 
 namespace goniobias::core {
 namespace {
+
+using internal::EvaluateSampsonResidual;
+using internal::SampsonResidual;
+using internal::TangentBasis;
 
 TEST(SampsonResidual, AnalyticGradientMatchesCentralDifferences) {
   const unsigned seed = 11;
@@ -241,7 +246,7 @@ TEST(FitPlane, HuberLossResistsGrossOutliers) {
 
 TEST(FitPlane, HuberSandwichSigmaIsHonestWithModerateOutliers) {
   // 5 % of the samples carry up to +-60" of extra beta error (6 sigma): the sandwich covariance
-  // of the Huber M-estimator must keep NEES within the issue's [0.8, 1.25].
+  // of the Huber M-estimator must keep NEES within the accuracy bounds [0.8, 1.25].
   TrackSpec spec;
   spec.s_beta_rad = 0.3 * kDegToRad;
   const unsigned seed = 5;
@@ -290,7 +295,8 @@ TEST(FitDriftingPlane, RecoversATurningPlaneExactly) {
   EXPECT_NEAR(sut->s_beta_rad, s_true, 1e-3 * sut->sigma_s_beta_rad);
   EXPECT_NEAR(sut->turn_rad, 0.05 * kDegToRad, 1e-6 * kDegToRad);
   EXPECT_LT(sut->chi2, 1e-6);
-  // The turn is almost confounded with S (METHOD.md §6): the planar fit absorbs it into S.
+  // The turn is almost confounded with S (docs/method.md, validity tests): the planar fit absorbs
+  // it into S.
   std::printf("[ DRIFT    ] planar error %.2f\" (sigma %.2f\", chi2 %.2f), drift sigma %.2f\"\n",
               (planar->s_beta_rad - s_true) * kRadToArcsec, planar->sigma_s_beta_rad * kRadToArcsec,
               planar->chi2, sut->sigma_s_beta_rad * kRadToArcsec);

@@ -8,9 +8,14 @@
 
 #include "goniobias/core/cubic.h"
 #include "goniobias/core/synthetic.h"
+#include "internal/triple.h"
 
 namespace goniobias::core {
 namespace {
+
+using internal::CubicCoefficients;
+using internal::TripleCubic;
+namespace paper = internal::paper;
 
 Sample Measured(double theta_deg, double mu_deg, double phase_deg, double s_beta_deg,
                 double s_alpha_deg) {
@@ -21,7 +26,7 @@ Sample Measured(double theta_deg, double mu_deg, double phase_deg, double s_beta
           10 * kArcsecToRad};
 }
 
-// The plane of METHOD.md eq. (5) given as alphas: beta = atan(tan(theta) sin(alpha + mu)).
+// The plane of eq. (5) (docs/method.md, sign convention) given as alphas: beta = atan(tan(theta) sin(alpha + mu)).
 Sample OnPlaneAtAlpha(double theta_deg, double mu_deg, double alpha_deg, double s_beta_deg,
                       double s_alpha_deg) {
   const double beta = std::atan(std::tan(theta_deg * kDegToRad) *
@@ -37,14 +42,14 @@ double NearestRoot(const TripleRoots& r, double truth) {
   return best;
 }
 
-TEST(TripleSolver, ReproducesTheWorkedExampleOfMethodMd) {
+TEST(TripleSolver, ReproducesTheWorkedExampleOfTheMethodDoc) {
   // theta = 35, mu = 20, alphas 10, 50, 95 deg, S_beta = +0.5 deg, S_alpha = +2 deg, no noise.
   const Sample i = OnPlaneAtAlpha(35, 20, 10, 0.5, 2), j = OnPlaneAtAlpha(35, 20, 50, 0.5, 2),
                k = OnPlaneAtAlpha(35, 20, 95, 0.5, 2);
   auto sut = SolveTriple(i, j, k);
   ASSERT_TRUE(sut.ok());
   EXPECT_NEAR(NearestRoot(*sut, 0.5 * kDegToRad) * kRadToDeg, 0.5, 1e-12);
-  // The corrected linearised form (19) carries the linearisation error METHOD.md quotes.
+  // The corrected linearised form (19) carries the linearisation error docs/method.md quotes.
   EXPECT_NEAR(paper::LinearisedSBetaRad(TripleCubic(i, j, k)) * kRadToDeg, 0.50894, 5e-6);
 }
 

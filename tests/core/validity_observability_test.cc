@@ -1,6 +1,6 @@
-// Observability (issue 3, item 4): weak geometry is reported with its cause, the predicted sigma
-// and the plane angles, so a user sees why; and the pipeline's reported estimate keeps the fit's
-// accuracy (pinned Monte Carlo cells of the accuracy grid, through EstimateBias).
+// Observability: weak geometry is reported with its cause, the predicted sigma and the plane
+// angles, so a user sees why; and the pipeline's reported estimate keeps the fit's accuracy (pinned
+// Monte Carlo cells of the accuracy grid, through EstimateBias).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -69,13 +69,18 @@ TEST(Observability, PredictedSigmaAboveTheLimitIsWeakGeometryWithItsCause) {
 }
 
 TEST(Observability, PlaneThroughThePoleAxisIsDegenerate) {
+  // A plane containing the pole axis: S_beta has no signature at all (the CRLB is infinite), so
+  // the report is that error, with no numbers, never a (weak) estimate.
   const BiasEstimate sut = EstimateOne(90.0, 90, 300, 1);
-  EXPECT_FALSE(HasEstimate(sut.status) && sut.status != EstimateStatus::kWeakGeometry)
-      << ToString(sut.status);
+  EXPECT_EQ(sut.status, EstimateStatus::kDegenerateGeometry)
+      << ToString(sut.status) << ": " << sut.reason;
+  EXPECT_TRUE(std::isnan(sut.s_beta_rad));
+  EXPECT_TRUE(std::isnan(sut.sigma_s_beta_rad));
 }
 
 TEST(PipelineAccuracy, ReportedEstimateReachesTheBoundWithHonestSigma) {
-  // Cells of docs/accuracy.md through EstimateBias (validity rules included); issue 3 bounds.
+  // Cells of docs/accuracy.md through EstimateBias (validity rules included), with the accuracy
+  // bounds of docs/accuracy.md.
   struct Cell {
     double theta_deg, arc_deg, sigma_b_arcsec, sigma_a_arcsec;
     int n;

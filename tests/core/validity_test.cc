@@ -1,10 +1,11 @@
-// Model validity (issue 3, item 3): false alarms on planar data, and the non-planar motions of
-// METHOD.md §6 where the planar fit is confidently wrong: every such estimate must be flagged
+// Model validity: the quantiles of the tests (against tables), false alarms on planar data, and the non-planar motions of docs/method.md,
+// validity tests, where the planar fit is confidently wrong: every such estimate must be flagged
 // (non_planar, segmented, model_sensitive) or carry a sigma with |error| <= 4 sigma.
-#include "goniobias/core/validity.h"
+#include "internal/validity.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -15,6 +16,9 @@
 
 namespace goniobias::core {
 namespace {
+
+using internal::ChiSquareUpperQuantile;
+using internal::NormalUpperQuantile;
 
 bool Flagged(EstimateStatus s) {
   return s == EstimateStatus::kNonPlanar || s == EstimateStatus::kSegmented ||
@@ -127,8 +131,8 @@ TEST(Validity, TurningNodeIsDetectedOrCovered) {
 }
 
 TEST(Validity, TurnConfoundedWithTheBiasIsCoveredByThePlaneTurnPrior) {
-  // Theta turning over a 60 deg arc is almost a pure S_beta signature (METHOD.md §6): no test on
-  // the residuals can see it. Only a prior on the turn makes the sigma honest.
+  // Theta turning over a 60 deg arc is almost a pure S_beta signature (docs/method.md, validity
+  // tests): no test on the residuals can see it. Only a prior on the turn makes the sigma honest.
   NonPlanarSpec spec;
   spec.base = Base(30, 60, 200, 10);
   spec.inclination_turn_rad = 60.0 * kArcsecToRad;

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <utility>
+#include <vector>
 
 #include "goniobias/core/estimator.h"
 #include "goniobias/core/synthetic.h"
@@ -148,6 +150,23 @@ TEST(EstimateBias, CallsAWindowWhoseSigmaExceedsThePriorBoundUnobservable) {
   const BiasEstimate sut = EstimateBias(MakeTrack(spec, rng));
   EXPECT_EQ(sut.status, EstimateStatus::kDegenerateGeometry);
   EXPECT_TRUE(std::isnan(sut.s_beta_rad));
+}
+
+// Samples out of time order break a stated precondition (a caller's bug, not bad data): a debug
+// build stops at the check with its file:line and condition; a release build has no check.
+TEST(EstimateBiasDeathTest, SamplesOutOfTimeOrderTripThePreconditionInDebugBuilds) {
+#ifdef NDEBUG
+  GTEST_SKIP() << "preconditions are checked only when NDEBUG is not defined (Debug builds)";
+#else
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  std::mt19937_64 rng(5);
+  std::vector<Sample> samples = MakeTrack(TrackSpec{}, rng);
+  std::swap(samples[10], samples[11]);
+  EXPECT_DEATH((void)EstimateBias(samples),
+               "estimator\\.cc:[0-9]+: goniobias precondition failed: .*IsTimeOrdered");
+  EXPECT_DEATH((void)EstimateByTriples(samples),
+               "window\\.cc:[0-9]+: goniobias precondition failed: .*IsTimeOrdered");
+#endif
 }
 
 }  // namespace

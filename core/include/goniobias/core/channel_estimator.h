@@ -11,7 +11,7 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <optional>
+#include <string_view>
 #include <vector>
 
 #include "goniobias/core/estimator.h"
@@ -30,17 +30,29 @@ struct ChannelConfig {
   EstimatorOptions estimator;
 };
 
-// Checks a configuration; returns false and names the first bad field in *field.
-bool IsValid(const ChannelConfig& config, const char** field);
+// One bad field of a configuration: its name as in ChannelConfig ("min_samples",
+// "fit.max_iterations"; "recompute_every" for the pair of cadences) and what it must satisfy.
+// Both are static strings.
+struct ConfigProblem {
+  std::string_view field;
+  std::string_view message;
+};
+using ConfigProblems = std::vector<ConfigProblem>;
+
+// Checks a configuration as a whole: ok, or every bad field at once (in declaration order).
+// Thread-safe. Allocates only to report problems (not a hot path).
+Result<void, ConfigProblems> Validate(const ChannelConfig& config);
 
 class ChannelEstimator {
  public:
+  // Precondition (checked in debug builds): Validate(config) is ok. Allocates the ring.
   explicit ChannelEstimator(const ChannelConfig& config);
 
   // Validates and stores one sample: alpha is normalised, zero sigmas take the defaults.
-  // Returns the reason when the sample is refused (kNonFinite, kBetaOutOfRange, kInvalidSigma,
-  // kTimeBackwards); the window is then unchanged. Never allocates.
-  std::optional<ErrorCode> Add(const Sample& sample);
+  // Errors, when the sample is refused (the window is then unchanged): kNonFinite,
+  // kBetaOutOfRange, kInvalidSigma, kTimeBackwards. Never allocates; the Status is a few bytes
+  // returned in registers (the per-sample hot path).
+  Status Add(const Sample& sample);
 
   // Starts the count cadence `offset` samples in (modulo recompute_every_samples), so that channels
   // started together do not all estimate in lockstep: the service passes a hash of the channel
@@ -51,11 +63,8 @@ class ChannelEstimator {
   // samples instead of after min_samples, and the count cadence runs from there: the spread
   // survives min_samples (offsetting the count alone did not: every channel whose offset exceeded
   // recompute_every - min_samples became due at exactly min_samples).
-  void StaggerCadence(std::uint32_t offset) {
-    if (config_.recompute_every_samples > 0) {
-      first_due_samples_ = config_.min_samples + offset % config_.recompute_every_samples;
-    }
-  }
+  // Precondition (checked in debug builds): no sample accepted yet.
+  void StaggerCadence(std::uint32_t offset);
 
   // True when enough samples arrived since the last Estimate() (by count or by time).
   [[nodiscard]] bool EstimateDue() const;

@@ -1,9 +1,12 @@
 // The estimation pipeline of one channel's window, as the CLI and the service both run it:
 // validate -> triples (the paper's method, robust start) -> likelihood fit at the Cramer-Rao bound
-// (METHOD.md §5) -> model-validity and observability checks (§6) -> one report.
+// (docs/method.md, the fit and CRLB) -> model-validity and observability checks (docs/method.md,
+// validity tests) -> one report.
 //
-// A report always carries a status. Numbers in a report whose status is an error are NaN; the
-// adapters (JSON, DDS) must never publish them as numbers.
+// A report always carries a status. It is the outcome of the pipeline, not an error channel: the
+// steps inside return Result<T> (result.h) and their ErrorCode becomes the report's status once,
+// at the end. Numbers in a report whose status is an error are NaN; the adapters (JSON, DDS) must
+// never publish them as numbers.
 #pragma once
 
 #include <cstdint>
@@ -25,7 +28,7 @@ enum class EstimateStatus : std::uint8_t {
   kDegenerateGeometry,  // error: S_beta is unobservable (plane through the pole axis, ...)
   kNoRootInBound,       // error: no root within the prior bound
   kFitDiverged,         // error: the fit did not converge and no triple estimate exists
-  // Appended (issue 3); numeric values of the ones above are unchanged.
+  // The values are stable (the DDS adapter maps them); new statuses are appended.
   kSegmented,       // the plane changed inside the window (manoeuvre): estimate from the latest
                     // planar segment only (n_samples < n_samples_window, see change_point_t_ns)
   kModelSensitive,  // planar model not rejected, but a plane turn as large as the configured
@@ -69,11 +72,10 @@ struct EstimatorOptions {
   WindowOptions window;                            // triples, incl. the prior bound
   bool use_fit = true;                             // run the likelihood fit after the triples
   double max_sigma_rad = 0.5 * kDegToRad;          // predicted sigma above this: kWeakGeometry
-  // --- issue 3 ---
   FitOptions fit;  // its max_abs_bias_rad is overridden by window.max_abs_bias_rad
-  // Model validity (METHOD.md §6). Each test's false-alarm probability per window under the
-  // planar model; the three tests together (chi-square, drift likelihood ratio, drift shift of S)
-  // false-alarm at most the sum (3e-3 by default; measured in validity_test.cc).
+  // Model validity (docs/method.md, validity tests). Each test's false-alarm probability per window
+  // under the planar model; the three tests together (chi-square, drift likelihood ratio, drift
+  // shift of S) false-alarm at most the sum (3e-3 by default; measured in validity_test.cc).
   double chi2_false_alarm = 1e-3;
   double drift_false_alarm = 1e-3;
   bool detect_change_point = true;  // look for a manoeuvre when the planar model is rejected
@@ -104,7 +106,7 @@ struct BiasEstimate {
   // The paper's triple method.
   double triple_s_beta_rad = kNaN, triple_sigma_s_beta_rad = kNaN;
   int n_triples_used = 0, n_triples_rejected = 0;
-  // The likelihood fit (METHOD.md §5-6); NaN when not run.
+  // The likelihood fit (docs/method.md, the fit and CRLB); NaN when not run.
   double crlb_sigma_s_beta_rad = kNaN;  // sqrt of the Cramer-Rao bound at the estimate
   double chi2 = kNaN;                   // sum of squared normalised residuals
   int dof = 0;                          // n_samples - 3
@@ -113,7 +115,7 @@ struct BiasEstimate {
   double plane_node_rad = kNaN;         // mu of eq. (5)
   double drift_lr_chi2 = kNaN;          // likelihood-ratio statistic, drifting vs fixed plane
                                         // (NaN unless the drift fit was iterated, see options)
-  // --- issue 3 additions (all NaN / 0 when not computed) ---
+  // Fit, validity and observability details (all NaN / 0 when not computed).
   double fit_s_beta_rad = kNaN;          // the planar ML fit as fitted (before any validity rule)
   double fit_sigma_s_beta_rad = kNaN;    // its information sigma (= crlb_sigma_s_beta_rad)
   double plane_inclination_sigma_rad = kNaN;
@@ -135,9 +137,11 @@ struct BiasEstimate {
   int fit_iterations = 0;
 };
 
-// Runs the pipeline on one window. Samples must be in time order with sigmas resolved (> 0);
-// invalid samples are the caller's to reject first (CheckSample). Thread-safe. Allocates the
-// triples' O(N) scratch; the fit reuses a thread-local workspace (no allocation once warm).
+// Runs the pipeline on one window. Preconditions (checked in debug builds): samples in time order
+// (non-decreasing t_ns), each valid (CheckSample: the caller rejects invalid ones first) with
+// sigmas resolved (> 0). Data the estimators cannot use is reported in the status. Thread-safe.
+// Allocates the triples' O(N) scratch; the fit reuses a thread-local workspace (no allocation once
+// warm).
 //
 // Decision rules (documented in docs/accuracy.md):
 //  1. triples -> planar ML fit started there (fallback to the triples if the fit fails).

@@ -1,7 +1,7 @@
 // Maximum-likelihood fit of S_beta and the motion plane over every sample of a window, its
 // Fisher-information covariance, the Cramer-Rao bound, and a drifting-plane alternative model.
 //
-// Model (METHOD.md §5). A sample's measured direction, corrected by S, is
+// Model (docs/method.md, the fit and CRLB). A sample's measured direction, corrected by S, is
 //   u_n(S) = u(beta_hat_n - S, alpha_hat_n),  u(b, a) = (cos b cos a, cos b sin a, sin b),
 // and lies on the plane with unit normal n when g_n = n . u_n(S) = 0. Eliminating the sample's
 // unknown position along the plane to first order gives the gradient-weighted (Sampson) residual
@@ -17,10 +17,10 @@
 // synthetic.h, oriented along the angular momentum of the track (u_first x u_last direction), so a
 // prograde track has theta in [0, 90 deg) and a retrograde one theta in (90, 180] deg.
 //
-// The drifting-plane model (METHOD.md §6) lets the normal turn linearly in time about the planar
-// solution n_p: n(tau) = normalise(n_p + (a1 + b1 tau) t1 + (a2 + b2 tau) t2), tau in [-1, 1] over
-// the window: 5 parameters (S, a1, a2, b1, b2). chi2_planar - chi2_drift is chi-square(2) under
-// the planar model (likelihood-ratio test).
+// The drifting-plane model (docs/method.md, validity tests) lets the normal turn linearly in time
+// about the planar solution n_p: n(tau) = normalise(n_p + (a1 + b1 tau) t1 + (a2 + b2 tau) t2), tau
+// in [-1, 1] over the window: 5 parameters (S, a1, a2, b1, b2). chi2_planar - chi2_drift is
+// chi-square(2) under the planar model (likelihood-ratio test).
 //
 // Derivatives are exact (tested against central differences). Gauss-Newton with Levenberg-
 // Marquardt damping on rejection; the normal equations are fixed-size (3x3, 5x5), accumulated per
@@ -75,7 +75,8 @@ struct FitWorkspace {
   void Prepare(std::span<const Sample> samples);  // fills rows (allocates only to grow)
 };
 
-// Unit normal from eq. (5)'s plane angles and back (see the orientation rule above).
+// Unit normal from eq. (5)'s plane angles and back (see the orientation rule above). The output
+// pointers must not be null. Thread-safe; neither allocates.
 Eigen::Vector3d PlaneNormalFromAngles(double inclination_rad, double node_rad);
 void PlaneAnglesFromNormal(const Eigen::Vector3d& normal, double* inclination_rad,
                            double* node_rad);
@@ -100,10 +101,11 @@ struct PlaneFit {
   double arc_rad = 0.0;  // angle swept along the plane from the first to the last sample
 };
 
-// Fits (S, plane) to the samples, started from (s_start_rad, normal_start). Samples: valid, time
-// ordered, sigmas > 0. Errors: kTooFewSamples (fewer than 4 used samples), kDegenerateGeometry
-// (singular information: S unobservable), kFitDiverged (no convergence in max_iterations, or S left
-// the prior bound). Thread-safe with distinct workspaces; allocates only to grow `ws`.
+// Fits (S, plane) to the samples, started from (s_start_rad, normal_start). Preconditions (checked
+// in debug builds): samples valid (CheckSample), in time order, sigmas > 0. Errors: kTooFewSamples
+// (fewer than 4 used samples), kDegenerateGeometry (singular information: S unobservable),
+// kFitDiverged (no convergence in max_iterations, or S left the prior bound). Thread-safe with
+// distinct workspaces; allocates only to grow `ws`.
 Result<PlaneFit> FitPlane(std::span<const Sample> samples, double s_start_rad,
                           const Eigen::Vector3d& normal_start, const FitOptions& options,
                           FitWorkspace& ws);
@@ -141,27 +143,9 @@ Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFi
                                   const FitOptions& options, FitWorkspace& ws,
                                   DriftFitMode mode = DriftFitMode::kIterate);
 
-// Orthonormal basis (t1, t2) of the tangent plane of the unit vector n: the plane steps of the fit
-// are n' = normalise(n + c1 t1 + c2 t2). Deterministic and continuous away from ties.
-void TangentBasis(const Eigen::Vector3d& n, Eigen::Vector3d* t1, Eigen::Vector3d* t2);
-
-// One sample's Sampson residual r at (S, n) and its exact gradient with respect to (S, c1, c2) in
-// the basis TangentBasis(n). Exposed for tests (analytic vs numeric derivatives) and tools.
-struct SampsonResidual {
-  double r = 0.0;
-  Eigen::Vector3d gradient = Eigen::Vector3d::Zero();
-};
-SampsonResidual EvaluateSampsonResidual(const Sample& sample, double s_beta_rad,
-                                        const Eigen::Vector3d& normal);
-
-// Fisher information J^T J of (S, c1, c2) at the given parameters over the given samples (their
-// sigmas are the noise). Evaluated on noise-free samples at the true parameters it is the exact
-// Fisher information of the Sampson model. Never allocates.
-Eigen::Matrix3d PlaneFisherInformation(std::span<const Sample> samples, double s_beta_rad,
-                                       const Eigen::Vector3d& normal);
-
 // sqrt(CRLB(S_beta)) = sqrt([(J^T J)^-1]_SS) at the given parameters; +inf when the information
-// is singular (S unobservable, e.g. a plane containing the pole axis). Never allocates.
+// is singular (S unobservable, e.g. a plane containing the pole axis). Precondition: sigmas > 0
+// (they are the noise). Never allocates.
 double CrlbSigmaSBetaRad(std::span<const Sample> samples, double s_beta_rad,
                          const Eigen::Vector3d& normal);
 

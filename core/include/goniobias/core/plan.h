@@ -1,5 +1,6 @@
-// Sensor sizing (METHOD.md §7, the paper's stated purpose): for a pass geometry, the achievable
-// sigma of S_beta for a given sensor noise, and the largest sensor noise that meets a target.
+// Sensor sizing (docs/method.md, sizing; the paper's stated purpose): for a pass geometry, the
+// achievable sigma of S_beta for a given sensor noise, and the largest sensor noise that meets a
+// target.
 //
 // The Cramer-Rao bound is linear in the noise when sigma_alpha / sigma_beta is fixed (the
 // Sampson residuals scale by 1 / sigma): sqrt(CRLB) = k(geometry, ratio) * sigma_beta. So one

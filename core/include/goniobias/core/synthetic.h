@@ -2,8 +2,9 @@
 // benchmarks and the DDS simulator. Deterministic for a given seed (std::mt19937_64 and the
 // libstdc++ normal distribution).
 //
-// Geometry (METHOD.md eq. 5): the plane tan(beta) = tan(theta) sin(alpha + mu) has unit normal
-// n = (sin theta sin mu, sin theta cos mu, -cos theta). The track starts at the ascending node
+// Geometry (eq. 5 of the paper; docs/method.md, sign convention): the plane
+// tan(beta) = tan(theta) sin(alpha + mu) has unit normal n = (sin theta sin mu, sin theta cos mu,
+// -cos theta). The track starts at the ascending node
 // e1 = (-cos mu, sin mu, 0) (alpha = pi - mu, beta = 0) and moves by phase phi along
 // u(phi) = cos(phi) e1 + sin(phi) e2, e2 = n x e1, so beta grows with phi for theta > 0.
 #pragma once

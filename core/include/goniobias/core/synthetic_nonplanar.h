@@ -1,7 +1,7 @@
-// Synthetic tracks that break the planar model on purpose (METHOD.md §6), for the validity tests
-// and the accuracy grid: a plane that turns slowly (theta and mu linear in time), an out-of-plane
-// wobble, and a manoeuvre (the plane turns about the current direction at one instant).
-// Deterministic for a given seed, like synthetic.h, whose conventions it follows.
+// Synthetic tracks that break the planar model on purpose (docs/method.md, validity tests), for the
+// validity tests and the accuracy grid: a plane that turns slowly (theta and mu linear in time), an
+// out-of-plane wobble, and a manoeuvre (the plane turns about the current direction at one
+// instant). Deterministic for a given seed, like synthetic.h, whose conventions it follows.
 #pragma once
 
 #include <random>

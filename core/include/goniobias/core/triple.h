@@ -1,6 +1,6 @@
 // The paper's estimator: three samples of one great circle fix S_beta through a cubic.
 //
-// Three directions are coplanar with the origin iff (METHOD.md §2)
+// Three directions are coplanar with the origin iff (docs/method.md, the corrected cubic)
 //   F(S) = w_i tan(beta_i - S) + w_j tan(beta_j - S) + w_k tan(beta_k - S) = 0,
 //   w_i = sin(alpha_j - alpha_k), w_j = sin(alpha_k - alpha_i), w_k = sin(alpha_i - alpha_j),
 // with beta, alpha the measured angles. Only differences of alpha enter, so S_alpha drops out.
@@ -8,26 +8,16 @@
 // three denominators gives A3 t^3 + A2 t^2 + A1 t + A0 = 0 where, for the term of sample n with
 // paired value p = b_n and the other two q, r (d = b_i b_j b_k):
 //   A0 += w_n p,  A1 += w_n (p (q + r) - 1),  A2 += w_n (d - (q + r)),  A3 += w_n (-q r).
-// This is the paper's (7)-(10) with its two misprints in (9) corrected (METHOD.md §2).
+// This is the paper's (7)-(10) with its two misprints in (9) corrected (docs/method.md, the
+// corrected cubic). The coefficients themselves, the residual F(S) and the paper's closed forms
+// (kept as cross-checks) are internal: core/src/internal/triple.h.
 #pragma once
 
 #include <array>
-#include <optional>
 
 #include "goniobias/core/types.h"
 
 namespace goniobias::core {
-
-struct CubicCoefficients {
-  double a3 = 0.0, a2 = 0.0, a1 = 0.0, a0 = 0.0;  // A3 t^3 + A2 t^2 + A1 t + A0, t = tan(S_beta)
-};
-
-// Guards for a usable triple. Named so that tests and the window estimator share them.
-// |sin(alpha_i - alpha_j)| below this: the two alphas coincide mod 180 deg and carry no plane
-// information (the paper's condition |alpha_i - alpha_j| != pi n). 1e-9 is far below any noise.
-inline constexpr double kMinAlphaSeparationSin = 1e-9;
-// |beta| within this of 90 deg: tan(beta) overflows the cubic's dynamic range (beta != pi/2 n).
-inline constexpr double kMaxAbsBetaRad = kPi / 2.0 - 1e-7;
 
 struct TripleOptions {
   double max_abs_bias_rad = 5.0 * kDegToRad;  // prior bound on |S_beta|; roots outside are dropped
@@ -39,9 +29,6 @@ struct TripleRoots {
   int count = 0;
 };
 
-// Coefficients of the cubic (corrected (8)-(10)). No checks; see SolveTriple for the guards.
-CubicCoefficients TripleCubic(const Sample& i, const Sample& j, const Sample& k);
-
 // Solves one triple. Errors: kNonFinite / kBetaOutOfRange (sample_index 0..2 within the triple),
 // kDegenerateGeometry (two alphas coincide mod 180 deg, |beta| near 90 deg, or the cubic vanishes
 // identically), kNoRootInBound. A root that would put a corrected beta at +-90 deg is dropped.
@@ -50,25 +37,14 @@ Result<TripleRoots> SolveTriple(const Sample& i, const Sample& j, const Sample& 
                                 const TripleOptions& options = {});
 
 // First-order sensitivity of the root S of one triple to its six raw angles, by the implicit
-// function theorem on F(S, m) = 0: dS/dm = -(dF/dm) / (dF/dS) (METHOD.md §4). Order of the
-// gradient: beta_i, alpha_i, beta_j, alpha_j, beta_k, alpha_k. sigma_rad uses the samples'
-// sigma_beta_rad / sigma_alpha_rad (independent noises). Non-finite when dF/dS = 0.
+// function theorem on F(S, m) = 0: dS/dm = -(dF/dm) / (dF/dS) (docs/method.md, triple
+// uncertainty). Order of the gradient: beta_i, alpha_i, beta_j, alpha_j, beta_k, alpha_k.
+// sigma_rad uses the samples' sigma_beta_rad / sigma_alpha_rad (independent noises). Non-finite
+// when dF/dS = 0. Thread-safe, never allocates.
 struct TripleSensitivity {
   std::array<double, 6> ds_dm{};
   double sigma_rad = 0.0;
 };
 TripleSensitivity TripleSigma(const Sample& i, const Sample& j, const Sample& k, double s_beta_rad);
-
-// F(S) itself (the coplanarity residual); exposed for tests and for consensus scoring.
-double TripleResidual(const Sample& i, const Sample& j, const Sample& k, double s_beta_rad);
-
-namespace paper {
-// The paper's closed form (11)-(15) with gamma = arch(...) in case 1 (METHOD.md §3). Returns
-// nothing for D <= 0 (three real roots; the paper calls it unrealisable) or A3 == 0. Kept as a
-// cross-check in tests, not used by the estimator.
-std::optional<double> ClosedFormSBetaRad(const CubicCoefficients& c);
-// The linearised solution (19) with the corrected sign: S_beta = arctan(-A0 / A1).
-double LinearisedSBetaRad(const CubicCoefficients& c);
-}  // namespace paper
 
 }  // namespace goniobias::core

@@ -3,16 +3,16 @@
 // 1. Triples are chosen spread along the track: with the samples in time order and m = N / 3,
 //    triple r is (r, r + m, r + 2m), so each spans the arc and no two share a sample.
 // 2. Each triple yields every real root within the prior bound. The true root is common to all
-//    triples, spurious roots move from triple to triple (METHOD.md §3): a consensus value is the
-//    median of the single-root triples (or of all roots when none is single), and a multi-root
-//    triple keeps the root nearest to it.
+//    triples, spurious roots move from triple to triple (docs/method.md, roots): a consensus value
+//    is the median of the single-root triples (or of all roots when none is single), and a
+//    multi-root triple keeps the root nearest to it.
 // 3. Outlying triples are rejected by ordered selection (the paper's ref. [8]): a triple whose
 //    root is further than `outlier_threshold` combined sigmas from the median is dropped.
 // 4. The survivors are combined by inverse-variance weights from their delta-method sigmas
 //    (evaluated at the consensus value, so noise in a triple's own root does not steer its
 //    weight). The combined sigma is the delta method applied to the combination itself, over
-//    every raw sample, so triples that share samples are accounted for (METHOD.md §5: the naive
-//    independent-triples formula was 13x overconfident in one test).
+//    every raw sample, so triples that share samples are accounted for (docs/method.md, the fit
+//    and CRLB: the naive independent-triples formula was 13x overconfident in one test).
 #pragma once
 
 #include <span>
@@ -38,11 +38,12 @@ struct TripleWindowEstimate {
   int n_triples_ambiguous = 0;   // more than one root within the bound, settled by consensus
 };
 
-// Estimates S_beta from the triples of a window. The samples must be valid (CheckSample), in time
-// order, with sigmas resolved (> 0). Errors: kTooFewSamples (N < 3), kDegenerateGeometry (no triple
-// with usable geometry, e.g. all alphas equal mod 180 deg: a plane through the pole axis),
-// kNoRootInBound (no triple has a root within the bound); kDegenerateGeometry also when the
-// combined sigma exceeds the prior bound (the data add nothing to the prior: unobservable). Thread-safe; allocates O(N) scratch.
+// Estimates S_beta from the triples of a window. Preconditions (checked in debug builds): the
+// samples are valid (CheckSample), in time order, with sigmas resolved (> 0). Errors:
+// kTooFewSamples (N < 3), kDegenerateGeometry (no triple with usable geometry, e.g. all alphas
+// equal mod 180 deg: a plane through the pole axis), kNoRootInBound (no triple has a root within
+// the bound); kDegenerateGeometry also when the combined sigma exceeds the prior bound (the data
+// add nothing to the prior: unobservable). Thread-safe; allocates O(N) scratch.
 Result<TripleWindowEstimate> EstimateByTriples(std::span<const Sample> samples,
                                                const WindowOptions& options = {});
 

@@ -1,0 +1,38 @@
+// Statistics for the model-validity checks of the estimator (docs/method.md, validity tests):
+// chi-square and normal quantiles for the residual test, the likelihood-ratio test and the
+// drift-shift test, and the change-point search that splits a window at a manoeuvre. Only
+// core's sources (estimator.cc) and tests use them.
+#pragma once
+
+#include <Eigen/Core>
+#include <span>
+
+#include "goniobias/core/types.h"
+
+namespace goniobias::core::internal {
+
+// Upper quantile q with P(chi2(dof) > q) = p. Preconditions: dof >= 1, 0 < p < 1. Closed form for
+// dof = 1, 2; above, Newton on the regularised incomplete gamma function from the Wilson-Hilferty
+// start (~1e-12 relative). Thread-safe (no global state: lgamma_r, not lgamma), never allocates.
+double ChiSquareUpperQuantile(int dof, double p);
+
+// Standard normal upper quantile z with P(Z > z) = p (Newton on erfc, ~1e-14). Precondition:
+// 0 < p < 1. Never allocates.
+double NormalUpperQuantile(double p);
+
+struct ChangePoint {
+  int split = -1;             // index of the first sample of the second segment; -1: none
+  double misfit_drop = 0.0;   // algebraic chi2 of one plane minus that of the two segments
+};
+
+// Where the plane changes. For the corrected directions u_n = u(beta_n - S, alpha_n) weighted by
+// their Sampson weights at `normal` (the one-plane fit), the chi2 of the best plane through the
+// origin of a segment is the smallest eigenvalue of its weighted scatter sum u u^T / w^2; the
+// split minimising left + right is returned (both sides keep >= min_segment samples; none when
+// min_segment < 3 or the window is shorter than two segments). O(N) plus one 3x3 eigenvalue
+// problem per candidate (every max(1, N / 128)-th index). Preconditions: sigmas > 0, normal not
+// zero. Never allocates.
+ChangePoint FindPlaneChangePoint(std::span<const Sample> samples, double s_beta_rad,
+                                 const Eigen::Vector3d& normal, int min_segment);
+
+}  // namespace goniobias::core::internal
