@@ -1,5 +1,5 @@
-# goniobias::core: the estimator. Depends on Eigen only: no DDS, no JSON, no logging, no exceptions
-# on data.
+# goniobias::core: the estimator. Depends on Eigen (public) and header-only Boost.Math (private,
+# for the chi-square and normal quantiles): no DDS, no JSON, no logging, no exceptions on data.
 # Sources are globbed so that new numerics files need no edit here.
 #
 # Headers: the public API is include/goniobias/core/ (what service/ and bench/ use). Internal
@@ -14,7 +14,8 @@ target_include_directories(goniobias_core
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_features(goniobias_core PUBLIC cxx_std_20)
 target_compile_options(goniobias_core PRIVATE ${GONIOBIAS_WARNINGS})
-target_link_libraries(goniobias_core PUBLIC Eigen3::Eigen)
+find_package(Boost 1.74 REQUIRED)  # header-only Boost.Math (Debian: libboost-math-dev)
+target_link_libraries(goniobias_core PUBLIC Eigen3::Eigen PRIVATE Boost::headers)
 set_target_properties(goniobias_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # For core's tests: the internal headers on top of the public API.

@@ -1,4 +1,5 @@
-// Model validity: the quantiles of the tests (against tables), false alarms on planar data, and the non-planar motions of docs/method.md,
+// Model validity: the quantiles of the tests (against tables and against Boost.Math evaluated in
+// long double), false alarms on planar data, and the non-planar motions of docs/method.md,
 // validity tests, where the planar fit is confidently wrong: every such estimate must be flagged
 // (non_planar, segmented, model_sensitive) or carry a sigma with |error| <= 4 sigma.
 #include "internal/validity.h"
@@ -6,9 +7,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <boost/math/distributions/chi_squared.hpp>
+#include <boost/math/distributions/normal.hpp>
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <vector>
 
 #include "goniobias/core/estimator.h"
 #include "goniobias/core/fit.h"
@@ -94,6 +98,32 @@ TEST(ChiSquareQuantile, MatchesTabulatedValues) {
   EXPECT_NEAR(ChiSquareUpperQuantile(3, 1e-5), 25.902, 1e-3);
   EXPECT_NEAR(ChiSquareUpperQuantile(197, 0.5), 196.334, 1e-2);
   EXPECT_NEAR(NormalUpperQuantile(0.025), 1.959964, 1e-6);
+}
+
+TEST(ChiSquareQuantile, MatchesLongDoubleEvaluationTo1e12OverTheRangeUsed) {
+  // The thresholds are evaluated in double (promote_double<false>, for speed); the oracle is the
+  // same Boost.Math inversion with its default promotion to long double. Range: every dof a
+  // window can have (1..1e5) and every false-alarm probability a config can ask for.
+  namespace bm = boost::math;
+  using Oracle = bm::policies::policy<bm::policies::promote_double<true>>;
+  std::vector<int> dofs;
+  for (int d = 1; d <= 300; ++d) dofs.push_back(d);
+  for (int d = 301; d < 100000; d += d / 7) dofs.push_back(d);
+  dofs.push_back(100000);
+  double worst = 0.0;
+  for (const double p : {1e-12, 1e-9, 1e-7, 1e-5, 1e-3, 1e-2, 0.05, 0.1, 0.25, 0.5}) {
+    const double z = bm::quantile(bm::complement(bm::normal_distribution<double, Oracle>(), p));
+    EXPECT_NEAR(NormalUpperQuantile(p), z, 1e-12 * std::max(1.0, std::abs(z))) << "p " << p;
+    for (const int dof : dofs) {
+      const double want =
+          bm::quantile(bm::complement(bm::chi_squared_distribution<double, Oracle>(dof), p));
+      const double rel = std::abs(ChiSquareUpperQuantile(dof, p) - want) / want;
+      worst = std::max(worst, rel);
+      ASSERT_LT(rel, 1e-12) << "dof " << dof << " p " << p;
+    }
+  }
+  std::printf("[ quantile ] worst relative difference to the long-double evaluation: %.2g\n",
+              worst);
 }
 
 TEST(Validity, FalseAlarmRateOnPlanarDataIsNearTheDesign) {

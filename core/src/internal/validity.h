@@ -11,13 +11,15 @@
 
 namespace goniobias::core::internal {
 
-// Upper quantile q with P(chi2(dof) > q) = p. Preconditions: dof >= 1, 0 < p < 1. Closed form for
-// dof = 1, 2; above, Newton on the regularised incomplete gamma function from the Wilson-Hilferty
-// start (~1e-12 relative). Thread-safe (no global state: lgamma_r, not lgamma), never allocates.
+// Upper quantile q with P(chi2(dof) > q) = p. Preconditions: dof >= 1, 0 < p < 1. Closed forms for
+// dof = 1 (the square of the normal quantile of p / 2) and dof = 2 (-2 ln p); above, Boost.Math's
+// inverse regularised incomplete gamma, 2 gamma_q_inv(dof / 2, p), in double precision (within
+// 1e-15 relative of the long-double evaluation over dof 1..1e5, p 1e-12..0.5; tested). No global
+// state (thread-safe), never throws, never allocates.
 double ChiSquareUpperQuantile(int dof, double p);
 
-// Standard normal upper quantile z with P(Z > z) = p (Newton on erfc, ~1e-14). Precondition:
-// 0 < p < 1. Never allocates.
+// Standard normal upper quantile z with P(Z > z) = p: sqrt(2) erfc_inv(2 p) (Boost.Math).
+// Precondition: 0 < p < 1. Thread-safe, never throws, never allocates.
 double NormalUpperQuantile(double p);
 
 struct ChangePoint {
