@@ -7,6 +7,7 @@
 
 #include "goniobias/core/triple.h"
 #include "internal/expects.h"
+#include "internal/validity.h"
 
 namespace goniobias::core {
 namespace {
@@ -23,6 +24,36 @@ double Median(std::vector<double>& v) {
 
 // 1.4826 * MAD is a consistent estimate of a normal sigma.
 constexpr double kMadToSigma = 1.4826;
+
+// A plane through the pole axis is the one geometry where S_beta has no signature at all: every
+// corrected direction stays on the meridian plane alpha = -mu (mod 180 deg) whatever S is. With
+// noise, the triples then see alphas that differ by noise only, their cubics have random roots, and
+// when none falls within the bound, "no root in bound" would misname the cause (the accuracy of the
+// data is not the problem, the geometry is). ConsistentWithPoleAxisPlane() tells the two apart: the
+// best meridian plane's chi2, from the alpha residuals sin(alpha + mu) / sigma_alpha alone (which
+// overstates it near the pole, so it errs towards "observable"), is below this upper quantile of
+// chi2(N - 1).
+constexpr double kPoleAxisConsistencyLevel = 1e-3;
+
+bool ConsistentWithPoleAxisPlane(std::span<const Sample> samples) {
+  if (samples.size() < 2) return false;
+  // min over mu of sum w sin^2(alpha + mu) = sum w (1 - cos(2 alpha + 2 mu)) / 2: 2 mu is minus
+  // the argument of sum w exp(2 i alpha). The sum is then taken directly (no cancellation).
+  double c = 0.0, s = 0.0;
+  for (const Sample& x : samples) {
+    const double w = 1.0 / (x.sigma_alpha_rad * x.sigma_alpha_rad);
+    c += w * std::cos(2.0 * x.alpha_rad);
+    s += w * std::sin(2.0 * x.alpha_rad);
+  }
+  const double mu = -0.5 * std::atan2(s, c);
+  double chi2 = 0.0;
+  for (const Sample& x : samples) {
+    const double r = std::sin(x.alpha_rad + mu) / x.sigma_alpha_rad;
+    chi2 += r * r;
+  }
+  const int dof = static_cast<int>(samples.size()) - 1;
+  return chi2 <= internal::ChiSquareUpperQuantile(dof, kPoleAxisConsistencyLevel);
+}
 
 struct Candidate {
   int first = 0;                    // index of the triple's first sample; others at +m, +2m
@@ -63,8 +94,8 @@ Result<TripleWindowEstimate> EstimateByTriples(std::span<const Sample> samples,
     cands.push_back({first, *r, 0.0, 0.0});
   }
   if (cands.empty()) {
-    return Error{any_root_failure ? ErrorCode::kNoRootInBound : ErrorCode::kDegenerateGeometry,
-                 -1};
+    const bool unobservable = !any_root_failure || ConsistentWithPoleAxisPlane(samples);
+    return Error{unobservable ? ErrorCode::kDegenerateGeometry : ErrorCode::kNoRootInBound, -1};
   }
 
   // Consensus: the true root is common to all triples; spurious ones wander.

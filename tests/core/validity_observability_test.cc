@@ -70,12 +70,20 @@ TEST(Observability, PredictedSigmaAboveTheLimitIsWeakGeometryWithItsCause) {
 
 TEST(Observability, PlaneThroughThePoleAxisIsDegenerate) {
   // A plane containing the pole axis: S_beta has no signature at all (the CRLB is infinite), so
-  // the report is that error, with no numbers, never a (weak) estimate.
-  const BiasEstimate sut = EstimateOne(90.0, 90, 300, 1);
-  EXPECT_EQ(sut.status, EstimateStatus::kDegenerateGeometry)
-      << ToString(sut.status) << ": " << sut.reason;
-  EXPECT_TRUE(std::isnan(sut.s_beta_rad));
-  EXPECT_TRUE(std::isnan(sut.sigma_s_beta_rad));
+  // the report is that error, with no numbers: never a (weak) estimate, and never another error
+  // (with noise, the triples' cubics have random roots; when none falls within the bound the
+  // cause is still the geometry, not the bound). Over seeds and arcs: a 30 deg arc leaves no root
+  // in the bound for about half the noise draws. Arcs stop short of the pole (phase 90 deg), where
+  // beta + S_beta would leave [-90, 90] deg and the samples would be invalid.
+  for (const double arc_deg : {30.0, 60.0}) {
+    for (unsigned seed = 1; seed <= 20; ++seed) {
+      const BiasEstimate sut = EstimateOne(90.0, arc_deg, 300, 1, EstimatorOptions{}, seed);
+      EXPECT_EQ(sut.status, EstimateStatus::kDegenerateGeometry)
+          << ToString(sut.status) << " (" << sut.reason << "), arc " << arc_deg << " seed " << seed;
+      EXPECT_TRUE(std::isnan(sut.s_beta_rad));
+      EXPECT_TRUE(std::isnan(sut.sigma_s_beta_rad));
+    }
+  }
 }
 
 TEST(PipelineAccuracy, ReportedEstimateReachesTheBoundWithHonestSigma) {

@@ -42,8 +42,10 @@ struct TripleWindowEstimate {
 // samples are valid (CheckSample), in time order, with sigmas resolved (> 0). Errors:
 // kTooFewSamples (N < 3), kDegenerateGeometry (no triple with usable geometry, e.g. all alphas
 // equal mod 180 deg: a plane through the pole axis), kNoRootInBound (no triple has a root within
-// the bound); kDegenerateGeometry also when the combined sigma exceeds the prior bound (the data
-// add nothing to the prior: unobservable). Thread-safe; allocates O(N) scratch.
+// the bound, and the alphas are not equal mod 180 deg within their noise: with noise, a plane
+// through the pole axis is kDegenerateGeometry too); kDegenerateGeometry also when the combined
+// sigma exceeds the prior bound (the data add nothing to the prior: unobservable). Thread-safe;
+// allocates O(N) scratch.
 Result<TripleWindowEstimate> EstimateByTriples(std::span<const Sample> samples,
                                                const WindowOptions& options = {});
 
