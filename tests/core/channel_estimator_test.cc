@@ -107,9 +107,10 @@ TEST(ChannelEstimator, ConfigValidationReportsEveryBadFieldAtOnce) {
 }
 
 TEST(ChannelEstimator, AddReturnsAStatusThatFitsInRegisters) {
-  // The per-sample hot path: success or an 8-byte error, no allocation (core_alloc_test counts).
+  // The per-sample hot path: success or an error in one 8-byte register, no allocation
+  // (core_alloc_test counts).
   static_assert(std::is_same_v<decltype(std::declval<ChannelEstimator&>().Add(Sample{})), Status>);
-  static_assert(std::is_trivially_copyable_v<Status> && sizeof(Status) <= 16);
+  static_assert(std::is_trivially_copyable_v<Status> && sizeof(Status) == 8);
   ChannelEstimator sut(ChannelConfig{});
   const Status ok = sut.Add({1, 0.1, 0.2, 0, 0});
   EXPECT_TRUE(ok.ok());

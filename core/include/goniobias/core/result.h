@@ -7,8 +7,8 @@
 // through these types. std::expected is C++23 and GCC 12 lacks it; Result follows its shape (ok(),
 // value(), error(), operator*, operator->, value_or) so that a later switch is a rename.
 //
-// Cost: Status is an 8-byte Error plus a flag, trivially copyable, returned in registers; no
-// Result ever allocates unless its T or E does.
+// Cost: Status is 8 bytes, trivially copyable, returned in one register; no Result ever allocates
+// unless its T or E does.
 #pragma once
 
 #include <cassert>
@@ -128,11 +128,39 @@ class [[nodiscard]] Result<void, E> {
   std::optional<E> error_;
 };
 
+// Status, the result of a check: Result<void, Error>, laid out flat in 8 bytes (code, flag, index)
+// so that it travels in one register. ChannelEstimator::Add returns one per sample; the generic
+// form (std::optional<Error>, 12 bytes in two registers) made GCC assemble it on the stack and
+// reload it wider than it was stored, a store-forwarding stall that cost ~5 ns per Add.
+template <>
+class [[nodiscard]] Result<void, Error> {
+ public:
+  using value_type = void;
+  using error_type = Error;
+
+  constexpr Result() = default;
+  constexpr Result(Error error)  // NOLINT(google-explicit-constructor): by design
+      : code_(error.code), ok_(false), sample_index_(error.sample_index) {}
+
+  [[nodiscard]] constexpr bool ok() const { return ok_; }
+  [[nodiscard]] constexpr bool has_value() const { return ok_; }
+  constexpr explicit operator bool() const { return ok_; }
+
+  // By value: an Error is 8 bytes.
+  constexpr Error error() const {
+    assert(!ok_ && "Status::error() on success");
+    return Error{code_, sample_index_};
+  }
+
+ private:
+  ErrorCode code_ = ErrorCode::kNonFinite;  // meaningful only when !ok_
+  bool ok_ = true;
+  std::int32_t sample_index_ = -1;
+};
+
 using Status = Result<void>;
 
-// The hot path (ChannelEstimator::Add) returns a Status per sample: it must stay a few bytes that
-// travel in registers.
-static_assert(std::is_trivially_copyable_v<Status> && sizeof(Status) <= 16,
-              "Status is returned per sample: keep it small and trivially copyable");
+static_assert(std::is_trivially_copyable_v<Status> && sizeof(Status) == 8,
+              "Status is returned per sample: keep it one register wide");
 
 }  // namespace goniobias::core
