@@ -171,9 +171,8 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
       core::Sample s = data.rows[i].sample;
       if (s.sigma_beta_rad == 0.0) s.sigma_beta_rad = settings.default_sigma_beta_rad;
       if (s.sigma_alpha_rad == 0.0) s.sigma_alpha_rad = settings.default_sigma_alpha_rad;
-      auto check = core::CheckSample(s);
-      if (check.index() == 1) {
-        refuse(std::string(core::ToString(std::get<1>(check))), data.rows[i].line);
+      if (const core::Status check = core::CheckSample(s); !check) {
+        refuse(std::string(core::ToString(check.error().code)), data.rows[i].line);
         continue;
       }
       if (estimated != nullptr) samples_as_read.push_back(s);

@@ -1,6 +1,6 @@
-// Observability (issue 3, item 4): weak geometry is reported with its cause, the predicted sigma
-// and the plane angles, so a user sees why; and the pipeline's reported estimate keeps the fit's
-// accuracy (pinned Monte Carlo cells of the accuracy grid, through EstimateBias).
+// Observability: weak geometry is reported with its cause, the predicted sigma and the plane
+// angles, so a user sees why; and the pipeline's reported estimate keeps the fit's accuracy (pinned
+// Monte Carlo cells of the accuracy grid, through EstimateBias).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -69,13 +69,26 @@ TEST(Observability, PredictedSigmaAboveTheLimitIsWeakGeometryWithItsCause) {
 }
 
 TEST(Observability, PlaneThroughThePoleAxisIsDegenerate) {
-  const BiasEstimate sut = EstimateOne(90.0, 90, 300, 1);
-  EXPECT_FALSE(HasEstimate(sut.status) && sut.status != EstimateStatus::kWeakGeometry)
-      << ToString(sut.status);
+  // A plane containing the pole axis: S_beta has no signature at all (the CRLB is infinite), so
+  // the report is that error, with no numbers: never a (weak) estimate, and never another error
+  // (with noise, the triples' cubics have random roots; when none falls within the bound the
+  // cause is still the geometry, not the bound). Over seeds and arcs: a 30 deg arc leaves no root
+  // in the bound for about half the noise draws. Arcs stop short of the pole (phase 90 deg), where
+  // beta + S_beta would leave [-90, 90] deg and the samples would be invalid.
+  for (const double arc_deg : {30.0, 60.0}) {
+    for (unsigned seed = 1; seed <= 20; ++seed) {
+      const BiasEstimate sut = EstimateOne(90.0, arc_deg, 300, 1, EstimatorOptions{}, seed);
+      EXPECT_EQ(sut.status, EstimateStatus::kDegenerateGeometry)
+          << ToString(sut.status) << " (" << sut.reason << "), arc " << arc_deg << " seed " << seed;
+      EXPECT_TRUE(std::isnan(sut.s_beta_rad));
+      EXPECT_TRUE(std::isnan(sut.sigma_s_beta_rad));
+    }
+  }
 }
 
 TEST(PipelineAccuracy, ReportedEstimateReachesTheBoundWithHonestSigma) {
-  // Cells of docs/accuracy.md through EstimateBias (validity rules included); issue 3 bounds.
+  // Cells of docs/accuracy.md through EstimateBias (validity rules included), with the accuracy
+  // bounds of docs/accuracy.md.
   struct Cell {
     double theta_deg, arc_deg, sigma_b_arcsec, sigma_a_arcsec;
     int n;
