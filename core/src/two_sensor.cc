@@ -11,11 +11,12 @@
 #include <vector>
 
 #include "goniobias/core/synthetic_two_sensor.h"
-#include "goniobias/core/validity.h"
+#include "internal/validity.h"
 
 namespace goniobias::core {
 namespace {
 
+using internal::ChiSquareUpperQuantile;
 using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;
 // 4 biases + 9 trajectory parameters (quadratic) + the clock offset.
@@ -165,8 +166,9 @@ Result<Problem> BuildProblem(const SensorTrack& s0, const SensorTrack& s1,
     const std::span<const Sample> samples = pr.samples[static_cast<std::size_t>(k)];
     for (std::size_t i = 0; i < samples.size(); ++i) {
       const int index = offset + static_cast<int>(i);
-      const auto check = CheckSample(samples[i]);
-      if (const auto* code = std::get_if<ErrorCode>(&check)) return Error{*code, index};
+      if (const Status check = CheckSample(samples[i]); !check) {
+        return Error{check.error().code, index};
+      }
       if (!(samples[i].sigma_beta_rad > 0.0) || !(samples[i].sigma_alpha_rad > 0.0)) {
         return Error{ErrorCode::kInvalidSigma, index};
       }
