@@ -1,6 +1,6 @@
 // goniobias: one executable, one subcommand per job. Each subcommand lives in its own file and
 // registers itself here; main only parses and dispatches, and turns an escaped exception into one
-// clear line and a non-zero exit (exceptions belong at the edges, STYLE.md).
+// clear line and a non-zero exit (exceptions belong at the edges, docs/style.md).
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>

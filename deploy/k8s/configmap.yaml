@@ -43,7 +43,7 @@ data:
       Fast DDS 2.9 QoS profiles of goniobias, selected by name (dds.participant_profile in the JSON
       config, or serve/simulate/monitor flag dash-dash-profile). The code starts every endpoint from
       the named data_writer / data_reader profile here and then sets history depth and resource
-      limits from the configured channel count (FASTDDS-NOTES: the default allows 10 instances).
+      limits from the configured channel count (docs/fastdds.md §2: the default allows 10 instances).
 
       Participant profiles (transport):
         goniobias_udp_loopback  UDPv4 on 127.0.0.1 only, 4 MiB socket buffers (tests, demo)
@@ -125,7 +125,7 @@ data:
         </data_writer>
 
         <!-- Estimates: RELIABLE + TRANSIENT_LOCAL, KEEP_LAST 1 per channel (set in code), heartbeat
-             50 ms (the 3 s default stalls reliable delivery: FASTDDS-NOTES). A late-joining reader
+             50 ms (the 3 s default stalls reliable delivery: docs/fastdds.md §5). A late-joining reader
              gets the latest estimate of every channel.
              Ownership EXCLUSIVE (estimates and status, writers and readers: a SHARED reader does not
              match an EXCLUSIVE writer): a standby pair of one shard publishes the same channels and

@@ -46,8 +46,8 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
   os << "goniobias_samples_other_shard_total " << m.shard.other_shard_samples() << '\n';
   head("goniobias_shard_index", "gauge", "this instance's shard (shard.index)");
   os << "goniobias_shard_index " << m.shard.index() << '\n';
-  head("goniobias_shard_count", "gauge", "number of shards (shard.count)");
-  os << "goniobias_shard_count " << m.shard.count() << '\n';
+  head("goniobias_shards", "gauge", "number of shards (shard.count)");
+  os << "goniobias_shards " << m.shard.count() << '\n';
   head("goniobias_ownership_strength", "gauge", "OWNERSHIP_STRENGTH of the estimate writers");
   os << "goniobias_ownership_strength " << m.ownership_strength << '\n';
   head("goniobias_estimates_held_warmup_total", "counter",

@@ -95,7 +95,7 @@ json ReportToJson(const core::BiasEstimate& e) {
               {"sigma_s_beta_arcsec", Num(e.fit_sigma_s_beta_rad * kRadToArcsec)},
               {"iterations", e.fit_iterations},
               {"n_outliers", e.n_outliers}};
-  // The model-validity evidence (METHOD.md §6): thresholds beside the statistics so a reader can
+  // The model-validity evidence (docs/method.md §6): thresholds beside the statistics so a reader can
   // see how close a window came to being flagged.
   j["validity"] = {{"chi2", Num(e.chi2)},
                    {"chi2_threshold", Num(e.chi2_threshold)},

@@ -97,7 +97,7 @@ void RegisterPlanCommand(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<PlanArgs>();
   CLI::App* cmd = app.add_subcommand(
       "plan", "Sensor sizing: achievable sigma of S_beta for a pass geometry and sensor noise, or "
-              "the largest sensor noise that meets a target sigma (METHOD.md §7)");
+              "the largest sensor noise that meets a target sigma (docs/method.md §7)");
   cmd->add_option("--inclination-deg", args->inclination_deg,
                   "plane inclination theta to beta = 0, deg (eq. 5)")
       ->required();

@@ -1,4 +1,4 @@
-// `goniobias plan`: sensor sizing (METHOD.md §7). For a pass geometry (plane inclination, arc,
+// `goniobias plan`: sensor sizing (docs/method.md §7). For a pass geometry (plane inclination, arc,
 // samples or rate x duration) it prints either the achievable sigma of S_beta for a sensor noise,
 // or the largest sensor noise that meets a target sigma. Numbers come from core/plan.h (the
 // Cramer-Rao bound, which the ML fit reaches: docs/accuracy.md).

@@ -1,6 +1,6 @@
 // Configuration of `goniobias serve`: one JSON file (all keys optional, defaults below), then
 // command-line flags override single keys. The file is validated as a whole: every unknown key,
-// wrong type and out-of-range value is reported in one message (STYLE.md "Errors").
+// wrong type and out-of-range value is reported in one message (docs/style.md "Errors").
 // Example with every key: deploy/config/goniobias.json. Reference: docs/service.md.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Helpers shared by the pool tests: a planar trajectory generator (METHOD.md eq. 5) with known
+// Helpers shared by the pool tests: a planar trajectory generator (docs/method.md §1.3, eq. 5) with known
 // S_beta, and a thread-safe sink that records estimates. No DDS.
 #pragma once
 
