@@ -12,7 +12,7 @@ endif()
 if(GONIOBIAS_BUILD_SERVICE AND TARGET goniobias_idl)
   add_subdirectory(dds)
 endif()
-# The Monte Carlo accuracy grid (issue 3): a program writing JSON + Markdown, not a benchmark.
+# The Monte Carlo accuracy grid: a program writing JSON + Markdown, not a benchmark.
 add_executable(accuracy_grid ${CMAKE_CURRENT_SOURCE_DIR}/accuracy_grid.cc)
 target_link_libraries(accuracy_grid PRIVATE goniobias::core)
 if(GONIOBIAS_BUILD_TESTS)

@@ -1,6 +1,6 @@
 // Accuracy of the estimators, measured by Monte Carlo over a grid of geometries and noises
-// (issue 3, item 2), and the detection rates of the model-validity checks over amplitudes of
-// non-planar motion (item 3). A program, not a test: it writes JSON and a Markdown table.
+// and the detection rates of the model-validity checks over amplitudes of
+// non-planar motion. A program, not a test: it writes JSON and a Markdown table.
 //
 //   accuracy_grid OUT_DIR [--quick] [--trials N] [--seed S]
 //
@@ -26,7 +26,7 @@ namespace {
 
 using namespace goniobias::core;  // NOLINT(google-build-using-namespace): a program, not a header
 
-// Issue 3 acceptance bounds.
+// Acceptance bounds of the fit against the Cramer-Rao bound.
 constexpr double kMaxRmseRatio = 1.10;
 constexpr double kMinNees = 0.8;
 constexpr double kMaxNees = 1.25;

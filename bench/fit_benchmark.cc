@@ -1,4 +1,4 @@
-// Cost of the likelihood fit (issue 3, item 8: aim <= 20 us for a 200-sample window), the CRLB,
+// Cost of the likelihood fit (target: <= 20 us for a 200-sample window), the CRLB,
 // the drifting-plane fit, the whole EstimateBias pipeline, and the streaming per-channel costs
 // (ChannelEstimator::Add, ::Estimate). Run in Release:
 //   cmake -S . -B build-fit-rel -G Ninja -DGONIOBIAS_BUILD_SERVICE=OFF -DCMAKE_BUILD_TYPE=Release

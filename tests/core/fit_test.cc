@@ -192,7 +192,7 @@ FitMc RunFitMonteCarlo(const TrackSpec& spec, int trials, unsigned seed) {
 }
 
 TEST(FitPlane, ReachesTheCramerRaoBoundWithHonestSigma) {
-  // Issue 3 tolerances: RMSE / sqrt(CRLB) <= 1.10, NEES in [0.8, 1.25]. 600 trials: the sampling
+  // Tolerances: RMSE / sqrt(CRLB) <= 1.10, NEES in [0.8, 1.25]. 600 trials: the sampling
   // error of the RMSE ratio is ~3 %, of NEES ~6 %.
   struct Cell {
     double theta_deg, arc_deg, sigma_b_arcsec, sigma_a_arcsec;

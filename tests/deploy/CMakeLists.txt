@@ -1,4 +1,4 @@
-# Lint of the container, Compose and Kubernetes files (issue 6). Nothing here needs a Docker engine
+# Lint of the container, Compose and Kubernetes files. Nothing here needs a Docker engine
 # or a cluster; `ctest -L deploy` runs them all. The tools come from scripts/install-deps.sh
 # (yamllint, libxml2-utils, python3; python3-yaml comes with yamllint). What each check covers:
 # tests/deploy/check_deploy.py --help, docs/deploy.md "What is tested".

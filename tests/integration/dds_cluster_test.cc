@@ -1,4 +1,4 @@
-// Several service instances on one DDS domain (issue 6): k-of-n sharding and a hot-standby pair
+// Several service instances on one DDS domain: k-of-n sharding and a hot-standby pair
 // with EXCLUSIVE ownership. Real processes, loopback UDP, a test-only domain per test; waits are
 // on conditions (child exit, records seen by a monitor) with generous deadlines.
 //

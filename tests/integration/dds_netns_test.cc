@@ -1,4 +1,4 @@
-// Across hosts without shared memory (issue 6): the discovery server, the service, the simulator
+// Across hosts without shared memory: the discovery server, the service, the simulator
 // and a monitor each run in their own Linux network namespace, joined by veth pairs to a bridge in
 // a fifth namespace, so every sample crosses a real network stack (veth, bridge, IP, UDP) and no
 // process shares a loopback interface or a shared-memory transport with another. Profile
