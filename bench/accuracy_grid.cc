@@ -54,7 +54,7 @@ void RunCell(Cell& c, int trials, unsigned seed) {
   spec.s_alpha_rad = 1.0 * kDegToRad;
   spec.sigma_beta_rad = c.sigma_beta_arcsec * kArcsecToRad;
   spec.sigma_alpha_rad = c.sigma_alpha_arcsec * kArcsecToRad;
-  PassGeometry g{spec.inclination_rad, spec.node_rad,     spec.phase_start_rad, spec.arc_rad,
+  PassGeometry g{spec.inclination_rad, spec.node_rad,       spec.phase_start_rad, spec.arc_rad,
                  spec.n_samples,       spec.sigma_beta_rad, spec.sigma_alpha_rad};
   const double crlb = CrlbSigmaSBetaRad(g);
   c.crlb_arcsec = crlb * kRadToArcsec;
@@ -119,8 +119,7 @@ ValidityRow RunValidity(const std::string& name, NonPlanarSpec spec, double ampl
     const bool flagged = e.status == EstimateStatus::kNonPlanar ||
                          e.status == EstimateStatus::kSegmented ||
                          e.status == EstimateStatus::kModelSensitive;
-    const bool covered =
-        std::abs(e.s_beta_rad - spec.base.s_beta_rad) <= 4.0 * e.sigma_s_beta_rad;
+    const bool covered = std::abs(e.s_beta_rad - spec.base.s_beta_rad) <= 4.0 * e.sigma_s_beta_rad;
     row.flagged += flagged;
     row.segmented += e.status == EstimateStatus::kSegmented;
     row.covered += covered;
@@ -153,8 +152,10 @@ int main(int argc, char** argv) {
   int trials = 2000;
   unsigned seed = 20261214;
   for (int i = 2; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--quick") == 0) quick = true;
-    else if (std::strcmp(argv[i], "--trials") == 0 && i + 1 < argc) trials = std::atoi(argv[++i]);
+    if (std::strcmp(argv[i], "--quick") == 0)
+      quick = true;
+    else if (std::strcmp(argv[i], "--trials") == 0 && i + 1 < argc)
+      trials = std::atoi(argv[++i]);
     else if (std::strcmp(argv[i], "--seed") == 0 && i + 1 < argc)
       seed = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
     else {
@@ -195,35 +196,41 @@ int main(int argc, char** argv) {
     NonPlanarSpec s;
     s.base = ValidityBase(40, 120, 300);
     s.node_turn_rad = a * kArcsecToRad;
-    vrows.push_back(RunValidity("node turn (40 deg, 120 deg arc, N 300)", s, a, vtrials, seed + 1, defaults));
+    vrows.push_back(
+        RunValidity("node turn (40 deg, 120 deg arc, N 300)", s, a, vtrials, seed + 1, defaults));
   }
   for (double a : quick ? std::vector<double>{60} : std::vector<double>{15, 60, 180}) {
     NonPlanarSpec s;
     s.base = ValidityBase(30, 60, 200);
     s.inclination_turn_rad = a * kArcsecToRad;
-    vrows.push_back(RunValidity("theta turn (30 deg, 60 deg arc, N 200)", s, a, vtrials, seed + 2, defaults));
+    vrows.push_back(
+        RunValidity("theta turn (30 deg, 60 deg arc, N 200)", s, a, vtrials, seed + 2, defaults));
     EstimatorOptions prior;
     prior.plane_turn_prior_rad = a * kArcsecToRad;
-    vrows.push_back(RunValidity("theta turn, plane_turn_prior = turn", s, a, vtrials, seed + 2, prior));
+    vrows.push_back(
+        RunValidity("theta turn, plane_turn_prior = turn", s, a, vtrials, seed + 2, prior));
   }
   for (double a : quick ? std::vector<double>{40} : std::vector<double>{10, 20, 40}) {
     NonPlanarSpec s;
     s.base = ValidityBase(35, 90, 250);
     s.wobble_amplitude_rad = a * kArcsecToRad;
     s.wobble_cycles = 0.75;
-    vrows.push_back(RunValidity("wobble 0.75 cycle (35 deg, 90 deg arc, N 250)", s, a, vtrials, seed + 3, defaults));
+    vrows.push_back(RunValidity("wobble 0.75 cycle (35 deg, 90 deg arc, N 250)", s, a, vtrials,
+                                seed + 3, defaults));
   }
   for (double a : quick ? std::vector<double>{1080} : std::vector<double>{120, 360, 1080}) {
     NonPlanarSpec s;
     s.base = ValidityBase(45, 80, 240);
     s.manoeuvre_fraction = 0.5;
     s.manoeuvre_turn_rad = a * kArcsecToRad;
-    vrows.push_back(RunValidity("manoeuvre at 50 % (45 deg, 80 deg arc, N 240)", s, a, vtrials, seed + 4, defaults));
+    vrows.push_back(RunValidity("manoeuvre at 50 % (45 deg, 80 deg arc, N 240)", s, a, vtrials,
+                                seed + 4, defaults));
   }
   {  // planar control: the false-alarm rate
     NonPlanarSpec s;
     s.base = ValidityBase(40, 90, 250);
-    vrows.push_back(RunValidity("planar control (false alarms)", s, 0, quick ? 200 : 4000, seed + 5, defaults));
+    vrows.push_back(
+        RunValidity("planar control (false alarms)", s, 0, quick ? 200 : 4000, seed + 5, defaults));
   }
 
   // --- summaries ---
@@ -250,25 +257,28 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cannot write %s\n", json_path.c_str());
     return 1;
   }
-  std::fprintf(jf, "{\n  \"trials_per_cell\": %d,\n  \"seed\": %u,\n  \"quick\": %s,\n", trials, seed,
-               quick ? "true" : "false");
-  std::fprintf(jf, "  \"summary\": {\"eligible_cells\": %d, \"passed_cells\": %d, "
-               "\"worst_fit_rmse_over_crlb\": %.4f, \"fit_nees_min\": %.4f, \"fit_nees_max\": %.4f, "
-               "\"worst_triple_rmse_over_crlb\": %.4f, \"grid_seconds\": %.1f},\n",
-               eligible, passed, worst_ratio, min_nees, max_nees, worst_triple_ratio, grid_s);
+  std::fprintf(jf, "{\n  \"trials_per_cell\": %d,\n  \"seed\": %u,\n  \"quick\": %s,\n", trials,
+               seed, quick ? "true" : "false");
+  std::fprintf(
+      jf,
+      "  \"summary\": {\"eligible_cells\": %d, \"passed_cells\": %d, "
+      "\"worst_fit_rmse_over_crlb\": %.4f, \"fit_nees_min\": %.4f, \"fit_nees_max\": %.4f, "
+      "\"worst_triple_rmse_over_crlb\": %.4f, \"grid_seconds\": %.1f},\n",
+      eligible, passed, worst_ratio, min_nees, max_nees, worst_triple_ratio, grid_s);
   std::fprintf(jf, "  \"cells\": [\n");
   for (std::size_t i = 0; i < cells.size(); ++i) {
     const Cell& c = cells[i];
-    std::fprintf(jf,
-                 "    {\"inclination_deg\": %g, \"arc_deg\": %g, \"n_samples\": %d, "
-                 "\"sigma_beta_arcsec\": %g, \"sigma_alpha_arcsec\": %.4g, \"crlb_sigma_arcsec\": %.6g, "
-                 "\"eligible\": %s, \"trials\": %d, \"failures\": %d, \"flagged\": %d, "
-                 "\"fit_rmse_arcsec\": %.6g, \"fit_rmse_over_crlb\": %.4f, \"fit_nees\": %.4f, "
-                 "\"triple_rmse_arcsec\": %.6g, \"triple_rmse_over_crlb\": %.4f, \"triple_nees\": %.4f}%s\n",
-                 c.inclination_deg, c.arc_deg, c.n, c.sigma_beta_arcsec, c.sigma_alpha_arcsec,
-                 c.crlb_arcsec, c.eligible ? "true" : "false", c.trials, c.failures, c.flagged,
-                 c.fit_rmse_arcsec, c.fit_ratio, c.fit_nees, c.triple_rmse_arcsec, c.triple_ratio,
-                 c.triple_nees, i + 1 < cells.size() ? "," : "");
+    std::fprintf(
+        jf,
+        "    {\"inclination_deg\": %g, \"arc_deg\": %g, \"n_samples\": %d, "
+        "\"sigma_beta_arcsec\": %g, \"sigma_alpha_arcsec\": %.4g, \"crlb_sigma_arcsec\": %.6g, "
+        "\"eligible\": %s, \"trials\": %d, \"failures\": %d, \"flagged\": %d, "
+        "\"fit_rmse_arcsec\": %.6g, \"fit_rmse_over_crlb\": %.4f, \"fit_nees\": %.4f, "
+        "\"triple_rmse_arcsec\": %.6g, \"triple_rmse_over_crlb\": %.4f, \"triple_nees\": %.4f}%s\n",
+        c.inclination_deg, c.arc_deg, c.n, c.sigma_beta_arcsec, c.sigma_alpha_arcsec, c.crlb_arcsec,
+        c.eligible ? "true" : "false", c.trials, c.failures, c.flagged, c.fit_rmse_arcsec,
+        c.fit_ratio, c.fit_nees, c.triple_rmse_arcsec, c.triple_ratio, c.triple_nees,
+        i + 1 < cells.size() ? "," : "");
   }
   std::fprintf(jf, "  ],\n  \"validity\": [\n");
   for (std::size_t i = 0; i < vrows.size(); ++i) {
@@ -290,36 +300,45 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cannot write %s\n", md_path.c_str());
     return 1;
   }
-  std::fprintf(mf, "Trials per cell: %d, seed %u%s. Eligible cells (sqrt(CRLB) < %.0f\" = a tenth "
-               "of the prior bound): %d, passing (fit RMSE/sqrt(CRLB) <= %.2f, %.2f <= NEES <= %.2f, "
-               "no failure): %d.\n\n",
-               trials, seed, quick ? " (--quick)" : "",
-               kEligibleCrlbFractionOfPrior * EstimatorOptions{}.window.max_abs_bias_rad * kRadToArcsec,
-               eligible, kMaxRmseRatio, kMinNees, kMaxNees, passed);
+  std::fprintf(
+      mf,
+      "Trials per cell: %d, seed %u%s. Eligible cells (sqrt(CRLB) < %.0f\" = a tenth "
+      "of the prior bound): %d, passing (fit RMSE/sqrt(CRLB) <= %.2f, %.2f <= NEES <= %.2f, "
+      "no failure): %d.\n\n",
+      trials, seed, quick ? " (--quick)" : "",
+      kEligibleCrlbFractionOfPrior * EstimatorOptions{}.window.max_abs_bias_rad * kRadToArcsec,
+      eligible, kMaxRmseRatio, kMinNees, kMaxNees, passed);
   if (worst != nullptr) {
-    std::fprintf(mf, "Worst eligible cell: fit RMSE/sqrt(CRLB) = %.3f (theta %g deg, arc %g deg, N %d, "
+    std::fprintf(mf,
+                 "Worst eligible cell: fit RMSE/sqrt(CRLB) = %.3f (theta %g deg, arc %g deg, N %d, "
                  "sigma_beta %g\", sigma_alpha %.3g\"); fit NEES range %.3f-%.3f; worst triple "
                  "RMSE/sqrt(CRLB) = %.3f.\n\n",
                  worst_ratio, worst->inclination_deg, worst->arc_deg, worst->n,
                  worst->sigma_beta_arcsec, worst->sigma_alpha_arcsec, min_nees, max_nees,
                  worst_triple_ratio);
   }
-  std::fprintf(mf, "| theta deg | arc deg | N | sigma_beta \" | sigma_alpha \" | sqrt(CRLB) \" | "
+  std::fprintf(mf,
+               "| theta deg | arc deg | N | sigma_beta \" | sigma_alpha \" | sqrt(CRLB) \" | "
                "fit RMSE \" | fit RMSE/CRLB | fit NEES | triple RMSE \" | triple RMSE/CRLB | "
                "triple NEES | flagged | ok |\n");
   std::fprintf(mf, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const Cell& c : cells) {
-    std::fprintf(mf, "| %g | %g | %d | %g | %.3g | %.4g | %.4g | %.3f | %.3f | %.4g | %.3f | %.3f | %d | %s |\n",
-                 c.inclination_deg, c.arc_deg, c.n, c.sigma_beta_arcsec, c.sigma_alpha_arcsec,
-                 c.crlb_arcsec, c.fit_rmse_arcsec, c.fit_ratio, c.fit_nees, c.triple_rmse_arcsec,
-                 c.triple_ratio, c.triple_nees, c.flagged,
-                 !c.eligible ? "weak" : (Pass(c) ? "yes" : "**NO**"));
+    std::fprintf(
+        mf,
+        "| %g | %g | %d | %g | %.3g | %.4g | %.4g | %.3f | %.3f | %.4g | %.3f | %.3f | %d | %s |\n",
+        c.inclination_deg, c.arc_deg, c.n, c.sigma_beta_arcsec, c.sigma_alpha_arcsec, c.crlb_arcsec,
+        c.fit_rmse_arcsec, c.fit_ratio, c.fit_nees, c.triple_rmse_arcsec, c.triple_ratio,
+        c.triple_nees, c.flagged, !c.eligible ? "weak" : (Pass(c) ? "yes" : "**NO**"));
   }
   std::fprintf(mf, "\n### Validity checks on non-planar motion (sigma 10\", default options)\n\n");
-  std::fprintf(mf, "\"Confidently wrong\": the one-plane fit of the whole window is off by more than 4 of "
-               "its sigmas. \"Violation\": not flagged and |error| > 4 reported sigma.\n\n");
-  std::fprintf(mf, "| scenario | amplitude \" | trials | planar fit confidently wrong | flagged | "
-               "segmented | \\|err\\| <= 4 sigma | violations |\n|---|---|---|---|---|---|---|---|\n");
+  std::fprintf(
+      mf,
+      "\"Confidently wrong\": the one-plane fit of the whole window is off by more than 4 of "
+      "its sigmas. \"Violation\": not flagged and |error| > 4 reported sigma.\n\n");
+  std::fprintf(
+      mf,
+      "| scenario | amplitude \" | trials | planar fit confidently wrong | flagged | "
+      "segmented | \\|err\\| <= 4 sigma | violations |\n|---|---|---|---|---|---|---|---|\n");
   for (const ValidityRow& v : vrows) {
     const double t = std::max(1, v.trials);
     std::fprintf(mf, "| %s | %g | %d | %.1f %% | %.1f %% | %.1f %% | %.1f %% | %d (%.1f %%) |\n",
@@ -328,10 +347,11 @@ int main(int argc, char** argv) {
                  100 * v.violations / t);
   }
   std::fclose(mf);
-  std::printf("grid: %zu cells x %d trials in %.1f s; eligible %d, passed %d; worst fit RMSE/CRLB "
-              "%.3f; fit NEES %.3f-%.3f; worst triple RMSE/CRLB %.3f\nwrote %s and %s\n",
-              cells.size(), trials, grid_s, eligible, passed, worst_ratio, min_nees, max_nees,
-              worst_triple_ratio, json_path.c_str(), md_path.c_str());
+  std::printf(
+      "grid: %zu cells x %d trials in %.1f s; eligible %d, passed %d; worst fit RMSE/CRLB "
+      "%.3f; fit NEES %.3f-%.3f; worst triple RMSE/CRLB %.3f\nwrote %s and %s\n",
+      cells.size(), trials, grid_s, eligible, passed, worst_ratio, min_nees, max_nees,
+      worst_triple_ratio, json_path.c_str(), md_path.c_str());
   // --quick has too few trials to judge the bounds (NEES sampling error ~20 %): smoke only.
   return quick || passed == eligible ? 0 : 1;
 }

@@ -1,7 +1,7 @@
 // Fuzzes the offline path a recorded file takes: ReadCsv, then EstimateChannels and the JSON
 // report. Invariants checked beyond "no crash, no sanitizer finding": a file ReadCsv refuses has an
-// error with a line number of the input and a message; every estimate number in the report is finite or null
-// (the report never carries NaN or inf as a number).
+// error with a line number of the input and a message; every estimate number in the report is
+// finite or null (the report never carries NaN or inf as a number).
 #include <algorithm>
 #include <cmath>
 #include <cstddef>

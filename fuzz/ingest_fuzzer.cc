@@ -55,8 +55,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   WorkerPool pool(options, &sink);
   pool.Start();
   // Channel ids of varied validity: empty, ordinary, at and over the id bound.
-  static const std::string kIds[] = {"", "a", "sensor/obj", std::string(64, 'x'),
-                                     std::string(65, 'y'), "b", "c", "d"};
+  static const std::string kIds[] = {
+      "", "a", "sensor/obj", std::string(64, 'x'), std::string(65, 'y'), "b", "c", "d"};
   const std::uint8_t* p = data;
   const std::uint8_t* end = data + size;
   std::uint64_t submitted = 0;

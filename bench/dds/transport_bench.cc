@@ -12,6 +12,13 @@
 // samples/s in total. It waits for M matched readers first (never a fixed sleep), then runs T
 // seconds. sub counts samples taken from the first one to T seconds after it. Both print one JSON
 // line: {"role":..., "samples":..., "messages":..., "seconds":..., "samples_per_s":...}.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -22,23 +29,15 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-
-#include <CLI/CLI.hpp>
-#include <algorithm>
-#include <atomic>
-#include <chrono>
-#include <cmath>
-#include <csignal>
-#include <cstdio>
+#include <mutex>
 #include <string>
 #include <thread>
-#include <mutex>
 #include <vector>
 
 #include "common/clock.h"
 #include "goniobias.h"
-#include "goniobiasPubSubTypes.h"
 #include "goniobias/core/synthetic.h"
+#include "goniobiasPubSubTypes.h"
 
 namespace fdds = eprosima::fastdds::dds;
 using Clock = std::chrono::steady_clock;
@@ -53,7 +52,9 @@ using goniobias::service::WallNs;
 std::string LatencyJson(std::vector<double> us) {
   if (us.empty()) return "null";
   std::sort(us.begin(), us.end());
-  auto q = [&](double p) { return us[static_cast<std::size_t>(p * static_cast<double>(us.size() - 1))]; };
+  auto q = [&](double p) {
+    return us[static_cast<std::size_t>(p * static_cast<double>(us.size() - 1))];
+  };
   char buf[160];
   std::snprintf(buf, sizeof buf, "{\"n\":%zu,\"p50_us\":%.1f,\"p99_us\":%.1f,\"max_us\":%.1f}",
                 us.size(), q(0.5), q(0.99), us.back());
@@ -96,9 +97,9 @@ class Node {
   // The input topic of the service: AngleSampleBatches when batched, else AngleSamples, with its
   // type registered. Null on failure (the caller throws).
   fdds::Topic* SampleTopic(bool batched) {
-    type_ = fdds::TypeSupport(batched ? static_cast<fdds::TopicDataType*>(
-                                            new goniobias::AngleSampleBatchPubSubType())
-                                      : new goniobias::AngleSamplePubSubType());
+    type_ = fdds::TypeSupport(
+        batched ? static_cast<fdds::TopicDataType*>(new goniobias::AngleSampleBatchPubSubType())
+                : new goniobias::AngleSamplePubSubType());
     type_.register_type(participant_);
     return participant_->create_topic(batched ? "AngleSampleBatches" : "AngleSamples",
                                       type_.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
@@ -252,7 +253,8 @@ class CountingReader : public fdds::DataReaderListener {
   // Listener thread only (Fast DDS calls on_data_available from one thread per reader).
   void Count(std::size_t n, long long t_ns) {
     constexpr std::size_t kMaxLatencySamples = 200000;
-    if ((messages.load(std::memory_order_relaxed) & 15) == 0 && latency_us.size() < kMaxLatencySamples) {
+    if ((messages.load(std::memory_order_relaxed) & 15) == 0 &&
+        latency_us.size() < kMaxLatencySamples) {
       latency_us.push_back(static_cast<double>(WallNs() - t_ns) * 1e-3);
     }
     if (first_ns.load(std::memory_order_relaxed) == 0) {
@@ -276,7 +278,8 @@ int RunSub(const Options& o) {
   const bool batched = o.batch > 1;
   fdds::Topic* topic = node.SampleTopic(batched);
   fdds::Subscriber* sub = node.participant()->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
-  if (topic == nullptr || sub == nullptr) throw std::runtime_error("cannot create topic/subscriber");
+  if (topic == nullptr || sub == nullptr)
+    throw std::runtime_error("cannot create topic/subscriber");
   fdds::DataReaderQos rq = fdds::DATAREADER_QOS_DEFAULT;
   sub->get_datareader_qos_from_profile("goniobias_samples_reader", rq);
   SizeLimits(rq, o.channels, 64);  // the service's default sample_history_depth
@@ -293,12 +296,11 @@ int RunSub(const Options& o) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   reader->set_listener(nullptr);
-  const double secs =
-      listener.first_ns.load() == 0
-          ? 0.0
-          : std::chrono::duration<double>(Clock::now().time_since_epoch() -
-                                          Clock::duration(listener.first_ns.load()))
-                .count();
+  const double secs = listener.first_ns.load() == 0
+                          ? 0.0
+                          : std::chrono::duration<double>(Clock::now().time_since_epoch() -
+                                                          Clock::duration(listener.first_ns.load()))
+                                .count();
   Print("sub", o, listener.samples.load(), listener.messages.load(), secs, 0,
         LatencyJson(listener.latency_us));
   return 0;
@@ -333,7 +335,8 @@ int RunEst(const Options& o) {
   fdds::Topic* topic = node.participant()->create_topic("BiasEstimates", type.get_type_name(),
                                                         fdds::TOPIC_QOS_DEFAULT);
   fdds::Subscriber* sub = node.participant()->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
-  if (topic == nullptr || sub == nullptr) throw std::runtime_error("cannot create topic/subscriber");
+  if (topic == nullptr || sub == nullptr)
+    throw std::runtime_error("cannot create topic/subscriber");
   fdds::DataReaderQos rq = fdds::DATAREADER_QOS_DEFAULT;
   sub->get_datareader_qos_from_profile("goniobias_estimates_reader", rq);
   SizeLimits(rq, o.channels, 1);
@@ -354,8 +357,9 @@ int RunEst(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Raw Fast DDS load generator (pub) and counting subscriber (sub): the transport "
-               "ceiling for goniobias throughput benchmarks."};
+  CLI::App app{
+      "Raw Fast DDS load generator (pub) and counting subscriber (sub): the transport "
+      "ceiling for goniobias throughput benchmarks."};
   app.require_subcommand(1);
   Options o;
   for (const char* name : {"pub", "sub", "est"}) {

@@ -74,7 +74,8 @@ void BM_PoolThroughput(benchmark::State& state) {
       }
     }
     pool.StopAndDrain();  // the clock includes draining: processed, not merely queued
-    for (std::uint32_t w = 0; w < workers; ++w) processed_total += pool.worker_counters(w).processed;
+    for (std::uint32_t w = 0; w < workers; ++w)
+      processed_total += pool.worker_counters(w).processed;
   }
   state.counters["samples_per_s"] =
       benchmark::Counter(static_cast<double>(processed_total), benchmark::Counter::kIsRate);

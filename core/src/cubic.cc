@@ -76,11 +76,11 @@ double CbrtUpper(double v) {
   const auto bits = std::bit_cast<std::uint64_t>(v);
   const int biased = static_cast<int>((bits >> 52) & 0x7ff);
   if (biased == 0 || biased > 2000 || biased < 48) return std::cbrt(v) * (1.0 + 1e-15);
-  const int e = biased - 1023;               // v = 1.f * 2^e
-  const int k = (e >= 0 ? e : e - 2) / 3;    // floor(e / 3)
+  const int e = biased - 1023;             // v = 1.f * 2^e
+  const int k = (e >= 0 ? e : e - 2) / 3;  // floor(e / 3)
   const double m = v * std::bit_cast<double>(static_cast<std::uint64_t>(1023 - 3 * k) << 52);
   const double two_k = std::bit_cast<double>(static_cast<std::uint64_t>(1023 + k) << 52);
-  double y = 0.7 + 0.2 * m;  // within a factor 1.6 of cbrt(m) on [1, 8)
+  double y = 0.7 + 0.2 * m;            // within a factor 1.6 of cbrt(m) on [1, 8)
   constexpr int kCbrtNewtonSteps = 5;  // quadratic convergence from that start: ~1e-16
   for (int i = 0; i < kCbrtNewtonSteps; ++i) y -= (y * y * y - m) / (3.0 * y * y);
   return y * (1.0 + 4.0 * 2.220446049250313e-16) * two_k;
@@ -138,7 +138,8 @@ CubicRoots SolveRealCubic(double a, double b, double c, double d) {
       // Newton from outside the root moves monotonically towards it; the slightly shortened step
       // keeps it on one side, so it stops when it no longer makes progress.
       constexpr int kMaxNewton = 200;
-      constexpr double kShortStep = 1.0 / 1.000000000000001;  // Kahan divides; one multiply is cheaper
+      constexpr double kShortStep =
+          1.0 / 1.000000000000001;  // Kahan divides; one multiply is cheaper
       int it = 0;
       do {
         x = x0;

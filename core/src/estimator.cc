@@ -38,18 +38,25 @@ constexpr double kModelSensitiveInflation = 2.0;
 
 EstimateStatus StatusOf(ErrorCode code) {
   switch (code) {
-    case ErrorCode::kTooFewSamples: return EstimateStatus::kTooFewSamples;
-    case ErrorCode::kNoRootInBound: return EstimateStatus::kNoRootInBound;
-    case ErrorCode::kFitDiverged: return EstimateStatus::kFitDiverged;
-    default: return EstimateStatus::kDegenerateGeometry;
+    case ErrorCode::kTooFewSamples:
+      return EstimateStatus::kTooFewSamples;
+    case ErrorCode::kNoRootInBound:
+      return EstimateStatus::kNoRootInBound;
+    case ErrorCode::kFitDiverged:
+      return EstimateStatus::kFitDiverged;
+    default:
+      return EstimateStatus::kDegenerateGeometry;
   }
 }
 
 std::string_view ReasonOf(ErrorCode code) {
   switch (code) {
-    case ErrorCode::kTooFewSamples: return "fewer than 3 usable samples";
-    case ErrorCode::kNoRootInBound: return "no root of the cubic within the prior bound on |S_beta|";
-    case ErrorCode::kFitDiverged: return "the likelihood fit did not converge";
+    case ErrorCode::kTooFewSamples:
+      return "fewer than 3 usable samples";
+    case ErrorCode::kNoRootInBound:
+      return "no root of the cubic within the prior bound on |S_beta|";
+    case ErrorCode::kFitDiverged:
+      return "the likelihood fit did not converge";
     default:
       return "S_beta is unobservable: alphas coincide mod 180 deg, beta near +-90 deg, or the "
              "plane contains the pole axis";
@@ -156,9 +163,9 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
   bool drift_rejects = false;
   // Drift model: score test and one-step estimate on every window (one pass); the iterated fit
   // and its likelihood ratio when asked for, or when a test rejects (the reported drift S).
-  auto drift = FitDriftingPlane(samples, *fit, fit_options, ws,
-                                options.iterate_drift_fit ? DriftFitMode::kIterate
-                                                          : DriftFitMode::kOneStep);
+  auto drift =
+      FitDriftingPlane(samples, *fit, fit_options, ws,
+                       options.iterate_drift_fit ? DriftFitMode::kIterate : DriftFitMode::kOneStep);
   const auto drift_tests = [&](const DriftFit& d) {
     out.drift_s_beta_rad = d.s_beta_rad;
     out.drift_sigma_s_beta_rad = d.sigma_s_beta_rad;
@@ -198,8 +205,9 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
       out.sigma_s_beta_rad = out.consider_sigma_s_beta_rad;
       if (out.consider_sigma_s_beta_rad > kModelSensitiveInflation * fit->sigma_s_beta_rad) {
         out.status = EstimateStatus::kModelSensitive;
-        out.reason = "a plane turn as large as plane_turn_prior_rad would move S_beta by more "
-                     "than the noise does; sigma includes it";
+        out.reason =
+            "a plane turn as large as plane_turn_prior_rad would move S_beta by more "
+            "than the noise does; sigma includes it";
       }
     }
     ApplyObservability(out, options);
@@ -247,8 +255,9 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
           if (seg.change_point_t_ns == 0) seg.change_point_t_ns = latest.front().t_ns;
           if (seg.status == EstimateStatus::kOk || seg.status == EstimateStatus::kModelSensitive) {
             seg.status = EstimateStatus::kSegmented;
-            seg.reason = "the plane changed inside the window (manoeuvre): estimated from the "
-                         "latest planar segment only";
+            seg.reason =
+                "the plane changed inside the window (manoeuvre): estimated from the "
+                "latest planar segment only";
           }
           return seg;
         }
@@ -266,11 +275,13 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
   double sigma = fit->sigma_s_beta_rad * scale;
   if (drift_rejects && drift) {
     sigma = std::hypot(sigma, drift->s_beta_rad - fit->s_beta_rad);
-    out.reason = "the drifting-plane test rejects a fixed plane: sigma covers the drift model's "
-                 "S_beta (drift_s_beta_rad)";
+    out.reason =
+        "the drifting-plane test rejects a fixed plane: sigma covers the drift model's "
+        "S_beta (drift_s_beta_rad)";
   } else {
-    out.reason = "chi-square of the residuals rejects the planar model: sigma scaled by "
-                 "sqrt(chi2 / dof)";
+    out.reason =
+        "chi-square of the residuals rejects the planar model: sigma scaled by "
+        "sqrt(chi2 / dof)";
   }
   out.sigma_s_beta_rad = sigma;
   return out;

@@ -41,10 +41,16 @@ Row MakeRow(const Sample& s, double tau) {
   Row w;
   const double cb = std::cos(s.beta_rad), sb = std::sin(s.beta_rad);
   const double ca = std::cos(s.alpha_rad), sa = std::sin(s.alpha_rad);
-  w.u[0] = cb * ca; w.u[1] = cb * sa; w.u[2] = sb;
-  w.ub[0] = -sb * ca; w.ub[1] = -sb * sa; w.ub[2] = cb;
-  w.ea[0] = -sa; w.ea[1] = ca;
-  w.cb = cb; w.sb = sb;
+  w.u[0] = cb * ca;
+  w.u[1] = cb * sa;
+  w.u[2] = sb;
+  w.ub[0] = -sb * ca;
+  w.ub[1] = -sb * sa;
+  w.ub[2] = cb;
+  w.ea[0] = -sa;
+  w.ea[1] = ca;
+  w.cb = cb;
+  w.sb = sb;
   w.var_b = s.sigma_beta_rad * s.sigma_beta_rad;
   w.var_a = s.sigma_alpha_rad * s.sigma_alpha_rad;
   w.tau = tau;
@@ -100,7 +106,6 @@ inline Residual Evaluate(const Row& w, const Corrected& c, const Vec3& n, const 
   }
   return out;
 }
-
 
 double Loss(double r, const FitOptions& o) {
   if (o.loss == FitLoss::kHuber && std::abs(r) > o.huber_k)
@@ -232,8 +237,7 @@ void internal::TangentBasis(const Eigen::Vector3d& n, Eigen::Vector3d* t1, Eigen
   *t2 = n.cross(*t1);
 }
 
-internal::SampsonResidual internal::EvaluateSampsonResidual(const Sample& sample,
-                                                            double s_beta_rad,
+internal::SampsonResidual internal::EvaluateSampsonResidual(const Sample& sample, double s_beta_rad,
                                                             const Eigen::Vector3d& normal) {
   GONIOBIAS_EXPECTS(sample.sigma_beta_rad > 0.0 && sample.sigma_alpha_rad > 0.0);
   const Vec3 n = normal.normalized();
@@ -468,16 +472,17 @@ Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFi
     }
   }
   if (mode == DriftFitMode::kIterate) {
-    // The drift direction is often nearly confounded with S (docs/method.md, validity tests): the likelihood is
-    // then flat and curved along it, and Gauss-Newton creeps. The best state after a few
-    // iterations is kept (its likelihood ratio is a lower bound of the converged one; the score
+    // The drift direction is often nearly confounded with S (docs/method.md, validity tests): the
+    // likelihood is then flat and curved along it, and Gauss-Newton creeps. The best state after a
+    // few iterations is kept (its likelihood ratio is a lower bound of the converged one; the score
     // statistic above does not depend on it).
     FitOptions drift_options = options;
     drift_options.max_iterations = std::min(options.max_iterations, kMaxDriftIterations);
     out.converged =
-        RunLm(drift_options, accumulate, [](const Vec5& s, const Vec5& d) { return Vec5(s + d); },
-              [&](const Vec5& s) { return std::abs(s[0]) <= options.max_abs_bias_rad; }, &x,
-              &acc, &out.iterations) == Converge::kOk;
+        RunLm(
+            drift_options, accumulate, [](const Vec5& s, const Vec5& d) { return Vec5(s + d); },
+            [&](const Vec5& s) { return std::abs(s[0]) <= options.max_abs_bias_rad; }, &x, &acc,
+            &out.iterations) == Converge::kOk;
   }
   const Eigen::LDLT<Mat5> ldlt(acc.h);
   const Mat5 cov = ldlt.solve(Mat5::Identity());
@@ -503,8 +508,7 @@ Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFi
   return out;
 }
 
-Eigen::Matrix3d internal::PlaneFisherInformation(std::span<const Sample> samples,
-                                                 double s_beta_rad,
+Eigen::Matrix3d internal::PlaneFisherInformation(std::span<const Sample> samples, double s_beta_rad,
                                                  const Eigen::Vector3d& normal) {
   GONIOBIAS_EXPECTS(internal::AreValidWithResolvedSigmas(samples));
   const Vec3 n = normal.normalized();
@@ -561,10 +565,16 @@ double CrlbSigmaSBetaRad(const PassGeometry& g) {
     if (!(cb > 0.0)) continue;  // the pole: no alpha, no information from this sample
     Row w;
     const double ca = u[0] / cb, sa = u[1] / cb, sb = u[2];
-    w.u[0] = u[0]; w.u[1] = u[1]; w.u[2] = u[2];
-    w.ub[0] = -sb * ca; w.ub[1] = -sb * sa; w.ub[2] = cb;
-    w.ea[0] = -sa; w.ea[1] = ca;
-    w.cb = cb; w.sb = sb;
+    w.u[0] = u[0];
+    w.u[1] = u[1];
+    w.u[2] = u[2];
+    w.ub[0] = -sb * ca;
+    w.ub[1] = -sb * sa;
+    w.ub[2] = cb;
+    w.ea[0] = -sa;
+    w.ea[1] = ca;
+    w.cb = cb;
+    w.sb = sb;
     w.var_b = g.sigma_beta_rad * g.sigma_beta_rad;
     w.var_a = g.sigma_alpha_rad * g.sigma_alpha_rad;
     w.tau = 0.0;

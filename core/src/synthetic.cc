@@ -23,12 +23,14 @@ std::vector<Sample> MakeTrack(const TrackSpec& spec, std::mt19937_64& rng) {
   out.reserve(static_cast<std::size_t>(std::max(spec.n_samples, 0)));
   for (int i = 0; i < spec.n_samples; ++i) {
     const double f = spec.n_samples > 1 ? static_cast<double>(i) / (spec.n_samples - 1) : 0.0;
-    const Direction d =
-        PlaneDirection(spec.inclination_rad, spec.node_rad, spec.phase_start_rad + f * spec.arc_rad);
+    const Direction d = PlaneDirection(spec.inclination_rad, spec.node_rad,
+                                       spec.phase_start_rad + f * spec.arc_rad);
     Sample s;
     s.t_ns = spec.t0_ns + static_cast<std::int64_t>(i) * spec.dt_ns;
-    const double nb = spec.add_noise && spec.sigma_beta_rad > 0.0 ? spec.sigma_beta_rad * unit(rng) : 0.0;
-    const double na = spec.add_noise && spec.sigma_alpha_rad > 0.0 ? spec.sigma_alpha_rad * unit(rng) : 0.0;
+    const double nb =
+        spec.add_noise && spec.sigma_beta_rad > 0.0 ? spec.sigma_beta_rad * unit(rng) : 0.0;
+    const double na =
+        spec.add_noise && spec.sigma_alpha_rad > 0.0 ? spec.sigma_alpha_rad * unit(rng) : 0.0;
     s.beta_rad = d.beta_rad + spec.s_beta_rad + nb;
     s.alpha_rad = NormalizeAlphaRad(d.alpha_rad + spec.s_alpha_rad + na);
     s.sigma_beta_rad = spec.sigma_beta_rad;

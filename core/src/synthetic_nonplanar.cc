@@ -9,8 +9,8 @@ namespace goniobias::core {
 namespace {
 
 Eigen::Vector3d ToVector(const Direction& d) {
-  return {std::cos(d.beta_rad) * std::cos(d.alpha_rad), std::cos(d.beta_rad) * std::sin(d.alpha_rad),
-          std::sin(d.beta_rad)};
+  return {std::cos(d.beta_rad) * std::cos(d.alpha_rad),
+          std::cos(d.beta_rad) * std::sin(d.alpha_rad), std::sin(d.beta_rad)};
 }
 Eigen::Vector3d NormalOf(double theta, double mu) {
   return {std::sin(theta) * std::sin(mu), std::sin(theta) * std::cos(mu), -std::cos(theta)};

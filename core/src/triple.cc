@@ -76,7 +76,8 @@ Result<TripleRoots> SolveTriple(const Sample& i, const Sample& j, const Sample& 
   const CubicRoots roots = internal::SolveRealCubicNear(c.a3, c.a2, c.a1, c.a0, -c.a0 / c.a1);
   // Roots far outside the bound are dropped before the (costly) arctangent; the bound is < 90 deg,
   // so |t| <= tan(bound) * (1 + 1e-12) keeps every root that might be inside.
-  const double t_limit = std::tan(std::min(options.max_abs_bias_rad, kPi / 2.0 - 1e-9)) * (1.0 + 1e-12);
+  const double t_limit =
+      std::tan(std::min(options.max_abs_bias_rad, kPi / 2.0 - 1e-9)) * (1.0 + 1e-12);
   TripleRoots out;
   for (int r = 0; r < roots.count; ++r) {
     if (!(std::abs(roots.x[r]) <= t_limit)) continue;
@@ -115,9 +116,9 @@ TripleSensitivity TripleSigma(const Sample& i, const Sample& j, const Sample& k,
     const double df_dbeta = w[n] * sec2[n];
     out.ds_dm[2 * n] = -df_dbeta / df_ds;
     out.ds_dm[2 * n + 1] = -df_dalpha / df_ds;
-    var += out.ds_dm[2 * n] * out.ds_dm[2 * n] * s[n]->sigma_beta_rad * s[n]->sigma_beta_rad +
-           out.ds_dm[2 * n + 1] * out.ds_dm[2 * n + 1] * s[n]->sigma_alpha_rad *
-               s[n]->sigma_alpha_rad;
+    var +=
+        out.ds_dm[2 * n] * out.ds_dm[2 * n] * s[n]->sigma_beta_rad * s[n]->sigma_beta_rad +
+        out.ds_dm[2 * n + 1] * out.ds_dm[2 * n + 1] * s[n]->sigma_alpha_rad * s[n]->sigma_alpha_rad;
   }
   out.sigma_rad = std::sqrt(var);
   return out;
@@ -138,7 +139,8 @@ std::optional<double> ClosedFormSBetaRad(const CubicCoefficients& c) {
   const double q = std::copysign(std::sqrt(std::abs(a1t)), a0t);  // sign of Q = sign of A0~
   const double ratio = a0t / (q * q * q);
   double t = 0.0;
-  if (a1t < 0.0) {  // case 1, (14): ch(gamma) = A0~ / Q^3, so gamma = arch (the paper's arsh is a misprint)
+  if (a1t < 0.0) {  // case 1, (14): ch(gamma) = A0~ / Q^3, so gamma = arch (the paper's arsh is a
+                    // misprint)
     t = -2.0 * q * std::cosh(std::acosh(ratio) / 3.0) + rho;
   } else {  // case 2, (15)
     t = -2.0 * q * std::sinh(std::asinh(ratio) / 3.0) + rho;

@@ -56,10 +56,10 @@ bool ConsistentWithPoleAxisPlane(std::span<const Sample> samples) {
 }
 
 struct Candidate {
-  int first = 0;                    // index of the triple's first sample; others at +m, +2m
+  int first = 0;  // index of the triple's first sample; others at +m, +2m
   TripleRoots roots;
-  double s_rad = 0.0;               // chosen root
-  double sigma_rad = 0.0;           // delta-method sigma at the consensus value
+  double s_rad = 0.0;      // chosen root
+  double sigma_rad = 0.0;  // delta-method sigma at the consensus value
 };
 
 }  // namespace
@@ -84,8 +84,8 @@ Result<TripleWindowEstimate> EstimateByTriples(std::span<const Sample> samples,
   for (int t = 0; t < n_triples; ++t) {
     // Spread the examined triples evenly over the m disjoint ones when capped.
     const int first = static_cast<int>((static_cast<long long>(t) * m) / n_triples);
-    auto r = SolveTriple(samples[first], samples[first + m], samples[first + 2 * m],
-                         triple_options);
+    auto r =
+        SolveTriple(samples[first], samples[first + m], samples[first + 2 * m], triple_options);
     if (!r) {
       ++out.n_triples_degenerate;
       any_root_failure |= r.error().code == ErrorCode::kNoRootInBound;
@@ -119,9 +119,9 @@ Result<TripleWindowEstimate> EstimateByTriples(std::span<const Sample> samples,
         best = c.roots.s_beta_rad[k];
     }
     c.s_rad = best;
-    c.sigma_rad = TripleSigma(samples[c.first], samples[c.first + m], samples[c.first + 2 * m],
-                              consensus)
-                      .sigma_rad;
+    c.sigma_rad =
+        TripleSigma(samples[c.first], samples[c.first + m], samples[c.first + 2 * m], consensus)
+            .sigma_rad;
     if (!std::isfinite(c.sigma_rad) || !(c.sigma_rad > 0.0)) {
       ++out.n_triples_degenerate;
       continue;

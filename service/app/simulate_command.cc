@@ -41,7 +41,7 @@ struct SimulateFlags {
 };
 
 // The names --faults accepts (checked by CLI11 before RunSimulate).
-const std::vector<std::string> kFaultNames = {"nan",     "dup",     "duplicates",
+const std::vector<std::string> kFaultNames = {"nan",       "dup",     "duplicates",
                                               "backwards", "dropout", "nonplanar"};
 
 FaultKinds ParseFaults(const std::vector<std::string>& names) {
@@ -103,13 +103,19 @@ int RunSimulate(SimulateFlags f) {
         if (f.batch == 1) {
           for (const InputSample& s : out) {
             ++messages;
-            if (writer.WriteSample(id, s)) ++sent; else ++failures;
+            if (writer.WriteSample(id, s))
+              ++sent;
+            else
+              ++failures;
           }
         } else {
           pending[k].insert(pending[k].end(), out.begin(), out.end());
           if (flush && !pending[k].empty()) {
             ++messages;
-            if (writer.WriteBatch(id, pending[k])) sent += pending[k].size(); else ++failures;
+            if (writer.WriteBatch(id, pending[k]))
+              sent += pending[k].size();
+            else
+              ++failures;
             pending[k].clear();
           }
         }
@@ -150,15 +156,21 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--batch", f->batch,
                   "samples per AngleSampleBatch message (1 = one AngleSample per message)")
       ->check(CLI::Range(1u, SampleWriter::kMaxBatchSamples));
-  cmd->add_option("--sigma-arcsec", [f](const std::vector<std::string>& v) {
-    const double a = std::stod(v.at(0)) * core::kArcsecToRad;
-    f->sim.sigma_beta_rad = f->sim.sigma_alpha_rad = a;
-    return true;
-  }, "noise 1-sigma of both angles, arcsec (default 10)");
-  cmd->add_option("--arc-deg", [f](const std::vector<std::string>& v) {
-    f->sim.arc_rad = std::stod(v.at(0)) * core::kDegToRad;
-    return true;
-  }, "alpha swept over the run, degrees (default 90)");
+  cmd->add_option(
+      "--sigma-arcsec",
+      [f](const std::vector<std::string>& v) {
+        const double a = std::stod(v.at(0)) * core::kArcsecToRad;
+        f->sim.sigma_beta_rad = f->sim.sigma_alpha_rad = a;
+        return true;
+      },
+      "noise 1-sigma of both angles, arcsec (default 10)");
+  cmd->add_option(
+      "--arc-deg",
+      [f](const std::vector<std::string>& v) {
+        f->sim.arc_rad = std::stod(v.at(0)) * core::kDegToRad;
+        return true;
+      },
+      "alpha swept over the run, degrees (default 90)");
   cmd->add_flag("!--send-sigmas", f->sim.send_sigmas,
                 "send sigma 0 (the service's default sigmas apply)");
   cmd->add_option("--faults", f->faults, "comma list of nan,dup,backwards,dropout,nonplanar")

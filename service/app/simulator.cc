@@ -143,9 +143,12 @@ std::string Simulator::TruthJson() const {
                           {"dropout", t.injected_dropout},
                           {"nonplanar_samples", t.nonplanar_samples}}}};
   }
-  j["options"] = {{"channels", opt_.channels},     {"rate_hz", opt_.rate_hz},
-                  {"duration_s", opt_.duration_s}, {"seed", opt_.seed},
-                  {"fault_channels", opt_.fault_channels}, {"fault_rate", opt_.fault_rate}};
+  j["options"] = {{"channels", opt_.channels},
+                  {"rate_hz", opt_.rate_hz},
+                  {"duration_s", opt_.duration_s},
+                  {"seed", opt_.seed},
+                  {"fault_channels", opt_.fault_channels},
+                  {"fault_rate", opt_.fault_rate}};
   return j.dump(1);
 }
 

@@ -33,11 +33,11 @@ struct SimulatorOptions {
   double sigma_beta_rad = 10.0 * core::kArcsecToRad;
   double sigma_alpha_rad = 10.0 * core::kArcsecToRad;
   double arc_rad = 90.0 * core::kDegToRad;  // alpha swept over the run
-  bool send_sigmas = true;         // false: samples carry sigma 0 (the service's default applies)
+  bool send_sigmas = true;  // false: samples carry sigma 0 (the service's default applies)
   std::uint32_t fault_channels = 0;
-  double fault_rate = 0.05;        // per sample of a fault channel
+  double fault_rate = 0.05;  // per sample of a fault channel
   FaultKinds faults;
-  std::int64_t t0_ns = 0;          // epoch of the first sample
+  std::int64_t t0_ns = 0;  // epoch of the first sample
 };
 
 struct ChannelTruth {

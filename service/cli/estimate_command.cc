@@ -1,5 +1,7 @@
 #include "cli/estimate_command.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -9,7 +11,6 @@
 #include <random>
 #include <sstream>
 #include <unordered_map>
-#include <unistd.h>
 
 #include "cli/tdm_reader.h"
 #include "cli/tdm_writer.h"
@@ -18,9 +19,9 @@
 namespace goniobias::cli {
 namespace {
 
-using nlohmann::json;
 using core::kRadToArcsec;
 using core::kRadToDeg;
+using nlohmann::json;
 
 // A number for JSON: null when not finite, so no NaN or inf is ever written as a number.
 json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
@@ -95,20 +96,21 @@ json ReportToJson(const core::BiasEstimate& e) {
               {"sigma_s_beta_arcsec", Num(e.fit_sigma_s_beta_rad * kRadToArcsec)},
               {"iterations", e.fit_iterations},
               {"n_outliers", e.n_outliers}};
-  // The model-validity evidence (docs/method.md §6): thresholds beside the statistics so a reader can
-  // see how close a window came to being flagged.
-  j["validity"] = {{"chi2", Num(e.chi2)},
-                   {"chi2_threshold", Num(e.chi2_threshold)},
-                   {"drift_score_chi2", Num(e.drift_score_chi2)},
-                   {"drift_lr_chi2", Num(e.drift_lr_chi2)},
-                   {"drift_lr_threshold", Num(e.drift_lr_threshold)},
-                   {"drift_s_beta_arcsec", Num(e.drift_s_beta_rad * kRadToArcsec)},
-                   {"drift_sigma_s_beta_arcsec", Num(e.drift_sigma_s_beta_rad * kRadToArcsec)},
-                   {"drift_turn_deg", Num(e.drift_turn_rad * kRadToDeg)},
-                   {"drift_shift_chi2", Num(e.drift_shift_chi2)},
-                   {"drift_shift_threshold", Num(e.drift_shift_threshold)},
-                   {"equivalent_turn_deg", Num(e.equivalent_turn_rad * kRadToDeg)},
-                   {"consider_sigma_s_beta_arcsec", Num(e.consider_sigma_s_beta_rad * kRadToArcsec)}};
+  // The model-validity evidence (docs/method.md §6): thresholds beside the statistics so a reader
+  // can see how close a window came to being flagged.
+  j["validity"] = {
+      {"chi2", Num(e.chi2)},
+      {"chi2_threshold", Num(e.chi2_threshold)},
+      {"drift_score_chi2", Num(e.drift_score_chi2)},
+      {"drift_lr_chi2", Num(e.drift_lr_chi2)},
+      {"drift_lr_threshold", Num(e.drift_lr_threshold)},
+      {"drift_s_beta_arcsec", Num(e.drift_s_beta_rad * kRadToArcsec)},
+      {"drift_sigma_s_beta_arcsec", Num(e.drift_sigma_s_beta_rad * kRadToArcsec)},
+      {"drift_turn_deg", Num(e.drift_turn_rad * kRadToDeg)},
+      {"drift_shift_chi2", Num(e.drift_shift_chi2)},
+      {"drift_shift_threshold", Num(e.drift_shift_threshold)},
+      {"equivalent_turn_deg", Num(e.equivalent_turn_rad * kRadToDeg)},
+      {"consider_sigma_s_beta_arcsec", Num(e.consider_sigma_s_beta_rad * kRadToArcsec)}};
   if (e.change_point_t_ns != 0) {
     j["change_point_t_s"] = static_cast<double>(e.change_point_t_ns) * 1e-9;
   }
@@ -280,7 +282,8 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       "TDM: a channel per PARTICIPANT_1/PARTICIPANT_2, beta = ANGLE_2, alpha = ANGLE_1 (AZEL,\n"
       "RADEC, XEYN, XSYE); CORRECTION_ANGLE_n added when CORRECTIONS_APPLIED = NO; times as TAI\n"
       "seconds since 1958; other observables counted under \"skipped_observables\".\n"
-      "Prints JSON: {\"channels\":[{\"channel_id\",\"status\",\"s_beta_rad\",\"sigma_s_beta_rad\",\n"
+      "Prints JSON: "
+      "{\"channels\":[{\"channel_id\",\"status\",\"s_beta_rad\",\"sigma_s_beta_rad\",\n"
       "\"s_beta_arcsec\",\"sigma_s_beta_arcsec\",\"n_samples\",\"method\",...}]}. A channel that\n"
       "cannot be estimated gets a non-ok status and a reason; rows with unusable values are\n"
       "counted under \"rejected\" with their line numbers. A malformed file exits 2 with\n"
@@ -311,9 +314,10 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
                   "fit: likelihood fit started from the triples; triples: the paper's method only")
       ->capture_default_str()
       ->check(CLI::IsMember({"fit", "triples"}));
-  cmd->add_option("--truth", args->truth,
-                  "truth JSON {\"channels\":{ID:{\"s_beta_rad\":...}}} (from `goniobias example` or "
-                  "`simulate --truth-out`): adds the error and error/sigma per channel");
+  cmd->add_option(
+      "--truth", args->truth,
+      "truth JSON {\"channels\":{ID:{\"s_beta_rad\":...}}} (from `goniobias example` or "
+      "`simulate --truth-out`): adds the error and error/sigma per channel");
   cmd->add_flag("--table", args->table, "print a table for people instead of JSON");
   CLI::Option* tdm_out =
       cmd->add_option("--tdm-out", args->tdm_out,
@@ -412,16 +416,20 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       };
       auto cell = [](double v, int width, int prec) {
         char buf[32];
-        if (std::isfinite(v)) std::snprintf(buf, sizeof buf, "%*.*f", width, prec, v);
-        else std::snprintf(buf, sizeof buf, "%*s", width, "-");
+        if (std::isfinite(v))
+          std::snprintf(buf, sizeof buf, "%*.*f", width, prec, v);
+        else
+          std::snprintf(buf, sizeof buf, "%*s", width, "-");
         return std::string(buf);
       };
       std::printf("%-16s %-20s %8d %s %s %9d %s\n", ch["channel_id"].get<std::string>().c_str(),
                   ch["status"].get<std::string>().c_str(), ch["n_samples"].get<int>(),
                   cell(num("s_beta_arcsec", 1.0), 14, 3).c_str(),
                   cell(num("sigma_s_beta_arcsec", 1.0), 12, 3).c_str(),
-                  ch["rejected"]["count"].get<int>(), cell(num("error_over_sigma", 1.0), 10, 2).c_str());
-      if (ch.contains("reason")) std::printf("  reason: %s\n", ch["reason"].get<std::string>().c_str());
+                  ch["rejected"]["count"].get<int>(),
+                  cell(num("error_over_sigma", 1.0), 10, 2).c_str());
+      if (ch.contains("reason"))
+        std::printf("  reason: %s\n", ch["reason"].get<std::string>().c_str());
     }
   });
 }

@@ -22,7 +22,8 @@ std::string_view ErrorText(core::ErrorCode code) {
     case core::ErrorCode::kDegenerateGeometry:
       return "S_beta is unobservable for this geometry (plane through the pole axis, zero arc, or "
              "non-finite angles)";
-    default: return "invalid plan";
+    default:
+      return "invalid plan";
   }
 }
 
@@ -44,8 +45,8 @@ nlohmann::json PlanToJson(const PlanArgs& a, const core::PlanResult& r, bool tar
   j["crlb_sigma_s_beta_arcsec"] = r.crlb_sigma_s_beta_rad * kRadToArcsec;
   j["sigma_s_beta_per_sigma_beta"] = r.sensitivity;
   if (target_mode) j["target_sigma_s_beta_arcsec"] = a.target_sigma_arcsec;
-  j["weak_geometry"] = r.weak_reason.empty() ? nlohmann::json(nullptr)
-                                             : nlohmann::json(std::string(r.weak_reason));
+  j["weak_geometry"] =
+      r.weak_reason.empty() ? nlohmann::json(nullptr) : nlohmann::json(std::string(r.weak_reason));
   return j;
 }
 
@@ -96,8 +97,9 @@ int RunPlan(const PlanArgs& a, std::ostream& out, std::ostream& err) {
 void RegisterPlanCommand(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<PlanArgs>();
   CLI::App* cmd = app.add_subcommand(
-      "plan", "Sensor sizing: achievable sigma of S_beta for a pass geometry and sensor noise, or "
-              "the largest sensor noise that meets a target sigma (docs/method.md §7)");
+      "plan",
+      "Sensor sizing: achievable sigma of S_beta for a pass geometry and sensor noise, or "
+      "the largest sensor noise that meets a target sigma (docs/method.md §7)");
   cmd->add_option("--inclination-deg", args->inclination_deg,
                   "plane inclination theta to beta = 0, deg (eq. 5)")
       ->required();

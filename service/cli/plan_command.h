@@ -19,11 +19,11 @@ struct PlanArgs {
   int samples = 0;
   double rate_hz = 0.0;
   double duration_s = 0.0;
-  double sigma_arcsec = 0.0;        // both channels
-  double sigma_beta_arcsec = 0.0;   // or each one
+  double sigma_arcsec = 0.0;       // both channels
+  double sigma_beta_arcsec = 0.0;  // or each one
   double sigma_alpha_arcsec = 0.0;
   double target_sigma_arcsec = 0.0;
-  double alpha_over_beta = 1.0;     // target mode: sigma_alpha / sigma_beta of the sensor
+  double alpha_over_beta = 1.0;  // target mode: sigma_alpha / sigma_beta of the sensor
   bool json = false;
 };
 

@@ -138,7 +138,8 @@ void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
     }
   }
   if (c.dds.domain_id < 0 || c.dds.domain_id > 232) errors->push_back("dds.domain_id: 0..232");
-  if (!IsLogLevel(c.log_level)) errors->push_back("log.level: one of trace debug info warn error critical off");
+  if (!IsLogLevel(c.log_level))
+    errors->push_back("log.level: one of trace debug info warn error critical off");
   if (c.fastdds_log_level != "error" && c.fastdds_log_level != "warning" &&
       c.fastdds_log_level != "info") {
     errors->push_back("log.fastdds_level: one of error warning info");
@@ -238,8 +239,7 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetInt("estimate_period_ms", &c->estimate_period_ms, 0, kMaxMs);
     r.GetDouble("default_sigma_beta_rad", &c->channel.default_sigma_beta_rad, 0.0, 0.1, true);
     r.GetDouble("default_sigma_alpha_rad", &c->channel.default_sigma_alpha_rad, 0.0, 0.1, true);
-    r.GetDouble("max_abs_bias_rad", &c->channel.estimator.window.max_abs_bias_rad, 0.0, 0.78,
-                true);
+    r.GetDouble("max_abs_bias_rad", &c->channel.estimator.window.max_abs_bias_rad, 0.0, 0.78, true);
     r.GetDouble("max_sigma_rad", &c->channel.estimator.max_sigma_rad, 0.0, 1.0, true);
     r.GetBool("use_fit", &c->channel.estimator.use_fit);
   });

@@ -21,13 +21,13 @@ struct TopicNames {
 };
 
 struct DdsConfig {
-  int domain_id = 0;                              // 0..232
-  std::string qos_file;                           // XML profiles; "" = built-in default path
+  int domain_id = 0;     // 0..232
+  std::string qos_file;  // XML profiles; "" = built-in default path
   std::string participant_profile = "goniobias_udp_loopback";
   // Key of the ServiceStatus topic (and the participant name). "" = "goniobias", or
   // "goniobias-<k>-of-<n>" when sharded (resolved by ResolveServiceName).
   std::string service_name;
-  std::uint32_t sample_history_depth = 64;        // reader KEEP_LAST depth per channel
+  std::uint32_t sample_history_depth = 64;  // reader KEEP_LAST depth per channel
   TopicNames topics;
 };
 
@@ -35,16 +35,16 @@ struct DdsConfig {
 // ShardOfChannel(channel_id, count) == index (service/app/shard_filter.h); the others are counted
 // as samples_other_shard and get no state. count = 1: every channel.
 struct ShardConfig {
-  std::uint32_t index = 0;                        // 0 <= index < count
-  std::uint32_t count = 1;                        // >= 1
+  std::uint32_t index = 0;  // 0 <= index < count
+  std::uint32_t count = 1;  // >= 1
 };
 
 // Hot standby (docs/deploy.md "Standby pair"): the estimate and status writers are EXCLUSIVE
 // owners with `strength`; readers take each channel from the strongest writer that is alive.
 struct OwnershipConfig {
-  bool exclusive = true;                          // false: SHARED writers (then readers too)
-  std::uint32_t strength = 0;                     // higher wins; primary > standby
-  std::int64_t liveliness_lease_ms = 1000;        // AUTOMATIC; a dead owner is replaced after this
+  bool exclusive = true;                    // false: SHARED writers (then readers too)
+  std::uint32_t strength = 0;               // higher wins; primary > standby
+  std::int64_t liveliness_lease_ms = 1000;  // AUTOMATIC; a dead owner is replaced after this
   // > 0: a channel's estimates are held back until its window is full (window_samples) or spans
   // this much sample time, so a restarted primary takes over only with a full window (the
   // standby keeps the channel meanwhile). 0 = publish from the first estimate.
@@ -55,17 +55,17 @@ struct ServiceConfig {
   DdsConfig dds;
   ShardConfig shard;
   OwnershipConfig ownership;
-  std::uint32_t workers = 0;                      // 0 = hardware concurrency
-  std::size_t queue_capacity = 65536;             // per worker
+  std::uint32_t workers = 0;           // 0 = hardware concurrency
+  std::size_t queue_capacity = 65536;  // per worker
   std::uint32_t max_channels = 1024;
-  std::int64_t estimate_period_ms = 1000;         // wall-clock cadence for channels with news
-  std::int64_t status_period_ms = 1000;           // ChannelStatus / ServiceStatus cadence
-  std::int64_t stale_after_ms = 5000;             // no sample for longer: stale
-  core::ChannelConfig channel;                    // window, cadence, default sigmas, max bias
-  int http_port = 0;                              // 0 = no HTTP endpoint
+  std::int64_t estimate_period_ms = 1000;  // wall-clock cadence for channels with news
+  std::int64_t status_period_ms = 1000;    // ChannelStatus / ServiceStatus cadence
+  std::int64_t stale_after_ms = 5000;      // no sample for longer: stale
+  core::ChannelConfig channel;             // window, cadence, default sigmas, max bias
+  int http_port = 0;                       // 0 = no HTTP endpoint
   std::string http_address = "127.0.0.1";
-  std::string log_level = "info";                 // trace debug info warn error critical off
-  std::string fastdds_log_level = "warning";      // error warning info
+  std::string log_level = "info";             // trace debug info warn error critical off
+  std::string fastdds_log_level = "warning";  // error warning info
 };
 
 // Parses a JSON document (the whole file) over the defaults. On any problem returns false and

@@ -49,7 +49,7 @@ class ChannelRegistry {
   };
   std::uint32_t max_channels_;
   std::uint64_t mask_;
-  std::unique_ptr<Key[]> keys_;            // dense, in insertion order
+  std::unique_ptr<Key[]> keys_;             // dense, in insertion order
   std::unique_ptr<std::uint32_t[]> table_;  // slot -> dense index or kNone
   // Release store in FindOrInsert pairs with the acquire load in size(): SYNC POINT for keys_.
   std::atomic<std::uint32_t> size_{0};

@@ -25,14 +25,22 @@ inline constexpr std::size_t kRejectReasonCount = static_cast<std::size_t>(Rejec
 
 constexpr std::string_view ToString(RejectReason r) {
   switch (r) {
-    case RejectReason::kNonFinite: return "non_finite";
-    case RejectReason::kBetaOutOfRange: return "beta_out_of_range";
-    case RejectReason::kInvalidSigma: return "invalid_sigma";
-    case RejectReason::kTimeBackwards: return "time_backwards";
-    case RejectReason::kDuplicateSeq: return "duplicate_seq";
-    case RejectReason::kQueueOverflow: return "queue_overflow";
-    case RejectReason::kOther: return "other";
-    case RejectReason::kCount: break;
+    case RejectReason::kNonFinite:
+      return "non_finite";
+    case RejectReason::kBetaOutOfRange:
+      return "beta_out_of_range";
+    case RejectReason::kInvalidSigma:
+      return "invalid_sigma";
+    case RejectReason::kTimeBackwards:
+      return "time_backwards";
+    case RejectReason::kDuplicateSeq:
+      return "duplicate_seq";
+    case RejectReason::kQueueOverflow:
+      return "queue_overflow";
+    case RejectReason::kOther:
+      return "other";
+    case RejectReason::kCount:
+      break;
   }
   return "unknown";
 }
@@ -63,7 +71,7 @@ struct alignas(64) WorkerCounters {
   std::atomic<std::uint64_t> busy_ns{0};    // time spent processing (excludes parked time)
   std::atomic<std::uint64_t> estimates{0};
   std::atomic<std::uint64_t> channels{0};
-  std::atomic<std::uint64_t> errors{0};     // exceptions caught at the thread entry (bugs)
+  std::atomic<std::uint64_t> errors{0};  // exceptions caught at the thread entry (bugs)
 };
 
 // Totals that belong to no known channel; writer: the ingest thread.

@@ -1,8 +1,9 @@
 #include "pool/worker_pool.h"
 
+#include <concurrentqueue/blockingconcurrentqueue.h>
+
 #include <algorithm>
 #include <chrono>
-#include <concurrentqueue/blockingconcurrentqueue.h>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -26,11 +27,16 @@ constexpr std::size_t kBulk = 64;
 
 RejectReason FromCore(core::ErrorCode code) {
   switch (code) {
-    case core::ErrorCode::kNonFinite: return RejectReason::kNonFinite;
-    case core::ErrorCode::kBetaOutOfRange: return RejectReason::kBetaOutOfRange;
-    case core::ErrorCode::kInvalidSigma: return RejectReason::kInvalidSigma;
-    case core::ErrorCode::kTimeBackwards: return RejectReason::kTimeBackwards;
-    default: return RejectReason::kOther;
+    case core::ErrorCode::kNonFinite:
+      return RejectReason::kNonFinite;
+    case core::ErrorCode::kBetaOutOfRange:
+      return RejectReason::kBetaOutOfRange;
+    case core::ErrorCode::kInvalidSigma:
+      return RejectReason::kInvalidSigma;
+    case core::ErrorCode::kTimeBackwards:
+      return RejectReason::kTimeBackwards;
+    default:
+      return RejectReason::kOther;
   }
 }
 
@@ -57,7 +63,9 @@ class WorkerPool::Worker {
   // the queue's constructor and the explicit producer's index covers all of them.
   bool TryEnqueue(const Message& m) { return queue_.try_enqueue(producer_token_, m); }
 
-  void Start() { thread_ = std::thread([this] { Run(); }); }
+  void Start() {
+    thread_ = std::thread([this] { Run(); });
+  }
 
   void Stop() {
     // Release pairs with the acquire load in Run(): everything enqueued before Stop() is seen by

@@ -26,12 +26,12 @@
 namespace goniobias::service {
 
 struct PoolOptions {
-  std::uint32_t workers = 1;                // >= 1
-  std::size_t queue_capacity = 65536;       // messages per worker queue (preallocated)
-  std::uint32_t max_channels = 1024;        // new channels beyond this are refused and counted
-  core::ChannelConfig channel;              // window, cadence by count/sample time, sigmas
-  std::int64_t estimate_period_ms = 1000;   // wall-clock cadence for channels with new samples
-  std::int64_t idle_wait_us = 20000;        // a worker with nothing to do parks this long
+  std::uint32_t workers = 1;               // >= 1
+  std::size_t queue_capacity = 65536;      // messages per worker queue (preallocated)
+  std::uint32_t max_channels = 1024;       // new channels beyond this are refused and counted
+  core::ChannelConfig channel;             // window, cadence by count/sample time, sigmas
+  std::int64_t estimate_period_ms = 1000;  // wall-clock cadence for channels with new samples
+  std::int64_t idle_wait_us = 20000;       // a worker with nothing to do parks this long
 };
 
 // Receives every estimate. Called on the worker thread that owns the channel; calls for one

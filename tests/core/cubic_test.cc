@@ -87,8 +87,8 @@ TEST(SolveRealCubic, RandomCubicsHaveSmallBackwardError) {
     for (int k = 0; k < sut.count; ++k) {
       const double x = sut.x[k];
       const double p = ((c[0] * x + c[1]) * x + c[2]) * x + c[3];
-      const double scale = std::abs(c[0] * x * x * x) + std::abs(c[1] * x * x) +
-                           std::abs(c[2] * x) + std::abs(c[3]);
+      const double scale =
+          std::abs(c[0] * x * x * x) + std::abs(c[1] * x * x) + std::abs(c[2] * x) + std::abs(c[3]);
       EXPECT_LE(std::abs(p), 1e-13 * scale) << "seed " << seed << " trial " << trial;
     }
   }

@@ -112,17 +112,22 @@ TEST(ChannelFit, SlidingWindowSplitsAtAManoeuvreAndRecoversWhenItLeaves) {
     const BiasEstimate e = sut.Estimate(scratch);
     ASSERT_TRUE(HasEstimate(e.status));
     const bool straddles = e.t_first_ns < t_manoeuvre_ns && e.t_last_ns >= t_manoeuvre_ns;
-    const bool flagged = e.status != EstimateStatus::kOk && e.status != EstimateStatus::kWeakGeometry;
+    const bool flagged =
+        e.status != EstimateStatus::kOk && e.status != EstimateStatus::kWeakGeometry;
     if (e.status == EstimateStatus::kSegmented) {
       ++segmented;
       EXPECT_GE(e.t_first_ns, t_manoeuvre_ns - 5'000'000'000LL) << "segment starts before the turn";
       EXPECT_LT(e.n_samples, e.n_samples_window);
     }
-    if (!straddles && e.t_first_ns >= t_manoeuvre_ns) clean_after += e.status == EstimateStatus::kOk;
-    violations += !flagged && std::abs(e.s_beta_rad - spec.base.s_beta_rad) > 4.0 * e.sigma_s_beta_rad;
+    if (!straddles && e.t_first_ns >= t_manoeuvre_ns)
+      clean_after += e.status == EstimateStatus::kOk;
+    violations +=
+        !flagged && std::abs(e.s_beta_rad - spec.base.s_beta_rad) > 4.0 * e.sigma_s_beta_rad;
   }
-  std::printf("[ STREAM   ] manoeuvre 0.5 deg: %d segmented windows, %d clean windows after it, "
-              "%d violations\n", segmented, clean_after, violations);
+  std::printf(
+      "[ STREAM   ] manoeuvre 0.5 deg: %d segmented windows, %d clean windows after it, "
+      "%d violations\n",
+      segmented, clean_after, violations);
   EXPECT_GE(segmented, 4) << "seed " << seed;
   EXPECT_GE(clean_after, 4) << "seed " << seed;
   EXPECT_EQ(violations, 0) << "seed " << seed;

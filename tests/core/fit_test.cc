@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
-
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -28,8 +27,8 @@ TEST(SampsonResidual, AnalyticGradientMatchesCentralDifferences) {
   for (int trial = 0; trial < 200; ++trial) {
     const Eigen::Vector3d n =
         PlaneNormalFromAngles((5.0 + 160.0 * u(rng)) * kDegToRad, 360.0 * u(rng) * kDegToRad);
-    const Sample s{0, (u(rng) - 0.5) * 2.4, (u(rng) - 0.5) * 6.2, (1.0 + 30.0 * u(rng)) * kArcsecToRad,
-                   (1.0 + 30.0 * u(rng)) * kArcsecToRad};
+    const Sample s{0, (u(rng) - 0.5) * 2.4, (u(rng) - 0.5) * 6.2,
+                   (1.0 + 30.0 * u(rng)) * kArcsecToRad, (1.0 + 30.0 * u(rng)) * kArcsecToRad};
     const double s_beta = (u(rng) - 0.5) * 0.1;
     const SampsonResidual sut = EvaluateSampsonResidual(s, s_beta, n);
     Eigen::Vector3d t1, t2;
@@ -63,8 +62,8 @@ TEST(FitPlane, RecoversBiasAndPlaneExactlyWithoutNoise) {
     spec.add_noise = false;
     const auto samples = MakeTrack(spec, rng);
     // Start 0.2 deg off in S and in the plane.
-    const Eigen::Vector3d start =
-        PlaneNormalFromAngles(spec.inclination_rad + 0.2 * kDegToRad, spec.node_rad - 0.2 * kDegToRad);
+    const Eigen::Vector3d start = PlaneNormalFromAngles(spec.inclination_rad + 0.2 * kDegToRad,
+                                                        spec.node_rad - 0.2 * kDegToRad);
     FitOptions opts;
     opts.min_chi2_decrement = 1e-18;  // iterate to rounding: exactness, not statistics
     opts.max_iterations = 100;
@@ -115,9 +114,10 @@ TEST(Crlb, EqualsTheFullModelBoundWithNuisancePhases) {
     double theta_deg, arc_deg, sigma_b_arcsec, sigma_a_arcsec;
     int n;
   };
-  for (const Cell c : {Cell{30, 60, 10, 10, 201}, Cell{30, 20, 10, 10, 201}, Cell{60, 90, 10, 10, 201},
-                       Cell{10, 120, 10, 10, 201}, Cell{45, 40, 60, 60, 201},
-                       Cell{20, 50, 5, 40, 80}, Cell{70, 100, 30, 3, 300}}) {
+  for (const Cell c :
+       {Cell{30, 60, 10, 10, 201}, Cell{30, 20, 10, 10, 201}, Cell{60, 90, 10, 10, 201},
+        Cell{10, 120, 10, 10, 201}, Cell{45, 40, 60, 60, 201}, Cell{20, 50, 5, 40, 80},
+        Cell{70, 100, 30, 3, 300}}) {
     PassGeometry g;
     g.inclination_rad = c.theta_deg * kDegToRad;
     g.node_rad = 20.0 * kDegToRad;
@@ -128,9 +128,11 @@ TEST(Crlb, EqualsTheFullModelBoundWithNuisancePhases) {
     g.sigma_alpha_rad = c.sigma_a_arcsec * kArcsecToRad;
     const double sut = CrlbSigmaSBetaRad(g);
     const double full = FullModelCrlbRad(g);
-    std::printf("[ CRLB     ] theta=%g arc=%g N=%d sigma_b=%g\" sigma_a=%g\": Sampson %.4f\", full "
-                "model %.4f\"\n", c.theta_deg, c.arc_deg, c.n, c.sigma_b_arcsec, c.sigma_a_arcsec,
-                sut * kRadToArcsec, full * kRadToArcsec);
+    std::printf(
+        "[ CRLB     ] theta=%g arc=%g N=%d sigma_b=%g\" sigma_a=%g\": Sampson %.4f\", full "
+        "model %.4f\"\n",
+        c.theta_deg, c.arc_deg, c.n, c.sigma_b_arcsec, c.sigma_a_arcsec, sut * kRadToArcsec,
+        full * kRadToArcsec);
     EXPECT_NEAR(sut / full, 1.0, 1e-4) << "theta " << c.theta_deg << " arc " << c.arc_deg;
   }
 }
@@ -161,7 +163,8 @@ TEST(Crlb, FromSamplesEqualsTheGeometryForm) {
   std::mt19937_64 rng(1);
   const auto samples = MakeTrack(spec, rng);
   PassGeometry g;
-  const double sut = CrlbSigmaSBetaRad(samples, 0.0, PlaneNormalFromAngles(spec.inclination_rad, 0.0));
+  const double sut =
+      CrlbSigmaSBetaRad(samples, 0.0, PlaneNormalFromAngles(spec.inclination_rad, 0.0));
   EXPECT_NEAR(sut / CrlbSigmaSBetaRad(g), 1.0, 1e-9);
 }
 
@@ -186,8 +189,8 @@ FitMc RunFitMonteCarlo(const TrackSpec& spec, int trials, unsigned seed) {
     e2 += e * e;
     nees += (e / fit->sigma_s_beta_rad) * (e / fit->sigma_s_beta_rad);
   }
-  PassGeometry g{spec.inclination_rad, spec.node_rad, spec.phase_start_rad, spec.arc_rad,
-                 spec.n_samples, spec.sigma_beta_rad, spec.sigma_alpha_rad};
+  PassGeometry g{spec.inclination_rad, spec.node_rad,       spec.phase_start_rad, spec.arc_rad,
+                 spec.n_samples,       spec.sigma_beta_rad, spec.sigma_alpha_rad};
   return {std::sqrt(e2 / trials), CrlbSigmaSBetaRad(g), nees / trials};
 }
 
@@ -210,11 +213,11 @@ TEST(FitPlane, ReachesTheCramerRaoBoundWithHonestSigma) {
     spec.sigma_beta_rad = c.sigma_b_arcsec * kArcsecToRad;
     spec.sigma_alpha_rad = c.sigma_a_arcsec * kArcsecToRad;
     const FitMc mc = RunFitMonteCarlo(spec, 600, seed);
-    std::printf("[ MC       ] fit theta=%g arc=%g N=%d sigma_b=%g\" sigma_a=%g\": sqrt(CRLB) %.3f\", "
-                "RMSE %.3f\", ratio %.3f, NEES %.3f\n",
-                c.theta_deg, c.arc_deg, c.n, c.sigma_b_arcsec, c.sigma_a_arcsec,
-                mc.crlb_rad * kRadToArcsec, mc.rmse_rad * kRadToArcsec, mc.rmse_rad / mc.crlb_rad,
-                mc.nees);
+    std::printf(
+        "[ MC       ] fit theta=%g arc=%g N=%d sigma_b=%g\" sigma_a=%g\": sqrt(CRLB) %.3f\", "
+        "RMSE %.3f\", ratio %.3f, NEES %.3f\n",
+        c.theta_deg, c.arc_deg, c.n, c.sigma_b_arcsec, c.sigma_a_arcsec, mc.crlb_rad * kRadToArcsec,
+        mc.rmse_rad * kRadToArcsec, mc.rmse_rad / mc.crlb_rad, mc.nees);
     EXPECT_LE(mc.rmse_rad / mc.crlb_rad, 1.10) << "seed " << seed << " theta " << c.theta_deg;
     EXPECT_GE(mc.nees, 0.8) << "seed " << seed << " theta " << c.theta_deg;
     EXPECT_LE(mc.nees, 1.25) << "seed " << seed << " theta " << c.theta_deg;
@@ -264,8 +267,8 @@ TEST(FitPlane, HuberSandwichSigmaIsHonestWithModerateOutliers) {
       if (u(rng) < 0.05) x.beta_rad += 60.0 * kArcsecToRad * (2.0 * u(rng) - 1.0);
     auto tr = EstimateByTriples(samples);
     ASSERT_TRUE(tr.ok());
-    auto sut = FitPlane(samples, tr->s_beta_rad, AlgebraicPlaneNormal(samples, tr->s_beta_rad),
-                        opts, ws);
+    auto sut =
+        FitPlane(samples, tr->s_beta_rad, AlgebraicPlaneNormal(samples, tr->s_beta_rad), opts, ws);
     ASSERT_TRUE(sut.ok()) << "seed " << seed << " trial " << t;
     const double z = (sut->s_beta_rad - spec.s_beta_rad) / sut->sigma_s_beta_rad;
     nees += z * z;

@@ -86,9 +86,11 @@ TEST(Plan, SensorAtTheMaximumNoiseMeetsTheTargetInMonteCarlo) {
     e2 += (e.s_beta_rad - spec.s_beta_rad) * (e.s_beta_rad - spec.s_beta_rad);
   }
   const double rmse = std::sqrt(e2 / kTrials);
-  std::printf("[ MC       ] plan: sigma_beta %.2f\" sigma_alpha %.2f\" -> fit RMSE %.2f\" (target "
-              "%.2f\")\n", plan->sigma_beta_rad * kRadToArcsec, plan->sigma_alpha_rad * kRadToArcsec,
-              rmse * kRadToArcsec, target_rad * kRadToArcsec);
+  std::printf(
+      "[ MC       ] plan: sigma_beta %.2f\" sigma_alpha %.2f\" -> fit RMSE %.2f\" (target "
+      "%.2f\")\n",
+      plan->sigma_beta_rad * kRadToArcsec, plan->sigma_alpha_rad * kRadToArcsec,
+      rmse * kRadToArcsec, target_rad * kRadToArcsec);
   EXPECT_LE(rmse / target_rad, 1.10) << "seed " << seed;
 }
 

@@ -19,18 +19,19 @@ namespace paper = internal::paper;
 
 Sample Measured(double theta_deg, double mu_deg, double phase_deg, double s_beta_deg,
                 double s_alpha_deg) {
-  const Direction d = PlaneDirection(theta_deg * kDegToRad, mu_deg * kDegToRad,
-                                     phase_deg * kDegToRad);
+  const Direction d =
+      PlaneDirection(theta_deg * kDegToRad, mu_deg * kDegToRad, phase_deg * kDegToRad);
   return {0, d.beta_rad + s_beta_deg * kDegToRad,
           NormalizeAlphaRad(d.alpha_rad + s_alpha_deg * kDegToRad), 10 * kArcsecToRad,
           10 * kArcsecToRad};
 }
 
-// The plane of eq. (5) (docs/method.md, sign convention) given as alphas: beta = atan(tan(theta) sin(alpha + mu)).
+// The plane of eq. (5) (docs/method.md, sign convention) given as alphas: beta = atan(tan(theta)
+// sin(alpha + mu)).
 Sample OnPlaneAtAlpha(double theta_deg, double mu_deg, double alpha_deg, double s_beta_deg,
                       double s_alpha_deg) {
-  const double beta = std::atan(std::tan(theta_deg * kDegToRad) *
-                                std::sin((alpha_deg + mu_deg) * kDegToRad));
+  const double beta =
+      std::atan(std::tan(theta_deg * kDegToRad) * std::sin((alpha_deg + mu_deg) * kDegToRad));
   return {0, beta + s_beta_deg * kDegToRad, (alpha_deg + s_alpha_deg) * kDegToRad,
           10 * kArcsecToRad, 10 * kArcsecToRad};
 }
@@ -165,8 +166,7 @@ TEST(TripleSolver, DeltaMethodSigmaMatchesMonteCarloWithin15Percent) {
     const Sample clean[3] = {Measured(g.theta_deg, g.mu_deg, g.p0, 0.2, 0),
                              Measured(g.theta_deg, g.mu_deg, g.p1, 0.2, 0),
                              Measured(g.theta_deg, g.mu_deg, g.p2, 0.2, 0)};
-    const double predicted =
-        TripleSigma(clean[0], clean[1], clean[2], 0.2 * kDegToRad).sigma_rad;
+    const double predicted = TripleSigma(clean[0], clean[1], clean[2], 0.2 * kDegToRad).sigma_rad;
     double sum2 = 0.0;
     const int trials = 3000;
     for (int t = 0; t < trials; ++t) {
@@ -182,9 +182,10 @@ TEST(TripleSolver, DeltaMethodSigmaMatchesMonteCarloWithin15Percent) {
       sum2 += e * e;
     }
     const double rmse = std::sqrt(sum2 / trials);
-    std::printf("[ MC       ] triple theta=%g deg: delta-method sigma %.3f arcsec, RMSE %.3f arcsec, "
-                "ratio %.3f\n", g.theta_deg, predicted * kRadToArcsec, rmse * kRadToArcsec,
-                predicted / rmse);
+    std::printf(
+        "[ MC       ] triple theta=%g deg: delta-method sigma %.3f arcsec, RMSE %.3f arcsec, "
+        "ratio %.3f\n",
+        g.theta_deg, predicted * kRadToArcsec, rmse * kRadToArcsec, predicted / rmse);
     EXPECT_NEAR(predicted / rmse, 1.0, 0.15) << "theta " << g.theta_deg << " seed " << seed;
   }
 }

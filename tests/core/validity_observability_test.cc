@@ -27,7 +27,9 @@ BiasEstimate EstimateOne(double theta_deg, double arc_deg, int n, double sigma_a
   return EstimateBias(MakeTrack(spec, rng), options);
 }
 
-bool Contains(std::string_view s, const char* what) { return s.find(what) != std::string_view::npos; }
+bool Contains(std::string_view s, const char* what) {
+  return s.find(what) != std::string_view::npos;
+}
 
 TEST(Observability, ShortArcIsWeakGeometryWithItsCause) {
   const BiasEstimate sut = EstimateOne(40, 3, 200, 0.2);
@@ -94,8 +96,8 @@ TEST(PipelineAccuracy, ReportedEstimateReachesTheBoundWithHonestSigma) {
     int n;
   };
   const unsigned seed = 77;
-  for (const Cell c : {Cell{70, 20, 1, 3, 200}, Cell{10, 120, 10, 10, 500},
-                       Cell{50, 60, 60, 20, 50}}) {
+  for (const Cell c :
+       {Cell{70, 20, 1, 3, 200}, Cell{10, 120, 10, 10, 500}, Cell{50, 60, 60, 20, 50}}) {
     TrackSpec spec;
     spec.inclination_rad = c.theta_deg * kDegToRad;
     spec.node_rad = 20 * kDegToRad;
@@ -105,8 +107,9 @@ TEST(PipelineAccuracy, ReportedEstimateReachesTheBoundWithHonestSigma) {
     spec.s_alpha_rad = 1.0 * kDegToRad;
     spec.sigma_beta_rad = c.sigma_b_arcsec * kArcsecToRad;
     spec.sigma_alpha_rad = c.sigma_a_arcsec * kArcsecToRad;
-    const PassGeometry g{spec.inclination_rad, spec.node_rad, 0.0, spec.arc_rad,
-                         spec.n_samples, spec.sigma_beta_rad, spec.sigma_alpha_rad};
+    const PassGeometry g{spec.inclination_rad, spec.node_rad,  0.0,
+                         spec.arc_rad,         spec.n_samples, spec.sigma_beta_rad,
+                         spec.sigma_alpha_rad};
     const double crlb = CrlbSigmaSBetaRad(g);
     std::mt19937_64 rng(seed);
     constexpr int kTrials = 500;
@@ -120,9 +123,11 @@ TEST(PipelineAccuracy, ReportedEstimateReachesTheBoundWithHonestSigma) {
     }
     const double ratio = std::sqrt(e2 / kTrials) / crlb;
     nees /= kTrials;
-    std::printf("[ MC       ] pipeline theta=%g arc=%g N=%d sigma_b=%g\" sigma_a=%g\": sqrt(CRLB) "
-                "%.3f\", RMSE/sqrt(CRLB) %.3f, NEES %.3f\n", c.theta_deg, c.arc_deg, c.n,
-                c.sigma_b_arcsec, c.sigma_a_arcsec, crlb * kRadToArcsec, ratio, nees);
+    std::printf(
+        "[ MC       ] pipeline theta=%g arc=%g N=%d sigma_b=%g\" sigma_a=%g\": sqrt(CRLB) "
+        "%.3f\", RMSE/sqrt(CRLB) %.3f, NEES %.3f\n",
+        c.theta_deg, c.arc_deg, c.n, c.sigma_b_arcsec, c.sigma_a_arcsec, crlb * kRadToArcsec, ratio,
+        nees);
     EXPECT_LE(ratio, 1.10) << "seed " << seed << " theta " << c.theta_deg;
     EXPECT_GE(nees, 0.8) << "seed " << seed << " theta " << c.theta_deg;
     EXPECT_LE(nees, 1.25) << "seed " << seed << " theta " << c.theta_deg;

@@ -68,11 +68,12 @@ ScenarioStats RunScenario(const char* name, const NonPlanarSpec& spec, int trial
     st.mean_samples_kept += e.n_samples;
   }
   st.mean_samples_kept /= std::max(1, st.trials);
-  std::printf("[ MC       ] %-34s trials %d: planar fit confidently wrong %5.1f %%, flagged %5.1f %%, "
-              "segmented %5.1f %%, |err| <= 4 sigma %5.1f %%, violations %d, samples kept %.1f\n",
-              name, st.trials, 100.0 * st.planar_confidently_wrong / st.trials,
-              100.0 * st.flagged / st.trials, 100.0 * st.segmented / st.trials,
-              100.0 * st.covered / st.trials, st.violations, st.mean_samples_kept);
+  std::printf(
+      "[ MC       ] %-34s trials %d: planar fit confidently wrong %5.1f %%, flagged %5.1f %%, "
+      "segmented %5.1f %%, |err| <= 4 sigma %5.1f %%, violations %d, samples kept %.1f\n",
+      name, st.trials, 100.0 * st.planar_confidently_wrong / st.trials,
+      100.0 * st.flagged / st.trials, 100.0 * st.segmented / st.trials,
+      100.0 * st.covered / st.trials, st.violations, st.mean_samples_kept);
   return st;
 }
 

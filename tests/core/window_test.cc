@@ -69,10 +69,11 @@ TEST(WindowEstimator, ReportedSigmaMatchesMonteCarloWithin20Percent) {
     spec.s_alpha_rad = 1.0 * kDegToRad;
     spec.sigma_beta_rad = spec.sigma_alpha_rad = c.sigma_arcsec * kArcsecToRad;
     const McResult mc = RunMonteCarlo(spec, 2000, 1234);
-    std::printf("[ MC       ] window theta=%g arc=%g N=%d sigma=%g\": reported %.3f\", RMSE %.3f\", "
-                "ratio %.3f\n", c.theta_deg, c.arc_deg, c.n, c.sigma_arcsec,
-                mc.mean_sigma_rad * kRadToArcsec, mc.rmse_rad * kRadToArcsec,
-                mc.mean_sigma_rad / mc.rmse_rad);
+    std::printf(
+        "[ MC       ] window theta=%g arc=%g N=%d sigma=%g\": reported %.3f\", RMSE %.3f\", "
+        "ratio %.3f\n",
+        c.theta_deg, c.arc_deg, c.n, c.sigma_arcsec, mc.mean_sigma_rad * kRadToArcsec,
+        mc.rmse_rad * kRadToArcsec, mc.mean_sigma_rad / mc.rmse_rad);
     EXPECT_NEAR(mc.mean_sigma_rad / mc.rmse_rad, 1.0, 0.20)
         << "theta " << c.theta_deg << " arc " << c.arc_deg << " rmse_arcsec "
         << mc.rmse_rad * kRadToArcsec << " sigma_arcsec " << mc.mean_sigma_rad * kRadToArcsec;

@@ -38,9 +38,22 @@ std::vector<json> JsonLines(const std::string& text) {
 
 std::vector<std::string> ServeArgs(int domain, const std::string& profile,
                                    std::uint32_t max_channels) {
-  return {kExe, "serve", "--domain", std::to_string(domain), "--profile", profile, "--workers",
-          "2", "--max-channels", std::to_string(max_channels), "--estimate-period-ms", "500",
-          "--status-period-ms", "300", "--log-level", "info"};
+  return {kExe,
+          "serve",
+          "--domain",
+          std::to_string(domain),
+          "--profile",
+          profile,
+          "--workers",
+          "2",
+          "--max-channels",
+          std::to_string(max_channels),
+          "--estimate-period-ms",
+          "500",
+          "--status-period-ms",
+          "300",
+          "--log-level",
+          "info"};
 }
 
 // 1,000 channels, batched input; every channel's final estimate within 4 sigma of the truth; a
@@ -79,7 +92,8 @@ TEST(DdsLive, ThousandChannelsConvergeAndLateJoinerGetsEveryLatestEstimate) {
   const auto t0 = std::chrono::steady_clock::now();
   serve.Signal(SIGTERM);
   const auto serve_rc = serve.Wait(seconds(10));
-  const double stop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double stop_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_TRUE(serve_rc.has_value()) << "serve did not exit after SIGTERM";
   EXPECT_EQ(*serve_rc, 0) << serve.Stderr();
   EXPECT_LT(stop_s, 2.0) << "SIGTERM to exit took " << stop_s << " s";
@@ -127,9 +141,10 @@ TEST(DdsLive, ThousandChannelsConvergeAndLateJoinerGetsEveryLatestEstimate) {
     }
   }
   EXPECT_LE(not_ok, kChannels / 100) << "more than 1 % of planar channels flagged";
-  std::printf("[ info ] %d channels: %d not ok, %d beyond 4 sigma, worst %.2f sigma (%s); "
-              "SIGTERM->exit %.2f s\n",
-              kChannels, not_ok, outside, worst_z, worst.c_str(), stop_s);
+  std::printf(
+      "[ info ] %d channels: %d not ok, %d beyond 4 sigma, worst %.2f sigma (%s); "
+      "SIGTERM->exit %.2f s\n",
+      kChannels, not_ok, outside, worst_z, worst.c_str(), stop_s);
 }
 
 // Bad samples on five channels (NaN, duplicates, time reversal) and new channels beyond
@@ -145,10 +160,27 @@ TEST(DdsLive, BadSamplesAreRejectedAndCountedWhileGoodChannelsContinue) {
   Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
                  "--until-shutdown", "--duration-s", "120"},
                 dir + "/monitor.out", dir + "/monitor.err");
-  Child sim({kExe, "simulate", "--domain", std::to_string(domain), "--channels", "35",
-             "--rate-hz", "25", "--duration-s", "4", "--seed", "77", "--faults",
-             "nan,dup,backwards,dropout", "--fault-channels", "5", "--fault-rate", "0.1", "--truth-out",
-             dir + "/truth.json", "--no-truth-stdout"},
+  Child sim({kExe,
+             "simulate",
+             "--domain",
+             std::to_string(domain),
+             "--channels",
+             "35",
+             "--rate-hz",
+             "25",
+             "--duration-s",
+             "4",
+             "--seed",
+             "77",
+             "--faults",
+             "nan,dup,backwards,dropout",
+             "--fault-channels",
+             "5",
+             "--fault-rate",
+             "0.1",
+             "--truth-out",
+             dir + "/truth.json",
+             "--no-truth-stdout"},
             dir + "/sim.out", dir + "/sim.err");
   const auto sim_rc = sim.Wait(seconds(60));
   ASSERT_TRUE(sim_rc.has_value());
@@ -213,16 +245,27 @@ TEST(DdsLive, BadSamplesAreRejectedAndCountedWhileGoodChannelsContinue) {
       const json& inj = t.at("injected");
       EXPECT_GT(rejected, 0u) << id;
       EXPECT_LE(r.at("non_finite").get<std::uint64_t>(), inj.at("nan").get<std::uint64_t>()) << id;
-      EXPECT_LE(r.at("duplicate_seq").get<std::uint64_t>(), inj.at("duplicate").get<std::uint64_t>()) << id;
-      EXPECT_LE(r.at("time_backwards").get<std::uint64_t>(), inj.at("backwards").get<std::uint64_t>()) << id;
+      EXPECT_LE(r.at("duplicate_seq").get<std::uint64_t>(),
+                inj.at("duplicate").get<std::uint64_t>())
+          << id;
+      EXPECT_LE(r.at("time_backwards").get<std::uint64_t>(),
+                inj.at("backwards").get<std::uint64_t>())
+          << id;
       if (received == t.at("samples_sent").get<std::uint64_t>()) {  // no DDS loss: exact counts
         ++exact;
-        EXPECT_EQ(r.at("non_finite").get<std::uint64_t>(), inj.at("nan").get<std::uint64_t>()) << id;
-        EXPECT_EQ(r.at("duplicate_seq").get<std::uint64_t>(), inj.at("duplicate").get<std::uint64_t>()) << id;
-        EXPECT_EQ(r.at("time_backwards").get<std::uint64_t>(), inj.at("backwards").get<std::uint64_t>()) << id;
+        EXPECT_EQ(r.at("non_finite").get<std::uint64_t>(), inj.at("nan").get<std::uint64_t>())
+            << id;
+        EXPECT_EQ(r.at("duplicate_seq").get<std::uint64_t>(),
+                  inj.at("duplicate").get<std::uint64_t>())
+            << id;
+        EXPECT_EQ(r.at("time_backwards").get<std::uint64_t>(),
+                  inj.at("backwards").get<std::uint64_t>())
+            << id;
         // A dropout at the very end of the run leaves no later seq to reveal it.
-        EXPECT_LE(s.at("seq_gaps").get<std::uint64_t>(), inj.at("dropout").get<std::uint64_t>()) << id;
-        EXPECT_GE(s.at("seq_gaps").get<std::uint64_t>() + 1, inj.at("dropout").get<std::uint64_t>()) << id;
+        EXPECT_LE(s.at("seq_gaps").get<std::uint64_t>(), inj.at("dropout").get<std::uint64_t>())
+            << id;
+        EXPECT_GE(s.at("seq_gaps").get<std::uint64_t>() + 1, inj.at("dropout").get<std::uint64_t>())
+            << id;
       }
     } else {
       EXPECT_EQ(rejected, 0u) << id;
@@ -245,10 +288,10 @@ TEST(DdsLive, SigtermOnSharedMemoryExitsCleanlyAndLeavesNoShmFiles) {
   const auto before = testing::ShmFiles();
   {
     Child serve(ServeArgs(domain, "goniobias_shm", 64), dir + "/serve.out", dir + "/serve.err");
-    Child sim({kExe, "simulate", "--domain", std::to_string(domain), "--channels", "20",
-               "--rate-hz", "20", "--duration-s", "2", "--profile", "goniobias_shm",
-               "--no-truth-stdout"},
-              dir + "/sim.out", dir + "/sim.err");
+    Child sim(
+        {kExe, "simulate", "--domain", std::to_string(domain), "--channels", "20", "--rate-hz",
+         "20", "--duration-s", "2", "--profile", "goniobias_shm", "--no-truth-stdout"},
+        dir + "/sim.out", dir + "/sim.err");
     const auto sim_rc = sim.Wait(seconds(60));
     ASSERT_TRUE(sim_rc.has_value());
     ASSERT_EQ(*sim_rc, 0) << sim.Stderr();
@@ -260,8 +303,7 @@ TEST(DdsLive, SigtermOnSharedMemoryExitsCleanlyAndLeavesNoShmFiles) {
     ASSERT_TRUE(rc.has_value());
     EXPECT_EQ(*rc, 0) << serve.Stderr();
     EXPECT_LT(stop_s, 2.0);
-    EXPECT_NE(serve.Stderr().find("stopped after drain"), std::string::npos)
-        << serve.Stderr();
+    EXPECT_NE(serve.Stderr().find("stopped after drain"), std::string::npos) << serve.Stderr();
   }
   std::set<std::string> left;
   for (const auto& f : testing::ShmFiles()) left.insert(f);
@@ -284,8 +326,8 @@ TEST(DdsLive, ServeExposesHealthzAndPrometheusMetrics) {
     if (health.empty()) std::this_thread::sleep_for(milliseconds(20));
   }
   ASSERT_NE(health.find("200 OK"), std::string::npos) << serve.Stderr();
-  Child sim({kExe, "simulate", "--domain", std::to_string(domain), "--channels", "5",
-             "--rate-hz", "20", "--duration-s", "1", "--no-truth-stdout"},
+  Child sim({kExe, "simulate", "--domain", std::to_string(domain), "--channels", "5", "--rate-hz",
+             "20", "--duration-s", "1", "--no-truth-stdout"},
             dir + "/sim.out", dir + "/sim.err");
   ASSERT_EQ(sim.Wait(seconds(60)).value_or(-1), 0) << sim.Stderr();
   std::string metrics;

@@ -42,8 +42,8 @@ inline bool AreValidWithResolvedSigmas(std::span<const Sample> samples) {
 }  // namespace goniobias::core::internal
 
 #ifndef NDEBUG
-#define GONIOBIAS_EXPECTS(cond)                                                        \
-  ((cond) ? static_cast<void>(0)                                                       \
+#define GONIOBIAS_EXPECTS(cond)  \
+  ((cond) ? static_cast<void>(0) \
           : ::goniobias::core::internal::ContractViolation(__FILE__, __LINE__, #cond))
 #else
 #define GONIOBIAS_EXPECTS(cond) static_cast<void>(sizeof(!(cond)))

@@ -23,8 +23,8 @@ double ChiSquareUpperQuantile(int dof, double p);
 double NormalUpperQuantile(double p);
 
 struct ChangePoint {
-  int split = -1;             // index of the first sample of the second segment; -1: none
-  double misfit_drop = 0.0;   // algebraic chi2 of one plane minus that of the two segments
+  int split = -1;            // index of the first sample of the second segment; -1: none
+  double misfit_drop = 0.0;  // algebraic chi2 of one plane minus that of the two segments
 };
 
 // Where the plane changes. For the corrected directions u_n = u(beta_n - S, alpha_n) weighted by

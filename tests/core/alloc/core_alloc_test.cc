@@ -60,7 +60,6 @@ TEST(ChannelFit, FitAndDriftModelDoNotAllocateWithAWarmWorkspace) {
   EXPECT_LE(pipeline, 6);
 }
 
-
 TEST(ChannelFit, AddNeverAllocates) {
   ChannelConfig cfg;
   cfg.window_samples = 64;
@@ -74,7 +73,6 @@ TEST(ChannelFit, AddNeverAllocates) {
   for (const Sample& s : samples) (void)sut.Add(s);
   EXPECT_EQ(g_allocations.load() - before, 0);
 }
-
 
 }  // namespace
 }  // namespace goniobias::core

@@ -39,9 +39,10 @@ bool Parse(const std::string& text, CsvData* data, CsvError* err) {
 TEST(CsvReader, ReadsDegreesAndRadiansInAnyColumnOrder) {
   CsvData data;
   CsvError err;
-  ASSERT_TRUE(Parse("# comment\nt_s,alpha_deg,channel_id,beta_deg,sigma_beta_arcsec\n"
-                    "1.5,90,a,45,3\n\n2,180,b,-30,\n",
-                    &data, &err))
+  ASSERT_TRUE(
+      Parse("# comment\nt_s,alpha_deg,channel_id,beta_deg,sigma_beta_arcsec\n"
+            "1.5,90,a,45,3\n\n2,180,b,-30,\n",
+            &data, &err))
       << err.message;
   ASSERT_EQ(data.rows.size(), 2u);
   EXPECT_EQ(data.rows[0].channel_id, "a");
@@ -88,12 +89,12 @@ TEST(EstimateChannels, CountsUnusableRowsPerChannelAndKeepsTheOthers) {
   // Channel "good": a noise-free planar track; channel "bad" has the same track plus bad rows.
   for (int i = 0; i < 60; ++i) {
     const double alpha = -40.0 + 2.0 * i;
-    const double beta = std::atan(std::tan(30 * core::kDegToRad) *
-                                  std::sin((alpha + 20) * core::kDegToRad)) *
-                        core::kRadToDeg;
+    const double beta =
+        std::atan(std::tan(30 * core::kDegToRad) * std::sin((alpha + 20) * core::kDegToRad)) *
+        core::kRadToDeg;
     csv << "good," << i << ',' << beta + 0.1 << ',' << alpha << "\n";
-    csv << "bad," << i << ',' << (i == 7 ? std::string("nan") : Fmt(beta + 0.1)) << ','
-        << alpha << "\n";
+    csv << "bad," << i << ',' << (i == 7 ? std::string("nan") : Fmt(beta + 0.1)) << ',' << alpha
+        << "\n";
   }
   csv << "bad,100,95,10\n";
   CsvData data;
@@ -118,9 +119,10 @@ TEST(EstimateChannels, AnUnobservableChannelGetsAStatusAReasonAndNoNumbers) {
   CsvData data;
   CsvError err;
   // Every alpha equal: a plane through the pole axis.
-  ASSERT_TRUE(Parse("channel_id,t_s,beta_deg,alpha_deg\np,0,10,30\np,1,20,30\np,2,30,30\n"
-                    "p,3,40,30\n",
-                    &data, &err));
+  ASSERT_TRUE(
+      Parse("channel_id,t_s,beta_deg,alpha_deg\np,0,10,30\np,1,20,30\np,2,30,30\n"
+            "p,3,40,30\n",
+            &data, &err));
   const json sut = EstimateChannels(data, {});
   const json& ch = sut["channels"][0];
   EXPECT_EQ(ch["status"], "degenerate_geometry");
@@ -131,8 +133,9 @@ TEST(EstimateChannels, AnUnobservableChannelGetsAStatusAReasonAndNoNumbers) {
 
 TEST(GoniobiasEstimate, EstimatesTheExampleFileWithinFourSigmaOfTheTruth) {
   const std::string csv = TempPath("example.csv"), truth = TempPath("truth.json");
-  const ProcessResult gen = RunCommand(std::string(GONIOBIAS_EXE) + " example --channels 8 --seed 42 -o " +
-                                csv + " --truth-out " + truth);
+  const ProcessResult gen =
+      RunCommand(std::string(GONIOBIAS_EXE) + " example --channels 8 --seed 42 -o " + csv +
+                 " --truth-out " + truth);
   ASSERT_EQ(gen.exit_code, 0) << gen.err;
   const ProcessResult sut =
       RunCommand(std::string(GONIOBIAS_EXE) + " estimate --input " + csv + " --truth " + truth);
@@ -172,7 +175,8 @@ TEST(GoniobiasEstimate, MalformedFileExitsTwoNamingFileLineAndColumnWithNoJson) 
   EXPECT_TRUE(sut.out.empty()) << sut.out;
   EXPECT_NE(sut.err.find(csv + ":3:4:"), std::string::npos) << sut.err;
   std::filesystem::remove(csv);
-  const ProcessResult missing = RunCommand(std::string(GONIOBIAS_EXE) + " estimate --input /nonexistent");
+  const ProcessResult missing =
+      RunCommand(std::string(GONIOBIAS_EXE) + " estimate --input /nonexistent");
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_TRUE(missing.out.empty());
 }

@@ -3,8 +3,6 @@
 #include "cli/plan_command.h"
 
 #include <gtest/gtest.h>
-
-#include "service/cli/command_runner.h"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -13,6 +11,8 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+
+#include "service/cli/command_runner.h"
 
 namespace goniobias::cli {
 namespace {

@@ -1,9 +1,9 @@
+#include "config/service_config.h"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
 #include <sstream>
-
-#include "config/service_config.h"
 
 namespace goniobias::service {
 namespace {

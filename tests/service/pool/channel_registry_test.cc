@@ -1,10 +1,11 @@
+#include "pool/channel_registry.h"
+
 #include <gtest/gtest.h>
 
 #include <set>
 #include <string>
 
 #include "pool/channel_hash.h"
-#include "pool/channel_registry.h"
 
 namespace goniobias::service {
 namespace {

@@ -1,5 +1,5 @@
-// Helpers shared by the pool tests: a planar trajectory generator (docs/method.md §1.3, eq. 5) with known
-// S_beta, and a thread-safe sink that records estimates. No DDS.
+// Helpers shared by the pool tests: a planar trajectory generator (docs/method.md §1.3, eq. 5) with
+// known S_beta, and a thread-safe sink that records estimates. No DDS.
 #pragma once
 
 #include <chrono>

@@ -96,10 +96,12 @@ TEST(WorkerPoolAllocations, HotPathAllocatesNothingPerSample) {
     if (r == SubmitResult::kQueued) ++queued;
     // Chunks well below the queues' capacity: this test measures allocation, not overflow.
     if (j % 20000 == 0) {
-      drained = drained && testing::WaitFor([&] { return testing::Processed(sut) == kChannels + queued; });
+      drained = drained &&
+                testing::WaitFor([&] { return testing::Processed(sut) == kChannels + queued; });
     }
   }
-  drained = drained && testing::WaitFor([&] { return testing::Processed(sut) == kChannels + queued; });
+  drained =
+      drained && testing::WaitFor([&] { return testing::Processed(sut) == kChannels + queued; });
   g_counting.store(false);
   const std::uint64_t allocations = g_allocations.load();
   ASSERT_TRUE(drained);
@@ -134,8 +136,10 @@ TEST(WorkerPoolAllocations, OverflowPathAllocatesNothingEither) {
   std::uint64_t full = 0;
   for (std::size_t i = 1; i < samples.size(); ++i) {
     full += sut.Submit("x", samples[i], 1) == SubmitResult::kQueueFull ? 1 : 0;
-    full += sut.Submit("beyond-limit-" + std::string(1, static_cast<char>('a' + i % 8)),
-                       samples[i], 1) == SubmitResult::kQueueFull ? 1 : 0;
+    full += sut.Submit("beyond-limit-" + std::string(1, static_cast<char>('a' + i % 8)), samples[i],
+                       1) == SubmitResult::kQueueFull
+                ? 1
+                : 0;
   }
   g_counting.store(false);
   // The std::string temporaries above are short (SSO): any count here is the pool's.

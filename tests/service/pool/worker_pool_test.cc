@@ -1,5 +1,7 @@
 // Worker pool behaviour: accounting, validation, ordering, overflow, and a multi-threaded stress
 // run that is the TSan target (build-tsan, label pool).
+#include "pool/worker_pool.h"
+
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -8,7 +10,6 @@
 #include <random>
 #include <thread>
 
-#include "pool/worker_pool.h"
 #include "pool_test_util.h"
 
 namespace goniobias::service {
@@ -229,8 +230,9 @@ TEST(WorkerPoolStress, ConcurrentProducerWorkersAndReadersKeepExactAccounting) {
       const std::uint32_t n = sut.registry().size();
       for (std::uint32_t i = 0; i < n; ++i) {
         const ChannelCounters& c = sut.channel_counters(i);
-        sum += c.received.load(std::memory_order_relaxed) + c.accepted.load(std::memory_order_relaxed) +
-               c.rejected_total() + c.estimates.load(std::memory_order_relaxed);
+        sum += c.received.load(std::memory_order_relaxed) +
+               c.accepted.load(std::memory_order_relaxed) + c.rejected_total() +
+               c.estimates.load(std::memory_order_relaxed);
         (void)sut.registry().id(i);
       }
       for (std::uint32_t w = 0; w < sut.worker_count(); ++w) sum += sut.queue_depth(w);

@@ -38,15 +38,24 @@ enum class EstimateStatus : std::uint8_t {
 
 constexpr std::string_view ToString(EstimateStatus s) {
   switch (s) {
-    case EstimateStatus::kOk: return "ok";
-    case EstimateStatus::kWeakGeometry: return "weak_geometry";
-    case EstimateStatus::kNonPlanar: return "non_planar";
-    case EstimateStatus::kTooFewSamples: return "too_few_samples";
-    case EstimateStatus::kDegenerateGeometry: return "degenerate_geometry";
-    case EstimateStatus::kNoRootInBound: return "no_root_in_bound";
-    case EstimateStatus::kFitDiverged: return "fit_diverged";
-    case EstimateStatus::kSegmented: return "segmented";
-    case EstimateStatus::kModelSensitive: return "model_sensitive";
+    case EstimateStatus::kOk:
+      return "ok";
+    case EstimateStatus::kWeakGeometry:
+      return "weak_geometry";
+    case EstimateStatus::kNonPlanar:
+      return "non_planar";
+    case EstimateStatus::kTooFewSamples:
+      return "too_few_samples";
+    case EstimateStatus::kDegenerateGeometry:
+      return "degenerate_geometry";
+    case EstimateStatus::kNoRootInBound:
+      return "no_root_in_bound";
+    case EstimateStatus::kFitDiverged:
+      return "fit_diverged";
+    case EstimateStatus::kSegmented:
+      return "segmented";
+    case EstimateStatus::kModelSensitive:
+      return "model_sensitive";
   }
   return "unknown";
 }
@@ -61,17 +70,20 @@ constexpr bool HasEstimate(EstimateStatus s) {
 enum class EstimateMethod : std::uint8_t { kNone, kTriples, kFit };
 constexpr std::string_view ToString(EstimateMethod m) {
   switch (m) {
-    case EstimateMethod::kNone: return "none";
-    case EstimateMethod::kTriples: return "triples";
-    case EstimateMethod::kFit: return "ml_fit";
+    case EstimateMethod::kNone:
+      return "none";
+    case EstimateMethod::kTriples:
+      return "triples";
+    case EstimateMethod::kFit:
+      return "ml_fit";
   }
   return "unknown";
 }
 
 struct EstimatorOptions {
-  WindowOptions window;                            // triples, incl. the prior bound
-  bool use_fit = true;                             // run the likelihood fit after the triples
-  double max_sigma_rad = 0.5 * kDegToRad;          // predicted sigma above this: kWeakGeometry
+  WindowOptions window;                    // triples, incl. the prior bound
+  bool use_fit = true;                     // run the likelihood fit after the triples
+  double max_sigma_rad = 0.5 * kDegToRad;  // predicted sigma above this: kWeakGeometry
   FitOptions fit;  // its max_abs_bias_rad is overridden by window.max_abs_bias_rad
   // Model validity (docs/method.md, validity tests). Each test's false-alarm probability per window
   // under the planar model; the three tests together (chi-square, drift likelihood ratio, drift
@@ -88,9 +100,9 @@ struct EstimatorOptions {
   // turn would cause (consider covariance) and kModelSensitive flags when it dominates.
   double plane_turn_prior_rad = 0.0;
   // Observability (kWeakGeometry with `reason` naming the cause).
-  double min_arc_rad = 5.0 * kDegToRad;             // shorter track: "short arc"
-  double min_inclination_rad = 2.0 * kDegToRad;     // theta or 180 deg - theta below: equatorial
-  double pole_axis_margin_rad = 2.0 * kDegToRad;    // |theta - 90 deg| below: near the pole axis
+  double min_arc_rad = 5.0 * kDegToRad;           // shorter track: "short arc"
+  double min_inclination_rad = 2.0 * kDegToRad;   // theta or 180 deg - theta below: equatorial
+  double pole_axis_margin_rad = 2.0 * kDegToRad;  // |theta - 90 deg| below: near the pole axis
 };
 
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -98,10 +110,10 @@ inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 struct BiasEstimate {
   EstimateStatus status = EstimateStatus::kTooFewSamples;
   EstimateMethod method = EstimateMethod::kNone;
-  std::string_view reason;          // human-readable cause for a non-ok status ("" when ok)
-  double s_beta_rad = kNaN;         // the answer: measured - true
-  double sigma_s_beta_rad = kNaN;   // its 1-sigma, honest (Monte Carlo checked)
-  int n_samples = 0;                // samples used
+  std::string_view reason;         // human-readable cause for a non-ok status ("" when ok)
+  double s_beta_rad = kNaN;        // the answer: measured - true
+  double sigma_s_beta_rad = kNaN;  // its 1-sigma, honest (Monte Carlo checked)
+  int n_samples = 0;               // samples used
   std::int64_t t_first_ns = 0, t_last_ns = 0;
   // The paper's triple method.
   double triple_s_beta_rad = kNaN, triple_sigma_s_beta_rad = kNaN;
@@ -116,24 +128,24 @@ struct BiasEstimate {
   double drift_lr_chi2 = kNaN;          // likelihood-ratio statistic, drifting vs fixed plane
                                         // (NaN unless the drift fit was iterated, see options)
   // Fit, validity and observability details (all NaN / 0 when not computed).
-  double fit_s_beta_rad = kNaN;          // the planar ML fit as fitted (before any validity rule)
-  double fit_sigma_s_beta_rad = kNaN;    // its information sigma (= crlb_sigma_s_beta_rad)
+  double fit_s_beta_rad = kNaN;        // the planar ML fit as fitted (before any validity rule)
+  double fit_sigma_s_beta_rad = kNaN;  // its information sigma (= crlb_sigma_s_beta_rad)
   double plane_inclination_sigma_rad = kNaN;
   double plane_node_sigma_rad = kNaN;
-  double arc_rad = kNaN;                 // angle swept along the fitted plane by the used samples
-  double chi2_threshold = kNaN;          // chi2 above this rejects the planar model
-  double drift_lr_threshold = kNaN;      // drift_lr_chi2 or drift_score_chi2 above: plane drifts
-  double drift_score_chi2 = kNaN;        // Rao score statistic of the drift (no iteration)
-  double drift_s_beta_rad = kNaN;        // drifting-plane model's S_beta and sigma
+  double arc_rad = kNaN;             // angle swept along the fitted plane by the used samples
+  double chi2_threshold = kNaN;      // chi2 above this rejects the planar model
+  double drift_lr_threshold = kNaN;  // drift_lr_chi2 or drift_score_chi2 above: plane drifts
+  double drift_score_chi2 = kNaN;    // Rao score statistic of the drift (no iteration)
+  double drift_s_beta_rad = kNaN;    // drifting-plane model's S_beta and sigma
   double drift_sigma_s_beta_rad = kNaN;
-  double drift_turn_rad = kNaN;          // fitted turn of the plane over the window
-  double drift_shift_chi2 = kNaN;        // (S_drift - S_fit)^2 / (sigma_drift^2 - sigma_fit^2)
-  double drift_shift_threshold = kNaN;   // above this: S depends on the planar assumption
-  double equivalent_turn_rad = kNaN;     // plane turn over the window that moves S_fit by 1 sigma
+  double drift_turn_rad = kNaN;         // fitted turn of the plane over the window
+  double drift_shift_chi2 = kNaN;       // (S_drift - S_fit)^2 / (sigma_drift^2 - sigma_fit^2)
+  double drift_shift_threshold = kNaN;  // above this: S depends on the planar assumption
+  double equivalent_turn_rad = kNaN;    // plane turn over the window that moves S_fit by 1 sigma
   double consider_sigma_s_beta_rad = kNaN;  // fit sigma incl. plane_turn_prior_rad (if set)
-  int n_samples_window = 0;              // samples given (n_samples: used after split/rejection)
-  int n_outliers = 0;                    // samples dropped by the fit's residual rejection
-  std::int64_t change_point_t_ns = 0;    // kSegmented: time of the first sample of the segment
+  int n_samples_window = 0;                 // samples given (n_samples: used after split/rejection)
+  int n_outliers = 0;                       // samples dropped by the fit's residual rejection
+  std::int64_t change_point_t_ns = 0;       // kSegmented: time of the first sample of the segment
   int fit_iterations = 0;
 };
 

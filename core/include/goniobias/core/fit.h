@@ -112,14 +112,14 @@ Result<PlaneFit> FitPlane(std::span<const Sample> samples, double s_start_rad,
 
 struct DriftFit {
   double s_beta_rad = 0.0;
-  double sigma_s_beta_rad = 0.0;  // from the 5x5 information
+  double sigma_s_beta_rad = 0.0;                         // from the 5x5 information
   Eigen::Vector3d normal_mid = Eigen::Vector3d::Zero();  // normal at the window's mid time
-  double turn_rad = 0.0;          // angle the normal turns over the window
+  double turn_rad = 0.0;                                 // angle the normal turns over the window
   double sigma_turn_rad = 0.0;
   // Sensitivity of the planar fit's S to an unmodelled turn (consider analysis): a true turn with
   // tangent rates b = (b1, b2) (the normal moves by b at the window's end relative to its middle;
-  // turn = 2 |b|) shifts the planar S by ds_db . b, from the 5x5 information at the planar solution:
-  // ds_db = -[(H_pp^-1 H_pb)]_S.
+  // turn = 2 |b|) shifts the planar S by ds_db . b, from the 5x5 information at the planar
+  // solution: ds_db = -[(H_pp^-1 H_pb)]_S.
   Eigen::Vector2d ds_db = Eigen::Vector2d::Zero();
   double chi2 = 0.0;
   int dof = 0;  // n_used - 5

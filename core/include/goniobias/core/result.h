@@ -36,14 +36,22 @@ enum class ErrorCode : std::uint8_t {
 // Stable, machine-readable names (used in JSON and on the DDS status topic).
 constexpr std::string_view ToString(ErrorCode code) {
   switch (code) {
-    case ErrorCode::kNonFinite: return "non_finite";
-    case ErrorCode::kBetaOutOfRange: return "beta_out_of_range";
-    case ErrorCode::kInvalidSigma: return "invalid_sigma";
-    case ErrorCode::kTimeBackwards: return "time_backwards";
-    case ErrorCode::kTooFewSamples: return "too_few_samples";
-    case ErrorCode::kDegenerateGeometry: return "degenerate_geometry";
-    case ErrorCode::kNoRootInBound: return "no_root_in_bound";
-    case ErrorCode::kFitDiverged: return "fit_diverged";
+    case ErrorCode::kNonFinite:
+      return "non_finite";
+    case ErrorCode::kBetaOutOfRange:
+      return "beta_out_of_range";
+    case ErrorCode::kInvalidSigma:
+      return "invalid_sigma";
+    case ErrorCode::kTimeBackwards:
+      return "time_backwards";
+    case ErrorCode::kTooFewSamples:
+      return "too_few_samples";
+    case ErrorCode::kDegenerateGeometry:
+      return "degenerate_geometry";
+    case ErrorCode::kNoRootInBound:
+      return "no_root_in_bound";
+    case ErrorCode::kFitDiverged:
+      return "fit_diverged";
   }
   return "unknown";
 }

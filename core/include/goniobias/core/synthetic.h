@@ -23,8 +23,8 @@ struct TrackSpec {
   double phase_start_rad = 0.0;               // phase of the first sample from the node
   double arc_rad = 60.0 * kDegToRad;          // phase span of the track
   int n_samples = 201;
-  double s_beta_rad = 0.0;   // bias added to every beta (measured - true)
-  double s_alpha_rad = 0.0;  // bias added to every alpha
+  double s_beta_rad = 0.0;                       // bias added to every beta (measured - true)
+  double s_alpha_rad = 0.0;                      // bias added to every alpha
   double sigma_beta_rad = 10.0 * kArcsecToRad;   // noise actually added, and the sigma reported
   double sigma_alpha_rad = 10.0 * kArcsecToRad;  // noise actually added, and the sigma reported
   bool add_noise = true;  // false: report the sigmas but add no noise (exact-recovery tests)
