@@ -398,7 +398,8 @@ TEST(DdsCluster, StandbyTakesOverWithinTheLeaseAndRestartedPrimaryTakesBackInOrd
       if (p != prev && !prev.empty()) {
         ++switches;
         if (s.names.count(p) && s.names.at(p) == "primary") {
-          worst_takeover_s = std::max(worst_takeover_s, static_cast<double>(pub - restart_ns) * 1e-9);
+          worst_takeover_s =
+              std::max(worst_takeover_s, static_cast<double>(pub - restart_ns) * 1e-9);
           EXPECT_EQ(v[i].at("n_samples_window"), 64)
               << id << ": took over before its window was full";
           if (i > 0 && v[i - 1].at("sigma_s_beta_rad") > 0.0) {
