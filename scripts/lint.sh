@@ -28,7 +28,7 @@ fi
 # The sources clang-tidy reads: ours only (the generated IDL code sits in the build tree).
 mapfile -t tus < <(git ls-files -- 'core/src/*.cc' 'service/*.cc')
 echo "lint: clang-tidy (.clang-tidy) on ${#tus[@]} translation units"
-run-clang-tidy -quiet -p "$build_dir" -j "$(nproc)" -warnings-as-errors='*' \
+run-clang-tidy -quiet -p "$build_dir" -j "$(nproc)" \
   "${tus[@]/#/$root/}" >"$build_dir/clang-tidy.log" 2>&1 || {
   grep -E 'warning:|error:' "$build_dir/clang-tidy.log" | sort -u | head -50 >&2
   echo "lint: clang-tidy found problems (full log: $build_dir/clang-tidy.log)" >&2

@@ -98,10 +98,12 @@ spec:
             periodSeconds: 10
             timeoutSeconds: 3
             failureThreshold: 3
-          # /healthz answers 503 while draining, so a stopping pod leaves the endpoints first.
+          # /readyz: 503 with a reason while the pod has no DDS peer (discovery server or
+          # publisher), a worker stopped, queues are 90 % full, or it is draining; /healthz (the
+          # liveness probe above) stays 200 then, since a restart would not help.
           readinessProbe:
             httpGet:
-              path: /healthz
+              path: /readyz
               port: http
             periodSeconds: 5
             timeoutSeconds: 2

@@ -18,9 +18,19 @@ struct HttpEndpoint::Impl {
 };
 
 HttpEndpoint::HttpEndpoint(const std::string& address, int port, std::function<bool()> healthy,
+                           std::function<Readiness()> ready,
                            std::function<std::string()> metrics_text)
     : impl_(std::make_unique<Impl>()) {
   httplib::Server& s = impl_->server;
+  s.set_socket_options([](socket_t sock) {
+    int yes = 1;
+    (void)setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+  });
+  s.Get("/readyz", [ready = std::move(ready)](const httplib::Request&, httplib::Response& res) {
+    const auto [ok, reason] = ready();
+    res.status = ok ? 200 : 503;
+    res.set_content(ok ? std::string("ready\n") : "not ready: " + reason + "\n", "text/plain");
+  });
   s.Get("/healthz",
         [healthy = std::move(healthy)](const httplib::Request&, httplib::Response& res) {
           const bool ok = healthy();
@@ -32,13 +42,14 @@ HttpEndpoint::HttpEndpoint(const std::string& address, int port, std::function<b
           res.set_content(metrics_text(), "text/plain; version=0.0.4");
         });
   if (!s.bind_to_port(address, port)) {
-    throw std::runtime_error("http: cannot bind " + address + ":" + std::to_string(port));
+    throw std::runtime_error("http: cannot bind " + address + ":" + std::to_string(port) +
+                             " (in use by another process, or not an address of this host)");
   }
   impl_->thread = std::jthread([d = impl_.get()] {
     d->server.listen_after_bind();
     d->listen_returned.store(true, std::memory_order_release);
   });
-  spdlog::info("serve: http on {}:{} (/healthz, /metrics)", address, port);
+  spdlog::info("serve: http on {}:{} (/healthz, /readyz, /metrics)", address, port);
 }
 
 HttpEndpoint::~HttpEndpoint() {

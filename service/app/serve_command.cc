@@ -62,6 +62,30 @@ int WaitForStop(StopSignals& signals, StatusPublisher& status, std::int64_t stat
   }
 }
 
+// /readyz: ready while the service can do its job. Not ready, with the first reason found, when
+// it is shutting down, a worker has stopped (an exception at its thread entry: its channels are
+// no longer estimated), a worker's queue is 90 % full (samples are about to be refused), or no
+// DDS peer has been discovered: neither a discovery server nor a publisher of samples (liveness,
+// /healthz, stays 200 then: restarting the process would not help).
+HttpEndpoint::Readiness Readiness(const WorkerPool& pool, const Participant& participant,
+                                  const SampleIngest& ingest, bool shutting_down,
+                                  std::int64_t up_ms) {
+  if (shutting_down) return {false, "shutting down"};
+  for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
+    if (pool.worker_counters(w).errors.load(std::memory_order_relaxed) > 0) {
+      return {false, "worker " + std::to_string(w) + " stopped (see the log and /metrics)"};
+    }
+    if (pool.queue_depth(w) * 10 >= pool.options().queue_capacity * 9) {
+      return {false, "worker " + std::to_string(w) + " queue at least 90 % full"};
+    }
+  }
+  if (participant.remote_participants() == 0 && ingest.counters().sample_writers_matched == 0) {
+    return {false, "no DDS peer (no discovery server, publisher or consumer discovered) in " +
+                       std::to_string(up_ms / 1000) + " s"};
+  }
+  return {true, ""};
+}
+
 int RunServe(const ServeFlags& flags) {
   StopSignals signals;  // before any thread exists
   const ServiceConfig cfg = ResolveServeConfig(flags);
@@ -99,9 +123,13 @@ int RunServe(const ServeFlags& flags) {
   std::optional<HttpEndpoint> http;
   if (cfg.http_port > 0) {
     const MetricsSources sources{pool, ingest, publisher, sink, shard, cfg.ownership.strength};
+    const std::int64_t t_start_ms = SteadyMs();
     http.emplace(
         cfg.http_address, cfg.http_port,
         [&] { return !shutting_down.load(std::memory_order_relaxed); },
+        [&, t_start_ms] {
+          return Readiness(pool, participant, ingest, shutting_down.load(), SteadyMs() - t_start_ms);
+        },
         [&, sources] { return PrometheusText(sources, shutting_down.load()); });
   }
 

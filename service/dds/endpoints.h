@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <fastdds/dds/core/LoanableSequence.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/DataWriterListener.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
@@ -28,7 +29,25 @@ namespace goniobias::service {
 
 namespace fdds = eprosima::fastdds::dds;
 
+// Counts the remote participants this one has discovered (a discovery server is one of them), for
+// readiness. Runs on Fast DDS's discovery thread; an atomic, no lock.
+class PeerCounter : public fdds::DomainParticipantListener {
+ public:
+  void on_participant_discovery(fdds::DomainParticipant*,
+                                eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    using Status = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
+    if (info.status == Status::DISCOVERED_PARTICIPANT) {
+      peers.fetch_add(1, std::memory_order_relaxed);
+    } else if (info.status == Status::REMOVED_PARTICIPANT ||
+               info.status == Status::DROPPED_PARTICIPANT) {
+      peers.fetch_sub(1, std::memory_order_relaxed);
+    }
+  }
+  std::atomic<std::int32_t> peers{0};
+};
+
 struct Participant::Entities {
+  PeerCounter peer_counter;  // outlives the participant it listens to (declared first)
   fdds::DomainParticipant* participant = nullptr;
   fdds::Publisher* publisher = nullptr;
   fdds::Subscriber* subscriber = nullptr;

@@ -75,7 +75,8 @@ Participant::Participant(const ParticipantOptions& options)
         DurationMs(std::max<std::int64_t>(1, options.participant_lease_ms / 4));
   }
   e.participant =
-      factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id), pqos);
+      factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id), pqos,
+                                  &e.peer_counter, fdds::StatusMask::none());
   if (e.participant == nullptr) {
     Fail("dds: cannot create participant on domain " + std::to_string(options.domain_id) +
          " with profile " + options.participant_profile);
@@ -105,5 +106,10 @@ Participant::Participant(const ParticipantOptions& options)
 }
 
 Participant::~Participant() { Destroy(entities_->participant); }
+
+std::uint32_t Participant::remote_participants() const {
+  const std::int32_t n = entities_->peer_counter.peers.load(std::memory_order_relaxed);
+  return n > 0 ? static_cast<std::uint32_t>(n) : 0u;
+}
 
 }  // namespace goniobias::service

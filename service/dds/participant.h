@@ -62,6 +62,10 @@ class Participant {
   struct Entities;  // dds/endpoints.h
   Entities& entities() const { return *entities_; }
 
+  // Remote participants discovered and not (yet) lost: the discovery server, publishers,
+  // consumers. Any thread; never blocks.
+  std::uint32_t remote_participants() const;
+
  private:
   std::unique_ptr<Entities> entities_;
 };

@@ -374,7 +374,7 @@ TEST(DdsCluster, StandbyTakesOverWithinTheLeaseAndRestartedPrimaryTakesBackInOrd
     for (const json& j : v) {
       const auto pub = j.at("published_t_ns").get<std::int64_t>();
       if (pub > kill_ns) {
-        worst_failover_s = std::max(worst_failover_s, (pub - kill_ns) * 1e-9);
+        worst_failover_s = std::max(worst_failover_s, static_cast<double>(pub - kill_ns) * 1e-9);
         break;
       }
     }
