@@ -5,9 +5,10 @@
 #   --runtime:    only what the built binary needs (the container image's runtime stage)
 #   --containers: the container engine of scripts/container-test.sh (podman, buildah, runc,
 #                 podman-compose, debootstrap for the base image, promtool from prometheus)
-#   --dev:        clang (libFuzzer), clang-format and clang-tidy for scripts/fuzz.sh and lint.sh
+#   --dev:        clang (libFuzzer), clang-format, clang-tidy (scripts/fuzz.sh, lint.sh) and
+#                 Cyclone DDS (the cross-vendor interop test)
 set -euo pipefail
-if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 
 build_pkgs=(
   build-essential cmake ninja-build pkg-config git ccache
@@ -20,8 +21,9 @@ build_pkgs=(
 )
 runtime_pkgs=(libfastrtps2.9 libspdlog1.10 libcpp-httplib0.11 libtinyxml2-9 fastdds-tools
   ca-certificates)
-# The checks of scripts/lint.sh and scripts/fuzz.sh (not needed to build, so not in the image).
-dev_pkgs=(clang libclang-rt-14-dev clang-format clang-tidy)
+# The checks of scripts/lint.sh and scripts/fuzz.sh, and Cyclone DDS for the cross-vendor test (not
+# needed to build goniobias, so not in the image).
+dev_pkgs=(clang libclang-rt-14-dev clang-format clang-tidy cyclonedds-dev cyclonedds-tools)
 # runc: Debian's podman recommends crun, which --no-install-recommends leaves out (and
 # deploy/podman/containers.conf selects runc); the CNI plugins and dnsname give a podman network
 # its DNS names (compose service names).

@@ -17,6 +17,7 @@ phase() { echo "test: [$((SECONDS - t0)) s] $*"; }
 skip() { [[ "${!1:-0}" == 1 ]]; }
 
 phase "build and ctest ($build_dir)"
+"$root/scripts/install-deps.sh" --dev  # clang tools, Cyclone DDS for the interop test
 "$root/scripts/build.sh"
 (cd "$build_dir" && ctest --output-on-failure --timeout 900 "$@")
 

@@ -64,12 +64,23 @@ int main(int argc, char** argv) {
       printf("%s status=%d s_beta_deg=%.6f sigma_deg=%.2e n=%u method=%d\n", e->channel_id,
              (int)e->status, e->s_beta_rad / deg, e->sigma_s_beta_rad / deg, e->n_samples,
              (int)e->method);
-      if (strncmp(e->channel_id, "cyclone/", 8) == 0 && e->n_samples == 120) ++got;
+      if (strncmp(e->channel_id, "cyclone/", 8) == 0 && e->n_samples == 120) {
+        // Noise-free planar tracks: the estimate must be the truth (to far below a microradian)
+        // with status ok, or the wire types disagree between the two vendors somewhere.
+        const int k = atoi(e->channel_id + 8);
+        const double err = k >= 0 && k < 3 ? fabs(e->s_beta_rad - sbeta[k]) : INFINITY;
+        if (e->status == goniobias_ESTIMATE_OK && err < 1e-6) {
+          ++got;
+        } else {
+          printf("%s: wrong estimate (error %.3e rad, status %d)\n", e->channel_id, err,
+                 (int)e->status);
+        }
+      }
     }
     if (n > 0) dds_return_loan(r, samples, n);
     dds_sleepfor(DDS_MSECS(100));
   }
-  printf("final estimates from 120 samples received: %d of 3\n", got);
+  printf("final estimates from 120 samples, ok and equal to the truth: %d of 3\n", got);
   dds_delete(p);
   return got == 3 ? 0 : 2;
 }
