@@ -128,7 +128,8 @@ int RunServe(const ServeFlags& flags) {
         cfg.http_address, cfg.http_port,
         [&] { return !shutting_down.load(std::memory_order_relaxed); },
         [&, t_start_ms] {
-          return Readiness(pool, participant, ingest, shutting_down.load(), SteadyMs() - t_start_ms);
+          return Readiness(pool, participant, ingest, shutting_down.load(),
+                           SteadyMs() - t_start_ms);
         },
         [&, sources] { return PrometheusText(sources, shutting_down.load()); });
   }

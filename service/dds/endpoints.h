@@ -33,8 +33,9 @@ namespace fdds = eprosima::fastdds::dds;
 // readiness. Runs on Fast DDS's discovery thread; an atomic, no lock.
 class PeerCounter : public fdds::DomainParticipantListener {
  public:
-  void on_participant_discovery(fdds::DomainParticipant*,
-                                eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+  void on_participant_discovery(
+      fdds::DomainParticipant*,
+      eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
     using Status = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
     if (info.status == Status::DISCOVERED_PARTICIPANT) {
       peers.fetch_add(1, std::memory_order_relaxed);

@@ -74,9 +74,8 @@ Participant::Participant(const ParticipantOptions& options)
     dc.leaseDuration_announcementperiod =
         DurationMs(std::max<std::int64_t>(1, options.participant_lease_ms / 4));
   }
-  e.participant =
-      factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id), pqos,
-                                  &e.peer_counter, fdds::StatusMask::none());
+  e.participant = factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id),
+                                              pqos, &e.peer_counter, fdds::StatusMask::none());
   if (e.participant == nullptr) {
     Fail("dds: cannot create participant on domain " + std::to_string(options.domain_id) +
          " with profile " + options.participant_profile);
