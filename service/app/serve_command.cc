@@ -12,11 +12,14 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "app/commands.h"
+#include "app/discovery_wait.h"
 #include "app/estimate_sink.h"
 #include "app/http_endpoint.h"
 #include "app/logging.h"
@@ -104,6 +107,31 @@ int RunServe(const ServeFlags& flags) {
       cfg.ownership.exclusive ? "exclusive" : "shared", cfg.ownership.strength,
       cfg.ownership.liveliness_lease_ms, cfg.ownership.warmup_ms);
   spdlog::debug("serve: effective config {}", ToJson(cfg));
+
+  if (const char* ds = std::getenv("ROS_DISCOVERY_SERVER"); ds != nullptr) {
+    std::vector<std::string> missing = UnresolvedDiscoveryHosts(ds);
+    if (!missing.empty()) {
+      // Probes are answered while we wait: alive, not ready, and why.
+      std::optional<HttpEndpoint> early;
+      const std::string reason = "discovery server name '" + missing.front() + "' does not resolve";
+      if (cfg.http_port > 0) {
+        early.emplace(
+            cfg.http_address, cfg.http_port, [] { return true; },
+            [&reason] {
+              return HttpEndpoint::Readiness{false, reason};
+            },
+            [] { return std::string("# waiting for the discovery server's name to resolve\n"); });
+      }
+      spdlog::warn("serve: {} (ROS_DISCOVERY_SERVER={}); retrying every second", reason, ds);
+      while (!(missing = UnresolvedDiscoveryHosts(ds)).empty()) {
+        if (const int sig = signals.Wait(1000); sig != 0) {
+          spdlog::info("serve: signal {} while waiting for the discovery server's name", sig);
+          return 0;
+        }
+      }
+      spdlog::info("serve: discovery server name resolves now; starting DDS");
+    }
+  }
 
   Participant participant(ParticipantOptionsFor(cfg));
   EstimatePublisher publisher(participant, EstimatePublisherOptionsFor(cfg));

@@ -72,6 +72,26 @@ TEST(Readiness, NotReadyUntilTheDiscoveryServerStartsWhileLivenessStaysOk) {
   (void)discovery.Wait(seconds(5));
 }
 
+// Fast DDS resolves ROS_DISCOVERY_SERVER's names once and drops one that does not resolve; serve
+// waits for the name instead, alive and not ready, and still stops cleanly on SIGTERM.
+TEST(Readiness, WaitsForAnUnresolvableDiscoveryServerNameAliveButNotReady) {
+  const int domain = testing::TestDomain(8);
+  const int port = 23000 + static_cast<int>(::getpid() % 20000);
+  const std::string dir = testing::TempDir("dsname");
+  ::setenv("ROS_DISCOVERY_SERVER", "goniobias-ds.invalid:11811", 1);
+  Child serve(ServeArgs(domain, port), dir + "/serve.out", dir + "/serve.err");
+  ::unsetenv("ROS_DISCOVERY_SERVER");
+  ASSERT_TRUE(WaitForStatus(port, "/healthz", "200", seconds(20))) << serve.Stderr();
+  const std::string r = testing::HttpGet(port, "/readyz");
+  EXPECT_NE(r.find("503"), std::string::npos) << r;
+  EXPECT_NE(r.find("discovery server name 'goniobias-ds.invalid' does not resolve"),
+            std::string::npos)
+      << r;
+  serve.Signal(SIGTERM);
+  EXPECT_EQ(serve.Wait(seconds(10)).value_or(-1), 0) << serve.Stderr();
+  EXPECT_NE(serve.Stderr().find("retrying every second"), std::string::npos) << serve.Stderr();
+}
+
 TEST(Readiness, ASecondInstanceCannotTakeAServedPortAndSaysWhy) {
   const int domain = testing::TestDomain(9);
   const int port = 22000 + static_cast<int>(::getpid() % 20000);

@@ -28,3 +28,7 @@ goniobias_add_test(dds_tests SOURCES ${DDS_TEST_SOURCES} LIBS goniobias::service
                    LABELS dds SERIAL)
 add_dependencies(dds_tests goniobias)
 target_compile_definitions(dds_tests PRIVATE GONIOBIAS_EXE="$<TARGET_FILE:goniobias>")
+
+# The serve command's own logic (service/app): no DDS entity is created here.
+file(GLOB APP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*_test.cc)
+goniobias_add_test(app_tests SOURCES ${APP_TEST_SOURCES} LIBS goniobias::service LABELS dds)
