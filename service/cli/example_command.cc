@@ -1,0 +1,115 @@
+// `goniobias example`: writes a synthetic recorded CSV with known biases (the format `estimate`
+// reads), for the offline demo and for trying the estimator without a sensor.
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "cli/estimate_command.h"
+#include "goniobias/core/synthetic.h"
+
+namespace goniobias::cli {
+
+using core::kArcsecToRad;
+using core::kRadToArcsec;
+using core::kRadToDeg;
+using nlohmann::json;
+
+void RegisterExampleCommand(CLI::App& app, int* exit_code) {
+  struct Args {
+    std::string output;
+    std::string truth_out;
+    int channels = 6;
+    int samples = 300;
+    unsigned seed = 1;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand(
+      "example",
+      "Write a synthetic recorded CSV (the format `estimate` reads) with known biases: planar\n"
+      "tracks of varied geometry, 10 arcsec noise, plus one channel with a few unusable rows and\n"
+      "one channel whose plane contains the pole axis (S_beta unobservable).");
+  cmd->add_option("--output,-o", args->output, "CSV file to write")->required();
+  cmd->add_option("--truth-out", args->truth_out, "JSON file for the biases used");
+  cmd->add_option("--channels", args->channels, "number of good channels")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  cmd->add_option("--samples", args->samples, "samples per channel")
+      ->capture_default_str()
+      ->check(CLI::Range(3, 1000000));
+  cmd->add_option("--seed", args->seed, "random seed")->capture_default_str();
+  cmd->callback([args, exit_code]() {
+    std::ofstream out(args->output);
+    if (!out) {
+      std::fprintf(stderr, "%s: cannot write file\n", args->output.c_str());
+      *exit_code = 2;
+      return;
+    }
+    std::mt19937_64 rng(args->seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    json truth = {{"channels", json::object()}};
+    out << "# goniobias example: synthetic planar tracks, seed " << args->seed << "\n";
+    out << "channel_id,t_s,beta_deg,alpha_deg,sigma_beta_arcsec,sigma_alpha_arcsec\n";
+    out.precision(12);
+    struct Rows {
+      std::string id;
+      std::vector<core::Sample> s;
+    };
+    std::vector<Rows> all;
+    const int total = args->channels + 2;
+    for (int c = 0; c < total; ++c) {
+      core::TrackSpec spec;
+      spec.inclination_rad = (15.0 + 60.0 * u(rng)) * core::kDegToRad;
+      spec.node_rad = 360.0 * u(rng) * core::kDegToRad;
+      spec.phase_start_rad = 360.0 * u(rng) * core::kDegToRad;
+      spec.arc_rad = (50.0 + 70.0 * u(rng)) * core::kDegToRad;
+      spec.n_samples = args->samples;
+      spec.s_beta_rad = (u(rng) - 0.5) * 0.4 * core::kDegToRad;
+      spec.s_alpha_rad = (u(rng) - 0.5) * 2.0 * core::kDegToRad;
+      char id[32];
+      if (c == args->channels) {
+        std::snprintf(id, sizeof id, "bad-rows");
+      } else if (c == args->channels + 1) {
+        std::snprintf(id, sizeof id, "polar-plane");
+        spec.inclination_rad = 90.0 * core::kDegToRad;  // the plane contains the pole axis
+        spec.phase_start_rad = 10.0 * core::kDegToRad;
+        spec.arc_rad = 60.0 * core::kDegToRad;
+      } else {
+        std::snprintf(id, sizeof id, "sensor%02d-obj%02d", c % 4 + 1, c / 4 + 1);
+      }
+      Rows r{id, core::MakeTrack(spec, rng)};
+      if (c == args->channels) {  // a few unusable rows among good ones
+        r.s[10].beta_rad = NAN;
+        r.s[20].beta_rad = 95.0 * core::kDegToRad;
+        r.s[30].sigma_beta_rad = -1.0 * core::kArcsecToRad;
+      }
+      truth["channels"][id] = {{"s_beta_rad", spec.s_beta_rad}, {"s_alpha_rad", spec.s_alpha_rad}};
+      all.push_back(std::move(r));
+    }
+    // Interleave channels row by row, as a live recording would.
+    for (int i = 0; i < args->samples; ++i) {
+      for (const Rows& r : all) {
+        const core::Sample& s = r.s[i];
+        out << r.id << ',' << static_cast<double>(s.t_ns) * 1e-9 << ',' << s.beta_rad * kRadToDeg
+            << ',' << s.alpha_rad * kRadToDeg << ',' << s.sigma_beta_rad * kRadToArcsec << ','
+            << s.sigma_alpha_rad * kRadToArcsec << '\n';
+      }
+    }
+    if (!args->truth_out.empty()) {
+      std::ofstream tf(args->truth_out);
+      tf << truth.dump(2) << "\n";
+      if (!tf) {
+        std::fprintf(stderr, "%s: cannot write file\n", args->truth_out.c_str());
+        *exit_code = 2;
+        return;
+      }
+    }
+    std::fprintf(stderr, "example: wrote %d channels x %d samples to %s\n", total, args->samples,
+                 args->output.c_str());
+  });
+}
+
+}  // namespace goniobias::cli
