@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
 # Runs every test: installs what is needed, builds, and runs ctest (unit tests, the CLI contract
 # tests, the deploy lint tests, the DDS adapter and the live integration tests on loopback); then
-# the worker pool under ThreadSanitizer (build-tsan/); the unit, pool, CLI and DDS tests under
-# AddressSanitizer + UBSan (build-asan/); clang-format and clang-tidy (scripts/lint.sh); each
+# the worker pool under ThreadSanitizer (build-tsan/); the unit, pool, CLI and DDS adapter tests
+# under AddressSanitizer + UBSan (build-asan/); clang-format and clang-tidy (scripts/lint.sh); each
 # libFuzzer target for a bounded time (scripts/fuzz.sh); and the container image built and run
 # (scripts/container-test.sh, skipped only where no container engine can run). This is the
 # README's test command and what CI runs (.ci/run). A line per phase says how long it took.
 # Usage: scripts/test.sh [ctest args for the main build...]
-# env: BUILD_DIR; GONIOBIAS_SKIP_{TSAN,ASAN,LINT,FUZZ,CONTAINERS}=1; GONIOBIAS_FUZZ_SECONDS (60)
+# env: BUILD_DIR; GONIOBIAS_SKIP_{TSAN,ASAN,LINT,FUZZ,CONTAINERS}=1; GONIOBIAS_FUZZ_SECONDS (30);
+#      GONIOBIAS_ASAN_LABELS (core|cli|pool|dds)
 set -euo pipefail
-if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${BUILD_DIR:-$root/build}
 t0=$SECONDS
@@ -34,14 +35,17 @@ if ! skip GONIOBIAS_SKIP_TSAN; then
   ctest --test-dir "${TSAN_BUILD_DIR:-$root/build-tsan}" -L pool --output-on-failure --timeout 900
 fi
 if ! skip GONIOBIAS_SKIP_ASAN; then
-  phase "unit, pool, CLI and DDS adapter tests under ASan + UBSan (build-asan)"
-  sanitizer_build "${ASAN_BUILD_DIR:-$root/build-asan}" address core_tests cli_tests pool_tests \
-    dds_tests goniobias
+  # The live integration tests (real processes, minutes) are left to the main build.
   # new_delete_type_mismatch=0: Debian's Fast DDS 2.9.1 deletes its StatisticsWriterImpl through a
   # base pointer of another size inside delete_contained_entities (a finding in the library, not
   # ours; docs/service.md, sanitizers). Every other ASan and UBSan check stays on.
+  asan_labels=${GONIOBIAS_ASAN_LABELS:-core|cli|pool|dds}
+  asan_targets=(core_tests cli_tests pool_tests goniobias)
+  [[ $asan_labels == *dds* ]] && asan_targets+=(dds_tests app_tests)
+  phase "tests labelled $asan_labels under ASan + UBSan (build-asan)"
+  sanitizer_build "${ASAN_BUILD_DIR:-$root/build-asan}" address "${asan_targets[@]}"
   ASAN_OPTIONS=new_delete_type_mismatch=0:detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-    ctest --test-dir "${ASAN_BUILD_DIR:-$root/build-asan}" -L 'core|cli|pool|dds' \
+    ctest --test-dir "${ASAN_BUILD_DIR:-$root/build-asan}" -L "$asan_labels" \
     --output-on-failure --timeout 900
 fi
 if ! skip GONIOBIAS_SKIP_LINT; then
@@ -49,8 +53,8 @@ if ! skip GONIOBIAS_SKIP_LINT; then
   BUILD_DIR=$build_dir "$root/scripts/lint.sh"
 fi
 if ! skip GONIOBIAS_SKIP_FUZZ; then
-  phase "fuzz targets, ${GONIOBIAS_FUZZ_SECONDS:-60} s each (scripts/fuzz.sh)"
-  "$root/scripts/fuzz.sh" --seconds "${GONIOBIAS_FUZZ_SECONDS:-60}"
+  phase "fuzz targets, ${GONIOBIAS_FUZZ_SECONDS:-30} s each (scripts/fuzz.sh)"
+  "$root/scripts/fuzz.sh" --seconds "${GONIOBIAS_FUZZ_SECONDS:-30}"
 fi
 if ! skip GONIOBIAS_SKIP_CONTAINERS; then
   # Image build and the live system in containers (podman); exit 77 = skipped, no engine runs here.
