@@ -1,6 +1,9 @@
 // goniobias: one executable, one subcommand per job. Each subcommand lives in its own file and
 // registers itself here; main only parses and dispatches, and turns an escaped exception into one
 // clear line and a non-zero exit (exceptions belong at the edges, docs/style.md).
+// Exit status, the same for every subcommand (printed by --help): 0 success; 1 a runtime or
+// configuration error; 2 a usage error (unknown flag, bad value) or malformed input. CLI11's own
+// codes (105, 109, ...) are folded into 2.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
@@ -9,12 +12,17 @@
 #include "cli/estimate_command.h"
 #include "cli/plan_command.h"
 
-int main(int argc, char** argv) {
+namespace {
+
+int Run(int argc, char** argv) {
   CLI::App app{
       "goniobias - finds and removes the systematic elevation error S_beta of goniometric sensors\n"
       "from the plane-of-motion invariant (Bulychev & Lapsar 2009, extended to the Cramer-Rao "
       "bound)."};
   app.require_subcommand(1);
+  app.footer(
+      "Exit status: 0 success; 1 runtime or configuration error; 2 usage error or malformed "
+      "input.");
   int exit_code = 0;
   goniobias::cli::RegisterEstimateCommand(app, &exit_code);
   goniobias::service::RegisterServeCommand(app, &exit_code);
@@ -25,10 +33,20 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "goniobias: error: %s\n", e.what());
-    return 1;
+    return app.exit(e) == 0 ? 0 : 2;  // --help and --version are "errors" that exit 0
   }
   return exit_code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return Run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "goniobias: error: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "goniobias: error: unknown exception\n");
+  }
+  return 1;
 }

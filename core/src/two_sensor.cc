@@ -333,7 +333,7 @@ Covariance InvertFisher(const MatP& h) {
   const MatP c = inv_sqrt.asDiagonal() * h * inv_sqrt.asDiagonal();
   const Eigen::SelfAdjointEigenSolver<MatP> eig(c);
   if (eig.info() != Eigen::Success) return out;
-  const VecP lambda = eig.eigenvalues();
+  const VecP& lambda = eig.eigenvalues();
   out.rcond = lambda[0] / lambda[np - 1];
   if (!(lambda[0] > 0.0)) {
     out.rcond = 0.0;

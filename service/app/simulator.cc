@@ -51,7 +51,9 @@ void Simulator::Emit(std::uint32_t k, std::uint64_t tick, std::vector<InputSampl
       std::atan(std::tan(t.plane_inclination_rad) * std::sin(alpha_true + t.plane_node_rad));
   if (t.faulty && opt_.faults.nonplanar && tick >= ticks_ / 3 && tick < 2 * ticks_ / 3) {
     // Leaves the plane smoothly: up to 0.2 deg in the middle of the segment.
-    const double phase = static_cast<double>(tick - ticks_ / 3) / static_cast<double>(ticks_ / 3);
+    // The middle third of the run, in whole ticks.
+    const auto third = ticks_ / 3;
+    const double phase = static_cast<double>(tick - third) / static_cast<double>(third);
     beta_true += 0.2 * kDegToRad * std::sin(kPi * phase);
     ++t.nonplanar_samples;
   }

@@ -160,7 +160,7 @@ void SampleIngest::Start(SampleCallback sink) {
   // SYNC POINT: pairs with the listener's load: the sink is fully constructed when seen.
   d.direct_enabled.store(true, std::memory_order_seq_cst);
   d.TakeSamples(d.direct_sink);  // whatever arrived before
-  d.fallback = std::jthread([&d](std::stop_token stop) {
+  d.fallback = std::jthread([&d](const std::stop_token& stop) {
     try {
       while (!stop.stop_requested()) {
         d.data_sem.wait(50'000);
