@@ -13,7 +13,6 @@
 
 namespace goniobias::cli {
 
-using core::kArcsecToRad;
 using core::kRadToArcsec;
 using core::kRadToDeg;
 using nlohmann::json;
