@@ -22,8 +22,10 @@ for t in "${targets[@]}"; do
   corpus_name=${t#fuzz_}
   scratch=$(mktemp -d)
   echo "fuzz: $t for ${seconds} s (seeds: fuzz/corpus/$corpus_name)"
-  if ! "$build_dir/fuzz/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 \
-      -print_final_stats=1 -artifact_prefix="$build_dir/findings/$t-" \
+  # A fixed seed: the same mutations on every run, so a CI result does not depend on chance (set
+  # FUZZ_SEED=0 for a random one when hunting).
+  if ! "$build_dir/fuzz/$t" -seed="${FUZZ_SEED:-1}" -max_total_time="$seconds" -timeout=10 \
+      -rss_limit_mb=4096 -print_final_stats=1 -artifact_prefix="$build_dir/findings/$t-" \
       "$scratch" "$root/fuzz/corpus/$corpus_name" >"$build_dir/findings/$t.log" 2>&1; then
     tail -40 "$build_dir/findings/$t.log"
     echo "fuzz: $t FOUND A PROBLEM (input in $build_dir/findings/)" >&2
