@@ -13,10 +13,11 @@ as FILE:LINE: message,
      (tests/docs/..., https://host/docs/...) is not a reference to the top-level docs/ folder;
   2. every section reference "docs/<file>.md §N" or "§N.M" whose file has no heading numbered
      N (or N.M), e.g. "## 3. The roots" or "### 3.2 The solver" (--no-sections: skip this);
-  3. every mention of the private notes that were never part of the repository:
-     METHOD.md, FASTDDS-NOTES(.md), STYLE.md, TDM-NOTES(.md), or a path into ../shared/ or
-     /work/shared/. The repository's own documents are docs/method.md, docs/fastdds.md and
-     docs/style.md (lower case). This script itself is exempt from this rule (it has to name them).
+  3. every mention of the private notes that were never part of the repository (the upper-case
+     method, Fast DDS, style and TDM notes listed in FORBIDDEN below, or a path into the shared
+     notes folder beside the checkout). The repository's own documents are docs/method.md,
+     docs/fastdds.md and docs/style.md (lower case). This script itself is exempt from this rule
+     (it has to name them; it spells them in pieces so that it does not cite them itself).
 
 --list prints every reference found, valid or not.
 
@@ -37,12 +38,16 @@ DOC_REF = re.compile(r"(?<![\w./\\-])docs/[\w./*-]*")
 SECTION_REF = re.compile(r"(?<![\w./\\-])(docs/[\w./-]+\.md)`?\s*§\s*(\d+(?:\.\d+)?)")
 # A numbered Markdown heading: "## 3. The roots", "### 3.2 The solver".
 NUMBERED_HEADING = re.compile(r"^#{1,6}\s+(\d+(?:\.\d+)*)\.?\s")
+# The private notes, spelled in pieces (this file would otherwise cite them itself).
+_MD = ".md"
+_NOTES = "-" + "NOTES"
+_SHARED = "shared" + "/"
 FORBIDDEN = [
-    (re.compile(r"METHOD\.md"), "METHOD.md is not in the repository: cite docs/method.md"),
-    (re.compile(r"FASTDDS-NOTES"), "FASTDDS-NOTES is not in the repository: cite docs/fastdds.md"),
-    (re.compile(r"STYLE\.md"), "STYLE.md is not in the repository: cite docs/style.md"),
-    (re.compile(r"TDM-NOTES"), "TDM-NOTES is not in the repository: describe it in docs/"),
-    (re.compile(r"(?:\.\./|/work/)shared/"), "a path outside the repository (shared notes)"),
+    (re.compile(re.escape("METHOD" + _MD)), f"METHOD{_MD} is not in the repository: cite docs/method.md"),
+    (re.compile("FASTDDS" + _NOTES), f"FASTDDS{_NOTES} is not in the repository: cite docs/fastdds.md"),
+    (re.compile(re.escape("STYLE" + _MD)), f"STYLE{_MD} is not in the repository: cite docs/style.md"),
+    (re.compile("TDM" + _NOTES), f"TDM{_NOTES} is not in the repository: describe it in docs/"),
+    (re.compile(r"(?:\.\./|/work/)" + _SHARED), "a path outside the repository (shared notes)"),
 ]
 SKIP_DIRS = {".git", "node_modules"}
 TRAILING = ".,;:)]}'\"`"
