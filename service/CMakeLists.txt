@@ -37,7 +37,8 @@ target_link_libraries(goniobias_cli PUBLIC goniobias::core nlohmann_json::nlohma
 add_library(goniobias_pool STATIC
   pool/channel_registry.cc
   pool/worker_pool.cc
-  config/service_config.cc)
+  config/service_config.cc
+  config/strict_json.cc)
 add_library(goniobias::pool ALIAS goniobias_pool)
 target_include_directories(goniobias_pool PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(goniobias_pool PUBLIC cxx_std_20)

@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "config/strict_json.h"
+
 namespace goniobias::service {
 
 namespace {
@@ -178,17 +180,10 @@ void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
 
 bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::string* errors) {
   std::vector<std::string> errs;
-  json doc = json::parse(json_text, nullptr, /*allow_exceptions=*/false, /*ignore_comments=*/true);
-  if (doc.is_discarded()) {
-    // Re-parse with exceptions for a message carrying the byte position (edge only, caught).
-    try {
-      const json ignored = json::parse(json_text, nullptr, true, true);
-      (void)ignored;
-    } catch (const std::exception& e) {
-      *errors = std::string("config: not valid JSON: ") + e.what();
-      return false;
-    }
-    *errors = "config: not valid JSON";
+  json doc;
+  std::string parse_error;
+  if (!ParseStrictJson(json_text, &doc, &parse_error)) {
+    *errors = "config: " + parse_error;
     return false;
   }
   if (!doc.is_object()) {

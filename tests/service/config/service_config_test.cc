@@ -107,4 +107,22 @@ TEST(ServiceConfig, PoolOptionsResolveZeroWorkersToTheCoreCount) {
 }
 
 }  // namespace
+// A key given twice would run with the last value while a reader of the file sees the first.
+TEST(ServiceConfig, RefusesADuplicatedKeyAndNamesItsObject) {
+  ServiceConfig c;
+  std::string errors;
+  EXPECT_FALSE(ParseServiceConfig(
+      R"({"pool": {"workers": 2}, "dds": {"topics": {"samples": "A", "samples": "B"}}})", &c,
+      &errors));
+  EXPECT_NE(errors.find(R"(duplicate key "samples" in object "dds.topics")"), std::string::npos)
+      << errors;
+  EXPECT_FALSE(
+      ParseServiceConfig(R"({"log": {"level": "info"}, "log": {"level": "debug"}})", &c, &errors));
+  EXPECT_NE(errors.find(R"(duplicate key "log" in object "")"), std::string::npos) << errors;
+  // The same key in two different objects is no duplicate.
+  EXPECT_TRUE(
+      ParseServiceConfig(R"({"dds": {"domain_id": 3}, "shard": {"index": 0}})", &c, &errors))
+      << errors;
+}
+
 }  // namespace goniobias::service
