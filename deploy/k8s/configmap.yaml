@@ -22,7 +22,8 @@ data:
       "pool": {
         "workers": 2,
         "queue_capacity": 65536,
-        "max_channels": 4096
+        "max_channels": 4096,
+        "memory_budget_mb": 768
       },
       "status": {
         "period_ms": 1000,

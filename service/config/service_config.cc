@@ -118,6 +118,7 @@ class ObjectReader {
 
 constexpr long long kMaxMs = 24LL * 3600 * 1000;
 constexpr std::uint32_t kMaxShards = 4096;
+constexpr std::uint64_t kMiB = 1024 * 1024;
 
 bool IsLogLevel(const std::string& s) {
   return s == "trace" || s == "debug" || s == "info" || s == "warn" || s == "error" ||
@@ -154,6 +155,15 @@ void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
     for (std::size_t j = i + 1; j < 5; ++j) {
       if (names[i] == names[j]) errors->push_back("dds.topics: duplicate topic name " + names[i]);
     }
+  }
+  const std::uint64_t need_bytes = EstimatedMemoryBytes(c);
+  if (need_bytes > c.memory_budget_mb * kMiB) {
+    errors->push_back(
+        "pool.memory_budget_mb: this config needs about " + std::to_string(need_bytes / kMiB) +
+        " MiB (max_channels " + std::to_string(c.max_channels) + " x window_samples " +
+        std::to_string(c.channel.window_samples) + " x 40 B, plus per-worker scratch, queues and " +
+        "reader history), above the budget of " + std::to_string(c.memory_budget_mb) +
+        " MiB: lower estimator.window_samples or pool.max_channels, or raise the budget");
   }
   if (c.dds.service_name.size() > 64) errors->push_back("dds.service_name: at most 64 characters");
   if (c.shard.count < 1 || c.shard.count > kMaxShards) {
@@ -220,6 +230,7 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetInt("workers", &c->workers, 0, 256);
     r.GetInt("queue_capacity", &c->queue_capacity, 64, 1 << 22);  // 56 B per message
     r.GetInt("max_channels", &c->max_channels, 1, 1 << 22);
+    r.GetInt("memory_budget_mb", &c->memory_budget_mb, 16, 1 << 24);
   });
   root.GetObject("estimator", [&](ObjectReader& r) {
     r.GetInt("window_samples", &c->channel.window_samples, 3, 1 << 20);
@@ -286,6 +297,18 @@ std::string ResolveServiceName(const ServiceConfig& c) {
   return "goniobias-" + std::to_string(c.shard.index) + "-of-" + std::to_string(c.shard.count);
 }
 
+std::uint64_t EstimatedMemoryBytes(const ServiceConfig& c) {
+  constexpr std::uint64_t kRingBytesPerSample = sizeof(core::Sample);
+  constexpr std::uint64_t kScratchBytesPerSample = 220;
+  constexpr std::uint64_t kQueueBytesPerMessage = 56;
+  constexpr std::uint64_t kHistoryBytesPerSample = 128;
+  const std::uint64_t window = c.channel.window_samples;
+  const std::uint64_t workers = ToPoolOptions(c).workers;
+  return c.max_channels * window * kRingBytesPerSample +
+         workers * (window * kScratchBytesPerSample + c.queue_capacity * kQueueBytesPerMessage) +
+         std::uint64_t{c.max_channels} * c.dds.sample_history_depth * kHistoryBytesPerSample;
+}
+
 PoolOptions ToPoolOptions(const ServiceConfig& c) {
   PoolOptions p;
   p.workers = c.workers != 0 ? c.workers : std::max(1u, std::thread::hardware_concurrency());
@@ -316,7 +339,8 @@ std::string ToJson(const ServiceConfig& c) {
                     {"warmup_ms", c.ownership.warmup_ms}};
   j["pool"] = {{"workers", c.workers},
                {"queue_capacity", c.queue_capacity},
-               {"max_channels", c.max_channels}};
+               {"max_channels", c.max_channels},
+               {"memory_budget_mb", c.memory_budget_mb}};
   j["estimator"] = {{"window_samples", c.channel.window_samples},
                     {"window_ms", c.channel.window_ns / 1'000'000},
                     {"min_samples", c.channel.min_samples},

@@ -57,6 +57,9 @@ struct ServiceConfig {
   OwnershipConfig ownership;
   std::uint32_t workers = 0;           // 0 = hardware concurrency
   std::size_t queue_capacity = 65536;  // per worker
+  // What the windows, queues and reader history may take together (EstimatedMemoryBytes); a
+  // config needing more is refused at start rather than dying under a container's memory limit.
+  std::uint64_t memory_budget_mb = 1024;
   std::uint32_t max_channels = 1024;
   std::int64_t estimate_period_ms = 1000;  // wall-clock cadence for channels with news
   std::int64_t status_period_ms = 1000;    // ChannelStatus / ServiceStatus cadence
@@ -80,6 +83,13 @@ ServiceConfig LoadServiceConfigFile(const std::string& path);
 
 // "goniobias", or "goniobias-<k>-of-<n>" when sharded, unless dds.service_name is set.
 std::string ResolveServiceName(const ServiceConfig& config);
+
+// Heap the config commits the service to once every channel slot is in use, in bytes: the
+// windows (max_channels x window_samples x 40 B), each worker's estimation scratch for one full
+// window (about 220 B per sample: a copy of the window, the fit's workspace, the triples), the
+// worker queues (56 B per message) and the reader history (max_channels x sample_history_depth,
+// about 128 B per sample with its id). An upper estimate, checked against memory_budget_mb.
+std::uint64_t EstimatedMemoryBytes(const ServiceConfig& config);
 
 // The pool options implied by a validated config (workers resolved).
 PoolOptions ToPoolOptions(const ServiceConfig& config);

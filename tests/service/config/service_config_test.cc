@@ -125,4 +125,24 @@ TEST(ServiceConfig, RefusesADuplicatedKeyAndNamesItsObject) {
       << errors;
 }
 
+// 1,048,576 samples per window x 1,024 channel slots is about 40 GiB: such a config must fail at
+// start with the estimate, not kill workers later under a container's memory limit.
+TEST(ServiceConfig, RefusesAConfigAboveItsMemoryBudgetWithTheEstimate) {
+  ServiceConfig c;
+  std::string errors;
+  EXPECT_FALSE(ParseServiceConfig(R"({"estimator": {"window_samples": 1048576}})", &c, &errors));
+  EXPECT_NE(errors.find("pool.memory_budget_mb: this config needs about 4"), std::string::npos)
+      << errors;
+  EXPECT_NE(errors.find("above the budget of 1024 MiB"), std::string::npos) << errors;
+  // The defaults fit well inside the default budget; a raised budget admits the big window.
+  ServiceConfig defaults;
+  EXPECT_LT(EstimatedMemoryBytes(defaults), 64u << 20);
+  ServiceConfig big;
+  EXPECT_TRUE(ParseServiceConfig(
+      R"({"estimator": {"window_samples": 1048576}, "pool": {"memory_budget_mb": 65536}})", &big,
+      &errors))
+      << errors;
+  EXPECT_GT(EstimatedMemoryBytes(big), std::uint64_t{40} << 30);
+}
+
 }  // namespace goniobias::service
