@@ -23,6 +23,19 @@ Result<void, ConfigProblems> Validate(const ChannelConfig& c) {
         "default_sigma_beta_rad", "must be finite and > 0");
   check(c.default_sigma_alpha_rad > 0.0 && std::isfinite(c.default_sigma_alpha_rad),
         "default_sigma_alpha_rad", "must be finite and > 0");
+  const SampleBounds& b = c.bounds;
+  check(
+      b.min_sigma_rad > 0.0 && b.min_sigma_rad < b.max_sigma_rad && std::isfinite(b.max_sigma_rad),
+      "bounds.sigma", "need 0 < min_sigma_rad < max_sigma_rad, both finite");
+  const auto within = [&b](double sigma) {
+    // An invalid default is reported above, once.
+    return !(sigma > 0.0 && std::isfinite(sigma)) ||
+           (sigma >= b.min_sigma_rad && sigma <= b.max_sigma_rad);
+  };
+  check(within(c.default_sigma_beta_rad) && within(c.default_sigma_alpha_rad), "bounds.sigma",
+        "the default sigmas must lie within [min_sigma_rad, max_sigma_rad]");
+  check(b.max_abs_alpha_rad >= kPi && std::isfinite(b.max_abs_alpha_rad),
+        "bounds.max_abs_alpha_rad", "must be finite and >= pi");
   check(e.window.max_abs_bias_rad > 0.0 && e.window.max_abs_bias_rad < kPi / 4.0,
         "max_abs_bias_rad", "must be in (0, 45 deg)");
   check(e.max_sigma_rad > 0.0, "max_sigma_rad", "must be > 0");
@@ -55,6 +68,7 @@ void ChannelEstimator::StaggerCadence(std::uint32_t offset) {
 
 Status ChannelEstimator::Add(const Sample& sample) {
   if (Status check = CheckSample(sample); !check) return check;
+  if (Status check = CheckSampleBounds(sample, config_.bounds); !check) return check;
   if (has_last_ && sample.t_ns < last_t_ns_) return Error{ErrorCode::kTimeBackwards};
 
   Sample s = sample;
@@ -81,6 +95,13 @@ Status ChannelEstimator::Add(const Sample& sample) {
   ++accepted_;
   ++since_estimate_;
   return {};
+}
+
+void ChannelEstimator::Restart() {
+  head_ = 0;
+  size_ = 0;
+  has_last_ = false;
+  since_estimate_ = 0;
 }
 
 bool ChannelEstimator::EstimateDue() const {

@@ -35,7 +35,9 @@ HttpEndpoint::HttpEndpoint(const std::string& address, int port, std::function<b
         [healthy = std::move(healthy)](const httplib::Request&, httplib::Response& res) {
           const bool ok = healthy();
           res.status = ok ? 200 : 503;
-          res.set_content(ok ? "ok\n" : "shutting down\n", "text/plain");
+          // The reason is on /readyz: liveness stays one cheap bit.
+          res.set_content(ok ? "ok\n" : "not live: shutting down or a worker stopped (/readyz)\n",
+                          "text/plain");
         });
   s.Get("/metrics",
         [metrics_text = std::move(metrics_text)](const httplib::Request&, httplib::Response& res) {

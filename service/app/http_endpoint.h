@@ -1,5 +1,6 @@
 // The service's HTTP endpoint, served by cpp-httplib on a thread this object owns:
-//   GET /healthz  liveness, cheap: 200 "ok" while the process serves, 503 "shutting down" after;
+//   GET /healthz  liveness, cheap: 200 "ok" while the process serves, 503 once it shuts down or a
+//                 worker thread stopped (restarting the process is then the remedy);
 //   GET /readyz   readiness: 200 "ready" or 503 with the reason (no DDS peer, a dead worker, full
 //                 queues, shutting down), from the `ready` callback;
 //   GET /metrics  Prometheus text.

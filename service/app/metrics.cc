@@ -41,6 +41,12 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
      << '\n';
   os << "goniobias_samples_rejected_total{reason=\"invalid_channel_id\"} "
      << t.rejected_invalid_channel_id << '\n';
+  head("goniobias_timeline_resets_total", "counter",
+       "channel windows restarted on a publisher's new timeline (clock reset, replay)");
+  os << "goniobias_timeline_resets_total " << t.timeline_resets << '\n';
+  head("goniobias_channels_failed", "gauge",
+       "channels stopped by an exception in their processing (ChannelStatus.error says why)");
+  os << "goniobias_channels_failed " << t.channels_failed << '\n';
   head("goniobias_samples_other_shard_total", "counter",
        "samples of channels another shard owns (not refusals: dropped before any channel state)");
   os << "goniobias_samples_other_shard_total " << m.shard.other_shard_samples() << '\n';
@@ -74,9 +80,15 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
   per_worker("goniobias_worker_channels", [&](std::uint32_t w) {
     return pool.worker_counters(w).channels.load(std::memory_order_relaxed);
   });
-  head("goniobias_worker_errors_total", "counter", "exceptions caught in a worker (bugs)");
+  head("goniobias_worker_errors_total", "counter",
+       "exceptions that stopped a worker (its channels are no longer estimated)");
   per_worker("goniobias_worker_errors_total", [&](std::uint32_t w) {
     return pool.worker_counters(w).errors.load(std::memory_order_relaxed);
+  });
+  head("goniobias_channel_errors_total", "counter",
+       "channels failed by an exception in their processing (the worker goes on)");
+  per_worker("goniobias_channel_errors_total", [&](std::uint32_t w) {
+    return pool.worker_counters(w).channel_errors.load(std::memory_order_relaxed);
   });
   head("goniobias_dds_samples_lost_total", "counter", "samples DDS reported lost before us");
   os << "goniobias_dds_samples_lost_total " << in.samples_lost << '\n';

@@ -11,6 +11,8 @@ PoolTotals SumPoolCounters(const WorkerPool& pool) {
     t.received += c.received.load(std::memory_order_relaxed);
     t.accepted += c.accepted.load(std::memory_order_relaxed);
     t.estimates += c.estimates.load(std::memory_order_relaxed);
+    t.timeline_resets += c.timeline_resets.load(std::memory_order_relaxed);
+    if (c.failed.load(std::memory_order_relaxed)) ++t.channels_failed;
     for (std::size_t r = 0; r < kRejectReasonCount; ++r) {
       t.rejected[r] += c.rejected[r].load(std::memory_order_relaxed);
     }

@@ -10,7 +10,8 @@
 namespace goniobias::service {
 
 struct PoolTotals {
-  std::uint64_t received = 0, accepted = 0, estimates = 0;
+  std::uint64_t received = 0, accepted = 0, estimates = 0, timeline_resets = 0;
+  std::uint32_t channels_failed = 0;
   std::uint64_t rejected[kRejectReasonCount] = {};
   std::uint64_t rejected_channel_limit = 0, rejected_invalid_channel_id = 0;
   std::uint64_t rejected_all = 0;  // every reason above, including the two service-wide ones

@@ -40,10 +40,61 @@ namespace goniobias::service {
 
 namespace {
 
+bool AnyWorkerStopped(const WorkerPool& pool) {
+  for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
+    if (pool.worker_counters(w).errors.load(std::memory_order_relaxed) > 0) return true;
+  }
+  return false;
+}
+
+// Failures are counted where they happen (the pool logs nothing); this logs each once, at error
+// level, from the main thread: a stopped worker, and every channel an exception failed.
+class FailureLog {
+ public:
+  explicit FailureLog(const WorkerPool& pool)
+      : pool_(pool),
+        worker_logged_(pool.worker_count()),
+        channel_logged_(pool.registry().capacity()) {}
+
+  void Check() {
+    for (std::uint32_t w = 0; w < pool_.worker_count(); ++w) {
+      const WorkerCounters& c = pool_.worker_counters(w);
+      if (!worker_logged_[w] && c.errors.load(std::memory_order_relaxed) > 0) {
+        worker_logged_[w] = true;
+        spdlog::error(
+            "serve: worker {} stopped by an exception: its channels are no longer estimated; "
+            "/healthz and /readyz now fail (restart the service)",
+            w);
+      }
+      channel_errors_now_ += c.channel_errors.load(std::memory_order_relaxed);
+    }
+    if (channel_errors_now_ != channel_errors_seen_) {
+      const std::uint32_t n = pool_.registry().size();
+      for (std::uint32_t i = 0; i < n; ++i) {
+        const ChannelCounters& c = pool_.channel_counters(i);
+        if (!channel_logged_[i] && c.failed.load(std::memory_order_acquire)) {
+          channel_logged_[i] = true;
+          spdlog::error(
+              "serve: channel {} failed: {}; its samples are refused channel_error, every other "
+              "channel goes on",
+              pool_.registry().id(i), c.failure);
+        }
+      }
+      channel_errors_seen_ = channel_errors_now_;
+    }
+    channel_errors_now_ = 0;
+  }
+
+ private:
+  const WorkerPool& pool_;
+  std::vector<bool> worker_logged_, channel_logged_;
+  std::uint64_t channel_errors_seen_ = 0, channel_errors_now_ = 0;
+};
+
 // Runs until a signal or max_runtime_s, publishing status on its period. Returns the signal (0:
 // max runtime reached).
-int WaitForStop(StopSignals& signals, StatusPublisher& status, std::int64_t status_period_ms,
-                double max_runtime_s) {
+int WaitForStop(StopSignals& signals, StatusPublisher& status, FailureLog& failures,
+                std::int64_t status_period_ms, double max_runtime_s) {
   const std::int64_t t_start = SteadyMs();
   std::int64_t next_status = t_start + status_period_ms;
   for (;;) {
@@ -53,6 +104,7 @@ int WaitForStop(StopSignals& signals, StatusPublisher& status, std::int64_t stat
       return 0;
     }
     if (now >= next_status) {
+      failures.Check();
       status.Publish(false, false);
       next_status = now + status_period_ms;
     }
@@ -154,7 +206,7 @@ int RunServe(const ServeFlags& flags) {
     const std::int64_t t_start_ms = SteadyMs();
     http.emplace(
         cfg.http_address, cfg.http_port,
-        [&] { return !shutting_down.load(std::memory_order_relaxed); },
+        [&] { return !shutting_down.load(std::memory_order_relaxed) && !AnyWorkerStopped(pool); },
         [&, t_start_ms] {
           return Readiness(pool, participant, ingest, shutting_down.load(),
                            SteadyMs() - t_start_ms);
@@ -163,12 +215,14 @@ int RunServe(const ServeFlags& flags) {
   }
 
   StatusPublisher status(cfg.dds.service_name, cfg.stale_after_ms, pool, publisher);
-  WaitForStop(signals, status, cfg.status_period_ms, flags.max_runtime_s);
+  FailureLog failures(pool);
+  WaitForStop(signals, status, failures, cfg.status_period_ms, flags.max_runtime_s);
 
   const std::int64_t t_stop = SteadyMs();
   shutting_down.store(true);
   ingest.Stop();        // nothing feeds the pool after this
   pool.StopAndDrain();  // final estimates are written by the workers here
+  failures.Check();     // what failed since the last status period
   // Every channel's final status, then (once estimates and statuses are acknowledged, bounded)
   // the ServiceStatus with shutting_down = true: a reader that sees it has seen everything.
   status.PublishChannels(true);

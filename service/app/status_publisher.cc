@@ -44,14 +44,23 @@ void StatusPublisher::PublishChannels(bool force) {
     if (status != 0xFF) r.last_estimate_status = static_cast<core::EstimateStatus>(status);
     r.worker = pool_.WorkerOf(i);
     r.seq_gaps = c.seq_gaps.load(std::memory_order_relaxed);
+    r.rejected.time_in_future = rejected(RejectReason::kTimeInFuture);
+    r.rejected.sigma_out_of_bounds = rejected(RejectReason::kSigmaOutOfBounds);
+    r.rejected.alpha_out_of_range = rejected(RejectReason::kAlphaOutOfRange);
+    r.rejected.channel_error = rejected(RejectReason::kChannelError);
+    r.timeline_resets = c.timeline_resets.load(std::memory_order_relaxed);
+    if (c.failed.load(std::memory_order_acquire)) r.error = c.failure;  // written before the flag
     Snapshot& s = last_[i];
     const std::uint64_t rejected_total = c.rejected_total();
     if (!force && s.valid && s.received == r.samples_received && s.rejected == rejected_total &&
-        s.estimates == r.estimates_published && s.stale == r.stale) {
+        s.estimates == r.estimates_published && s.stale == r.stale &&
+        s.timeline_resets == r.timeline_resets && s.failed == !r.error.empty()) {
       continue;
     }
     if (publisher_.WriteChannelStatus(r)) {
-      s = Snapshot{true, r.samples_received, rejected_total, r.estimates_published, r.stale};
+      s = Snapshot{
+          true,    r.samples_received, rejected_total, r.estimates_published, r.timeline_resets,
+          r.stale, !r.error.empty()};
     }
   }
 }

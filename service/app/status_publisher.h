@@ -34,8 +34,8 @@ class StatusPublisher {
   // What the last published status of a channel said (valid = published at least once).
   struct Snapshot {
     bool valid = false;
-    std::uint64_t received = 0, rejected = 0, estimates = 0;
-    bool stale = false;
+    std::uint64_t received = 0, rejected = 0, estimates = 0, timeline_resets = 0;
+    bool stale = false, failed = false;
   };
   const std::string service_name_;
   const std::int64_t stale_ns_;

@@ -175,6 +175,11 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
         refuse(std::string(core::ToString(check.error().code)), data.rows[i].line);
         continue;
       }
+      // The service's plausibility bounds, on the sample as read (a zero sigma is "unknown").
+      if (const core::Status check = core::CheckSampleBounds(data.rows[i].sample, {}); !check) {
+        refuse(std::string(core::ToString(check.error().code)), data.rows[i].line);
+        continue;
+      }
       if (estimated != nullptr) samples_as_read.push_back(s);
       s.alpha_rad = core::NormalizeAlphaRad(s.alpha_rad);
       samples.push_back(s);

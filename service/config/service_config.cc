@@ -248,6 +248,11 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetDouble("max_abs_bias_rad", &c->channel.estimator.window.max_abs_bias_rad, 0.0, 0.78, true);
     r.GetDouble("max_sigma_rad", &c->channel.estimator.max_sigma_rad, 0.0, 1.0, true);
     r.GetBool("use_fit", &c->channel.estimator.use_fit);
+    r.GetInt("max_future_skew_ms", &c->max_future_skew_ms, 0, kMaxMs);
+    r.GetInt("timeline_reset_after", &c->timeline_reset_after, 0, 1 << 20);
+    r.GetDouble("min_sample_sigma_rad", &c->channel.bounds.min_sigma_rad, 0.0, 1.0, true);
+    r.GetDouble("max_sample_sigma_rad", &c->channel.bounds.max_sigma_rad, 0.0, 1.0, true);
+    r.GetDouble("max_abs_alpha_rad", &c->channel.bounds.max_abs_alpha_rad, 0.0, 1e6, true);
   });
   root.GetObject("status", [&](ObjectReader& r) {
     r.GetInt("period_ms", &c->status_period_ms, 10, kMaxMs);
@@ -316,6 +321,8 @@ PoolOptions ToPoolOptions(const ServiceConfig& c) {
   p.max_channels = c.max_channels;
   p.channel = c.channel;
   p.estimate_period_ms = c.estimate_period_ms;
+  p.max_future_skew_ns = c.max_future_skew_ms * 1'000'000;
+  p.timeline_reset_after = c.timeline_reset_after;
   return p;
 }
 
@@ -351,7 +358,12 @@ std::string ToJson(const ServiceConfig& c) {
                     {"default_sigma_alpha_rad", c.channel.default_sigma_alpha_rad},
                     {"max_abs_bias_rad", c.channel.estimator.window.max_abs_bias_rad},
                     {"max_sigma_rad", c.channel.estimator.max_sigma_rad},
-                    {"use_fit", c.channel.estimator.use_fit}};
+                    {"use_fit", c.channel.estimator.use_fit},
+                    {"max_future_skew_ms", c.max_future_skew_ms},
+                    {"timeline_reset_after", c.timeline_reset_after},
+                    {"min_sample_sigma_rad", c.channel.bounds.min_sigma_rad},
+                    {"max_sample_sigma_rad", c.channel.bounds.max_sigma_rad},
+                    {"max_abs_alpha_rad", c.channel.bounds.max_abs_alpha_rad}};
   j["status"] = {{"period_ms", c.status_period_ms}, {"stale_after_ms", c.stale_after_ms}};
   j["http"] = {{"port", c.http_port}, {"address", c.http_address}};
   j["log"] = {{"level", c.log_level}, {"fastdds_level", c.fastdds_log_level}};

@@ -64,8 +64,13 @@ struct ServiceConfig {
   std::int64_t estimate_period_ms = 1000;  // wall-clock cadence for channels with news
   std::int64_t status_period_ms = 1000;    // ChannelStatus / ServiceStatus cadence
   std::int64_t stale_after_ms = 5000;      // no sample for longer: stale
-  core::ChannelConfig channel;             // window, cadence, default sigmas, max bias
-  int http_port = 0;                       // 0 = no HTTP endpoint
+  // A sample stamped further ahead of the receive clock is refused time_in_future (0 = off).
+  std::int64_t max_future_skew_ms = 10000;
+  // Consecutive time_backwards refusals, in order among themselves, that restart a channel's
+  // window on the new timeline (0 = never).
+  std::uint32_t timeline_reset_after = 16;
+  core::ChannelConfig channel;  // window, cadence, default sigmas, max bias
+  int http_port = 0;            // 0 = no HTTP endpoint
   std::string http_address = "127.0.0.1";
   std::string log_level = "info";             // trace debug info warn error critical off
   std::string fastdds_log_level = "warning";  // error warning info

@@ -106,6 +106,8 @@ struct ChannelRejections {
   std::uint64_t non_finite = 0, beta_out_of_range = 0, invalid_sigma = 0;
   std::uint64_t time_backwards = 0, duplicate_seq = 0;
   std::uint64_t queue_overflow = 0;
+  std::uint64_t time_in_future = 0, sigma_out_of_bounds = 0, alpha_out_of_range = 0;
+  std::uint64_t channel_error = 0;
 };
 
 struct ChannelStatusRecord {
@@ -121,6 +123,8 @@ struct ChannelStatusRecord {
   std::optional<core::EstimateStatus> last_estimate_status;
   std::uint32_t worker = 0;
   std::uint64_t seq_gaps = 0;
+  std::uint64_t timeline_resets = 0;
+  std::string error;      // "" unless the channel failed (then: why)
   std::string publisher;  // reader side only, as in EstimateRecord
 };
 
@@ -143,11 +147,13 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(EstimateRecord, channel_id, status, method, r
                                    arc_rad, n_samples_window, n_outliers, change_point_t_ns,
                                    fit_s_beta_rad, fit_sigma_s_beta_rad, publisher)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelRejections, non_finite, beta_out_of_range, invalid_sigma,
-                                   time_backwards, duplicate_seq, queue_overflow)
+                                   time_backwards, duplicate_seq, queue_overflow, time_in_future,
+                                   sigma_out_of_bounds, alpha_out_of_range, channel_error)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelStatusRecord, channel_id, published_t_ns,
                                    samples_received, samples_accepted, rejected,
                                    estimates_published, last_sample_t_ns, last_receive_t_ns, stale,
-                                   last_estimate_status, worker, seq_gaps, publisher)
+                                   last_estimate_status, worker, seq_gaps, timeline_resets, error,
+                                   publisher)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ServiceStatusRecord, service_name, published_t_ns,
                                    channels_active, max_channels, samples_received,
                                    samples_accepted, samples_rejected, rejected_channel_limit,

@@ -242,6 +242,12 @@ void ToWire(const ChannelStatusRecord& r, idl::ChannelStatus* w) {
       ToWire(r.last_estimate_status.value_or(core::EstimateStatus::kTooFewSamples)));
   w->worker(r.worker);
   w->seq_gaps(r.seq_gaps);
+  w->rejected_time_in_future(r.rejected.time_in_future);
+  w->rejected_sigma_out_of_bounds(r.rejected.sigma_out_of_bounds);
+  w->rejected_alpha_out_of_range(r.rejected.alpha_out_of_range);
+  w->rejected_channel_error(r.rejected.channel_error);
+  w->timeline_resets(r.timeline_resets);
+  Assign(w->error(), r.error);
 }
 
 ChannelStatusRecord FromWire(const idl::ChannelStatus& w) {
@@ -263,6 +269,12 @@ ChannelStatusRecord FromWire(const idl::ChannelStatus& w) {
   if (r.estimates_published > 0) r.last_estimate_status = FromWire(w.last_estimate_status());
   r.worker = w.worker();
   r.seq_gaps = w.seq_gaps();
+  r.rejected.time_in_future = w.rejected_time_in_future();
+  r.rejected.sigma_out_of_bounds = w.rejected_sigma_out_of_bounds();
+  r.rejected.alpha_out_of_range = w.rejected_alpha_out_of_range();
+  r.rejected.channel_error = w.rejected_channel_error();
+  r.timeline_resets = w.timeline_resets();
+  r.error = std::string(View(w.error()));
   return r;
 }
 

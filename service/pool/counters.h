@@ -12,13 +12,17 @@ namespace goniobias::service {
 
 // Why a sample was refused. Stable names: they appear in /metrics and docs/service.md.
 enum class RejectReason : std::uint8_t {
-  kNonFinite,       // NaN or infinite angle or sigma
-  kBetaOutOfRange,  // |beta| > pi/2
-  kInvalidSigma,    // negative sigma
-  kTimeBackwards,   // t_ns older than the newest accepted sample of the channel
-  kDuplicateSeq,    // seq equal to the last accepted one, or lower while time does not advance
-  kQueueOverflow,   // the owning worker's queue was full (service overloaded)
-  kOther,           // a refusal code the core added later; counted, never lost
+  kNonFinite,         // NaN or infinite angle or sigma
+  kBetaOutOfRange,    // |beta| > pi/2
+  kInvalidSigma,      // negative sigma
+  kTimeBackwards,     // t_ns older than the newest accepted sample of the channel
+  kDuplicateSeq,      // seq equal to the last accepted one, or lower while time does not advance
+  kQueueOverflow,     // the owning worker's queue was full (service overloaded)
+  kTimeInFuture,      // t_ns further ahead of the receive clock than the configured skew
+  kSigmaOutOfBounds,  // a sigma outside the configured plausible range
+  kAlphaOutOfRange,   // |alpha| beyond the configured number of turns
+  kChannelError,      // the channel failed (an exception in its processing): see its status
+  kOther,             // a refusal code the core added later; counted, never lost
   kCount
 };
 inline constexpr std::size_t kRejectReasonCount = static_cast<std::size_t>(RejectReason::kCount);
@@ -37,6 +41,14 @@ constexpr std::string_view ToString(RejectReason r) {
       return "duplicate_seq";
     case RejectReason::kQueueOverflow:
       return "queue_overflow";
+    case RejectReason::kTimeInFuture:
+      return "time_in_future";
+    case RejectReason::kSigmaOutOfBounds:
+      return "sigma_out_of_bounds";
+    case RejectReason::kAlphaOutOfRange:
+      return "alpha_out_of_range";
+    case RejectReason::kChannelError:
+      return "channel_error";
     case RejectReason::kOther:
       return "other";
     case RejectReason::kCount:
@@ -45,8 +57,8 @@ constexpr std::string_view ToString(RejectReason r) {
   return "unknown";
 }
 
-// Per-channel counters. Writers: `received`, `last_receive_wall_ns` and
-// rejected[kQueueOverflow] by the ingest thread; everything else by the worker owning the channel.
+// Per-channel counters. Writers: `received`, `last_receive_wall_ns`, rejected[kQueueOverflow] and
+// rejected[kTimeInFuture] by the ingest thread; everything else by the worker owning the channel.
 // Cache-line aligned so two channels of two workers never share a line (false sharing).
 struct alignas(64) ChannelCounters {
   std::atomic<std::uint64_t> received{0};
@@ -57,6 +69,12 @@ struct alignas(64) ChannelCounters {
   std::atomic<std::uint64_t> estimates{0};
   std::atomic<std::uint64_t> seq_gaps{0};  // seq values never received (loss upstream or in DDS)
   std::atomic<std::uint8_t> last_estimate_status{0xFF};  // core::EstimateStatus, 0xFF = none yet
+  // Times the channel's window restarted on a new timeline (a publisher's clock reset, a replay).
+  std::atomic<std::uint64_t> timeline_resets{0};
+  // Set once, when an exception in the channel's processing failed it: `failure` (NUL-terminated,
+  // written before the release store) says why. Its later samples are refused kChannelError.
+  std::atomic<bool> failed{false};
+  char failure[96] = {};
 
   std::uint64_t rejected_total() const {
     std::uint64_t sum = 0;
@@ -71,7 +89,8 @@ struct alignas(64) WorkerCounters {
   std::atomic<std::uint64_t> busy_ns{0};    // time spent processing (excludes parked time)
   std::atomic<std::uint64_t> estimates{0};
   std::atomic<std::uint64_t> channels{0};
-  std::atomic<std::uint64_t> errors{0};  // exceptions caught at the thread entry (bugs)
+  std::atomic<std::uint64_t> errors{0};  // exceptions caught at the thread entry: worker stopped
+  std::atomic<std::uint64_t> channel_errors{0};  // channels failed by an exception (worker lives)
 };
 
 // Totals that belong to no known channel; writer: the ingest thread.

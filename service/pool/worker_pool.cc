@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <exception>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -35,6 +37,10 @@ RejectReason FromCore(core::ErrorCode code) {
       return RejectReason::kInvalidSigma;
     case core::ErrorCode::kTimeBackwards:
       return RejectReason::kTimeBackwards;
+    case core::ErrorCode::kSigmaOutOfBounds:
+      return RejectReason::kSigmaOutOfBounds;
+    case core::ErrorCode::kAlphaOutOfRange:
+      return RejectReason::kAlphaOutOfRange;
     default:
       return RejectReason::kOther;
   }
@@ -56,7 +62,8 @@ class WorkerPool::Worker {
         producer_token_(queue_),
         states_(pool->options_.max_channels) {
     owned_.reserve(pool->options_.max_channels);
-    scratch_.reserve(pool->options_.channel.window_samples);
+    // Capped: a window too large to allocate must fail its channels (Fail), not the pool.
+    scratch_.reserve(std::min<std::size_t>(pool->options_.channel.window_samples, 1 << 16));
   }
 
   // Producer side (the single ingest thread). Never allocates: the blocks were preallocated by
@@ -90,6 +97,9 @@ class WorkerPool::Worker {
     bool dirty = false;  // accepted samples since the last estimate
     std::uint64_t estimate_seq = 0;
     std::int64_t last_estimate_steady_ns = 0;
+    // The current run of `time_backwards` refusals (evidence of a new timeline).
+    std::uint32_t backwards_run = 0;
+    std::int64_t backwards_last_t_ns = 0;
   };
 
   void Run() noexcept {
@@ -152,7 +162,32 @@ class WorkerPool::Worker {
     }
   }
 
+  // One channel's failure must not stop the worker: an exception in its processing (a window it
+  // cannot allocate, a bug on its data) fails that channel alone, with the reason in its status.
   void Process(const Message& m, std::int64_t now_ns) {
+    ChannelCounters& cc = pool_->channels_[m.channel_index];
+    if (cc.failed.load(std::memory_order_relaxed)) {
+      Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kChannelError)]);
+      return;
+    }
+    try {
+      ProcessSample(m, now_ns);
+    } catch (const std::exception& e) {
+      Fail(m.channel_index, e.what());
+    } catch (...) {
+      Fail(m.channel_index, "unknown exception");
+    }
+  }
+
+  void Fail(std::uint32_t idx, const char* what) noexcept {
+    ChannelCounters& cc = pool_->channels_[idx];
+    std::snprintf(cc.failure, sizeof cc.failure, "%s", what);
+    cc.failed.store(true, std::memory_order_release);  // pairs with the readers' acquire
+    states_[idx].reset();  // give its memory back; the slot stays taken (its counters live on)
+    Bump(counters.channel_errors);
+  }
+
+  void ProcessSample(const Message& m, std::int64_t now_ns) {
     ChannelCounters& cc = pool_->channels_[m.channel_index];
     std::unique_ptr<ChannelState>& slot = states_[m.channel_index];
     if (!slot) {  // first sample of the channel: the one allocation per channel
@@ -173,15 +208,28 @@ class WorkerPool::Worker {
     }
     if (!st.has_seen_seq || seq > st.max_seen_seq) st.max_seen_seq = seq;
     st.has_seen_seq = true;
-    if (st.has_seq && (seq == st.last_seq ||
-                       (seq < st.last_seq && m.input.sample.t_ns <= st.estimator.last_t_ns()))) {
-      Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);
-      return;
+    const std::int64_t t_ns = m.input.sample.t_ns;
+    if (st.has_seq &&
+        (seq == st.last_seq || (seq < st.last_seq && t_ns <= st.estimator.last_t_ns()))) {
+      // A restarted publisher starts over in both seq and time: a run of such samples is a new
+      // timeline too, not a stream of duplicates.
+      if (seq != st.last_seq && t_ns < st.estimator.last_t_ns() && NewTimeline(st, t_ns)) {
+        StartTimeline(st, cc, seq);
+      } else {
+        Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);
+        return;
+      }
     }
-    if (const core::Status added = st.estimator.Add(m.input.sample); !added) {
+    core::Status added = st.estimator.Add(m.input.sample);
+    if (!added && added.error().code == core::ErrorCode::kTimeBackwards && NewTimeline(st, t_ns)) {
+      StartTimeline(st, cc, seq);
+      added = st.estimator.Add(m.input.sample);
+    }
+    if (!added) {
       Bump(cc.rejected[static_cast<std::size_t>(FromCore(added.error().code))]);
       return;
     }
+    st.backwards_run = 0;
     st.last_seq = seq;
     st.has_seq = true;
     st.dirty = true;
@@ -190,12 +238,33 @@ class WorkerPool::Worker {
     if (st.estimator.EstimateDue()) Estimate(m.channel_index, st, now_ns, false);
   }
 
+  // Counts a `time_backwards` refusal into the channel's current run; true when the run is long
+  // enough, and in time order among itself, to be a new timeline rather than stray samples.
+  bool NewTimeline(ChannelState& st, std::int64_t t_ns) const {
+    const std::uint32_t need = pool_->options_.timeline_reset_after;
+    if (need == 0) return false;
+    st.backwards_run =
+        (st.backwards_run > 0 && t_ns > st.backwards_last_t_ns) ? st.backwards_run + 1 : 1;
+    st.backwards_last_t_ns = t_ns;
+    if (st.backwards_run < need) return false;
+    st.backwards_run = 0;
+    return true;
+  }
+
+  static void StartTimeline(ChannelState& st, ChannelCounters& cc, std::uint64_t seq) {
+    st.estimator.Restart();
+    st.has_seq = false;
+    st.max_seen_seq = seq;  // seq gaps are counted within one timeline
+    Bump(cc.timeline_resets);
+  }
+
   // Continues the current pass at sweep_pos_, estimating at most `slice` channels that are due
   // (new samples, last estimate older than period_ns). Returns true while the pass is unfinished.
   bool SweepSlice(std::int64_t now_ns, std::int64_t period_ns, int slice) {
     int done = 0;
     while (sweep_pos_ < owned_.size() && done < slice) {
       const std::uint32_t idx = owned_[sweep_pos_++];
+      if (!states_[idx]) continue;  // failed
       ChannelState& st = *states_[idx];
       if (!st.dirty || now_ns - st.last_estimate_steady_ns < period_ns) continue;
       Estimate(idx, st, now_ns, false);
@@ -208,6 +277,7 @@ class WorkerPool::Worker {
   // otherwise those whose last estimate is older than period_ns (wall-clock cadence).
   void Sweep(std::int64_t now_ns, std::int64_t period_ns, bool final_estimate) {
     for (std::uint32_t idx : owned_) {
+      if (!states_[idx]) continue;  // failed
       ChannelState& st = *states_[idx];
       if (!st.dirty) continue;  // nothing new since the last estimate: no final duplicate
       if (!final_estimate && now_ns - st.last_estimate_steady_ns < period_ns) continue;
@@ -216,7 +286,16 @@ class WorkerPool::Worker {
   }
 
   void Estimate(std::uint32_t idx, ChannelState& st, std::int64_t now_ns, bool final_estimate) {
-    const core::BiasEstimate e = st.estimator.Estimate(scratch_);
+    core::BiasEstimate e;
+    try {
+      e = st.estimator.Estimate(scratch_);
+    } catch (const std::exception& ex) {
+      Fail(idx, ex.what());
+      return;
+    } catch (...) {
+      Fail(idx, "unknown exception in the estimator");
+      return;
+    }
     st.dirty = false;
     st.last_estimate_steady_ns = now_ns;
     ++st.estimate_seq;
@@ -294,6 +373,12 @@ SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& 
   ChannelCounters& cc = channels_[l.index];
   Bump(cc.received);
   cc.last_receive_wall_ns.store(receive_wall_ns, std::memory_order_relaxed);
+  // Compared as t > receive first: the difference of two arbitrary int64 could overflow.
+  if (options_.max_future_skew_ns > 0 && sample.sample.t_ns > receive_wall_ns &&
+      sample.sample.t_ns - receive_wall_ns > options_.max_future_skew_ns) {
+    Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kTimeInFuture)]);
+    return SubmitResult::kTimeInFuture;
+  }
   if (!workers_[owner_[l.index]]->TryEnqueue(Message{l.index, sample})) {
     Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kQueueOverflow)]);
     return SubmitResult::kQueueFull;

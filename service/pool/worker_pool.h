@@ -32,6 +32,14 @@ struct PoolOptions {
   core::ChannelConfig channel;             // window, cadence by count/sample time, sigmas
   std::int64_t estimate_period_ms = 1000;  // wall-clock cadence for channels with new samples
   std::int64_t idle_wait_us = 20000;       // a worker with nothing to do parks this long
+  // > 0: a sample stamped further ahead of its receive clock than this is refused
+  // kTimeInFuture (one sample from the year 2100 would otherwise make every later one of its
+  // channel `time_backwards`). 0 = not checked (tests with synthetic clocks).
+  std::int64_t max_future_skew_ns = 0;
+  // > 0: this many consecutive `time_backwards` refusals of one channel, in time order among
+  // themselves, are a new timeline (the publisher's clock was reset, a replay started over): the
+  // window restarts there (counted timeline_resets). 0 = never.
+  std::uint32_t timeline_reset_after = 16;
 };
 
 // Receives every estimate. Called on the worker thread that owns the channel; calls for one
@@ -50,7 +58,13 @@ struct InputSample {
   core::Sample sample;
 };
 
-enum class SubmitResult : std::uint8_t { kQueued, kQueueFull, kChannelLimit, kInvalidChannelId };
+enum class SubmitResult : std::uint8_t {
+  kQueued,
+  kQueueFull,
+  kChannelLimit,
+  kInvalidChannelId,
+  kTimeInFuture
+};
 
 class WorkerPool {
  public:

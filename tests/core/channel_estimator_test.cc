@@ -72,6 +72,58 @@ TEST(ChannelEstimator, EstimatesOnTheCadenceAndConvergesToTheTruth) {
   EXPECT_LT(std::abs(last.s_beta_rad - spec.s_beta_rad), 4.0 * last.sigma_s_beta_rad);
 }
 
+// One finite but absurd sample in a window of good ones: a sigma of 1e300 rad (every fit of the
+// window then failed) or 1e-300 rad (an `ok` estimate 3.7 sigma off, measured), an alpha of 1e300
+// rad. Each is refused with its reason; the window keeps estimating the truth.
+TEST(ChannelEstimator, RefusesImplausibleSamplesThatWouldPoisonTheWindow) {
+  ChannelConfig cfg;
+  cfg.window_samples = 256;
+  ChannelEstimator sut(cfg);
+  TrackSpec spec;
+  spec.n_samples = 200;
+  spec.s_beta_rad = -0.1 * kDegToRad;
+  std::mt19937_64 rng(7);
+  const auto track = MakeTrack(spec, rng);
+  for (std::size_t i = 0; i < track.size(); ++i) {
+    Sample s = track[i];
+    if (i == 100) {
+      Sample tiny = s, huge = s, spin = s;
+      tiny.sigma_beta_rad = 1e-300;
+      huge.sigma_alpha_rad = 1e300;
+      spin.alpha_rad = 1e300;
+      EXPECT_EQ(sut.Add(tiny).error().code, ErrorCode::kSigmaOutOfBounds);
+      EXPECT_EQ(sut.Add(huge).error().code, ErrorCode::kSigmaOutOfBounds);
+      EXPECT_EQ(sut.Add(spin).error().code, ErrorCode::kAlphaOutOfRange);
+    }
+    ASSERT_TRUE(sut.Add(s).ok()) << i;
+  }
+  std::vector<Sample> scratch;
+  const BiasEstimate e = sut.Estimate(scratch);
+  ASSERT_EQ(e.status, EstimateStatus::kOk) << e.reason;
+  EXPECT_EQ(e.n_samples, 200);
+  EXPECT_LT(std::abs(e.s_beta_rad - spec.s_beta_rad), 4.0 * e.sigma_s_beta_rad);
+  // Four turns of unwrapped azimuth are plausible; bounds are configurable.
+  Sample wound = track.back();
+  wound.t_ns += 1;
+  wound.alpha_rad += 6.0 * kPi;
+  EXPECT_TRUE(sut.Add(wound).ok());
+  ChannelConfig bad = cfg;
+  bad.bounds.min_sigma_rad = 1e-3;  // above the default sigmas (10 arcsec)
+  EXPECT_FALSE(Validate(bad).ok());
+}
+
+// A publisher whose clock was reset: after Restart() the window takes the new timeline.
+TEST(ChannelEstimator, RestartEmptiesTheWindowForANewTimeline) {
+  ChannelEstimator sut(ChannelConfig{});
+  for (int t = 1000; t < 1010; ++t) ASSERT_TRUE(sut.Add({t, 0.1, 0.01 * t, 0, 0}).ok());
+  EXPECT_EQ(sut.Add({5, 0.1, 0.2, 0, 0}).error().code, ErrorCode::kTimeBackwards);
+  sut.Restart();
+  EXPECT_EQ(sut.size(), 0u);
+  EXPECT_TRUE(sut.Add({5, 0.1, 0.2, 0, 0}).ok());
+  EXPECT_EQ(sut.size(), 1u);
+  EXPECT_EQ(sut.accepted(), 11u);
+}
+
 std::vector<std::string_view> Fields(const ConfigProblems& problems) {
   std::vector<std::string_view> out;
   for (const ConfigProblem& p : problems) {

@@ -97,6 +97,7 @@ TEST(EstimateChannels, CountsUnusableRowsPerChannelAndKeepsTheOthers) {
         << "\n";
   }
   csv << "bad,100,95,10\n";
+  csv << "bad,101,10,1e300\n";  // finite but no digits left below a turn: the service's bounds
   CsvData data;
   CsvError err;
   ASSERT_TRUE(Parse(csv.str(), &data, &err)) << err.message;
@@ -110,7 +111,8 @@ TEST(EstimateChannels, CountsUnusableRowsPerChannelAndKeepsTheOthers) {
   const json& bad = sut["channels"][1];
   EXPECT_EQ(bad["status"], "ok");
   EXPECT_EQ(bad["n_samples"], 59);
-  EXPECT_EQ(bad["rejected"]["count"], 2);
+  EXPECT_EQ(bad["rejected"]["count"], 3);
+  EXPECT_EQ(bad["rejected"]["by_reason"]["alpha_out_of_range"]["lines"][0], 2 + 2 * 60 + 1);
   EXPECT_EQ(bad["rejected"]["by_reason"]["non_finite"]["lines"][0], 2 + 2 * 7 + 1);
   EXPECT_EQ(bad["rejected"]["by_reason"]["beta_out_of_range"]["count"], 1);
 }

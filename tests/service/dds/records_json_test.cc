@@ -56,7 +56,11 @@ nlohmann::json OldChannelStatusJson(const ChannelStatusRecord& r) {
             {"invalid_sigma", r.rejected.invalid_sigma},
             {"time_backwards", r.rejected.time_backwards},
             {"duplicate_seq", r.rejected.duplicate_seq},
-            {"queue_overflow", r.rejected.queue_overflow}}},
+            {"queue_overflow", r.rejected.queue_overflow},
+            {"time_in_future", r.rejected.time_in_future},
+            {"sigma_out_of_bounds", r.rejected.sigma_out_of_bounds},
+            {"alpha_out_of_range", r.rejected.alpha_out_of_range},
+            {"channel_error", r.rejected.channel_error}}},
           {"estimates_published", r.estimates_published},
           {"last_sample_t_ns", r.last_sample_t_ns},
           {"last_receive_t_ns", r.last_receive_t_ns},
@@ -66,6 +70,8 @@ nlohmann::json OldChannelStatusJson(const ChannelStatusRecord& r) {
                                        : std::string()},
           {"worker", r.worker},
           {"seq_gaps", r.seq_gaps},
+          {"timeline_resets", r.timeline_resets},
+          {"error", r.error},
           {"publisher", r.publisher}};
 }
 
@@ -114,6 +120,9 @@ TEST(RecordJson, ChannelStatusNestsRejectionsAndShowsNoStatusAsEmpty) {
   r.channel_id = "c2";
   r.rejected.invalid_sigma = 4;
   r.rejected.queue_overflow = 6;
+  r.rejected.time_in_future = 7;
+  r.timeline_resets = 1;
+  r.error = "cannot allocate";
   r.stale = true;
   EXPECT_EQ(WithType("channel_status", r).dump(), OldChannelStatusJson(r).dump());
   EXPECT_EQ(WithType("channel_status", r)["last_estimate_status"], "");

@@ -179,7 +179,7 @@ TEST(WireChannelStatus, RoundTripKeepsEveryField) {
   r.published_t_ns = 11;
   r.samples_received = 12;
   r.samples_accepted = 13;
-  r.rejected = {14, 15, 16, 17, 18, 19};
+  r.rejected = {14, 15, 16, 17, 18, 19, 25, 26, 27, 28};
   r.estimates_published = 20;
   r.last_sample_t_ns = 21;
   r.last_receive_t_ns = 22;
@@ -187,6 +187,8 @@ TEST(WireChannelStatus, RoundTripKeepsEveryField) {
   r.last_estimate_status = core::EstimateStatus::kNonPlanar;
   r.worker = 23;
   r.seq_gaps = 24;
+  r.timeline_resets = 29;
+  r.error = "std::bad_alloc";
   idl::ChannelStatus w;
   ToWire(r, &w);
   const ChannelStatusRecord back = FromWire(w);

@@ -274,5 +274,151 @@ TEST(WorkerPoolStress, ConcurrentProducerWorkersAndReadersKeepExactAccounting) {
   EXPECT_GT(scrapes, 0u);
 }
 
+// Every sample of a channel is accounted for: received = accepted + rejected (every reason).
+void ExpectAccounted(const ChannelCounters& c) {
+  EXPECT_EQ(c.received.load(), c.accepted.load() + c.rejected_total());
+}
+
+const ChannelCounters& CountersOf(const WorkerPool& pool, std::string_view id) {
+  for (std::uint32_t i = 0; i < pool.registry().size(); ++i) {
+    if (pool.registry().id(i) == id) return pool.channel_counters(i);
+  }
+  ADD_FAILURE() << "no channel " << id;
+  return pool.channel_counters(0);
+}
+
+// Measured before: one sample stamped in the year 2100 made every later sample of its channel
+// `time_backwards` for good (301 received, 101 accepted), its estimate frozen at 2100. Now it is
+// refused time_in_future against the receive clock; the channel goes on.
+TEST(WorkerPool, RefusesASampleFromTheFutureAndTheChannelGoesOn) {
+  PoolOptions o = SmallOptions(2);
+  o.max_future_skew_ns = 5'000'000'000;
+  RecordingSink sink;
+  WorkerPool sut(o, &sink);
+  sut.Start();
+  std::mt19937_64 rng(11);
+  const PlanarChannel c = MakeChannel(rng), good = MakeChannel(rng);
+  constexpr std::int64_t kYear2100Ns = 4'102'444'800LL * 1'000'000'000LL;
+  for (std::uint64_t i = 0; i < 300; ++i) {
+    InputSample s = c.At(i, rng);
+    const std::int64_t receive_ns = s.sample.t_ns + 20'000'000;  // 20 ms transport
+    if (i == 100) {
+      InputSample future = s;
+      future.sample.t_ns = kYear2100Ns;
+      EXPECT_EQ(sut.Submit("c", future, receive_ns), SubmitResult::kTimeInFuture);
+    }
+    EXPECT_EQ(sut.Submit("c", s, receive_ns), SubmitResult::kQueued);
+    sut.Submit("good", good.At(i, rng), receive_ns);
+  }
+  sut.StopAndDrain();
+  const ChannelCounters& cc = CountersOf(sut, "c");
+  EXPECT_EQ(cc.received.load(), 301u);
+  EXPECT_EQ(cc.accepted.load(), 300u);
+  EXPECT_EQ(Rejected(cc, RejectReason::kTimeInFuture), 1u);
+  EXPECT_EQ(Rejected(cc, RejectReason::kTimeBackwards), 0u);
+  ExpectAccounted(cc);
+  ExpectAccounted(CountersOf(sut, "good"));
+  const auto got = sink.snapshot();
+  ASSERT_TRUE(core::HasEstimate(got.at("c").last.status));
+  EXPECT_LT(got.at("c").last.t_last_ns, kYear2100Ns);
+  EXPECT_LT(std::abs(got.at("c").last.s_beta_rad - c.s_beta_rad),
+            4.0 * got.at("c").last.sigma_s_beta_rad);
+}
+
+// With the future check off (or a sample within the skew), a publisher whose clock jumped ahead
+// and back, or one restarted with its clock and seq from the start: the run of consistent
+// refusals is taken as a new timeline, counted, and the channel estimates again.
+TEST(WorkerPool, RestartsAChannelOnAConsistentNewTimeline) {
+  PoolOptions o = SmallOptions(1);
+  o.timeline_reset_after = 16;
+  RecordingSink sink;
+  WorkerPool sut(o, &sink);
+  sut.Start();
+  std::mt19937_64 rng(12);
+  const PlanarChannel c = MakeChannel(rng), r = MakeChannel(rng);
+  constexpr std::int64_t kYear2100Ns = 4'102'444'800LL * 1'000'000'000LL;
+  for (std::uint64_t i = 0; i < 300; ++i) {
+    InputSample s = c.At(i, rng);
+    if (i == 100) {  // the bad sample takes the next seq; the stream's seq goes on after it
+      InputSample future = s;
+      future.sample.t_ns = kYear2100Ns;
+      sut.Submit("jump", future, 1);
+    }
+    if (i >= 100) s.seq += 1;
+    sut.Submit("jump", s, 1);
+  }
+  // A publisher restart: seq and time both start over (a replay of the same night).
+  for (int pass = 0; pass < 2; ++pass) {
+    for (std::uint64_t i = 0; i < 150; ++i) sut.Submit("restart", r.At(i, rng), 1);
+  }
+  sut.StopAndDrain();
+  const ChannelCounters& j = CountersOf(sut, "jump");
+  EXPECT_EQ(j.timeline_resets.load(), 1u);
+  EXPECT_EQ(Rejected(j, RejectReason::kTimeBackwards), 15u);  // the evidence, counted
+  EXPECT_EQ(j.accepted.load(), 301u - 15u);
+  ExpectAccounted(j);
+  const ChannelCounters& rs = CountersOf(sut, "restart");
+  EXPECT_EQ(rs.timeline_resets.load(), 1u);
+  EXPECT_EQ(Rejected(rs, RejectReason::kDuplicateSeq), 15u);
+  EXPECT_EQ(rs.seq_gaps.load(), 0u);
+  ExpectAccounted(rs);
+  const auto got = sink.snapshot();
+  ASSERT_TRUE(core::HasEstimate(got.at("jump").last.status));
+  EXPECT_LT(got.at("jump").last.t_last_ns, kYear2100Ns);
+  EXPECT_LT(std::abs(got.at("jump").last.s_beta_rad - c.s_beta_rad),
+            4.0 * got.at("jump").last.sigma_s_beta_rad);
+  ASSERT_TRUE(core::HasEstimate(got.at("restart").last.status));
+}
+
+// Measured before: an accepted config whose windows could not be allocated stopped both workers
+// (worker_errors_total 1 each) with no log line and /healthz 200. Now the exception fails the
+// channel, with its reason, and the worker goes on serving (and counting) every sample.
+TEST(WorkerPool, AnExceptionFailsTheChannelNotTheWorker) {
+  PoolOptions o = SmallOptions(1);
+  o.channel.window_samples = std::size_t{1} << 60;  // std::vector refuses it: length_error
+  RecordingSink sink;
+  WorkerPool sut(o, &sink);
+  sut.Start();
+  std::mt19937_64 rng(13);
+  const PlanarChannel c = MakeChannel(rng);
+  for (std::uint64_t i = 0; i < 50; ++i) {
+    for (const char* id : {"a", "b"}) sut.Submit(id, c.At(i, rng), 1);
+  }
+  sut.StopAndDrain();
+  EXPECT_EQ(sut.worker_counters(0).errors.load(), 0u);  // the worker did not stop
+  EXPECT_EQ(sut.worker_counters(0).channel_errors.load(), 2u);
+  EXPECT_EQ(sut.worker_counters(0).processed.load(), 100u);
+  for (const char* id : {"a", "b"}) {
+    const ChannelCounters& cc = CountersOf(sut, id);
+    EXPECT_TRUE(cc.failed.load());
+    EXPECT_NE(std::string(cc.failure).find("vector"), std::string::npos) << cc.failure;
+    EXPECT_EQ(cc.accepted.load(), 0u);
+    EXPECT_EQ(Rejected(cc, RejectReason::kChannelError), 49u);  // the first one failed it
+    EXPECT_EQ(cc.received.load(), 50u);
+  }
+  EXPECT_TRUE(sink.snapshot().empty());
+}
+
+// One absurd sigma or alpha is refused by reason (it would poison every fit of its window).
+TEST(WorkerPool, RefusesImplausibleSigmasAndAlphasByReason) {
+  WorkerPool sut(SmallOptions(1), nullptr);
+  sut.Start();
+  std::mt19937_64 rng(14);
+  const PlanarChannel c = MakeChannel(rng);
+  for (std::uint64_t i = 0; i < 40; ++i) {
+    InputSample s = c.At(i, rng);
+    if (i == 10) s.sample.sigma_beta_rad = 1e300;
+    if (i == 11) s.sample.sigma_alpha_rad = 1e-300;
+    if (i == 12) s.sample.alpha_rad = 1e300;
+    sut.Submit("c", s, 1);
+  }
+  sut.StopAndDrain();
+  const ChannelCounters& cc = sut.channel_counters(0);
+  EXPECT_EQ(Rejected(cc, RejectReason::kSigmaOutOfBounds), 2u);
+  EXPECT_EQ(Rejected(cc, RejectReason::kAlphaOutOfRange), 1u);
+  EXPECT_EQ(cc.accepted.load(), 37u);
+  ExpectAccounted(cc);
+}
+
 }  // namespace
 }  // namespace goniobias::service

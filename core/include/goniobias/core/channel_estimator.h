@@ -27,6 +27,7 @@ struct ChannelConfig {
   std::int64_t recompute_every_ns = 0;         // cadence by sample time (0 = off)
   double default_sigma_beta_rad = 10.0 * kArcsecToRad;   // for samples whose sigma is 0
   double default_sigma_alpha_rad = 10.0 * kArcsecToRad;  // for samples whose sigma is 0
+  SampleBounds bounds;  // plausibility of each sample (Add refuses what lies outside)
   EstimatorOptions estimator;
 };
 
@@ -50,8 +51,8 @@ class ChannelEstimator {
 
   // Validates and stores one sample: alpha is normalised, zero sigmas take the defaults.
   // Errors, when the sample is refused (the window is then unchanged): kNonFinite,
-  // kBetaOutOfRange, kInvalidSigma, kTimeBackwards. Never allocates; the Status is a few bytes
-  // returned in registers (the per-sample hot path).
+  // kBetaOutOfRange, kInvalidSigma, kSigmaOutOfBounds, kAlphaOutOfRange, kTimeBackwards. Never
+  // allocates; the Status is a few bytes returned in registers (the per-sample hot path).
   Status Add(const Sample& sample);
 
   // Starts the count cadence `offset` samples in (modulo recompute_every_samples), so that channels
@@ -65,6 +66,11 @@ class ChannelEstimator {
   // recompute_every - min_samples became due at exactly min_samples).
   // Precondition (checked in debug builds): no sample accepted yet.
   void StaggerCadence(std::uint32_t offset);
+
+  // Empties the window and forgets the newest time, so that samples of a new timeline (a
+  // publisher whose clock was reset, a replay) are accepted again; the counts (accepted()) and
+  // the cadence's stagger stay. Never allocates.
+  void Restart();
 
   // True when enough samples arrived since the last Estimate() (by count or by time).
   [[nodiscard]] bool EstimateDue() const;

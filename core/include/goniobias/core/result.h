@@ -31,6 +31,9 @@ enum class ErrorCode : std::uint8_t {
   kDegenerateGeometry,  // alphas coincide mod 180 deg, beta near +-90 deg, plane through the pole
   kNoRootInBound,       // no root of the cubic within the prior bound on |S_beta|
   kFitDiverged,         // the likelihood fit did not converge
+  // Appended (values are stable): plausibility bounds of a sample (SampleBounds, types.h).
+  kSigmaOutOfBounds,  // a non-zero sigma outside [min_sigma_rad, max_sigma_rad]
+  kAlphaOutOfRange,   // |alpha| beyond max_abs_alpha_rad before it is wrapped
 };
 
 // Stable, machine-readable names (used in JSON and on the DDS status topic).
@@ -52,6 +55,10 @@ constexpr std::string_view ToString(ErrorCode code) {
       return "no_root_in_bound";
     case ErrorCode::kFitDiverged:
       return "fit_diverged";
+    case ErrorCode::kSigmaOutOfBounds:
+      return "sigma_out_of_bounds";
+    case ErrorCode::kAlphaOutOfRange:
+      return "alpha_out_of_range";
   }
   return "unknown";
 }

@@ -53,4 +53,25 @@ inline Status CheckSample(const Sample& s) {
   return {};
 }
 
+// What a plausible sample looks like beyond CheckSample's hard rules. A finite but absurd value
+// poisons every window it sits in: one sigma of 1e300 rad makes the weights of all other samples
+// vanish and every fit fail; one of 1e-300 rad makes that sample outweigh the window (an `ok`
+// estimate 3.7 sigma off, measured); an alpha of 1e300 rad has no digits left below a turn.
+struct SampleBounds {
+  double min_sigma_rad = 1e-9;  // 0.2 milliarcsecond: finer than any goniometer
+  double max_sigma_rad = 0.1;   // 5.7 deg: coarser carries no information on an arcsecond bias
+  double max_abs_alpha_rad = 8.0 * kPi;  // four turns either way (unwrapped azimuths of a track)
+};
+
+// Checks a sample that passed CheckSample against `bounds`; a zero sigma (the channel's default)
+// is not checked. Errors: kSigmaOutOfBounds, kAlphaOutOfRange. Thread-safe, never allocates.
+inline Status CheckSampleBounds(const Sample& s, const SampleBounds& bounds) {
+  const auto out = [&](double sigma) {
+    return sigma != 0.0 && (sigma < bounds.min_sigma_rad || sigma > bounds.max_sigma_rad);
+  };
+  if (out(s.sigma_beta_rad) || out(s.sigma_alpha_rad)) return Error{ErrorCode::kSigmaOutOfBounds};
+  if (std::abs(s.alpha_rad) > bounds.max_abs_alpha_rad) return Error{ErrorCode::kAlphaOutOfRange};
+  return {};
+}
+
 }  // namespace goniobias::core
