@@ -87,14 +87,12 @@ services:
       start_period: 5s
     restart: unless-stopped
 
-  # Primary of a standby pair (the standby is standby.yaml): EXCLUSIVE ownership, the stronger
-  # writer; readers see the standby's estimates only while this one is down (1 s lease). After a
-  # restart it holds each channel until its window is full or spans 20 s of samples, then takes
-  # the channel back (docs/deploy.md "Standby pair").
+  # The service, SHARED ownership (the default): a consumer with default QoS plus RELIABLE and
+  # TRANSIENT_LOCAL gets every channel's latest estimate (docs/service.md). standby.yaml turns it
+  # into the primary of a standby pair (EXCLUSIVE ownership, strength 20).
   goniobias:
     <<: *goniobias-image
-    command: ["serve", "--config", "/etc/goniobias/goniobias.json",
-              "--ownership-strength", "20", "--warmup-ms", "20000"]
+    command: ["serve", "--config", "/etc/goniobias/goniobias.json"]
     environment:
       <<: *dds-client-env
       GONIOBIAS_HTTP_PORT: "8080"

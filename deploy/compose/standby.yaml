@@ -1,12 +1,23 @@
 ---
-# The standby of the pair (docs/deploy.md "Standby pair"), added to deploy/compose/compose.yaml:
+# The standby pair (docs/deploy.md "Standby pair"), added to deploy/compose/compose.yaml:
 #   docker compose -f deploy/compose/compose.yaml -f deploy/compose/standby.yaml up -d
 # (podman-compose 1.0.3 merges several -f files the same way; it ignores `profiles`, so the
-# standby is a file of its own rather than a profile of compose.yaml.) Ownership strength 10
-# against the primary's 20: readers take its estimates only while the primary is down.
-# Its /healthz and /metrics: 127.0.0.1:${GONIOBIAS_STANDBY_HOST_PORT:-8081}.
+# standby is a file of its own rather than a profile of compose.yaml.) Both replicas turn
+# EXCLUSIVE ownership on explicitly (--exclusive-ownership): compose.yaml's `goniobias` becomes
+# the primary (strength 20), `goniobias-standby` has strength 10, and readers take the standby's
+# estimates only while the primary is down (1 s lease). After a restart each holds a channel
+# until its window is full or spans 20 s of samples (--warmup-ms), then takes it back.
+# Consumers of this deployment must request EXCLUSIVE ownership (RELIABLE, TRANSIENT_LOCAL,
+# EXCLUSIVE: docs/service.md; `goniobias monitor --exclusive-ownership`); a SHARED reader
+# matches neither replica. The standby's /healthz and /metrics:
+# 127.0.0.1:${GONIOBIAS_STANDBY_HOST_PORT:-8081}.
 
 services:
+  # Overrides compose.yaml's command only (the merge keeps its image, volumes and the rest).
+  goniobias:
+    command: ["serve", "--config", "/etc/goniobias/goniobias.json", "--exclusive-ownership",
+              "--ownership-strength", "20", "--warmup-ms", "20000"]
+
   goniobias-standby:
     image: goniobias:dev
     user: "10001:10001"
@@ -19,7 +30,7 @@ services:
       - no-new-privileges
     networks:
       - dds
-    command: ["serve", "--config", "/etc/goniobias/goniobias.json",
+    command: ["serve", "--config", "/etc/goniobias/goniobias.json", "--exclusive-ownership",
               "--ownership-strength", "10", "--warmup-ms", "20000",
               "--service-name", "goniobias-standby"]
     environment:

@@ -63,10 +63,10 @@ spec:
             - "3"
             - --service-name
             - $(POD_NAME)
-            # Primary of a standby pair (docs/deploy.md "Standby pair": a second StatefulSet
-            # goniobias-standby with strength 10). Harmless without one.
-            - --ownership-strength
-            - "20"
+            # SHARED ownership (the default): consumers need no ownership QoS. For a standby pair
+            # (docs/deploy.md "Standby pair") add --exclusive-ownership --ownership-strength 20
+            # here and run a second StatefulSet goniobias-standby with --exclusive-ownership
+            # --ownership-strength 10; consumers must then request EXCLUSIVE.
           env:
             - name: SHARD_INDEX
               valueFrom:

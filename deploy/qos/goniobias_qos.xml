@@ -87,12 +87,14 @@
     <!-- Estimates: RELIABLE + TRANSIENT_LOCAL, KEEP_LAST 1 per channel (set in code), heartbeat
          50 ms (the 3 s default stalls reliable delivery: docs/fastdds.md §5). A late-joining reader
          gets the latest estimate of every channel.
-         Ownership EXCLUSIVE (estimates and status, writers and readers: a SHARED reader does not
-         match an EXCLUSIVE writer): a standby pair of one shard publishes the same channels and
-         readers take each channel from the strongest writer whose AUTOMATIC liveliness lease
-         (1 s) has not run out. goniobias serve sets strength and lease from its config
-         (ownership.strength, ownership.liveliness_lease_ms); the values here serve other
-         consumers and tools that load this file. -->
+         Ownership SHARED (every vendor's default), so a consumer with default QoS plus RELIABLE
+         and TRANSIENT_LOCAL matches. A standby pair turns EXCLUSIVE on (ownership.exclusive,
+         serve dash-dash-exclusive-ownership): both replicas of a shard publish the same channels
+         and readers take each channel from the strongest writer whose AUTOMATIC liveliness lease
+         (1 s) has not run out; its consumers must then read EXCLUSIVE (a SHARED reader does not
+         match an EXCLUSIVE writer, nor the reverse): goniobias_estimates_reader_exclusive.
+         goniobias serve sets kind, strength and lease from its config (ownership.*); the values
+         here serve other consumers and tools that load this file. -->
     <data_writer profile_name="goniobias_estimates_writer">
       <qos>
         <reliability>
@@ -100,7 +102,7 @@
           <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
         </reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <ownershipStrength><value>0</value></ownershipStrength>
         <liveliness>
           <kind>AUTOMATIC</kind>
@@ -120,7 +122,7 @@
           <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
         </reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <ownershipStrength><value>0</value></ownershipStrength>
         <liveliness>
           <kind>AUTOMATIC</kind>
@@ -134,6 +136,15 @@
     </data_writer>
 
     <data_reader profile_name="goniobias_estimates_reader">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <ownership><kind>SHARED</kind></ownership>
+      </qos>
+    </data_reader>
+
+    <!-- For the consumers of a standby pair (ownership.exclusive = true). -->
+    <data_reader profile_name="goniobias_estimates_reader_exclusive">
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>

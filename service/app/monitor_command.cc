@@ -41,7 +41,7 @@ struct MonitorFlags {
   std::string estimates_topic = "BiasEstimates", channel_status_topic = "ChannelStatus",
               service_status_topic = "ServiceStatus";
   std::string log_level = "warn";
-  bool shared_ownership = false;
+  bool exclusive_ownership = false;
   bool unordered = false;
 };
 
@@ -93,7 +93,7 @@ int RunMonitor(const MonitorFlags& f) {
   ropt.topics.channel_status = f.channel_status_topic;
   ropt.topics.service_status = f.service_status_topic;
   ropt.max_channels = f.max_channels;
-  ropt.exclusive_ownership = !f.shared_ownership;
+  ropt.exclusive_ownership = f.exclusive_ownership;
   ropt.order_estimates_by_t_ns = !f.unordered;
   const bool table = !f.json && isatty(STDOUT_FILENO);
   std::map<std::string, EstimateRecord> latest;
@@ -192,9 +192,9 @@ void RegisterMonitorCommand(CLI::App& app, int* exit_code) {
                   "with --until-shutdown: stop once this many distinct services announced their "
                   "shutdown (the shards of a sharded service)");
   cmd->add_option("--log-level", f->log_level, "log level (stderr)");
-  cmd->add_flag("--shared-ownership", f->shared_ownership,
-                "SHARED instead of EXCLUSIVE readers (for a service run with "
-                "ownership.exclusive = false)");
+  cmd->add_flag("--exclusive-ownership", f->exclusive_ownership,
+                "EXCLUSIVE instead of SHARED readers, for a service run with "
+                "ownership.exclusive = true (a standby pair)");
   cmd->add_flag("--unordered", f->unordered,
                 "deliver every estimate received, also one whose t_ns is not newer than the "
                 "channel's last (default: such estimates are dropped and counted)");

@@ -30,6 +30,10 @@ void AddServeFlags(CLI::App* cmd, ServeFlags* flags) {
   cmd->add_option("--service-name", flags->service_name,
                   "ServiceStatus key and participant name (dds.service_name; default goniobias, "
                   "or goniobias-K-of-N when sharded)");
+  cmd->add_flag(
+      "--exclusive-ownership", flags->exclusive_ownership,
+      "EXCLUSIVE estimate/status writers, for a standby pair; consumers must then request "
+      "EXCLUSIVE too (ownership.exclusive; default SHARED)");
   cmd->add_option("--ownership-strength", flags->ownership_strength,
                   "OWNERSHIP_STRENGTH of the estimate/status writers; the strongest live replica "
                   "of a shard is the one readers see (ownership.strength)");
@@ -62,6 +66,7 @@ ServiceConfig ResolveServeConfig(const ServeFlags& f) {
   if (f.shard_index) cfg.shard.index = *f.shard_index;
   if (f.shard_count) cfg.shard.count = *f.shard_count;
   if (f.service_name) cfg.dds.service_name = *f.service_name;
+  if (f.exclusive_ownership) cfg.ownership.exclusive = true;
   if (f.ownership_strength) cfg.ownership.strength = *f.ownership_strength;
   if (f.liveliness_lease_ms) cfg.ownership.liveliness_lease_ms = *f.liveliness_lease_ms;
   if (f.warmup_ms) cfg.ownership.warmup_ms = *f.warmup_ms;

@@ -29,6 +29,7 @@ struct ServeFlags {
   std::optional<std::int64_t> liveliness_lease_ms, warmup_ms;
   double max_runtime_s = 0.0;
   bool print_config = false;
+  bool exclusive_ownership = false;  // true sets ownership.exclusive; false leaves the config's
 };
 
 // Declares every flag of `serve` on `cmd`, writing into `*flags` (which must outlive parsing).

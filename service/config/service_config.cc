@@ -170,7 +170,9 @@ void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
     errors->push_back("ownership.warmup_ms: must be in [0, " + std::to_string(kMaxMs) + "]");
   }
   if (!c.ownership.exclusive && c.ownership.strength != 0) {
-    errors->push_back("ownership.strength: only meaningful with ownership.exclusive = true");
+    errors->push_back(
+        "ownership.strength: only meaningful with ownership.exclusive = true (serve "
+        "--exclusive-ownership)");
   }
 }
 

@@ -39,10 +39,12 @@ struct ShardConfig {
   std::uint32_t count = 1;  // >= 1
 };
 
-// Hot standby (docs/deploy.md "Standby pair"): the estimate and status writers are EXCLUSIVE
-// owners with `strength`; readers take each channel from the strongest writer that is alive.
+// Default: SHARED estimate and status writers, which any consumer with default QoS matches.
+// Hot standby (docs/deploy.md "Standby pair") turns `exclusive` on: the writers are then
+// EXCLUSIVE owners with `strength`, readers take each channel from the strongest writer that is
+// alive, and every consumer must request EXCLUSIVE too (docs/service.md).
 struct OwnershipConfig {
-  bool exclusive = true;                    // false: SHARED writers (then readers too)
+  bool exclusive = false;                   // true: EXCLUSIVE writers (then readers too)
   std::uint32_t strength = 0;               // higher wins; primary > standby
   std::int64_t liveliness_lease_ms = 1000;  // AUTOMATIC; a dead owner is replaced after this
   // > 0: a channel's estimates are held back until its window is full (window_samples) or spans

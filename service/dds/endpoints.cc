@@ -140,6 +140,63 @@ void DeleteWriter(const Participant::Entities& e, fdds::DataWriter* writer) noex
   }
 }
 
+const char* QosPolicyName(fdds::QosPolicyId_t id) {
+  switch (id) {
+    case fdds::USERDATA_QOS_POLICY_ID:
+      return "USER_DATA";
+    case fdds::DURABILITY_QOS_POLICY_ID:
+      return "DURABILITY";
+    case fdds::PRESENTATION_QOS_POLICY_ID:
+      return "PRESENTATION";
+    case fdds::DEADLINE_QOS_POLICY_ID:
+      return "DEADLINE";
+    case fdds::LATENCYBUDGET_QOS_POLICY_ID:
+      return "LATENCY_BUDGET";
+    case fdds::OWNERSHIP_QOS_POLICY_ID:
+      return "OWNERSHIP";
+    case fdds::OWNERSHIPSTRENGTH_QOS_POLICY_ID:
+      return "OWNERSHIP_STRENGTH";
+    case fdds::LIVELINESS_QOS_POLICY_ID:
+      return "LIVELINESS";
+    case fdds::TIMEBASEDFILTER_QOS_POLICY_ID:
+      return "TIME_BASED_FILTER";
+    case fdds::PARTITION_QOS_POLICY_ID:
+      return "PARTITION";
+    case fdds::RELIABILITY_QOS_POLICY_ID:
+      return "RELIABILITY";
+    case fdds::DESTINATIONORDER_QOS_POLICY_ID:
+      return "DESTINATION_ORDER";
+    case fdds::HISTORY_QOS_POLICY_ID:
+      return "HISTORY";
+    case fdds::RESOURCELIMITS_QOS_POLICY_ID:
+      return "RESOURCE_LIMITS";
+    case fdds::DATAREPRESENTATION_QOS_POLICY_ID:
+      return "DATA_REPRESENTATION";
+    case fdds::TYPECONSISTENCYENFORCEMENT_QOS_POLICY_ID:
+      return "TYPE_CONSISTENCY_ENFORCEMENT";
+    case fdds::DISABLEPOSITIVEACKS_QOS_POLICY_ID:
+      return "DISABLE_POSITIVE_ACKS";
+    default:
+      return "UNKNOWN";
+  }
+}
+
+void QosMismatchLogger::on_offered_incompatible_qos(fdds::DataWriter* writer,
+                                                    const fdds::OfferedIncompatibleQosStatus& s) {
+  spdlog::warn(
+      "dds: writer on topic {}: a remote reader requests an incompatible {} QoS policy, so they "
+      "do not match ({} such readers so far; docs/service.md lists what a consumer must request)",
+      writer->get_topic()->get_name(), QosPolicyName(s.last_policy_id), s.total_count);
+}
+
+void QosMismatchLogger::on_requested_incompatible_qos(
+    fdds::DataReader* reader, const fdds::RequestedIncompatibleQosStatus& s) {
+  spdlog::warn(
+      "dds: reader on topic {}: a remote writer offers an incompatible {} QoS policy, so they "
+      "do not match ({} such writers so far; docs/service.md lists what a consumer must request)",
+      reader->get_topicdescription()->get_name(), QosPolicyName(s.last_policy_id), s.total_count);
+}
+
 void MatchListener::Set(std::int32_t current_count) {
   {
     // Under the mutex: a waiter between its check and its wait would otherwise miss the notify.

@@ -101,10 +101,26 @@ fdds::DataWriter* MakeWriter(const Participant::Entities& e, fdds::Topic* topic,
 void DeleteReader(const Participant::Entities& e, fdds::DataReader* reader) noexcept;
 void DeleteWriter(const Participant::Entities& e, fdds::DataWriter* writer) noexcept;
 
+// The QoS policy's name as the DDS specification spells it ("OWNERSHIP", "RELIABILITY", ...).
+const char* QosPolicyName(fdds::QosPolicyId_t id);
+
+// Logs at warn level, with the topic and the policy's name, every remote endpoint that does not
+// match ours because a QoS policy is incompatible (an EXCLUSIVE reader against a SHARED writer,
+// a RELIABLE reader against a BEST_EFFORT writer, ...). Without it such a pair silently never
+// matches: Fast DDS reports it only in its own log category, other vendors' consumers often not
+// at all. Every listener of our endpoints derives from it; callbacks come from a discovery thread.
+class QosMismatchLogger : public fdds::DataReaderListener, public fdds::DataWriterListener {
+ public:
+  void on_offered_incompatible_qos(fdds::DataWriter* writer,
+                                   const fdds::OfferedIncompatibleQosStatus& s) override;
+  void on_requested_incompatible_qos(fdds::DataReader* reader,
+                                     const fdds::RequestedIncompatibleQosStatus& s) override;
+};
+
 // The current match count of the reader or writer it is attached to, and a wait on it
 // (condition, not sleep: matching takes 10 ms to seconds). One class for both kinds of endpoint.
 // Callbacks come from a discovery thread and are rare: the mutex is not on a data path.
-class MatchListener final : public fdds::DataReaderListener, public fdds::DataWriterListener {
+class MatchListener final : public QosMismatchLogger {
  public:
   void on_subscription_matched(fdds::DataReader*,
                                const fdds::SubscriptionMatchedStatus& s) override {

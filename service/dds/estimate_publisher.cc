@@ -23,6 +23,9 @@ struct EstimatePublisher::Impl {
   }
 
   Participant::Entities& e;
+  // Logs consumers that do not match for a QoS reason (a SHARED writer and an EXCLUSIVE reader):
+  // the commonest reason a consumer sees no estimates. Outlives the writers (declared first).
+  endpoints::QosMismatchLogger qos_mismatch_logger;
   fdds::DataWriter* estimate_writer = nullptr;
   fdds::DataWriter* channel_status_writer = nullptr;
   fdds::DataWriter* service_status_writer = nullptr;
@@ -40,7 +43,7 @@ EstimatePublisher::EstimatePublisher(Participant& participant,
                   std::int32_t instances) {
     fdds::DataWriterQos qos = endpoints::WriterQos(d.e, profile, 1, instances);
     endpoints::ApplyOwnership(options.ownership, &qos);
-    return endpoints::MakeWriter(d.e, d.e.Topic(topic, type), qos, nullptr, topic);
+    return endpoints::MakeWriter(d.e, d.e.Topic(topic, type), qos, &d.qos_mismatch_logger, topic);
   };
   try {
     d.estimate_writer =

@@ -22,7 +22,7 @@ namespace goniobias::service {
 struct MonitorReaderOptions {
   EstimateTopics topics;
   std::uint32_t max_channels = 1024;  // instances the per-channel readers hold
-  bool exclusive_ownership = true;    // must match the writers' ownership kind
+  bool exclusive_ownership = false;   // must match the writers' ownership kind
   bool order_estimates_by_t_ns = true;
 };
 

@@ -39,11 +39,13 @@ struct EstimateTopics {
 };
 
 // Ownership of BiasEstimates / ChannelStatus / ServiceStatus, applied to writers and readers
-// alike (an EXCLUSIVE reader does not match a SHARED writer). Writers offer OWNERSHIP_STRENGTH
-// `strength` and AUTOMATIC liveliness with `liveliness_lease_ms`; what actually moves ownership
-// in Fast DDS 2.9 is ParticipantOptions::participant_lease_ms.
+// alike (an EXCLUSIVE reader does not match a SHARED writer, nor the reverse). SHARED by default:
+// it is every DDS vendor's default, so a consumer built from idl/goniobias.idl with default QoS
+// matches. EXCLUSIVE is for a standby pair: writers then offer OWNERSHIP_STRENGTH `strength` and
+// AUTOMATIC liveliness with `liveliness_lease_ms`; what actually moves ownership in Fast DDS 2.9
+// is ParticipantOptions::participant_lease_ms.
 struct OwnershipOptions {
-  bool exclusive = true;
+  bool exclusive = false;
   std::uint32_t strength = 0;
   std::int64_t liveliness_lease_ms = 1000;
 };

@@ -15,8 +15,9 @@ namespace goniobias::service {
 
 using ReturnCode_t = eprosima::fastrtps::types::ReturnCode_t;
 
-// One listener for both readers: it counts, and either takes (started) or wakes WaitForData.
-struct SampleIngest::Impl final : fdds::DataReaderListener {
+// One listener for both readers: it counts, and either takes (started) or wakes WaitForData; a
+// writer with incompatible QoS is logged (endpoints::QosMismatchLogger).
+struct SampleIngest::Impl final : endpoints::QosMismatchLogger {
   Impl(Participant& p, const SampleIngestOptions& o) : e(p.entities()), opt(o) {}
 
   std::size_t TakeSamples(const SampleCallback& sink);

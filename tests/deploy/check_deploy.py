@@ -422,9 +422,15 @@ def check_compose(root):
     for s in ("discovery", "goniobias", "simulate"):
         if s not in services:
             p.add("deploy/compose/compose.yaml", f"no service {s!r}")
+    # A later -f file's service that compose.yaml defines too overrides only the keys it gives
+    # (standby.yaml changes the primary's command): check that service as Compose merges it.
+    def effective(f, name, svc):
+        return {**services[name], **svc} if f != "compose.yaml" and name in services else svc
+
     merged = dict(services)
     for f in COMPOSE_FILES[1:]:
-        merged.update((docs_by_file.get(f) or {}).get("services") or {})
+        for name, svc in ((docs_by_file.get(f) or {}).get("services") or {}).items():
+            merged[name] = effective(f, name, svc)
     for f, d in docs_by_file.items():
         # Compose interpolates $VAR and ${VAR} everywhere; only the documented variables are meant.
         for s in all_strings(d):
@@ -445,10 +451,11 @@ def check_compose(root):
     image_hc = image_healthcheck(root)
     for f, d in docs_by_file.items():
         for name, svc in (d.get("services") or {}).items():
-            check_compose_service(p, root, f"deploy/compose/{f} services.{name}", name, svc, merged, port, image_hc)
+            check_compose_service(p, root, f"deploy/compose/{f} services.{name}", name,
+                                  effective(f, name, svc), merged, port, image_hc)
     for f in COMPOSE_FILES[1:]:
         for name, svc in ((docs_by_file.get(f) or {}).get("services") or {}).items():
-            if "dds" not in (svc.get("networks") or []):
+            if name not in services and "dds" not in (svc.get("networks") or []):
                 p.add(f"deploy/compose/{f} services.{name}", "not on the network dds of compose.yaml")
     build = (services.get("goniobias") or {}).get("build") or {}
     if isinstance(build, dict):

@@ -1,6 +1,7 @@
-// Several service instances on one DDS domain: k-of-n sharding and a hot-standby pair
-// with EXCLUSIVE ownership. Real processes, loopback UDP, a test-only domain per test; waits are
-// on conditions (child exit, records seen by a monitor) with generous deadlines.
+// Several service instances on one DDS domain: k-of-n sharding (default, SHARED ownership) and a
+// hot-standby pair with EXCLUSIVE ownership turned on explicitly. Real processes, loopback UDP, a
+// test-only domain per test; waits are on conditions (child exit, records seen by a monitor) with
+// generous deadlines.
 //
 // Attribution: BiasEstimate has no publisher field. The monitor tags every record with the GUID
 // prefix of the participant that wrote it (from the sample's publication handle); an instance's
@@ -260,7 +261,7 @@ TEST(DdsCluster, StandbyTakesOverWithinTheLeaseAndRestartedPrimaryTakesBackInOrd
     std::ofstream o(dir + "/pair.json");
     o << R"({"estimator": {"window_samples": 64, "recompute_every_samples": 8,
              "estimate_period_ms": 200}, "pool": {"workers": 1},
-             "ownership": {"liveliness_lease_ms": 1000, "warmup_ms": 600000},
+             "ownership": {"exclusive": true, "liveliness_lease_ms": 1000, "warmup_ms": 600000},
              "status": {"period_ms": 300}})";
   }
   auto serve_args = [&](const std::string& name, int strength) {
@@ -278,12 +279,14 @@ TEST(DdsCluster, StandbyTakesOverWithinTheLeaseAndRestartedPrimaryTakesBackInOrd
   auto primary = std::make_unique<Child>(serve_args("primary", 20), dir + "/primary.out",
                                          dir + "/primary.err");
   Child standby(serve_args("standby", 10), dir + "/standby.out", dir + "/standby.err");
-  Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
-                 "--until-shutdown", "--shutdowns", "2", "--duration-s", "120"},
-                dir + "/monitor.out", dir + "/monitor.err");
-  Child raw({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--unordered",
-             "--until-shutdown", "--shutdowns", "2", "--duration-s", "120"},
-            dir + "/raw.out", dir + "/raw.err");
+  Child monitor(
+      {kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
+       "--until-shutdown", "--shutdowns", "2", "--duration-s", "120", "--exclusive-ownership"},
+      dir + "/monitor.out", dir + "/monitor.err");
+  Child raw(
+      {kExe, "monitor", "--domain", std::to_string(domain), "--json", "--unordered",
+       "--until-shutdown", "--shutdowns", "2", "--duration-s", "120", "--exclusive-ownership"},
+      dir + "/raw.out", dir + "/raw.err");
   Child sim({kExe, "simulate", "--domain", std::to_string(domain), "--channels",
              std::to_string(kChannels), "--rate-hz", "20", "--duration-s", "20", "--seed", "606",
              "--wait-readers", "2", "--wait-match-s", "30", "--truth-out", dir + "/truth.json",

@@ -66,12 +66,27 @@ TEST(ServiceConfig, ExampleFileInDeployIsValidAndRoundTrips) {
   EXPECT_EQ(ToJson(c), ToJson(again));
 }
 
+// SHARED unless asked: a consumer with default QoS (every vendor's default is SHARED) must match
+// a default service; a strength without EXCLUSIVE is a standby set up half-way, refused.
+TEST(ServiceConfig, OwnershipIsSharedByDefaultAndStrengthNeedsExclusive) {
+  ServiceConfig c;
+  std::string errors;
+  ASSERT_TRUE(ParseServiceConfig("{}", &c, &errors)) << errors;
+  EXPECT_FALSE(c.ownership.exclusive);
+  EXPECT_FALSE(LoadServiceConfigFile(std::string(GONIOBIAS_SOURCE_DIR_CONFIG) + "/goniobias.json")
+                   .ownership.exclusive);
+  ServiceConfig half;
+  ASSERT_FALSE(ParseServiceConfig(R"({"ownership": {"strength": 20}})", &half, &errors));
+  EXPECT_NE(errors.find("ownership.strength"), std::string::npos) << errors;
+}
+
 TEST(ServiceConfig, ShardAndOwnershipKeysAreValidatedTogether) {
   ServiceConfig c;
   std::string errors;
   ASSERT_TRUE(ParseServiceConfig(
       R"({"shard": {"index": 2, "count": 3},
-          "ownership": {"strength": 20, "liveliness_lease_ms": 2000, "warmup_ms": 5000}})",
+          "ownership": {"exclusive": true, "strength": 20, "liveliness_lease_ms": 2000,
+                        "warmup_ms": 5000}})",
       &c, &errors))
       << errors;
   EXPECT_EQ(c.shard.index, 2u);
