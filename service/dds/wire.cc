@@ -2,6 +2,7 @@
 #include "dds/wire.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <type_traits>
 #include <utility>
@@ -29,9 +30,17 @@ double Finite(double x) { return std::isfinite(x) ? x : 0.0; }
 
 std::uint32_t NonNegative(int x) { return x < 0 ? 0u : static_cast<std::uint32_t>(x); }
 
+// Through a terminated copy and operator=(const char*), not fixed_string::assign(data, n): in
+// Fast DDS 2.9 assign writes no terminator, and the generated serializer sends c_str(), so a
+// shorter string written into a reused wire object went out with the tail of the longer one
+// before it (wire_test.cc). No allocation: the bound is 128 characters at most.
 template <typename FixedString>
 void Assign(FixedString& dst, std::string_view s) {
-  dst.assign(s.data(), std::min(s.size(), FixedString::max_size));
+  std::array<char, FixedString::max_size + 1> terminated{};
+  const std::size_t n = std::min(s.size(), FixedString::max_size);
+  std::copy_n(s.data(), n, terminated.data());
+  terminated[n] = '\0';
+  dst = terminated.data();
 }
 
 }  // namespace

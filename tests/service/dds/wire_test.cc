@@ -291,5 +291,42 @@ TEST(WireIds, AReasonBeyondItsBoundIsCut) {
   EXPECT_EQ(RoundTrip(r).reason, std::string(128, 'r'));
 }
 
+// The writers reuse one wire object per topic. Fast DDS 2.9's fixed_string::assign(data, n) does
+// not write a terminator, and the generated serializer sends c_str(): a shorter id after a longer
+// one went out with the longer one's tail ("polar-plane" after "sensor04-obj01" arrived as
+// "polar-planej01"), as its key too. c_str() is what goes on the wire, so that is what is checked.
+TEST(WireIds, AReusedWireObjectCarriesAShorterIdExactly) {
+  const std::string longer = "sensor04-obj01", shorter = "polar-plane";
+  idl::AngleSample sw;
+  ToWire(longer, InputSample{}, &sw);
+  ToWire(shorter, InputSample{}, &sw);
+  EXPECT_STREQ(sw.channel_id().c_str(), shorter.c_str());
+
+  idl::AngleSampleBatch bw;
+  const std::vector<InputSample> one(1);
+  ToWire(longer, one, &bw);
+  ToWire(shorter, one, &bw);
+  EXPECT_STREQ(bw.channel_id().c_str(), shorter.c_str());
+
+  EstimateRecord r = DistinctEstimate();
+  idl::BiasEstimate ew;
+  r.channel_id = longer;
+  r.reason = "a longer reason than the next";
+  ToWire(r, &ew);
+  r.channel_id = shorter;
+  r.reason = "short";
+  ToWire(r, &ew);
+  EXPECT_STREQ(ew.channel_id().c_str(), shorter.c_str());
+  EXPECT_STREQ(ew.reason().c_str(), "short");
+
+  ChannelStatusRecord c;
+  idl::ChannelStatus cw;
+  c.channel_id = longer;
+  ToWire(c, &cw);
+  c.channel_id = shorter;
+  ToWire(c, &cw);
+  EXPECT_STREQ(cw.channel_id().c_str(), shorter.c_str());
+}
+
 }  // namespace
 }  // namespace goniobias::service::wire
