@@ -76,7 +76,7 @@ target_compile_definitions(goniobias_service PRIVATE
   GONIOBIAS_SOURCE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/goniobias_qos.xml")
 target_link_libraries(goniobias_service
   PUBLIC goniobias::pool CLI11::CLI11 spdlog::spdlog
-  PRIVATE goniobias::idl PkgConfig::CPPHTTPLIB)
+  PRIVATE goniobias::idl goniobias::cli PkgConfig::CPPHTTPLIB)  # cli: replay's file readers
 
 add_executable(goniobias main.cc)
 target_compile_options(goniobias PRIVATE ${GONIOBIAS_WARNINGS})

@@ -28,6 +28,7 @@ int Run(int argc, char** argv) {
   goniobias::service::RegisterServeCommand(app, &exit_code);
   goniobias::service::RegisterSimulateCommand(app, &exit_code);
   goniobias::service::RegisterMonitorCommand(app, &exit_code);
+  goniobias::service::RegisterReplayCommand(app, &exit_code);
   goniobias::cli::RegisterExampleCommand(app, &exit_code);
   goniobias::cli::RegisterPlanCommand(app, &exit_code);
   try {

@@ -9,5 +9,6 @@ namespace goniobias::service {
 void RegisterServeCommand(CLI::App& app, int* exit_code);     // goniobias serve
 void RegisterSimulateCommand(CLI::App& app, int* exit_code);  // goniobias simulate
 void RegisterMonitorCommand(CLI::App& app, int* exit_code);   // goniobias monitor
+void RegisterReplayCommand(CLI::App& app, int* exit_code);    // goniobias replay
 
 }  // namespace goniobias::service
