@@ -1,21 +1,24 @@
 // `goniobias replay`: publishes a recorded CSV or CCSDS TDM file (read by the same readers as
 // `estimate`, cli/recorded_data.h) into DDS, so that a recorded night runs through the live
 // service. All channels are merged in time order (ties keep the file's order); each channel's seq
-// counts 1, 2, ... in that order and t_ns is the file's epoch, so `serve` sees the channel exactly
-// as `estimate` does. Paced at --speed times real time, or --as-fast-as-possible. Waits for the
-// service's readers to match before the first sample (as `simulate`). Progress on stderr, a JSON
-// summary (samples sent per channel) on stdout.
+// counts 1, 2, ... in that order and t_ns is the file's epoch (a TDM's, TAI since 1958 in the
+// reader, as POSIX ns of UTC, the wire's scale; a CSV's t_s as it is), so `serve` sees the channel
+// exactly as `estimate` does. Paced at --speed times real time, or --as-fast-as-possible. Waits for
+// the service's readers to match before the first sample (as `simulate`). Progress on stderr, a
+// JSON summary (samples sent per channel) on stdout.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <numeric>
+#include <optional>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -88,6 +91,29 @@ bool ReadRecorded(const ReplayFlags& f, cli::RecordedData* data) {
   return true;
 }
 
+// TDM epochs are TAI ns since 1958 (cli/tdm_reader.h); the wire's t_ns counts POSIX (UTC) ns
+// since 1970 (idl/goniobias.idl). Converted through the reader's own UTC formatting, so the leap
+// seconds come from its table. nullopt for an instant UTC cannot express (before 1972).
+std::optional<std::int64_t> TaiNsToPosixNs(std::int64_t tai_ns) {
+  std::string_view reason;
+  const std::optional<std::string> utc = cli::TaiNsToEpoch(tai_ns, "UTC", &reason);
+  if (!utc) return std::nullopt;
+  std::tm tm{};
+  char fraction[10] = {0};
+  if (std::sscanf(utc->c_str(), "%4d-%2d-%2dT%2d:%2d:%2d.%9[0-9]", &tm.tm_year, &tm.tm_mon,
+                  &tm.tm_mday, &tm.tm_hour, &tm.tm_min, &tm.tm_sec, fraction) < 6) {
+    return std::nullopt;
+  }
+  tm.tm_year -= 1900;
+  tm.tm_mon -= 1;
+  std::int64_t ns = 0, scale = 100'000'000;
+  for (const char* c = fraction; *c != '\0' && scale > 0; ++c, scale /= 10) {
+    ns += (*c - '0') * scale;
+  }
+  // timegm: second 60 of a leap second becomes the next minute's 0, as POSIX time repeats it.
+  return static_cast<std::int64_t>(timegm(&tm)) * 1'000'000'000 + ns;
+}
+
 struct ChannelTally {
   std::uint64_t sent = 0, messages = 0, failures = 0;
   std::uint64_t seq = 0;  // last seq assigned
@@ -100,7 +126,18 @@ int RunReplay(const ReplayFlags& f) {
   SetupLogging(f.log_level);
   cli::RecordedData data;
   if (!ReadRecorded(f, &data)) return kExitBadInput;
-  const std::vector<cli::RecordedRow>& rows = data.rows;
+  std::vector<cli::RecordedRow>& rows = data.rows;
+  if (data.format == "tdm") {
+    for (cli::RecordedRow& r : rows) {
+      const std::optional<std::int64_t> posix_ns = TaiNsToPosixNs(r.sample.t_ns);
+      if (!posix_ns) {
+        std::fprintf(stderr, "%s:%zu: epoch of channel %s cannot be expressed in UTC\n",
+                     f.input.c_str(), r.line, r.channel_id.c_str());
+        return kExitBadInput;
+      }
+      r.sample.t_ns = *posix_ns;
+    }
+  }
   // Time order across channels; stable, so equal epochs keep the file's order.
   std::vector<std::size_t> order(rows.size());
   std::iota(order.begin(), order.end(), std::size_t{0});

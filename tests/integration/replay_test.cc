@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -150,6 +151,35 @@ TEST(Replay, NumbersEachChannelInTimeOrderAndPacesBySpeed) {
   EXPECT_EQ(s["channels"]["b"]["last_t_ns"], 10'800'000'000LL);
   EXPECT_NEAR(s["file_span_s"].get<double>(), 1.0, 1e-9);
   EXPECT_GE(s["elapsed_s"].get<double>(), 0.25);
+}
+
+// A TDM's epochs (TAI since 1958 in the reader) go out as the wire's POSIX ns of UTC: a TDM
+// written with t_s = 0 at 2026-12-14T20:00:00 UTC replays its first sample at that instant.
+TEST(Replay, ATdmIsReplayedOnTheWiresUtcScale) {
+  const int domain = testing::TestDomain(8);
+  const std::string dir = testing::TempDir("replay_tdm");
+  Child example({kExe, "example", "--output", dir + "/n.csv", "--channels", "2", "--samples", "50",
+                 "--seed", "5"},
+                dir + "/example.out", dir + "/example.err");
+  ASSERT_EQ(example.Wait(seconds(30)), 0) << example.Stderr();
+  Child tdm({kExe, "estimate", "--input", dir + "/n.csv", "--tdm-out", dir + "/n.tdm", "--tdm-t0",
+             "2026-12-14T20:00:00"},
+            dir + "/tdm.out", dir + "/tdm.err");
+  ASSERT_EQ(tdm.Wait(seconds(30)), 0) << tdm.Stderr();
+  Child replay(
+      {kExe, "replay", "--input", dir + "/n.tdm", "--domain", std::to_string(domain),
+       "--as-fast-as-possible", "--wait-match-s", "0", "--settle-ms", "0", "--linger-ms", "0"},
+      dir + "/replay.out", dir + "/replay.err");
+  ASSERT_EQ(replay.Wait(seconds(30)), 0) << replay.Stderr();
+  const json s = ParseOrEmpty(replay.Stdout());
+  ASSERT_TRUE(s.contains("channels")) << replay.Stdout();
+  EXPECT_EQ(s["input_format"], "tdm");
+  constexpr std::int64_t kT0Ns = 1'797'278'400'000'000'000;  // date -d 2026-12-14T20:00:00Z +%s
+  std::int64_t first = INT64_MAX;
+  for (const auto& [id, c] : s["channels"].items()) {
+    first = std::min(first, c["first_t_ns"].get<std::int64_t>());
+  }
+  EXPECT_EQ(first, kT0Ns);
 }
 
 // A malformed file sends nothing: exit 2 and FILE:LINE:COL from the reader, no summary. Flags
