@@ -47,7 +47,7 @@ echo "== 2. goniobias replay -> Cyclone reader -> goniobias estimate (domain $D2
 EXPECTED=$(((4 + 2) * 200))
 timeout 60 "$WORK/interop" read-samples "$D2" "$EXPECTED" "$WORK/received.csv" &
 READER=$!
-PIDS+=($READER)
+PIDS+=("$READER")
 "$EXE" replay --input "$WORK/night.csv" --domain "$D2" --profile goniobias_udp \
   --as-fast-as-possible --batch 50 --wait-match-s 30 --log-level warn >"$WORK/replay.json"
 wait "$READER"  # set -e: a failed read-samples check (count, seq order) fails the script here
