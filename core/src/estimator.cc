@@ -136,6 +136,19 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
   auto fit = FitPlane(samples, triples->s_beta_rad,
                       AlgebraicPlaneNormal(samples, triples->s_beta_rad), fit_options, ws);
   if (!fit) {
+    // Without a converged fit the triples' number stands only if the triples agree with each
+    // other within their sigmas: a window spanning several planes gives disagreeing triples
+    // whose weighted mean means nothing.
+    if (triples->chi2_dof < 1 ||
+        triples->chi2 > ChiSquareUpperQuantile(triples->chi2_dof, options.chi2_false_alarm)) {
+      out.status = EstimateStatus::kFitDiverged;
+      out.method = EstimateMethod::kNone;
+      out.s_beta_rad = out.sigma_s_beta_rad = kNaN;
+      out.reason =
+          "the likelihood fit did not converge and the triples disagree beyond their sigmas "
+          "(or are too few to test): the samples are not one plane";
+      return out;
+    }
     out.reason = "the likelihood fit did not converge; the triple estimate is reported";
     ApplyObservability(out, options);
     return out;

@@ -194,6 +194,11 @@ Result<TripleWindowEstimate> EstimateByTriples(std::span<const Sample> samples,
     sandwich *= u / (u - 1.0);
     var = (kDeltaPriorDof * var + (u - 1.0) * sandwich) / (kDeltaPriorDof + u - 1.0);
   }
+  for (const Candidate& c : kept) {
+    if (c.sigma_rad == 0.0) continue;
+    out.chi2 += (c.s_rad - s_hat) * (c.s_rad - s_hat) / (c.sigma_rad * c.sigma_rad);
+  }
+  out.chi2_dof = out.n_triples_used - 1;
   out.s_beta_rad = s_hat;
   out.sigma_s_beta_rad = std::sqrt(var);
   // A sigma beyond the prior bound itself means the window says nothing the prior did not: S_beta

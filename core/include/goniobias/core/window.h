@@ -36,6 +36,11 @@ struct TripleWindowEstimate {
   int n_triples_rejected = 0;    // dropped as outliers
   int n_triples_degenerate = 0;  // no usable geometry or no root within the bound
   int n_triples_ambiguous = 0;   // more than one root within the bound, settled by consensus
+  // Consistency of the used triples (disjoint, hence independent): sum of (S_r - S)^2 / sigma_r^2
+  // about the combined S, chi-square with chi2_dof = n_triples_used - 1 degrees of freedom when
+  // the triples agree within their sigmas. Large when the window is not one plane.
+  double chi2 = 0.0;
+  int chi2_dof = 0;
 };
 
 // Estimates S_beta from the triples of a window. Preconditions (checked in debug builds): the

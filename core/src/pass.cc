@@ -1,0 +1,278 @@
+// Passes of one channel (pass.h): gap split as samples arrive, bounded binning, manoeuvre scan
+// and one estimate per planar stretch when a pass closes.
+#include "goniobias/core/pass.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include "goniobias/core/fit.h"
+#include "internal/expects.h"
+#include "internal/validity.h"
+
+namespace goniobias::core {
+namespace {
+
+// Relocation passes of the manoeuvre scan: locate at S, fit both sides, locate again at their
+// common S (the one-plane S is biased by the manoeuvre, and at a wrong S a planar track is not
+// planar).
+constexpr int kRelocations = 4;
+
+FitWorkspace& ThreadWorkspace() {
+  thread_local FitWorkspace ws;
+  return ws;
+}
+
+Eigen::Vector3d Direction(double beta_rad, double alpha_rad) {
+  const double cb = std::cos(beta_rad);
+  return {cb * std::cos(alpha_rad), cb * std::sin(alpha_rad), std::sin(beta_rad)};
+}
+
+// Weighted scatter u u^T / w^2 of the corrected directions, as running sums (6 entries), so that
+// the misfit of the best plane through the origin of any [0, k) and [k, n) is a 3x3 eigenvalue.
+using Scatter = std::array<double, 6>;
+
+double SmallestEigenvalue(const Scatter& s) {
+  Eigen::Matrix3d m;
+  m << s[0], s[1], s[2], s[1], s[3], s[4], s[2], s[4], s[5];
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(m, Eigen::EigenvaluesOnly);
+  return std::max(0.0, eig.eigenvalues()(0));
+}
+
+struct Scan {
+  int split = -1;
+  double drop = 0.0;  // misfit of one plane minus that of the two sides (chi-square like)
+};
+
+// The best single split of `seg` at S (every index with both sides >= min_side), with Sampson
+// weights at the one-plane normal.
+Scan ScanPlaneChange(std::span<const Sample> seg, double s_rad, int min_side,
+                     std::vector<Scatter>& prefix) {
+  const int n = static_cast<int>(seg.size());
+  const Eigen::Vector3d normal = AlgebraicPlaneNormal(seg, s_rad);
+  prefix.assign(static_cast<std::size_t>(n) + 1, Scatter{});
+  for (int i = 0; i < n; ++i) {
+    const Sample& x = seg[static_cast<std::size_t>(i)];
+    const double b = x.beta_rad - s_rad;
+    const double a = x.alpha_rad;
+    const Eigen::Vector3d u = Direction(b, a);
+    const Eigen::Vector3d ub(-std::sin(b) * std::cos(a), -std::sin(b) * std::sin(a), std::cos(b));
+    const Eigen::Vector3d ea(-std::sin(a), std::cos(a), 0.0);
+    const double vb = x.sigma_beta_rad * x.sigma_beta_rad;
+    const double va = x.sigma_alpha_rad * x.sigma_alpha_rad * std::cos(b) * std::cos(b);
+    const double gb = normal.dot(ub), ga = normal.dot(ea);
+    // Floor: where the one-plane normal is far from this sample's plane, the gradient weight
+    // loses meaning; never weight a sample above 1000x its isotropic weight.
+    const double w2 = std::max(vb * gb * gb + va * ga * ga, 1e-3 * (vb + va));
+    const Scatter add = {u(0) * u(0) / w2, u(0) * u(1) / w2, u(0) * u(2) / w2,
+                         u(1) * u(1) / w2, u(1) * u(2) / w2, u(2) * u(2) / w2};
+    for (int k = 0; k < 6; ++k) prefix[i + 1][k] = prefix[i][k] + add[k];
+  }
+  Scan best;
+  if (min_side < 3 || n < 2 * min_side) return best;
+  const double whole = SmallestEigenvalue(prefix[n]);
+  double best_sum = 0.0;
+  for (int k = min_side; k <= n - min_side; ++k) {
+    Scatter right;
+    for (int q = 0; q < 6; ++q) right[q] = prefix[n][q] - prefix[k][q];
+    const double sum = SmallestEigenvalue(prefix[k]) + SmallestEigenvalue(right);
+    if (best.split < 0 || sum < best_sum) {
+      best.split = k;
+      best_sum = sum;
+    }
+  }
+  best.drop = whole - best_sum;
+  return best;
+}
+
+void SplitRange(std::span<const Sample> all, int first, int last, const PassConfig& config,
+                int* budget, std::vector<Scatter>& prefix, std::vector<SampleRange>* out) {
+  const int n = last - first;
+  if (*budget <= 0 || n < 2 * config.min_segment_samples) {
+    out->push_back({first, last});
+    return;
+  }
+  const std::span<const Sample> seg =
+      all.subspan(static_cast<std::size_t>(first), static_cast<std::size_t>(n));
+  FitOptions fit_options = config.estimator.fit;
+  fit_options.max_abs_bias_rad = config.estimator.window.max_abs_bias_rad;
+  FitWorkspace& ws = ThreadWorkspace();
+  double s_rad = 0.0;
+  Scan scan;
+  for (int pass = 0; pass < kRelocations; ++pass) {
+    const Scan next = ScanPlaneChange(seg, s_rad, config.min_segment_samples, prefix);
+    const bool same = next.split == scan.split;
+    scan = next;
+    if (scan.split < 0 || same) break;
+    const auto left = seg.first(static_cast<std::size_t>(scan.split));
+    const auto right = seg.subspan(static_cast<std::size_t>(scan.split));
+    auto fl = FitPlane(left, s_rad, AlgebraicPlaneNormal(left, s_rad), fit_options, ws);
+    auto fr = FitPlane(right, s_rad, AlgebraicPlaneNormal(right, s_rad), fit_options, ws);
+    if (!fl || !fr) break;
+    const double wl = 1.0 / (fl->sigma_s_beta_rad * fl->sigma_s_beta_rad);
+    const double wr = 1.0 / (fr->sigma_s_beta_rad * fr->sigma_s_beta_rad);
+    const double s_next = (wl * fl->s_beta_rad + wr * fr->s_beta_rad) / (wl + wr);
+    if (!std::isfinite(s_next)) break;
+    s_rad = s_next;
+  }
+  // The decision is the likelihood ratio of the located split, not the scan's misfit drop: the
+  // drop is taken at one common S, and at an S off the whole pass's own (the sides' combination is
+  // far less precise) one plane misfits by more than two free planes do, on planar data too. So
+  // fit the one plane and the two sides each at its own best S, every sample kept (no outlier
+  // rejection: the chi-squares must count the same samples), as the window's split does.
+  bool split = false;
+  if (scan.split > 0) {
+    fit_options.outlier_threshold = 0.0;
+    const auto left = seg.first(static_cast<std::size_t>(scan.split));
+    const auto right = seg.subspan(static_cast<std::size_t>(scan.split));
+    auto fl = FitPlane(left, s_rad, AlgebraicPlaneNormal(left, s_rad), fit_options, ws);
+    auto fr = FitPlane(right, s_rad, AlgebraicPlaneNormal(right, s_rad), fit_options, ws);
+    if (fl && fr) {
+      auto whole = FitPlane(seg, s_rad, AlgebraicPlaneNormal(seg, s_rad), fit_options, ws);
+      // A single plane that does not even converge across the split is beaten by two that do.
+      const double chi2_one = whole ? whole->chi2 : std::numeric_limits<double>::infinity();
+      split = chi2_one - (fl->chi2 + fr->chi2) >
+              internal::ChiSquareUpperQuantile(3, config.split_false_alarm);
+    }
+  }
+  if (!split) {
+    out->push_back({first, last});
+    return;
+  }
+  --*budget;
+  SplitRange(all, first, first + scan.split, config, budget, prefix, out);
+  SplitRange(all, first + scan.split, last, config, budget, prefix, out);
+}
+
+}  // namespace
+
+std::vector<SampleRange> SplitAtManoeuvres(std::span<const Sample> samples,
+                                           const PassConfig& config) {
+  GONIOBIAS_EXPECTS(internal::IsTimeOrdered(samples));
+  GONIOBIAS_EXPECTS(internal::AreValidWithResolvedSigmas(samples));
+  std::vector<SampleRange> out;
+  const int n = static_cast<int>(samples.size());
+  if (n == 0) return out;
+  int budget = config.split_manoeuvres ? config.max_manoeuvres_per_pass : 0;
+  std::vector<Scatter> prefix;
+  SplitRange(samples, 0, n, config, &budget, prefix, &out);
+  return out;
+}
+
+PassTracker::PassTracker(const PassConfig& config) : config_(config) {
+  GONIOBIAS_EXPECTS(config.max_pass_bins >= 64 && config.max_pass_bins % 2 == 0);
+  GONIOBIAS_EXPECTS(config.gap_ns > 0);
+  bins_.reserve(config_.max_pass_bins);
+  counts_.reserve(config_.max_pass_bins);
+}
+
+void PassTracker::FlushBin() {
+  if (pending_ == 0) return;
+  const double k = pending_;
+  Sample b;
+  b.t_ns = pending_t0_ns_ + pending_dt_sum_ns_ / pending_;
+  b.beta_rad = sum_beta_ / k;
+  b.alpha_rad = NormalizeAlphaRad(pending_alpha0_rad_ + sum_dalpha_ / k);
+  b.sigma_beta_rad = std::sqrt(sum_var_beta_) / k;
+  b.sigma_alpha_rad = std::sqrt(sum_var_alpha_) / k;
+  bins_.push_back(b);
+  counts_.push_back(pending_);
+  pending_ = 0;
+  pending_dt_sum_ns_ = 0;
+  sum_beta_ = sum_dalpha_ = sum_var_beta_ = sum_var_alpha_ = 0.0;
+  if (bins_.size() >= config_.max_pass_bins) MergePairs();
+}
+
+void PassTracker::MergePairs() {
+  // Merges bins (2i, 2i + 1) into i, weighted by their raw counts; the bin size doubles.
+  std::size_t out = 0;
+  for (std::size_t i = 0; i + 1 < bins_.size(); i += 2, ++out) {
+    const Sample& a = bins_[i];
+    const Sample& b = bins_[i + 1];
+    const double na = counts_[i], nb = counts_[i + 1];
+    const double wa = na / (na + nb), wb = nb / (na + nb);
+    Sample m;
+    m.t_ns = a.t_ns + static_cast<std::int64_t>(wb * static_cast<double>(b.t_ns - a.t_ns));
+    m.beta_rad = wa * a.beta_rad + wb * b.beta_rad;
+    m.alpha_rad =
+        NormalizeAlphaRad(a.alpha_rad + wb * std::remainder(b.alpha_rad - a.alpha_rad, 2.0 * kPi));
+    m.sigma_beta_rad = std::hypot(wa * a.sigma_beta_rad, wb * b.sigma_beta_rad);
+    m.sigma_alpha_rad = std::hypot(wa * a.sigma_alpha_rad, wb * b.sigma_alpha_rad);
+    bins_[out] = m;
+    counts_[out] = counts_[i] + counts_[i + 1];
+  }
+  if (bins_.size() % 2 == 1) {  // never with an even capacity, kept for safety
+    bins_[out] = bins_.back();
+    counts_[out] = counts_.back();
+    ++out;
+  }
+  bins_.resize(out);
+  counts_.resize(out);
+  bin_size_ *= 2;
+}
+
+bool PassTracker::Add(const Sample& sample, std::vector<PassEstimate>* finished) {
+  bool closed = false;
+  if (has_last_ && sample.t_ns - last_t_ns_ > config_.gap_ns) {
+    Close(PassEnd::kGap, finished);
+    closed = true;
+  }
+  if (raw_in_pass_ == 0) pass_first_ns_ = sample.t_ns;
+  if (pending_ == 0) {
+    pending_t0_ns_ = sample.t_ns;
+    pending_alpha0_rad_ = sample.alpha_rad;
+  }
+  ++pending_;
+  pending_dt_sum_ns_ += sample.t_ns - pending_t0_ns_;
+  sum_beta_ += sample.beta_rad;
+  sum_dalpha_ += std::remainder(sample.alpha_rad - pending_alpha0_rad_, 2.0 * kPi);
+  sum_var_beta_ += sample.sigma_beta_rad * sample.sigma_beta_rad;
+  sum_var_alpha_ += sample.sigma_alpha_rad * sample.sigma_alpha_rad;
+  ++raw_in_pass_;
+  last_t_ns_ = sample.t_ns;
+  has_last_ = true;
+  if (pending_ >= bin_size_) FlushBin();
+  return closed;
+}
+
+void PassTracker::Close(PassEnd end, std::vector<PassEstimate>* finished) {
+  FlushBin();
+  if (bins_.empty()) return;
+  const std::vector<SampleRange> ranges = SplitAtManoeuvres(bins_, config_);
+  const std::span<const Sample> all(bins_);
+  for (std::size_t r = 0; r < ranges.size(); ++r) {
+    const SampleRange& range = ranges[r];
+    PassEstimate p;
+    p.index = next_index_++;
+    const bool first = range.first == 0;
+    const bool last = range.last == static_cast<int>(bins_.size());
+    p.t_first_ns = first ? pass_first_ns_ : bins_[static_cast<std::size_t>(range.first)].t_ns;
+    p.t_last_ns = last ? last_t_ns_ : bins_[static_cast<std::size_t>(range.last) - 1].t_ns;
+    for (int i = range.first; i < range.last; ++i) p.n_raw_samples += counts_[i];
+    p.n_bins = range.last - range.first;
+    p.bin_size = bin_size_;
+    p.end = last ? end : PassEnd::kManoeuvre;
+    p.estimate = EstimateBias(
+        all.subspan(static_cast<std::size_t>(range.first), static_cast<std::size_t>(p.n_bins)),
+        config_.estimator);
+    if (finished != nullptr) finished->push_back(p);
+  }
+  bins_.clear();
+  counts_.clear();
+  bin_size_ = 1;
+  raw_in_pass_ = 0;
+}
+
+std::vector<PassEstimate> EstimatePasses(std::span<const Sample> samples,
+                                         const PassConfig& config) {
+  std::vector<PassEstimate> out;
+  PassTracker tracker(config);
+  for (const Sample& s : samples) tracker.Add(s, &out);
+  tracker.Close(PassEnd::kOpen, &out);
+  return out;
+}
+
+}  // namespace goniobias::core
