@@ -57,6 +57,74 @@ json SourceToJson(const ChannelSource& src) {
   return j;
 }
 
+double Seconds(std::int64_t t_ns) { return static_cast<double>(t_ns) * 1e-9; }
+
+json PassToJson(const core::PassEstimate& p) {
+  json j = {{"pass_index", p.index},
+            {"pass_t_first_s", Seconds(p.t_first_ns)},
+            {"pass_t_last_s", Seconds(p.t_last_ns)},
+            {"n_raw_samples", p.n_raw_samples},
+            {"n_bins", p.n_bins},
+            {"bin_size", p.bin_size},
+            {"end", std::string(core::ToString(p.end))}};
+  j.update(ReportToJson(p.estimate));
+  return j;
+}
+
+// One sensor's passes: (channel id, pass) in order of pass end time, the order in which the
+// service sees them close.
+struct SensorPass {
+  const std::string* channel_id;
+  const core::PassEstimate* pass;
+};
+
+json SensorToJson(const std::string& sensor_id, const std::vector<std::string>& channels,
+                  std::vector<SensorPass> passes, const core::SensorCombinerConfig& config) {
+  std::stable_sort(passes.begin(), passes.end(), [](const SensorPass& a, const SensorPass& b) {
+    return a.pass->t_last_ns < b.pass->t_last_ns;
+  });
+  core::SensorCombiner combiner(config);
+  for (std::size_t i = 0; i < passes.size(); ++i) {
+    combiner.Add(*passes[i].pass, static_cast<int>(i));
+  }
+  const core::SensorEstimate e = combiner.Estimate();
+  json disagreeing = json::array();
+  for (int id : e.disagreeing_pass_ids) {
+    const SensorPass& sp = passes[static_cast<std::size_t>(id)];
+    disagreeing.push_back(
+        {{"channel_id", *sp.channel_id},
+         {"pass_index", sp.pass->index},
+         {"s_beta_arcsec", Num(sp.pass->estimate.s_beta_rad * kRadToArcsec)},
+         {"sigma_s_beta_arcsec", Num(sp.pass->estimate.sigma_s_beta_rad * kRadToArcsec)}});
+  }
+  const bool has = std::isfinite(e.s_beta_rad);
+  json j = {{"sensor_id", sensor_id},
+            {"channels", channels},
+            {"status", std::string(core::ToString(e.status))},
+            {"s_beta_rad", Num(e.s_beta_rad)},
+            {"sigma_s_beta_rad", Num(e.sigma_s_beta_rad)},
+            {"s_beta_arcsec", Num(e.s_beta_rad * kRadToArcsec)},
+            {"sigma_s_beta_arcsec", Num(e.sigma_s_beta_rad * kRadToArcsec)},
+            {"filter_sigma_s_beta_arcsec", Num(e.filter_sigma_s_beta_rad * kRadToArcsec)},
+            {"passes_seen", e.passes_seen},
+            {"passes_used", e.passes_used},
+            {"consistency",
+             {{"chi2", Num(e.consistency_chi2)},
+              {"dof", e.consistency_dof},
+              {"threshold", Num(e.consistency_threshold)},
+              {"false_alarm", config.consistency_false_alarm},
+              {"pass_false_alarm", config.pass_false_alarm}}},
+            {"disagreeing_passes", disagreeing},
+            {"steps_detected", e.steps_detected},
+            {"process_noise_rad2_per_s", config.process_noise_rad2_per_s}};
+  if (!e.reason.empty()) j["reason"] = std::string(e.reason);
+  j["step_t_s"] = e.steps_detected > 0 ? json(Seconds(e.step_t_ns)) : json(nullptr);
+  j["t_first_s"] = has ? json(Seconds(e.t_first_ns)) : json(nullptr);
+  j["t_last_s"] = has ? json(Seconds(e.t_last_ns)) : json(nullptr);
+  j["t_estimate_s"] = has ? json(Seconds(e.t_estimate_ns)) : json(nullptr);
+  return j;
+}
+
 }  // namespace
 
 json ReportToJson(const core::BiasEstimate& e) {
@@ -147,6 +215,12 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
   });
   const bool progress = order.size() >= 100 && isatty(STDERR_FILENO) != 0;
   json channels = json::array();
+  core::PassConfig pass_config = settings.passes;
+  pass_config.estimator = settings.estimator;
+  // Per channel (in `order`), its passes; per sensor, its channels in order of first appearance.
+  std::vector<std::vector<core::PassEstimate>> channel_passes(order.size());
+  std::vector<std::string> sensor_order;
+  std::unordered_map<std::string, std::vector<std::size_t>> sensor_channels;
   std::vector<core::Sample> samples;
   std::vector<core::Sample> samples_as_read;  // alpha not normalized: what --tdm-out writes
   for (std::size_t c = 0; c < order.size(); ++c) {
@@ -188,6 +262,17 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
       rej["by_reason"][reason] = {{"count", v.first}, {"lines", v.second}};
     }
     j["rejected"] = rej;
+    channel_passes[c] = core::EstimatePasses(samples, pass_config);
+    json passes = json::array();
+    for (const core::PassEstimate& p : channel_passes[c]) passes.push_back(PassToJson(p));
+    j["sensor_id"] = std::string(core::SensorIdOf(order[c], settings.sensor_map));
+    j["passes"] = std::move(passes);
+    {
+      const std::string sensor = j["sensor_id"];
+      auto [it, inserted] = sensor_channels.try_emplace(sensor);
+      if (inserted) sensor_order.push_back(sensor);
+      it->second.push_back(c);
+    }
     j["input_format"] = data.format;
     if (auto src = data.sources.find(order[c]); src != data.sources.end()) {
       j.update(SourceToJson(src->second));
@@ -198,7 +283,17 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
     }
   }
   if (progress) std::fprintf(stderr, "\n");
-  json out = {{"channels", channels}};
+  json sensors = json::array();
+  for (const std::string& sensor : sensor_order) {
+    std::vector<std::string> ids;
+    std::vector<SensorPass> passes;
+    for (std::size_t c : sensor_channels[sensor]) {
+      ids.push_back(order[c]);
+      for (const core::PassEstimate& p : channel_passes[c]) passes.push_back({&order[c], &p});
+    }
+    sensors.push_back(SensorToJson(sensor, ids, std::move(passes), settings.sensor));
+  }
+  json out = {{"channels", channels}, {"sensors", sensors}};
   if (data.format == "tdm") {
     out["input_format"] = "tdm";
     out["time_scale"] = kTdmTimeScale;
@@ -269,6 +364,9 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
     bool tdm_out_applied = false;
     std::string tdm_angle_type = "AZEL";
     std::string tdm_t0 = "1970-01-01T00:00:00";
+    double pass_gap_s = 60.0;
+    double sensor_process_noise_rad2_per_s = 0.0;
+    std::string sensor_map;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
@@ -282,7 +380,9 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       "seconds since 1958; other observables counted under \"skipped_observables\".\n"
       "Prints JSON: "
       "{\"channels\":[{\"channel_id\",\"status\",\"s_beta_rad\",\"sigma_s_beta_rad\",\n"
-      "\"s_beta_arcsec\",\"sigma_s_beta_arcsec\",\"n_samples\",\"method\",...}]}. A channel that\n"
+      "\"s_beta_arcsec\",\"sigma_s_beta_arcsec\",\"n_samples\",\"method\",\"passes\",...}],\n"
+      "\"sensors\":[{\"sensor_id\",\"status\",\"s_beta_arcsec\",...}]}: per channel its passes\n"
+      "(split at --pass-gap-s and at manoeuvres), per sensor their combination. A channel that\n"
       "cannot be estimated gets a non-ok status and a reason; rows with unusable values are\n"
       "counted under \"rejected\" with their line numbers. A malformed file exits 2 with\n"
       "FILE:LINE:COL: message and prints no JSON.");
@@ -333,6 +433,19 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
                   "CSV input: the UTC instant of t_s = 0 (t_s counted as POSIX seconds); the "
                   "default makes t_s Unix time")
       ->capture_default_str();
+  cmd->add_option("--pass-gap-s", args->pass_gap_s,
+                  "a step in sample time above this starts a new pass of the channel "
+                  "(docs/sensors.md)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--sensor-process-noise-rad2-per-s", args->sensor_process_noise_rad2_per_s,
+                  "random-walk variance rate of a sensor's S_beta across passes; 0 = constant "
+                  "bias (inverse-variance mean). (10 arcsec)^2 per day = 2.7e-14")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--sensor-map", args->sensor_map,
+                  "JSON file {\"CHANNEL_ID\": \"SENSOR_ID\", ...}: channels assigned to sensors "
+                  "explicitly; others belong to the part of their id before the first '/'");
   cmd->callback([args, exit_code]() {
     std::ifstream file;
     std::istream* in = &std::cin;
@@ -375,7 +488,30 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
         return;
       }
     }
+    core::SensorMap sensor_map;
+    if (!args->sensor_map.empty()) {
+      std::ifstream mf(args->sensor_map);
+      const json m = json::parse(mf, nullptr, /*allow_exceptions=*/false);
+      if (!mf || m.is_discarded() || !m.is_object()) {
+        std::fprintf(stderr, "%s: not a JSON object {\"CHANNEL_ID\": \"SENSOR_ID\", ...}\n",
+                     args->sensor_map.c_str());
+        *exit_code = 2;
+        return;
+      }
+      for (const auto& [channel, sensor] : m.items()) {
+        if (!sensor.is_string() || sensor.get<std::string>().empty()) {
+          std::fprintf(stderr, "%s: channel \"%s\": the sensor id must be a non-empty string\n",
+                       args->sensor_map.c_str(), channel.c_str());
+          *exit_code = 2;
+          return;
+        }
+        sensor_map.emplace(channel, sensor.get<std::string>());
+      }
+    }
     EstimateSettings settings;
+    settings.passes.gap_ns = static_cast<std::int64_t>(std::llround(args->pass_gap_s * 1e9));
+    settings.sensor.process_noise_rad2_per_s = args->sensor_process_noise_rad2_per_s;
+    settings.sensor_map = std::move(sensor_map);
     settings.default_sigma_beta_rad = args->sigma_beta_arcsec * core::kArcsecToRad;
     settings.default_sigma_alpha_rad = args->sigma_alpha_arcsec * core::kArcsecToRad;
     settings.estimator.window.max_abs_bias_rad = args->max_bias_deg * core::kDegToRad;

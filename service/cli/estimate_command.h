@@ -9,6 +9,9 @@
 
 #include "cli/csv_reader.h"
 #include "goniobias/core/estimator.h"
+#include "goniobias/core/pass.h"
+#include "goniobias/core/sensor_estimate.h"
+#include "goniobias/core/sensor_id.h"
 
 namespace goniobias::cli {
 
@@ -16,6 +19,10 @@ struct EstimateSettings {
   double default_sigma_beta_rad = 10.0 * core::kArcsecToRad;
   double default_sigma_alpha_rad = 10.0 * core::kArcsecToRad;
   core::EstimatorOptions estimator;
+  // Passes and sensors (docs/sensors.md): passes.estimator is replaced by `estimator` above.
+  core::PassConfig passes;
+  core::SensorCombinerConfig sensor;
+  core::SensorMap sensor_map;  // explicit channel -> sensor; others by the '/' prefix rule
 };
 
 // Estimates every channel of parsed CSV or TDM data. Channels appear in order of first appearance;
@@ -25,6 +32,11 @@ struct EstimateSettings {
 // {"angle_1_deg","angle_2_deg","added_by_reader"} (null numbers and a "sets" list when its
 // segments disagree); a TDM report adds top-level "skipped_observables" {KEYWORD: lines} and
 // "time_scale". Never throws on data.
+//
+// Each channel also reports "passes": its samples split at gaps and manoeuvres, one estimate per
+// pass (core/pass.h); and the report has "sensors": per sensor (core/sensor_id.h) the combination
+// of its channels' ok passes (core/sensor_estimate.h), fed in order of pass end time, as the
+// service sees them close.
 //
 // *estimated (when given) receives, per channel in the same order, the samples the estimator was
 // given and its estimate: what `--tdm-out` writes.
