@@ -1,6 +1,7 @@
-// Stable channel -> shard mapping. FNV-1a (64 bit) of the channel_id bytes: the same id maps to the
-// same worker in every process and every run, so the mapping can also be used to shard channels
-// k-of-n across service instances (ShardOf(hash, n) == k).
+// Stable channel -> shard mapping. FNV-1a (64 bit) of the id bytes: the same id maps to the same
+// worker in every process and every run, so the mapping can also be used to shard k-of-n across
+// service instances (ShardOf(hash, n) == k). Across instances the hashed id is the channel's
+// sensor id (shard/shard_filter.h: shards follow sensors).
 #pragma once
 
 #include <cstdint>

@@ -52,7 +52,9 @@ TEST(ShardOfChannel, IsStableAcrossCallsAndPinnedForKnownIds) {
   EXPECT_EQ(ShardOfChannel("ch00001", 16), 9u);
   EXPECT_EQ(ShardOfChannel("ch00002", 7), 5u);
   EXPECT_EQ(ShardOfChannel("ch12345", 5), 0u);
-  EXPECT_EQ(ShardOfChannel("radar-7/az", 7), 5u);
+  // Shards follow sensors: a channel "SENSOR/..." hashes its sensor id "radar-7".
+  EXPECT_EQ(ShardOfChannel("radar-7/az", 7), 4u);
+  EXPECT_EQ(ShardOfChannel("radar-7/az", 7), ReferenceShard("radar-7", 7));
   EXPECT_EQ(ShardOfChannel("ch00000", 3), ShardOfChannel(std::string("ch00000"), 3));
   // And the definition over many ids and shard counts.
   for (int i = 0; i < 2000; ++i) {
@@ -90,6 +92,40 @@ TEST(ShardOfChannel, IsIndependentOfTheWorkerMapping) {
           << "shard " << s << " worker " << w;
     }
   }
+}
+
+TEST(ShardOfChannel, AllChannelsOfASensorShareOneShard) {
+  // 40 sensors x 25 channels each ("SENSOR/FLIGHT-k"): every sensor's channels on one shard, and
+  // the sensors still spread over the shards.
+  constexpr std::uint32_t kShards = 4;
+  std::map<std::uint32_t, int> sensors_per_shard;
+  for (int s = 0; s < 40; ++s) {
+    const std::string sensor = "THEO-" + std::to_string(s);
+    const std::uint32_t shard = ShardOfSensor(sensor, kShards);
+    ++sensors_per_shard[shard];
+    ShardFilter owner(shard, kShards);
+    for (int k = 0; k < 25; ++k) {
+      const std::string channel = sensor + "/FLIGHT-" + std::to_string(k);
+      EXPECT_EQ(ShardOfChannel(channel, kShards), shard) << channel;
+      EXPECT_TRUE(owner.Owns(channel)) << channel;
+    }
+  }
+  EXPECT_EQ(sensors_per_shard.size(), kShards);
+  for (const auto& [shard, n] : sensors_per_shard) EXPECT_GE(n, 4) << "shard " << shard;
+}
+
+TEST(ShardFilter, AnExplicitSensorMapMovesAChannelToItsSensorsShard) {
+  const core::SensorMap map = {{"cam-east", "THEO-2"}, {"THEO-2/FLIGHT-1", "THEO-9"}};
+  constexpr std::uint32_t kShards = 3;
+  EXPECT_EQ(ShardOfChannel("cam-east", map, kShards), ShardOfSensor("THEO-2", kShards));
+  EXPECT_EQ(ShardOfChannel("THEO-2/FLIGHT-1", map, kShards), ShardOfSensor("THEO-9", kShards));
+  EXPECT_EQ(ShardOfChannel("THEO-2/FLIGHT-2", map, kShards), ShardOfSensor("THEO-2", kShards));
+  EXPECT_EQ(ShardOfSensor("THEO-2", kShards), ReferenceShard("THEO-2", kShards));
+  ShardFilter theo2(ShardOfSensor("THEO-2", kShards), kShards, &map);
+  EXPECT_TRUE(theo2.Owns("cam-east"));
+  EXPECT_TRUE(theo2.Owns("THEO-2/FLIGHT-2"));
+  EXPECT_EQ(theo2.Owns("THEO-2/FLIGHT-1"),
+            ShardOfSensor("THEO-9", kShards) == ShardOfSensor("THEO-2", kShards));
 }
 
 TEST(ShardFilter, OwnsItsShardCountsTheOthersAndPassesInvalidIdsOn) {
