@@ -130,12 +130,16 @@ void SplitRange(std::span<const Sample> all, int first, int last, const PassConf
     const auto right = seg.subspan(static_cast<std::size_t>(scan.split));
     auto fl = FitPlane(left, s_rad, AlgebraicPlaneNormal(left, s_rad), fit_options, ws);
     auto fr = FitPlane(right, s_rad, AlgebraicPlaneNormal(right, s_rad), fit_options, ws);
+    const double threshold = internal::ChiSquareUpperQuantile(3, config.split_false_alarm);
+    auto whole = FitPlane(seg, s_rad, AlgebraicPlaneNormal(seg, s_rad), fit_options, ws);
     if (fl && fr) {
-      auto whole = FitPlane(seg, s_rad, AlgebraicPlaneNormal(seg, s_rad), fit_options, ws);
       // A single plane that does not even converge across the split is beaten by two that do.
       const double chi2_one = whole ? whole->chi2 : std::numeric_limits<double>::infinity();
-      split = chi2_one - (fl->chi2 + fr->chi2) >
-              internal::ChiSquareUpperQuantile(3, config.split_false_alarm);
+      split = chi2_one - (fl->chi2 + fr->chi2) > threshold;
+    } else if (!whole) {
+      // No plane fits the whole and a side fails too (it holds another change: three planes or
+      // more): only the scan's own evidence is left, and the recursion splits that side again.
+      split = scan.drop > threshold;
     }
   }
   if (!split) {
@@ -145,6 +149,45 @@ void SplitRange(std::span<const Sample> all, int first, int last, const PassConf
   --*budget;
   SplitRange(all, first, first + scan.split, config, budget, prefix, out);
   SplitRange(all, first + scan.split, last, config, budget, prefix, out);
+}
+
+// Binary segmentation can cut inside a plane: the best single split of three or more planes is
+// not always at one of their boundaries, and the recursion then finds the true boundaries on both
+// sides of the cut. So neighbouring stretches that one plane explains as well as two (the same
+// likelihood ratio as the split) are merged again.
+void MergeCoplanar(std::span<const Sample> all, const PassConfig& config,
+                   std::vector<SampleRange>* ranges) {
+  FitOptions fit_options = config.estimator.fit;
+  fit_options.max_abs_bias_rad = config.estimator.window.max_abs_bias_rad;
+  fit_options.outlier_threshold = 0.0;
+  FitWorkspace& ws = ThreadWorkspace();
+  const double threshold = internal::ChiSquareUpperQuantile(3, config.split_false_alarm);
+  const auto fit = [&](const SampleRange& r, double s_rad) {
+    const auto seg =
+        all.subspan(static_cast<std::size_t>(r.first), static_cast<std::size_t>(r.last - r.first));
+    return FitPlane(seg, s_rad, AlgebraicPlaneNormal(seg, s_rad), fit_options, ws);
+  };
+  std::size_t i = 0;
+  while (i + 1 < ranges->size()) {
+    const SampleRange a = (*ranges)[i], b = (*ranges)[i + 1];
+    auto fa = fit(a, 0.0);
+    auto fb = fa ? fit(b, fa->s_beta_rad) : fa;
+    bool merge = false;
+    if (fa && fb) {
+      const double wa = 1.0 / (fa->sigma_s_beta_rad * fa->sigma_s_beta_rad);
+      const double wb = 1.0 / (fb->sigma_s_beta_rad * fb->sigma_s_beta_rad);
+      const double s_rad = (wa * fa->s_beta_rad + wb * fb->s_beta_rad) / (wa + wb);
+      auto fu = fit({a.first, b.last}, s_rad);
+      merge = fu && fu->chi2 - (fa->chi2 + fb->chi2) <= threshold;
+    }
+    if (merge) {
+      (*ranges)[i] = {a.first, b.last};
+      ranges->erase(ranges->begin() + static_cast<std::ptrdiff_t>(i) + 1);
+      if (i > 0) --i;  // the merged stretch may now join its left neighbour
+    } else {
+      ++i;
+    }
+  }
 }
 
 }  // namespace
@@ -159,6 +202,7 @@ std::vector<SampleRange> SplitAtManoeuvres(std::span<const Sample> samples,
   int budget = config.split_manoeuvres ? config.max_manoeuvres_per_pass : 0;
   std::vector<Scatter> prefix;
   SplitRange(samples, 0, n, config, &budget, prefix, &out);
+  if (out.size() > 1) MergeCoplanar(samples, config, &out);
   return out;
 }
 

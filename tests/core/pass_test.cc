@@ -133,6 +133,27 @@ TEST(PassSplit, LegTurnLegSplitsAtTheTurnAndEstimatesBothLegs) {
   }
 }
 
+TEST(PassSplit, PassesWithoutGapsBetweenThemAreSplitAtEachPlaneChange) {
+  // The gap rule switched off (a gap longer than the data): the manoeuvre scan alone must find
+  // every plane change, also when one side of its first split still holds two planes.
+  const double truth = -75.0 * kArcsecToRad;
+  PassConfig config;
+  config.gap_ns = 30 * kDayNs;
+  for (unsigned seed = 1; seed <= 10; ++seed) {
+    std::mt19937_64 rng(seed);
+    const auto samples = StationPasses(4, truth, rng);
+    const std::vector<PassEstimate> p = EstimatePasses(samples, config);
+    ASSERT_EQ(p.size(), 4u) << "seed " << seed;
+    for (const PassEstimate& e : p) {
+      EXPECT_EQ(e.end, &e == &p.back() ? PassEnd::kOpen : PassEnd::kManoeuvre);
+      // Each pass starts at its first sample: the split is at the plane change exactly.
+      EXPECT_EQ(e.t_first_ns % (kDayNs / 3), 600 * kSecondNs) << "seed " << seed;
+      EXPECT_TRUE(HasEstimate(e.estimate.status)) << "seed " << seed;
+      EXPECT_LT(std::abs(e.estimate.s_beta_rad - truth), 4.0 * e.estimate.sigma_s_beta_rad);
+    }
+  }
+}
+
 TEST(PassSplit, PlanarPassesAreNotSplit) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> incl_deg(10.0, 80.0), arc_deg(10.0, 120.0),

@@ -140,8 +140,8 @@ TEST(GoniobiasEstimate, SensorMapAndPassGapFlags) {
   std::ofstream(bad_map) << R"({"THEO-2/SAT-A": 3})";
   const std::string exe = std::string(GONIOBIAS_EXE) + " estimate --input " + csv;
   {
-    // One sensor now (the map moves THEO-2's channel to THEO-1); a gap above the passes' spacing
-    // makes each channel one pass (that spans several planes: not ok).
+    // One sensor now (the map moves THEO-2's channel to THEO-1). A gap above the passes' spacing
+    // no longer splits them, but the manoeuvre scan does: each channel still has its three planes.
     const auto r = RunCommand(exe + " --sensor-map " + map + " --pass-gap-s 30000");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json out = json::parse(r.out);
@@ -150,8 +150,10 @@ TEST(GoniobiasEstimate, SensorMapAndPassGapFlags) {
     EXPECT_EQ(out["sensors"][0]["channels"].size(), 3u);
     for (const json& ch : out["channels"]) {
       EXPECT_EQ(ch["sensor_id"], "THEO-1");
-      ASSERT_EQ(ch["passes"].size(), 1u);
-      EXPECT_NE(ch["passes"][0]["status"], "ok") << ch["passes"][0].dump();
+      ASSERT_EQ(ch["passes"].size(), 3u);
+      EXPECT_EQ(ch["passes"][0]["end"], "manoeuvre");
+      EXPECT_EQ(ch["passes"][1]["end"], "manoeuvre");
+      for (const json& p : ch["passes"]) EXPECT_EQ(p["status"], "ok") << p.dump();
     }
   }
   {
