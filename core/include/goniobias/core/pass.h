@@ -8,7 +8,8 @@
 //   2. at a manoeuvre, when the pass closes: a plane-change scan (binary segmentation of the
 //      algebraic plane misfit, located, fitted on both sides and relocated with their common S)
 //      that needs no triple and no fit across the turn, and accepts a split only when two planes
-//      beat one by a chi-square(3) margin (split_false_alarm),
+//      beat one by a chi-square(3) margin (split_false_alarm); neighbouring stretches one plane
+//      explains as well are merged again (docs/sensors.md),
 // and every pass gets one estimate from all of its samples (EstimateBias: the same statuses and
 // validity tests as a window).
 //
