@@ -71,7 +71,8 @@ TEST(ShardOfChannel, SpreadsSequentialIdsEvenlyOverShards) {
     constexpr int kIds = 30000;
     for (int i = 0; i < kIds; ++i) ++count[ShardOfChannel(Id(i), n)];
     for (std::uint32_t k = 0; k < n; ++k) {
-      EXPECT_NEAR(count[k], kIds / static_cast<int>(n), kIds / 50) << "shard " << k << " of " << n;
+      EXPECT_NEAR(count[k], kIds / static_cast<double>(n), kIds / 50.0)
+          << "shard " << k << " of " << n;
     }
   }
 }
@@ -88,7 +89,7 @@ TEST(ShardOfChannel, IsIndependentOfTheWorkerMapping) {
   }
   for (std::uint32_t s = 0; s < kShards; ++s) {
     for (std::uint32_t w = 0; w < kWorkers; ++w) {
-      EXPECT_NEAR(cell[std::make_pair(s, w)], kIds / 9, kIds / 90)
+      EXPECT_NEAR(cell[std::make_pair(s, w)], kIds / 9.0, kIds / 90.0)
           << "shard " << s << " worker " << w;
     }
   }
