@@ -55,6 +55,29 @@ def main(src, dst):
         per = r["memory"][-1].get("bytes_per_channel_vs_smallest")
         lines += ["", f"Bytes per channel (slope, largest vs smallest): {fmt(per)} "
                   f"(target ≤ {TARGETS['bytes_per_channel']})", ""]
+    if r.get("security"):
+        sec = r["security"]
+        lines += ["### DDS Security: secure beside plain (same run, UDP loopback)", "",
+                  "| profile | samples/msg | channels | bare samples/s | service samples/s |",
+                  "|---|---|---|---|---|"]
+        for t in sec["throughput"]:
+            lines.append(f"| {'secure' if t['secure'] else 'plain'} | {t['batch']} | {t['channels']} | "
+                         f"{fmt(t['bare_per_s'])} | {fmt(t['service_per_s'])} |")
+        lines += ["", "| samples/msg | service secure/plain | bare secure/plain |", "|---|---|---|"]
+        for q in sec["ratios"]:
+            lines.append(f"| {q['batch']} | {fmt(q['service_secure_over_plain'], '.3f')} | "
+                         f"{fmt(q['bare_secure_over_plain'], '.3f')} |")
+        lines += ["", "| profile | load samples/s | bare p50/p99 µs | estimate p50/p99 µs |",
+                  "|---|---|---|---|"]
+        for t in sec["latency"]:
+            b, e = t.get("bare") or {}, t.get("estimate") or {}
+            lines.append(f"| {'secure' if t['secure'] else 'plain'} | {t['rate_hz']} | "
+                         f"{fmt(b.get('p50_us'))}/{fmt(b.get('p99_us'))} | "
+                         f"{fmt(e.get('p50_us'))}/{fmt(e.get('p99_us'))} |")
+        for kind, a in sec.get("added_latency_us", {}).items():
+            lines.append(f"\nSecurity adds {fmt(a['p50_us'])} µs at p50 and {fmt(a['p99_us'])} µs "
+                         f"at p99 ({'write → receive' if kind == 'bare' else 'write → estimate'}).")
+        lines.append("")
     open(dst, "w").write("\n".join(lines) + "\n")
 
 

@@ -11,8 +11,12 @@ a shared 2-core VM drift; ratios hold):
   latency     sample write -> estimate publication, p50/p99, at a fixed sustainable load, beside
               the bare write -> receive latency
   memory      resident memory of the service vs channel count, bytes per channel
+  security    the secure DDS profile (docs/security.md) beside the plain one in the same run:
+              throughput at 1,000 channels single and batched, and write -> estimate latency;
+              uses a fresh test PKI (scripts/make-test-pki.sh)
 
-Usage: bench/run.sh [--quick] [--only compute,accuracy,throughput,latency,memory] [--out DIR]
+Usage: bench/run.sh [--quick] [--only compute,accuracy,throughput,latency,memory,security]
+                    [--out DIR]
 --quick is the CI smoke run (tiny sizes, seconds): it keeps the harness from rotting; its
 numbers mean nothing.
 """
@@ -113,6 +117,23 @@ class Service:
         return self.proc.returncode
 
 
+def security_args(pki, identity):
+    """The six --security-* flags of `identity` in a test PKI (empty without a PKI)."""
+    if not pki:
+        return []
+    return ["--security-identity-ca", f"{pki}/ca_cert.pem",
+            "--security-cert", f"{pki}/{identity}_cert.pem",
+            "--security-key", f"{pki}/{identity}_key.pem",
+            "--security-permissions-ca", f"{pki}/ca_cert.pem",
+            "--security-governance", f"{pki}/governance.p7s",
+            "--security-permissions", f"{pki}/permissions.p7s"]
+
+
+def tb_security(pki, identity):
+    """transport_bench's flags for the same (empty without a PKI)."""
+    return ["--pki", pki, "--identity", identity] if pki else []
+
+
 def run_json(cmd, timeout):
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     if p.returncode != 0:
@@ -158,31 +179,34 @@ def bench_accuracy(bld, out, quick):
     return {"dir": acc_dir}
 
 
-def bench_throughput(exe, tb, out, quick, ks=None):
+def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, pki=None):
     rows = []
     ks = ks or ([10, 100] if quick else [10, 100, 1000, 10000])
-    profiles = ["goniobias_shm", "goniobias_udp_loopback"]
-    batches = [1, 32]
+    profiles = profiles or ["goniobias_shm", "goniobias_udp_loopback"]
+    batches = batches or [1, 32]
     seconds = 2.0 if quick else 8.0
     for profile in profiles:
         for batch in batches:
             for k in ks:
                 domain = test_domain()
-                log(f"throughput: {profile} batch={batch} K={k}")
+                log(f"throughput: {profile} batch={batch} K={k}{' secure' if pki else ''}")
                 # Estimation on the wall clock (each channel once a second), not every 32
                 # samples: at these per-channel rates the count cadence would spend the cores on
                 # fits (docs/performance.md); ingest is what is measured here.
                 svc = Service(exe, domain, profile, k,
-                              extra=["--recompute-every", "1000000", "--estimate-period-ms", "1000"])
+                              extra=["--recompute-every", "1000000", "--estimate-period-ms", "1000",
+                                     *security_args(pki, "service")])
                 try:
                     before = metrics(svc.port)
                     cpu0 = cpu_seconds(svc.proc.pid)
                     common = ["--domain", str(domain), "--channels", str(k), "--batch", str(batch),
                               "--profile", profile, "--qos-file", QOS_FILE]
-                    sub = subprocess.Popen([tb, "sub", *common, "--duration-s", str(seconds + 3)],
+                    sub = subprocess.Popen([tb, "sub", *common, "--duration-s", str(seconds + 3),
+                                            *tb_security(pki, "service")],
                                            stdout=subprocess.PIPE, text=True)
                     pub = run_json([tb, "pub", *common, "--duration-s", str(seconds),
-                                    "--wait-readers", "2"], timeout=seconds + 60)
+                                    "--wait-readers", "2", *tb_security(pki, "sensor_A")],
+                                   timeout=seconds + 60)
                     cpu1 = cpu_seconds(svc.proc.pid)
                     time.sleep(1.0)  # let queues drain before reading totals
                     after = metrics(svc.port)
@@ -192,7 +216,7 @@ def bench_throughput(exe, tb, out, quick, ks=None):
                 key = "goniobias_samples_accepted_total"
                 delivered = after.get(key, 0) - before.get(key, 0)
                 overflow = after.get('goniobias_samples_rejected_total{reason="queue_overflow"}', 0)
-                row = {"profile": profile, "batch": batch, "channels": k,
+                row = {"profile": profile, "secure": bool(pki), "batch": batch, "channels": k,
                        "pub_samples": pub["samples"], "pub_seconds": pub["seconds"],
                        "bare_samples": bare["samples"], "service_samples": delivered,
                        "service_queue_overflow": overflow,
@@ -208,31 +232,35 @@ def bench_throughput(exe, tb, out, quick, ks=None):
     return rows
 
 
-def bench_latency(exe, tb, out, quick):
+def bench_latency(exe, tb, out, quick, cases=None, pki=None):
     rows = []
     k = 100 if quick else 1000
     seconds = 3.0 if quick else 10.0
-    for profile, rate in [("goniobias_shm", 20000), ("goniobias_udp_loopback", 20000)]:
+    for profile, rate in cases or [("goniobias_shm", 20000), ("goniobias_udp_loopback", 20000)]:
         domain = test_domain()
-        log(f"latency: {profile} K={k} at {rate} samples/s")
+        log(f"latency: {profile} K={k} at {rate} samples/s{' secure' if pki else ''}")
         # Count cadence only (the wall-clock sweep re-publishes channels whose newest sample is up
         # to a period old: correct, but not the latency of the pool).
         svc = Service(exe, domain, profile, k,
-                      extra=["--recompute-every", "16", "--estimate-period-ms", "0"])
+                      extra=["--recompute-every", "16", "--estimate-period-ms", "0",
+                             *security_args(pki, "service")])
         try:
             common = ["--domain", str(domain), "--channels", str(k), "--profile", profile,
                       "--qos-file", QOS_FILE]
-            est = subprocess.Popen([tb, "est", *common, "--duration-s", str(seconds + 4)],
+            est = subprocess.Popen([tb, "est", *common, "--duration-s", str(seconds + 4),
+                                    *tb_security(pki, "consumer")],
                                    stdout=subprocess.PIPE, text=True)
-            sub = subprocess.Popen([tb, "sub", *common, "--duration-s", str(seconds + 2)],
+            sub = subprocess.Popen([tb, "sub", *common, "--duration-s", str(seconds + 2),
+                                    *tb_security(pki, "service")],
                                    stdout=subprocess.PIPE, text=True)
             run_json([tb, "pub", *common, "--duration-s", str(seconds), "--rate-hz", str(rate),
-                      "--wait-readers", "2"], timeout=seconds + 60)
+                      "--wait-readers", "2", *tb_security(pki, "sensor_A")], timeout=seconds + 60)
             bare = json.loads(sub.communicate(timeout=seconds + 30)[0].strip().splitlines()[-1])
             e = json.loads(est.communicate(timeout=seconds + 30)[0].strip().splitlines()[-1])
         finally:
             svc.stop()
-        row = {"profile": profile, "channels": k, "rate_hz": rate, "bare": bare["latency"],
+        row = {"profile": profile, "secure": bool(pki), "channels": k, "rate_hz": rate,
+               "bare": bare["latency"],
                "estimate": e["latency"], "estimates": e["samples"]}
         if bare["latency"] and e["latency"]:
             row["pool_added_p99_us"] = e["latency"]["p99_us"] - bare["latency"]["p99_us"]
@@ -271,10 +299,47 @@ def bench_memory(exe, tb, out, quick):
     return rows
 
 
+def bench_security(exe, tb, out, quick):
+    """Plain and secure profiles in the same run: throughput at 1,000 channels, single samples and
+    batches of 32, over UDP loopback, and write -> estimate latency at a fixed load."""
+    pki = os.path.join(out, "pki")
+    subprocess.run([os.path.join(ROOT, "scripts", "make-test-pki.sh"), pki], check=True,
+                   stdout=subprocess.DEVNULL)
+    ks = [100] if quick else [1000]
+    profile = ["goniobias_udp_loopback"]
+    rows = {"throughput": [], "latency": []}
+    for secure in (False, True):
+        rows["throughput"] += bench_throughput(exe, tb, out, quick, ks, profile, [1, 32],
+                                               pki if secure else None)
+    for secure in (False, True):
+        rows["latency"] += bench_latency(exe, tb, out, quick, [("goniobias_udp_loopback", 5000)],
+                                         pki if secure else None)
+    # secure / plain per (batch): service and bare throughput; added latency p50/p99.
+    ratios = []
+    for batch in (1, 32):
+        plain = next(r for r in rows["throughput"] if r["batch"] == batch and not r["secure"])
+        sec = next(r for r in rows["throughput"] if r["batch"] == batch and r["secure"])
+        ratios.append({"batch": batch, "channels": plain["channels"],
+                       "service_secure_over_plain":
+                           sec["service_per_s"] / plain["service_per_s"] if plain["service_per_s"] else None,
+                       "bare_secure_over_plain":
+                           sec["bare_per_s"] / plain["bare_per_s"] if plain["bare_per_s"] else None})
+    lp = next(r for r in rows["latency"] if not r["secure"])
+    ls = next(r for r in rows["latency"] if r["secure"])
+    added = {}
+    for kind in ("bare", "estimate"):
+        if lp.get(kind) and ls.get(kind):
+            added[kind] = {q: ls[kind][q] - lp[kind][q] for q in ("p50_us", "p99_us")}
+    rows["ratios"] = ratios
+    rows["added_latency_us"] = added
+    log(f"security: ratios {ratios} added latency {added}")
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="CI smoke run: tiny sizes, seconds")
-    ap.add_argument("--only", default="compute,accuracy,throughput,latency,memory")
+    ap.add_argument("--only", default="compute,accuracy,throughput,latency,memory,security")
     ap.add_argument("--build-dir", default=os.path.join(ROOT, "build-bench"))
     ap.add_argument("--out", default=None, help="results folder (default BUILD_DIR/bench-results)")
     ap.add_argument("--qos-file", default=QOS_FILE, help="XML QoS profiles for every participant")
@@ -301,6 +366,8 @@ def main():
         results["latency"] = bench_latency(exe, tb, out, args.quick)
     if "memory" in only:
         results["memory"] = bench_memory(exe, tb, out, args.quick)
+    if "security" in only:
+        results["security"] = bench_security(exe, tb, out, args.quick)
     path = os.path.join(out, "results.json")
     with open(path, "w") as f:
         json.dump(results, f, indent=2)

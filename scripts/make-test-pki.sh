@@ -27,11 +27,13 @@ out=$(cd "$out" && pwd)
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
-# A CA: key + self-signed certificate (10 years).
+# A CA: key + self-signed certificate (10 years). digitalSignature because the same CA signs
+# governance and permissions: S/MIME verification (OpenSSL, and so Fast DDS) refuses a signer
+# certificate without it ("unsuitable certificate purpose").
 make_ca() { # name subject
   openssl ecparam -name prime256v1 -genkey -noout -out "$out/$1_key.pem" 2>/dev/null
   openssl req -x509 -new -key "$out/$1_key.pem" -subj "$2" -days 3650 -sha256 \
-    -addext "basicConstraints=critical,CA:TRUE" -addext "keyUsage=critical,keyCertSign,cRLSign" \
+    -addext "basicConstraints=critical,CA:TRUE" -addext "keyUsage=critical,keyCertSign,cRLSign,digitalSignature" \
     -out "$out/$1_cert.pem" 2>/dev/null
 }
 
@@ -105,7 +107,15 @@ awk -v grants="$grants" '{ if ($0 == "@GRANTS@") print grants; else print }' \
 xmllint --noout "$out/governance.xml" "$out/permissions.xml"
 smime_sign "$out/governance.xml" "$out/governance.p7s"
 smime_sign "$out/permissions.xml" "$out/permissions.p7s"
-rm -f "$out/ca_key.pem.bak"
+# Check what Fast DDS will check, so that a broken PKI fails here with OpenSSL's reason rather than
+# later with "cannot create participant".
+for doc in governance permissions; do
+  openssl smime -verify -in "$out/$doc.p7s" -CAfile "$out/ca_cert.pem" -text -out /dev/null 2>"$tmp/verify" ||
+    { echo "make-test-pki: $doc.p7s does not verify: $(cat "$tmp/verify")" >&2; exit 1; }
+done
+for id in service sensor_A sensor_B consumer; do
+  openssl verify -CAfile "$out/ca_cert.pem" "$out/${id}_cert.pem" >/dev/null
+done
 chmod 600 "$out"/*_key.pem
 echo "make-test-pki: test PKI in $out (identities: service sensor_A sensor_B consumer;" \
   "refused: sensor_A_expired sensor_A_foreign)"

@@ -35,6 +35,7 @@
 #include <vector>
 
 #include "common/clock.h"
+#include "dds/security.h"
 #include "goniobias.h"
 #include "goniobias/core/synthetic.h"
 #include "goniobiasPubSubTypes.h"
@@ -72,6 +73,11 @@ struct Options {
   double wait_timeout_s = 30.0;
   std::string profile = "goniobias_shm";
   std::string qos_file = GONIOBIAS_QOS_FILE;
+  // DDS Security: a PKI as scripts/make-test-pki.sh writes it and the identity to use ("" =
+  // plain). Secure pub publishes sensor A's channels (A/bench-NNNNN) in partition sensor.A; secure
+  // sub reads partition sensor.* (the service's grant).
+  std::string pki_dir, identity;
+  bool secure() const { return !pki_dir.empty(); }
 };
 
 // Owns the participant and everything in it (RAII; the factory deletes contained entities).
@@ -81,7 +87,19 @@ class Node {
     auto* f = fdds::DomainParticipantFactory::get_instance();
     if (f->load_XML_profiles_file(o.qos_file) != ReturnCode_t::RETCODE_OK)
       throw std::runtime_error("cannot load QoS profiles from " + o.qos_file);
-    participant_ = f->create_participant_with_profile(o.domain, o.profile);
+    if (o.secure()) {
+      // From the profile, then the security properties (as dds/participant.cc does).
+      fdds::DomainParticipantQos pqos;
+      if (f->get_participant_qos_from_profile(o.profile, pqos) != ReturnCode_t::RETCODE_OK)
+        throw std::runtime_error("no participant profile " + o.profile);
+      for (auto& [name, value] : goniobias::service::SecurityProperties(
+               goniobias::service::TestPkiIdentity(o.pki_dir, o.identity))) {
+        pqos.properties().properties().emplace_back(name, value);
+      }
+      participant_ = f->create_participant(o.domain, pqos);
+    } else {
+      participant_ = f->create_participant_with_profile(o.domain, o.profile);
+    }
     if (participant_ == nullptr) throw std::runtime_error("cannot create participant " + o.profile);
   }
   ~Node() {
@@ -145,7 +163,9 @@ int RunPub(const Options& o) {
   Node node(o);
   const bool batched = o.batch > 1;
   fdds::Topic* topic = node.SampleTopic(batched);
-  fdds::Publisher* pub = node.participant()->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  fdds::PublisherQos pub_qos = fdds::PUBLISHER_QOS_DEFAULT;
+  if (o.secure()) pub_qos.partition().push_back("sensor.A");
+  fdds::Publisher* pub = node.participant()->create_publisher(pub_qos);
   if (topic == nullptr || pub == nullptr) throw std::runtime_error("cannot create topic/publisher");
   fdds::DataWriterQos wq = fdds::DATAWRITER_QOS_DEFAULT;
   pub->get_datawriter_qos_from_profile("goniobias_samples_writer", wq);
@@ -174,7 +194,7 @@ int RunPub(const Options& o) {
   std::vector<Channel> chans;
   for (int c = 0; c < o.channels; ++c) {
     char id[32];
-    std::snprintf(id, sizeof id, "bench-%05d", c);
+    std::snprintf(id, sizeof id, o.secure() ? "A/bench-%05d" : "bench-%05d", c);
     chans.push_back({id, (20.0 + (c % 50)) * goniobias::core::kDegToRad,
                      (7.0 * c) * goniobias::core::kDegToRad});
   }
@@ -277,7 +297,9 @@ int RunSub(const Options& o) {
   Node node(o);
   const bool batched = o.batch > 1;
   fdds::Topic* topic = node.SampleTopic(batched);
-  fdds::Subscriber* sub = node.participant()->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  fdds::SubscriberQos sub_qos = fdds::SUBSCRIBER_QOS_DEFAULT;
+  if (o.secure()) sub_qos.partition().push_back("sensor.*");
+  fdds::Subscriber* sub = node.participant()->create_subscriber(sub_qos);
   if (topic == nullptr || sub == nullptr)
     throw std::runtime_error("cannot create topic/subscriber");
   fdds::DataReaderQos rq = fdds::DATAREADER_QOS_DEFAULT;
@@ -378,6 +400,9 @@ int main(int argc, char** argv) {
     cmd->add_option("--qos-file", o.qos_file, "XML profiles file")->capture_default_str();
     cmd->add_option("--wait-timeout-s", o.wait_timeout_s, "give up waiting for peers after")
         ->capture_default_str();
+    cmd->add_option("--pki", o.pki_dir, "DDS Security: PKI folder (scripts/make-test-pki.sh)");
+    cmd->add_option("--identity", o.identity,
+                    "DDS Security: identity in --pki (pub: sensor_A, sub: service, est: consumer)");
     if (std::string(name) == "pub") {
       cmd->add_option("--rate-hz", o.rate_hz, "total samples/s (0 = as fast as possible)")
           ->capture_default_str();

@@ -41,6 +41,10 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
      << '\n';
   os << "goniobias_samples_rejected_total{reason=\"invalid_channel_id\"} "
      << t.rejected_invalid_channel_id << '\n';
+  // Secure profile: samples of a channel whose sensor the writer is not permitted for, refused
+  // by the ingest before any channel state (dds/sample_ingest.h).
+  os << "goniobias_samples_rejected_total{reason=\"sensor_not_permitted\"} "
+     << in.samples_sensor_not_permitted << '\n';
   head("goniobias_samples_other_shard_total", "counter",
        "samples of channels another shard owns (not refusals: dropped before any channel state)");
   os << "goniobias_samples_other_shard_total " << m.shard.other_shard_samples() << '\n';
@@ -85,6 +89,14 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
   os << "goniobias_dds_samples_rejected_total " << in.samples_rejected << '\n';
   head("goniobias_dds_write_failures_total", "counter", "DDS write() calls that failed");
   os << "goniobias_dds_write_failures_total " << out.write_failures + m.sink.failures() << '\n';
+  if (m.participant != nullptr) {
+    head("goniobias_dds_secure", "gauge", "1 when the DDS Security profile is on");
+    os << "goniobias_dds_secure " << (m.participant->secure() ? 1 : 0) << '\n';
+    head("goniobias_dds_participants_unauthorized_total", "counter",
+         "remote participants refused by DDS Security authentication");
+    os << "goniobias_dds_participants_unauthorized_total "
+       << m.participant->participants_unauthorized() << '\n';
+  }
   head("goniobias_dds_sample_writers_matched", "gauge", "sample publishers matched");
   os << "goniobias_dds_sample_writers_matched " << in.sample_writers_matched << '\n';
   return os.str();

@@ -22,6 +22,7 @@ struct MetricsSources {
   const DdsEstimateSink& sink;
   const ShardFilter& shard;
   std::uint32_t ownership_strength = 0;
+  const Participant* participant = nullptr;  // for the security refusals; null: not shown
 };
 
 // The whole exposition. Any thread; allocates the text.

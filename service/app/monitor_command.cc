@@ -14,6 +14,7 @@
 
 #include "app/commands.h"
 #include "app/logging.h"
+#include "app/security_flags.h"
 #include "app/stop_signals.h"
 #include "dds/fastdds_log.h"
 #include "dds/monitor_reader.h"
@@ -43,6 +44,7 @@ struct MonitorFlags {
   std::string log_level = "warn";
   bool shared_ownership = false;
   bool unordered = false;
+  SecurityOptions security;
 };
 
 using core::kRadToArcsec;
@@ -88,6 +90,8 @@ int RunMonitor(const MonitorFlags& f) {
   popt.qos_file = f.qos_file;
   popt.participant_profile = f.profile;
   popt.participant_name = "goniobias-monitor";
+  CheckSecurityOptions(f.security, "monitor");
+  popt.security = f.security;
   MonitorReaderOptions ropt;
   ropt.topics.estimates = f.estimates_topic;
   ropt.topics.channel_status = f.channel_status_topic;
@@ -198,6 +202,7 @@ void RegisterMonitorCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("--unordered", f->unordered,
                 "deliver every estimate received, also one whose t_ns is not newer than the "
                 "channel's last (default: such estimates are dropped and counted)");
+  AddSecurityFlags(cmd, &f->security);
   cmd->callback([f, exit_code] { *exit_code = RunMonitor(*f); });
 }
 

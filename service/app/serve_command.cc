@@ -101,11 +101,12 @@ int RunServe(const ServeFlags& flags) {
   const PoolOptions pool_options = ToPoolOptions(cfg);
   spdlog::info(
       "serve: {} domain {} profile {} workers {} max_channels {} queue {} shard {}/{} ownership "
-      "{} strength {} lease {} ms warmup {} ms",
+      "{} strength {} lease {} ms warmup {} ms security {}",
       cfg.dds.service_name, cfg.dds.domain_id, cfg.dds.participant_profile, pool_options.workers,
       cfg.max_channels, cfg.queue_capacity, cfg.shard.index, cfg.shard.count,
       cfg.ownership.exclusive ? "exclusive" : "shared", cfg.ownership.strength,
-      cfg.ownership.liveliness_lease_ms, cfg.ownership.warmup_ms);
+      cfg.ownership.liveliness_lease_ms, cfg.ownership.warmup_ms,
+      cfg.security.enabled() ? "on" : "off");
   spdlog::debug("serve: effective config {}", ToJson(cfg));
 
   if (const char* ds = std::getenv("ROS_DISCOVERY_SERVER"); ds != nullptr) {
@@ -150,7 +151,8 @@ int RunServe(const ServeFlags& flags) {
   std::atomic<bool> shutting_down{false};
   std::optional<HttpEndpoint> http;
   if (cfg.http_port > 0) {
-    const MetricsSources sources{pool, ingest, publisher, sink, shard, cfg.ownership.strength};
+    const MetricsSources sources{
+        pool, ingest, publisher, sink, shard, cfg.ownership.strength, &participant};
     const std::int64_t t_start_ms = SteadyMs();
     http.emplace(
         cfg.http_address, cfg.http_port,
@@ -179,9 +181,11 @@ int RunServe(const ServeFlags& flags) {
   const PoolTotals t = SumPoolCounters(pool);
   spdlog::info(
       "serve: stopped after drain in {} ms: channels {} received {} accepted {} rejected {} "
-      "estimates {} other_shard {} held_warmup {}",
+      "estimates {} other_shard {} held_warmup {} sensor_not_permitted {} "
+      "participants_unauthorized {}",
       SteadyMs() - t_stop, pool.registry().size(), t.received, t.accepted, t.rejected_all,
-      t.estimates, shard.other_shard_samples(), sink.held());
+      t.estimates, shard.other_shard_samples(), sink.held(),
+      ingest.counters().samples_sensor_not_permitted, participant.participants_unauthorized());
   return 0;
 }  // ingest (readers), pool, sink, publisher (writers), participant, then Fast DDS's log
 

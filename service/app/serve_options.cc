@@ -3,6 +3,8 @@
 
 #include <stdexcept>
 
+#include "app/security_flags.h"
+
 namespace goniobias::service {
 
 void AddServeFlags(CLI::App* cmd, ServeFlags* flags) {
@@ -43,6 +45,7 @@ void AddServeFlags(CLI::App* cmd, ServeFlags* flags) {
                   "stop by itself after this long (0 = run until a signal)");
   cmd->add_flag("--print-config", flags->print_config,
                 "print the effective configuration as JSON and exit");
+  AddSecurityFlags(cmd, &flags->security);
 }
 
 ServiceConfig ResolveServeConfig(const ServeFlags& f) {
@@ -65,6 +68,7 @@ ServiceConfig ResolveServeConfig(const ServeFlags& f) {
   if (f.ownership_strength) cfg.ownership.strength = *f.ownership_strength;
   if (f.liveliness_lease_ms) cfg.ownership.liveliness_lease_ms = *f.liveliness_lease_ms;
   if (f.warmup_ms) cfg.ownership.warmup_ms = *f.warmup_ms;
+  MergeSecurity(f.security, &cfg.security);
   std::string errors;
   if (!ValidateServiceConfig(cfg, &errors)) {
     throw std::runtime_error("invalid configuration:\n" + errors);
@@ -82,6 +86,10 @@ ParticipantOptions ParticipantOptionsFor(const ServiceConfig& cfg) {
   // The liveliness lease on the participant too: what moves ownership to a standby in Fast DDS
   // 2.9 (dds/participant.h).
   if (cfg.ownership.exclusive) o.participant_lease_ms = cfg.ownership.liveliness_lease_ms;
+  o.security = cfg.security;
+  // Secure: the sample readers read every sensor's partition, which the service's grant allows
+  // (deploy/security/grant_service.xml.in); the estimate writers stay in the default partition.
+  if (cfg.security.enabled()) o.subscriber_partitions = {kAllSensorsPartition};
   return o;
 }
 
@@ -91,6 +99,7 @@ SampleIngestOptions SampleIngestOptionsFor(const ServiceConfig& cfg) {
   o.topics.batches = cfg.dds.topics.batches;
   o.max_channels = cfg.max_channels;
   o.sample_history_depth = cfg.dds.sample_history_depth;
+  o.check_sensor = cfg.security.enabled();
   return o;
 }
 

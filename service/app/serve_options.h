@@ -27,6 +27,7 @@ struct ServeFlags {
   std::optional<std::uint32_t> shard_index, shard_count, ownership_strength;
   std::optional<std::string> service_name;
   std::optional<std::int64_t> liveliness_lease_ms, warmup_ms;
+  SecurityOptions security;  // set fields override the config's "security" keys
   double max_runtime_s = 0.0;
   bool print_config = false;
 };

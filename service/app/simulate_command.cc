@@ -11,6 +11,7 @@
 
 #include "app/commands.h"
 #include "app/logging.h"
+#include "app/security_flags.h"
 #include "app/simulator.h"
 #include "app/stop_signals.h"
 #include "common/clock.h"
@@ -38,6 +39,8 @@ struct SimulateFlags {
   std::int64_t linger_ms = 200;
   bool quiet_truth = false;
   std::string log_level = "info";
+  SecurityOptions security;
+  std::string sensor_id;  // secure: partition sensor.<ID>; "" = the sensor of --prefix
 };
 
 // The names --faults accepts (checked by CLI11 before RunSimulate).
@@ -69,6 +72,16 @@ int RunSimulate(SimulateFlags f) {
   popt.qos_file = f.qos_file;
   popt.participant_profile = f.profile;
   popt.participant_name = "goniobias-simulate";
+  CheckSecurityOptions(f.security, "simulate");
+  popt.security = f.security;
+  if (f.security.enabled()) {
+    // The partition the permissions grant this sensor's identity; the service refuses samples
+    // of channels that are not this sensor's (docs/security.md).
+    const std::string sensor =
+        f.sensor_id.empty() ? std::string(SensorOfChannel(f.sim.channel_prefix)) : f.sensor_id;
+    popt.publisher_partitions = {SensorPartition(sensor)};
+    spdlog::info("simulate: secure, publishing in partition {}", SensorPartition(sensor));
+  }
   SampleWriterOptions wopt;
   wopt.topics.samples = f.samples_topic;
   wopt.topics.batches = f.batches_topic;
@@ -192,6 +205,11 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
                   "after the last sample, keep the participant this long (default 200)");
   cmd->add_flag("--no-truth-stdout", f->quiet_truth, "do not print the truth on stdout");
   cmd->add_option("--log-level", f->log_level, "log level");
+  AddSecurityFlags(cmd, &f->security);
+  cmd->add_option("--sensor-id", f->sensor_id,
+                  "with security: publish in partition sensor.<ID> (default: the sensor of "
+                  "--prefix, the part before its first '/')")
+      ->group("DDS Security (all six, or none: docs/security.md)");
   cmd->callback([f, exit_code] { *exit_code = RunSimulate(*f); });
 }
 

@@ -169,6 +169,7 @@ void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
   if (c.ownership.warmup_ms < 0 || c.ownership.warmup_ms > kMaxMs) {
     errors->push_back("ownership.warmup_ms: must be in [0, " + std::to_string(kMaxMs) + "]");
   }
+  for (std::string& p : ValidateSecurity(c.security, "security.")) errors->push_back(std::move(p));
   if (!c.ownership.exclusive && c.ownership.strength != 0) {
     errors->push_back("ownership.strength: only meaningful with ownership.exclusive = true");
   }
@@ -220,6 +221,14 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetInt("strength", &c->ownership.strength, 0, 0x7FFFFFFF);
     r.GetInt("liveliness_lease_ms", &c->ownership.liveliness_lease_ms, 100, kMaxMs);
     r.GetInt("warmup_ms", &c->ownership.warmup_ms, 0, kMaxMs);
+  });
+  root.GetObject("security", [&](ObjectReader& r) {
+    r.GetString("identity_ca", &c->security.identity_ca, true);
+    r.GetString("certificate", &c->security.certificate, true);
+    r.GetString("private_key", &c->security.private_key, true);
+    r.GetString("permissions_ca", &c->security.permissions_ca, true);
+    r.GetString("governance", &c->security.governance, true);
+    r.GetString("permissions", &c->security.permissions, true);
   });
   root.GetObject("pool", [&](ObjectReader& r) {
     r.GetInt("workers", &c->workers, 0, 256);
@@ -319,6 +328,10 @@ std::string ToJson(const ServiceConfig& c) {
                     {"strength", c.ownership.strength},
                     {"liveliness_lease_ms", c.ownership.liveliness_lease_ms},
                     {"warmup_ms", c.ownership.warmup_ms}};
+  j["security"] = {
+      {"identity_ca", c.security.identity_ca}, {"certificate", c.security.certificate},
+      {"private_key", c.security.private_key}, {"permissions_ca", c.security.permissions_ca},
+      {"governance", c.security.governance},   {"permissions", c.security.permissions}};
   j["pool"] = {{"workers", c.workers},
                {"queue_capacity", c.queue_capacity},
                {"max_channels", c.max_channels}};

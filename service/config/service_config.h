@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <string>
 
+#include "dds/security.h"
 #include "goniobias/core/channel_estimator.h"
 #include "pool/worker_pool.h"
 
@@ -55,6 +56,8 @@ struct ServiceConfig {
   DdsConfig dds;
   ShardConfig shard;
   OwnershipConfig ownership;
+  // "security": the six files of the secure profile (docs/security.md); none set: plain DDS.
+  SecurityOptions security;
   std::uint32_t workers = 0;           // 0 = hardware concurrency
   std::size_t queue_capacity = 65536;  // per worker
   std::uint32_t max_channels = 1024;

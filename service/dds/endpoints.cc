@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <fastdds/dds/log/Log.hpp>
+#include <sstream>
 #include <stdexcept>
 
 #include "common/clock.h"
@@ -29,6 +30,67 @@ fdds::Topic* Participant::Entities::Topic(const std::string& name, const fdds::T
   topics_.emplace(name, topic);
   return topic;
 }
+
+void WriterSensors::Set(const eprosima::fastrtps::rtps::GUID_t& writer,
+                        std::vector<std::string> sensors) {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    sensors_[writer] = std::move(sensors);
+  }
+  generation_.fetch_add(1, std::memory_order_release);
+}
+
+void WriterSensors::Erase(const eprosima::fastrtps::rtps::GUID_t& writer) {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    sensors_.erase(writer);
+  }
+  generation_.fetch_add(1, std::memory_order_release);
+}
+
+bool WriterSensors::Get(const eprosima::fastrtps::rtps::GUID_t& writer,
+                        std::vector<std::string>* sensors) const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = sensors_.find(writer);
+  if (it == sensors_.end()) return false;
+  *sensors = it->second;
+  return true;
+}
+
+void PeerCounter::on_publisher_discovery(fdds::DomainParticipant*,
+                                         eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) {
+  using Status = eprosima::fastrtps::rtps::WriterDiscoveryInfo::DISCOVERY_STATUS;
+  const eprosima::fastrtps::rtps::WriterProxyData& w = info.info;
+  if (info.status == Status::REMOVED_WRITER) {
+    writer_sensors.Erase(w.guid());
+    return;
+  }
+  std::vector<std::string> sensors;
+  for (const std::string& p : w.m_qos.m_partition.names()) {
+    if (std::string_view(p).starts_with(kSensorPartitionPrefix)) {
+      sensors.push_back(p.substr(kSensorPartitionPrefix.size()));
+    }
+  }
+  writer_sensors.Set(w.guid(), std::move(sensors));
+}
+
+#if HAVE_SECURITY
+void PeerCounter::onParticipantAuthentication(
+    fdds::DomainParticipant*, eprosima::fastrtps::rtps::ParticipantAuthenticationInfo&& info) {
+  using Status = eprosima::fastrtps::rtps::ParticipantAuthenticationInfo::AUTHENTICATION_STATUS;
+  std::ostringstream guid;
+  guid << info.guid;
+  if (info.status == Status::UNAUTHORIZED_PARTICIPANT) {
+    unauthorized.fetch_add(1, std::memory_order_relaxed);
+    spdlog::warn(
+        "dds: security refused participant {} (reason: not_authenticated; Fast DDS's "
+        "security log above says why)",
+        guid.str());
+  } else {
+    spdlog::info("dds: participant {} authenticated", guid.str());
+  }
+}
+#endif
 
 namespace endpoints {
 
@@ -155,6 +217,10 @@ bool MatchListener::WaitAtLeast(std::uint32_t n, std::int64_t deadline_steady_ms
   return cv_.wait_for(
       lock, std::chrono::milliseconds(std::max<std::int64_t>(0, deadline_steady_ms - SteadyMs())),
       [&] { return matched_.load(std::memory_order_relaxed) >= n; });
+}
+
+eprosima::fastrtps::rtps::GUID_t WriterOf(const fdds::SampleInfo& info) {
+  return eprosima::fastrtps::rtps::iHandle2GUID(info.publication_handle);
 }
 
 std::string PublisherOf(const fdds::SampleInfo& info) {

@@ -4,6 +4,8 @@
 // in service/dds/.
 #pragma once
 
+#include <fastdds/rtps/builtin/data/WriterProxyData.h>
+
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -22,6 +24,9 @@
 #include <map>
 #include <mutex>
 #include <string>
+#include <string_view>
+#include <unordered_map>
+#include <vector>
 
 #include "dds/participant.h"
 
@@ -29,8 +34,28 @@ namespace goniobias::service {
 
 namespace fdds = eprosima::fastdds::dds;
 
+// The sensors each discovered remote writer is permitted to publish for: the sensor.<ID>
+// partitions of its publisher. Under the secure profile these are the partitions the remote
+// participant's signed permissions grant it (access control checks them when the writer is
+// matched), so they say which sensor's channels the writer may carry. Written on Fast DDS's
+// discovery thread; read by the ingest taker, which caches by `generation()` (docs/security.md).
+class WriterSensors {
+ public:
+  void Set(const eprosima::fastrtps::rtps::GUID_t& writer, std::vector<std::string> sensors);
+  void Erase(const eprosima::fastrtps::rtps::GUID_t& writer);
+  // False when the writer was never discovered.
+  bool Get(const eprosima::fastrtps::rtps::GUID_t& writer, std::vector<std::string>* sensors) const;
+  std::uint64_t generation() const { return generation_.load(std::memory_order_acquire); }
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<eprosima::fastrtps::rtps::GUID_t, std::vector<std::string>> sensors_;
+  std::atomic<std::uint64_t> generation_{0};
+};
+
 // Counts the remote participants this one has discovered (a discovery server is one of them), for
-// readiness. Runs on Fast DDS's discovery thread; an atomic, no lock.
+// readiness; records the sensor partitions of remote writers; counts and logs the participants
+// that security refused. Runs on Fast DDS's discovery thread; atomics and one short lock.
 class PeerCounter : public fdds::DomainParticipantListener {
  public:
   void on_participant_discovery(
@@ -44,7 +69,16 @@ class PeerCounter : public fdds::DomainParticipantListener {
       peers.fetch_sub(1, std::memory_order_relaxed);
     }
   }
+  void on_publisher_discovery(fdds::DomainParticipant*,
+                              eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override;
+#if HAVE_SECURITY
+  void onParticipantAuthentication(
+      fdds::DomainParticipant*,
+      eprosima::fastrtps::rtps::ParticipantAuthenticationInfo&& info) override;
+#endif
   std::atomic<std::int32_t> peers{0};
+  std::atomic<std::uint64_t> unauthorized{0};
+  WriterSensors writer_sensors;
 };
 
 struct Participant::Entities {
@@ -123,6 +157,9 @@ class MatchListener final : public fdds::DataReaderListener, public fdds::DataWr
   std::mutex mutex_;
   std::condition_variable cv_;
 };
+
+// The sensors of the writer of a sample (its publication handle is the writer's GUID).
+eprosima::fastrtps::rtps::GUID_t WriterOf(const fdds::SampleInfo& info);
 
 // GUID prefix (12 bytes, hex) of the participant that wrote a sample: the publication handle of
 // a Fast DDS sample is the writer's GUID, whose prefix is shared by every writer of that

@@ -47,6 +47,11 @@ void Destroy(fdds::DomainParticipant* participant) noexcept {
   }
 }
 
+void ApplySecurity(const SecurityOptions& s, fdds::DomainParticipantQos* pqos) {
+  auto& props = pqos->properties().properties();
+  for (auto& [name, value] : SecurityProperties(s)) props.emplace_back(name, value);
+}
+
 }  // namespace
 
 Participant::Participant(const ParticipantOptions& options)
@@ -74,11 +79,19 @@ Participant::Participant(const ParticipantOptions& options)
     dc.leaseDuration_announcementperiod =
         DurationMs(std::max<std::int64_t>(1, options.participant_lease_ms / 4));
   }
+  if (options.security.enabled()) {
+    ApplySecurity(options.security, &pqos);
+    secure_ = true;
+  }
   e.participant = factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id),
                                               pqos, &e.peer_counter, fdds::StatusMask::none());
   if (e.participant == nullptr) {
     Fail("dds: cannot create participant on domain " + std::to_string(options.domain_id) +
-         " with profile " + options.participant_profile);
+         " with profile " + options.participant_profile +
+         (secure_ ? " and the secure profile (check the certificate's validity and CA, that the "
+                    "permissions' subject_name is the certificate's subject in RFC 2253 order, "
+                    "and the signatures of governance and permissions: docs/security.md)"
+                  : ""));
   }
   try {
     e.sample_type = fdds::TypeSupport(new goniobias::AngleSamplePubSubType());
@@ -92,16 +105,22 @@ Participant::Participant(const ParticipantOptions& options)
         Fail(std::string("dds: cannot register type ") + t->get_type_name());
       }
     }
-    e.publisher = e.participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+    fdds::PublisherQos pub_qos = fdds::PUBLISHER_QOS_DEFAULT;
+    for (const std::string& p : options.publisher_partitions)
+      pub_qos.partition().push_back(p.c_str());
+    e.publisher = e.participant->create_publisher(pub_qos);
     if (e.publisher == nullptr) Fail("dds: cannot create publisher");
-    e.subscriber = e.participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+    fdds::SubscriberQos sub_qos = fdds::SUBSCRIBER_QOS_DEFAULT;
+    for (const std::string& p : options.subscriber_partitions)
+      sub_qos.partition().push_back(p.c_str());
+    e.subscriber = e.participant->create_subscriber(sub_qos);
     if (e.subscriber == nullptr) Fail("dds: cannot create subscriber");
   } catch (...) {
     Destroy(e.participant);
     throw;
   }
-  spdlog::debug("dds: participant on domain {} with profile {} ({})", options.domain_id,
-                options.participant_profile, qos_file);
+  spdlog::debug("dds: participant on domain {} with profile {} ({}){}", options.domain_id,
+                options.participant_profile, qos_file, secure_ ? ", secure" : "");
 }
 
 Participant::~Participant() { Destroy(entities_->participant); }
@@ -109,6 +128,10 @@ Participant::~Participant() { Destroy(entities_->participant); }
 std::uint32_t Participant::remote_participants() const {
   const std::int32_t n = entities_->peer_counter.peers.load(std::memory_order_relaxed);
   return n > 0 ? static_cast<std::uint32_t>(n) : 0u;
+}
+
+std::uint64_t Participant::participants_unauthorized() const {
+  return entities_->peer_counter.unauthorized.load(std::memory_order_relaxed);
 }
 
 }  // namespace goniobias::service

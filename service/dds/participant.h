@@ -13,6 +13,9 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
+
+#include "dds/security.h"
 
 namespace goniobias::service {
 
@@ -25,6 +28,12 @@ struct ParticipantOptions {
   // writer liveliness lease, is what hands a dead owner's instances to the next strongest writer
   // (docs/fastdds.md).
   std::int64_t participant_lease_ms = 0;
+  // enabled(): the secure profile, applied as the standard dds.sec.* properties (docs/security.md).
+  SecurityOptions security;
+  // PARTITION of the participant's one publisher and one subscriber (empty: the default
+  // partition). The secure profile puts a sensor's samples in sensor.<ID> and the service's
+  // sample readers in sensor.*, as the permissions grant them.
+  std::vector<std::string> publisher_partitions, subscriber_partitions;
 };
 
 // Topic names; the defaults are the public contract (docs/service.md).
@@ -65,9 +74,14 @@ class Participant {
   // Remote participants discovered and not (yet) lost: the discovery server, publishers,
   // consumers. Any thread; never blocks.
   std::uint32_t remote_participants() const;
+  // Remote participants refused by authentication or access control (secure profile; each one
+  // is also logged with its GUID). Any thread.
+  std::uint64_t participants_unauthorized() const;
+  bool secure() const { return secure_; }
 
  private:
   std::unique_ptr<Entities> entities_;
+  bool secure_ = false;
 };
 
 }  // namespace goniobias::service

@@ -5,10 +5,13 @@
 #include <spdlog/spdlog.h>
 
 #include <atomic>
+#include <map>
+#include <sstream>
 #include <stop_token>
 #include <thread>
 
 #include "dds/endpoints.h"
+#include "dds/security.h"
 #include "dds/wire.h"
 
 namespace goniobias::service {
@@ -21,6 +24,9 @@ struct SampleIngest::Impl final : fdds::DataReaderListener {
 
   std::size_t TakeSamples(const SampleCallback& sink);
   std::size_t TakeAll(const SampleCallback& sink);  // under TakeSamples' guard
+  // check_sensor: whether the writer of `info` may publish `channel_id`; counts and logs a
+  // refusal. Under TakeSamples' guard (the cache is the taker's).
+  bool Permitted(const fdds::SampleInfo& info, std::string_view channel_id, std::size_t samples);
 
   void on_data_available(fdds::DataReader*) override {
     // SYNC POINT with Stop(): the increment of in_listener and the load of direct_enabled here,
@@ -62,7 +68,17 @@ struct SampleIngest::Impl final : fdds::DataReaderListener {
   wire::idl::AngleSample take_sample;
   wire::idl::AngleSampleBatch take_batch;
 
-  std::atomic<std::uint64_t> samples_lost{0}, samples_rejected{0}, listener_errors{0};
+  std::atomic<std::uint64_t> samples_lost{0}, samples_rejected{0}, listener_errors{0},
+      sensor_not_permitted{0};
+  // The taker's copy of the writers' sensors, dropped whenever discovery changed them: a lookup
+  // per sample without a lock.
+  struct WriterEntry {
+    bool known = false;  // discovered (a sample of an undiscovered writer is refused)
+    bool logged = false;
+    std::vector<std::string> sensors;
+  };
+  std::map<eprosima::fastrtps::rtps::GUID_t, WriterEntry> writer_cache;
+  std::uint64_t writer_cache_generation = ~std::uint64_t{0};
   std::atomic<std::uint32_t> writers_matched{0};
 
   moodycamel::LightweightSemaphore data_sem;
@@ -98,6 +114,41 @@ std::size_t SampleIngest::Impl::TakeSamples(const SampleCallback& sink) {
   return total;
 }
 
+bool SampleIngest::Impl::Permitted(const fdds::SampleInfo& info, std::string_view channel_id,
+                                   std::size_t samples) {
+  const WriterSensors& registry = e.peer_counter.writer_sensors;
+  if (const std::uint64_t g = registry.generation(); g != writer_cache_generation) {
+    writer_cache.clear();
+    writer_cache_generation = g;
+  }
+  const eprosima::fastrtps::rtps::GUID_t writer = endpoints::WriterOf(info);
+  auto it = writer_cache.find(writer);
+  if (it == writer_cache.end()) {
+    WriterEntry entry;
+    entry.known = registry.Get(writer, &entry.sensors);
+    it = writer_cache.emplace(writer, std::move(entry)).first;
+  }
+  WriterEntry& w = it->second;
+  const std::string_view sensor = SensorOfChannel(channel_id);
+  for (const std::string& s : w.sensors) {
+    if (s == sensor) return true;
+  }
+  sensor_not_permitted.fetch_add(samples, std::memory_order_relaxed);
+  if (!w.logged) {
+    w.logged = true;
+    std::string granted;
+    for (const std::string& s : w.sensors) granted += (granted.empty() ? "" : ",") + s;
+    std::ostringstream guid;
+    guid << writer;
+    spdlog::warn(
+        "dds: sample refused (reason: sensor_not_permitted): channel '{}' belongs to sensor '{}', "
+        "its writer {} is {} (further refusals of this writer are only counted)",
+        channel_id, sensor, guid.str(),
+        w.known ? "permitted for sensor(s) [" + granted + "] only" : "not discovered");
+  }
+  return false;
+}
+
 std::size_t SampleIngest::Impl::TakeAll(const SampleCallback& sink) {
   // take_next_sample, not take(): on a keyed reader Fast DDS 2.9's take() walks every instance of
   // the history per call; take_next_sample finds the next unread change directly.
@@ -105,12 +156,14 @@ std::size_t SampleIngest::Impl::TakeAll(const SampleCallback& sink) {
   fdds::SampleInfo info;
   while (sample_reader->take_next_sample(&take_sample, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
+    if (opt.check_sensor && !Permitted(info, wire::View(take_sample.channel_id()), 1)) continue;
     sink(wire::View(take_sample.channel_id()), wire::SampleFromWire(take_sample));
     ++delivered;
   }
   while (batch_reader->take_next_sample(&take_batch, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
     const std::string_view id = wire::View(take_batch.channel_id());
+    if (opt.check_sensor && !Permitted(info, id, take_batch.samples().size())) continue;
     for (const wire::idl::AngleSampleItem& item : take_batch.samples()) {
       sink(id, wire::SampleFromWire(item));
       ++delivered;
@@ -205,6 +258,7 @@ SampleIngest::Counters SampleIngest::counters() const {
   c.samples_rejected = d.samples_rejected.load(std::memory_order_relaxed);
   c.sample_writers_matched = d.writers_matched.load(std::memory_order_relaxed);
   c.listener_errors = d.listener_errors.load(std::memory_order_relaxed);
+  c.samples_sensor_not_permitted = d.sensor_not_permitted.load(std::memory_order_relaxed);
   return c;
 }
 

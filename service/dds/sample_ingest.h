@@ -25,6 +25,11 @@ struct SampleIngestOptions {
   SampleTopics topics;
   std::uint32_t max_channels = 1024;        // sizes the readers (with headroom: endpoints.h)
   std::uint32_t sample_history_depth = 64;  // per channel, single samples; batches: depth / 8
+  // Secure profile: deliver a sample only if its channel's sensor (SensorOfChannel) is one its
+  // writer is permitted for (the writer's sensor.<ID> partitions, dds/endpoints.h WriterSensors);
+  // the others are refused and counted as samples_sensor_not_permitted. Off: no check (without
+  // authentication a partition proves nothing).
+  bool check_sensor = false;
 };
 
 class SampleIngest {
@@ -36,6 +41,9 @@ class SampleIngest {
     std::uint64_t samples_rejected = 0;        // refused by the readers' resource limits
     std::uint32_t sample_writers_matched = 0;  // current publications matched
     std::uint64_t listener_errors = 0;         // exceptions caught around the callback
+    // check_sensor: samples whose channel belongs to a sensor their writer is not permitted for
+    // (reason sensor_not_permitted in /metrics); each offending writer is also logged once.
+    std::uint64_t samples_sensor_not_permitted = 0;
   };
 
   // `participant` must outlive this object.
