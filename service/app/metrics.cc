@@ -93,7 +93,8 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
     head("goniobias_dds_secure", "gauge", "1 when the DDS Security profile is on");
     os << "goniobias_dds_secure " << (m.participant->secure() ? 1 : 0) << '\n';
     head("goniobias_dds_participants_unauthorized_total", "counter",
-         "remote participants refused by DDS Security authentication");
+         "failed DDS Security authentications of remote participants (each handshake attempt; "
+         "a refused peer retries about once a second)");
     os << "goniobias_dds_participants_unauthorized_total "
        << m.participant->participants_unauthorized() << '\n';
   }

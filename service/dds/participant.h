@@ -74,8 +74,9 @@ class Participant {
   // Remote participants discovered and not (yet) lost: the discovery server, publishers,
   // consumers. Any thread; never blocks.
   std::uint32_t remote_participants() const;
-  // Remote participants refused by authentication or access control (secure profile; each one
-  // is also logged with its GUID). Any thread.
+  // Failed authentications of remote participants (secure profile): each failed handshake
+  // attempt, so a refused peer that keeps retrying (about once a second) counts again; each is
+  // also logged with its GUID. Any thread.
   std::uint64_t participants_unauthorized() const;
   bool secure() const { return secure_; }
 

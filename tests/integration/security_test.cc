@@ -171,10 +171,12 @@ TEST_F(Security, UnauthenticatedParticipantNeitherReceivesEstimatesNorGetsSample
   EXPECT_EQ(a.Wait(seconds(30)).value_or(-1), 0) << a.Stderr();
   EXPECT_EQ(Estimates(plain_monitor.Stdout(), ""), 0) << plain_monitor.Stdout();
   const std::string m = Metrics();
+  EXPECT_GE(testing::MetricValue(m, "goniobias_dds_participants_unauthorized_total"), 1) << m;
   // Only the permitted sensor's channel exists: nothing of the plain sensor ("A/x...") arrived.
   EXPECT_EQ(testing::MetricValue(m, "goniobias_channels_active"), 1) << m;
   EXPECT_GT(testing::MetricValue(m, "goniobias_estimates_published_total"), 0) << m;
   Stop(serve);
+  EXPECT_NE(serve.Stderr().find("(reason: not_authenticated"), std::string::npos) << serve.Stderr();
 }
 
 TEST_F(Security, SensorACannotInjectSensorBsChannels) {
