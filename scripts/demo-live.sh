@@ -6,7 +6,9 @@
 # shared-memory file behind.
 #
 # Usage: scripts/demo-live.sh [--channels K] [--rate-hz R] [--duration-s T] [--batch B]
-#                             [--domain N] [--build-dir DIR] [--keep]
+#                             [--domain N] [--build-dir DIR] [--keep] [--secure]
+# --secure: the DDS Security profile (docs/security.md) with a fresh test PKI
+# (scripts/make-test-pki.sh): service, sensor A (channels A/...) and consumer identities.
 # Environment: GONIOBIAS_EXE (use this binary instead of building).
 set -euo pipefail
 
@@ -18,6 +20,7 @@ DURATION_S=15
 BATCH=1
 DOMAIN=$((100 + RANDOM % 120))   # isolated: a random domain in 100..219
 KEEP=0
+SECURE=0
 while (($#)); do
   case "$1" in
     --channels) CHANNELS=$2; shift 2 ;;
@@ -27,7 +30,8 @@ while (($#)); do
     --domain) DOMAIN=$2; shift 2 ;;
     --build-dir) BUILD_DIR=$2; shift 2 ;;
     --keep) KEEP=1; shift ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    --secure) SECURE=1; shift ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "demo-live: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -64,15 +68,31 @@ trap 'echo; echo "demo-live: interrupted"; exit 130' INT TERM
 
 PROFILE=(--profile goniobias_udp_loopback)
 echo "demo-live: domain $DOMAIN, $CHANNELS channels at $RATE_HZ Hz for $DURATION_S s (loopback UDP)"
+# The six --security-* flags of identity $1 in the test PKI (none without --secure).
+SEC_SERVICE=() SEC_SENSOR=() SEC_CONSUMER=() PREFIX=(--prefix ch)
+sec() {
+  local p="$WORK/pki"
+  echo --security-identity-ca "$p/ca_cert.pem" --security-cert "$p/$1_cert.pem" \
+    --security-key "$p/$1_key.pem" --security-permissions-ca "$p/ca_cert.pem" \
+    --security-governance "$p/governance.p7s" --security-permissions "$p/permissions.p7s"
+}
+if ((SECURE)); then
+  "$ROOT/scripts/make-test-pki.sh" "$WORK/pki" >/dev/null
+  read -r -a SEC_SERVICE <<<"$(sec service)"
+  read -r -a SEC_SENSOR <<<"$(sec sensor_A)"
+  read -r -a SEC_CONSUMER <<<"$(sec consumer)"
+  PREFIX=(--prefix A/)
+  echo "demo-live: DDS Security on (test PKI in $WORK/pki; sensor A publishes channels A/...)"
+fi
 
 "$EXE" serve --domain "$DOMAIN" "${PROFILE[@]}" --max-channels $((CHANNELS + 16)) \
-  --estimate-period-ms 500 --status-period-ms 1000 --log-level info \
+  --estimate-period-ms 500 --status-period-ms 1000 --log-level info "${SEC_SERVICE[@]}" \
   >"$WORK/serve.out" 2>"$WORK/serve.log" &
 SERVE_PID=$!
 PIDS+=("$SERVE_PID")
 
 # The record of every estimate (JSON lines) until the service announces its shutdown.
-"$EXE" monitor --domain "$DOMAIN" "${PROFILE[@]}" --json --until-shutdown \
+"$EXE" monitor --domain "$DOMAIN" "${PROFILE[@]}" --json --until-shutdown "${SEC_CONSUMER[@]}" \
   --duration-s $((DURATION_S + 60)) >"$WORK/estimates.jsonl" 2>"$WORK/monitor.log" &
 RECORD_PID=$!
 PIDS+=("$RECORD_PID")
@@ -81,14 +101,14 @@ PIDS+=("$RECORD_PID")
 TABLE_PID=""
 if [[ -t 1 ]]; then
   "$EXE" monitor --domain "$DOMAIN" "${PROFILE[@]}" --duration-s $((DURATION_S + 5)) \
-    2>/dev/null &
+    "${SEC_CONSUMER[@]}" 2>/dev/null &
   TABLE_PID=$!
   PIDS+=("$TABLE_PID")
 fi
 
 "$EXE" simulate --domain "$DOMAIN" "${PROFILE[@]}" --channels "$CHANNELS" --rate-hz "$RATE_HZ" \
   --duration-s "$DURATION_S" --batch "$BATCH" --seed 4242 --truth-out "$WORK/truth.json" \
-  --no-truth-stdout 2>"$WORK/simulate.log"
+  "${PREFIX[@]}" "${SEC_SENSOR[@]}" --no-truth-stdout 2>"$WORK/simulate.log"
 
 # Let the wall-clock cadence (500 ms) re-estimate the last samples, then stop the service: it
 # drains, publishes final estimates and announces its shutdown to the recording monitor.
