@@ -35,9 +35,10 @@ namespace goniobias::service {
 namespace fdds = eprosima::fastdds::dds;
 
 // The sensors each discovered remote writer is permitted to publish for: the sensor.<ID>
-// partitions of its publisher. Under the secure profile these are the partitions the remote
-// participant's signed permissions grant it (access control checks them when the writer is
-// matched), so they say which sensor's channels the writer may carry. Written on Fast DDS's
+// partitions of its publisher. Under the secure profile only an authenticated participant can
+// announce a writer (discovery is encrypted), and its own access control lets it create one only
+// in the partitions its signed permissions grant; so they say which sensor's channels the writer
+// may carry (limits: docs/security.md). Written on Fast DDS's
 // discovery thread; read by the ingest taker, which caches by `generation()` (docs/security.md).
 class WriterSensors {
  public:
@@ -158,7 +159,7 @@ class MatchListener final : public fdds::DataReaderListener, public fdds::DataWr
   std::condition_variable cv_;
 };
 
-// The sensors of the writer of a sample (its publication handle is the writer's GUID).
+// The GUID of the writer of a sample (a Fast DDS publication handle is the writer's GUID).
 eprosima::fastrtps::rtps::GUID_t WriterOf(const fdds::SampleInfo& info);
 
 // GUID prefix (12 bytes, hex) of the participant that wrote a sample: the publication handle of
