@@ -25,12 +25,14 @@
 
 #include "app/commands.h"
 #include "app/logging.h"
+#include "app/security_flags.h"
 #include "app/stop_signals.h"
 #include "cli/csv_reader.h"
 #include "cli/tdm_reader.h"
 #include "dds/fastdds_log.h"
 #include "dds/participant.h"
 #include "dds/sample_writer.h"
+#include "dds/security.h"
 
 namespace goniobias::service {
 
@@ -52,6 +54,8 @@ struct ReplayFlags {
   std::int64_t linger_ms = 200;
   double progress_s = 2.0;
   std::string log_level = "info";
+  SecurityOptions security;
+  std::string sensor_id;  // secure: partition sensor.<ID>; "" = the file's one sensor
 };
 
 // Exit status of main.cc: 2 for input that cannot be read.
@@ -155,6 +159,27 @@ int RunReplay(const ReplayFlags& f) {
   popt.qos_file = f.qos_file;
   popt.participant_profile = f.profile;
   popt.participant_name = "goniobias-replay";
+  CheckSecurityOptions(f.security, "replay");
+  popt.security = f.security;
+  if (f.security.enabled()) {
+    // One identity publishes as one sensor (its permissions grant one partition): the file's
+    // channels must all be that sensor's, or the service would refuse them sensor_not_permitted.
+    std::string sensor = f.sensor_id;
+    for (const auto& [id, tally] : channels) {
+      const std::string_view s = SensorOfChannel(id);
+      if (sensor.empty()) sensor = std::string(s);
+      if (s != sensor) {
+        std::fprintf(stderr,
+                     "%s: channel %s belongs to sensor %.*s, not %s: a secure replay publishes "
+                     "as one sensor identity (split the file per sensor, or --sensor-id)\n",
+                     f.input.c_str(), id.c_str(), static_cast<int>(s.size()), s.data(),
+                     sensor.c_str());
+        return kExitBadInput;
+      }
+    }
+    popt.publisher_partitions = {SensorPartition(sensor)};
+    spdlog::info("replay: secure, publishing in partition {}", SensorPartition(sensor));
+  }
   SampleWriterOptions wopt;
   wopt.topics.samples = f.samples_topic;
   wopt.topics.batches = f.batches_topic;
@@ -311,6 +336,11 @@ void RegisterReplayCommand(CLI::App& app, int* exit_code) {
                   "a progress line on stderr every this many seconds (0 = none)")
       ->capture_default_str();
   cmd->add_option("--log-level", f->log_level, "log level (stderr)")->capture_default_str();
+  AddSecurityFlags(cmd, &f->security);
+  cmd->add_option("--sensor-id", f->sensor_id,
+                  "with security: publish in partition sensor.<ID> (default: the sensor of the "
+                  "file's channels, which must then all be one sensor's)")
+      ->group("DDS Security (all six, or none: docs/security.md)");
   cmd->callback([f, exit_code] { *exit_code = RunReplay(*f); });
 }
 

@@ -216,7 +216,7 @@ int RunServe(const ServeFlags& flags) {
         [&, sources] { return PrometheusText(sources, shutting_down.load()); });
   }
 
-  StatusPublisher status(cfg.dds.service_name, cfg.stale_after_ms, pool, publisher);
+  StatusPublisher status(cfg.dds.service_name, cfg.stale_after_ms, pool, publisher, &ingest);
   FailureLog failures(pool);
   WaitForStop(signals, status, failures, cfg.status_period_ms, flags.max_runtime_s);
 

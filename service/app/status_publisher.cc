@@ -9,8 +9,10 @@
 namespace goniobias::service {
 
 StatusPublisher::StatusPublisher(std::string service_name, std::int64_t stale_after_ms,
-                                 const WorkerPool& pool, EstimatePublisher& publisher)
-    : service_name_(std::move(service_name)),
+                                 const WorkerPool& pool, EstimatePublisher& publisher,
+                                 const SampleIngest* ingest)
+    : ingest_(ingest),
+      service_name_(std::move(service_name)),
       stale_ns_(stale_after_ms * 1'000'000),
       pool_(pool),
       publisher_(publisher),
@@ -48,6 +50,8 @@ void StatusPublisher::PublishChannels(bool force) {
     r.rejected.sigma_out_of_bounds = rejected(RejectReason::kSigmaOutOfBounds);
     r.rejected.alpha_out_of_range = rejected(RejectReason::kAlphaOutOfRange);
     r.rejected.channel_error = rejected(RejectReason::kChannelError);
+    r.rejected.out_of_order = rejected(RejectReason::kOutOfOrder);
+    r.seq_reordered = c.seq_reordered.load(std::memory_order_relaxed);
     r.timeline_resets = c.timeline_resets.load(std::memory_order_relaxed);
     if (c.failed.load(std::memory_order_acquire)) r.error = c.failure;  // written before the flag
     Snapshot& s = last_[i];
@@ -72,9 +76,15 @@ void StatusPublisher::PublishService(bool shutting_down) {
   r.published_t_ns = WallNs();
   r.channels_active = pool_.registry().size();
   r.max_channels = pool_.registry().capacity();
-  r.samples_received = t.received;
+  r.rejected_sensor_not_permitted =
+      ingest_ != nullptr ? ingest_->counters().samples_sensor_not_permitted : 0;
+  // One identity for the whole service: received = accepted + rejected, where received counts
+  // the samples refused before any channel state too (channel limit, invalid id, sensor not
+  // permitted). Other shards' samples are neither: they are not this instance's.
+  r.samples_received = t.received + t.rejected_channel_limit + t.rejected_invalid_channel_id +
+                       r.rejected_sensor_not_permitted;
   r.samples_accepted = t.accepted;
-  r.samples_rejected = t.rejected_all;
+  r.samples_rejected = t.rejected_all + r.rejected_sensor_not_permitted;
   r.rejected_channel_limit = t.rejected_channel_limit;
   r.rejected_invalid_channel_id = t.rejected_invalid_channel_id;
   r.estimates_published = t.estimates;

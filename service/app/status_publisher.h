@@ -12,16 +12,18 @@
 #include <vector>
 
 #include "dds/estimate_publisher.h"
+#include "dds/sample_ingest.h"
 #include "pool/worker_pool.h"
 
 namespace goniobias::service {
 
 class StatusPublisher {
  public:
-  // stale_after_ms: a channel with nothing received for longer is published as stale. `pool` and
-  // `publisher` must outlive this object.
+  // stale_after_ms: a channel with nothing received for longer is published as stale. `pool`,
+  // `publisher` and `ingest` (when given: its refusals before the pool, secure profile) must
+  // outlive this object.
   StatusPublisher(std::string service_name, std::int64_t stale_after_ms, const WorkerPool& pool,
-                  EstimatePublisher& publisher);
+                  EstimatePublisher& publisher, const SampleIngest* ingest = nullptr);
 
   void Publish(bool force, bool shutting_down) {
     PublishChannels(force);
@@ -37,6 +39,7 @@ class StatusPublisher {
     std::uint64_t received = 0, rejected = 0, estimates = 0, timeline_resets = 0;
     bool stale = false, failed = false;
   };
+  const SampleIngest* ingest_;
   const std::string service_name_;
   const std::int64_t stale_ns_;
   const WorkerPool& pool_;

@@ -107,7 +107,7 @@ struct ChannelRejections {
   std::uint64_t time_backwards = 0, duplicate_seq = 0;
   std::uint64_t queue_overflow = 0;
   std::uint64_t time_in_future = 0, sigma_out_of_bounds = 0, alpha_out_of_range = 0;
-  std::uint64_t channel_error = 0;
+  std::uint64_t channel_error = 0, out_of_order = 0;
 };
 
 struct ChannelStatusRecord {
@@ -123,7 +123,7 @@ struct ChannelStatusRecord {
   std::optional<core::EstimateStatus> last_estimate_status;
   std::uint32_t worker = 0;
   std::uint64_t seq_gaps = 0;
-  std::uint64_t timeline_resets = 0;
+  std::uint64_t timeline_resets = 0, seq_reordered = 0;
   std::string error;      // "" unless the channel failed (then: why)
   std::string publisher;  // reader side only, as in EstimateRecord
 };
@@ -136,6 +136,7 @@ struct ServiceStatusRecord {
   std::uint64_t rejected_channel_limit = 0, rejected_invalid_channel_id = 0;
   std::uint64_t estimates_published = 0;
   bool shutting_down = false;
+  std::uint64_t rejected_sensor_not_permitted = 0;
   std::string publisher;  // reader side only, as in EstimateRecord
 };
 
@@ -148,16 +149,17 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(EstimateRecord, channel_id, status, method, r
                                    fit_s_beta_rad, fit_sigma_s_beta_rad, publisher)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelRejections, non_finite, beta_out_of_range, invalid_sigma,
                                    time_backwards, duplicate_seq, queue_overflow, time_in_future,
-                                   sigma_out_of_bounds, alpha_out_of_range, channel_error)
+                                   sigma_out_of_bounds, alpha_out_of_range, channel_error,
+                                   out_of_order)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelStatusRecord, channel_id, published_t_ns,
                                    samples_received, samples_accepted, rejected,
                                    estimates_published, last_sample_t_ns, last_receive_t_ns, stale,
-                                   last_estimate_status, worker, seq_gaps, timeline_resets, error,
-                                   publisher)
+                                   last_estimate_status, worker, seq_gaps, seq_reordered,
+                                   timeline_resets, error, publisher)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ServiceStatusRecord, service_name, published_t_ns,
                                    channels_active, max_channels, samples_received,
                                    samples_accepted, samples_rejected, rejected_channel_limit,
                                    rejected_invalid_channel_id, estimates_published, shutting_down,
-                                   publisher)
+                                   rejected_sensor_not_permitted, publisher)
 
 }  // namespace goniobias::service

@@ -11,6 +11,8 @@
 #include <utility>
 #include <vector>
 
+#include "goniobias/core/sensor_id.h"
+
 namespace goniobias::service {
 
 struct SecurityOptions {
@@ -94,10 +96,10 @@ inline SecurityOptions TestPkiIdentity(const std::string& dir, const std::string
           dir + "/ca_cert.pem", dir + "/governance.p7s",        dir + "/permissions.p7s"};
 }
 
-// The sensor a channel belongs to: the part of channel_id before the first '/' (the whole id
-// when it has none).
+// The sensor a channel belongs to: core's default rule (goniobias/core/sensor_id.h), the part of
+// channel_id before the first '/' (the whole id when it has none), the same offline and live.
 constexpr std::string_view SensorOfChannel(std::string_view channel_id) {
-  return channel_id.substr(0, channel_id.find('/'));
+  return core::DefaultSensorId(channel_id);
 }
 
 // The partition the permissions grant sensor <ID> for its samples, and the pattern the service

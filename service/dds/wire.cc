@@ -257,6 +257,8 @@ void ToWire(const ChannelStatusRecord& r, idl::ChannelStatus* w) {
   w->rejected_channel_error(r.rejected.channel_error);
   w->timeline_resets(r.timeline_resets);
   Assign(w->error(), r.error);
+  w->rejected_out_of_order(r.rejected.out_of_order);
+  w->seq_reordered(r.seq_reordered);
 }
 
 ChannelStatusRecord FromWire(const idl::ChannelStatus& w) {
@@ -284,6 +286,8 @@ ChannelStatusRecord FromWire(const idl::ChannelStatus& w) {
   r.rejected.channel_error = w.rejected_channel_error();
   r.timeline_resets = w.timeline_resets();
   r.error = std::string(View(w.error()));
+  r.rejected.out_of_order = w.rejected_out_of_order();
+  r.seq_reordered = w.seq_reordered();
   return r;
 }
 
@@ -299,6 +303,7 @@ void ToWire(const ServiceStatusRecord& r, idl::ServiceStatus* w) {
   w->rejected_invalid_channel_id(r.rejected_invalid_channel_id);
   w->estimates_published(r.estimates_published);
   w->shutting_down(r.shutting_down);
+  w->rejected_sensor_not_permitted(r.rejected_sensor_not_permitted);
 }
 
 ServiceStatusRecord FromWire(const idl::ServiceStatus& w) {
@@ -314,6 +319,7 @@ ServiceStatusRecord FromWire(const idl::ServiceStatus& w) {
   r.rejected_invalid_channel_id = w.rejected_invalid_channel_id();
   r.estimates_published = w.estimates_published();
   r.shutting_down = w.shutting_down();
+  r.rejected_sensor_not_permitted = w.rejected_sensor_not_permitted();
   return r;
 }
 

@@ -22,6 +22,7 @@ enum class RejectReason : std::uint8_t {
   kSigmaOutOfBounds,  // a sigma outside the configured plausible range
   kAlphaOutOfRange,   // |alpha| beyond the configured number of turns
   kChannelError,      // the channel failed (an exception in its processing): see its status
+  kOutOfOrder,        // arrived after a later seq and is older than the window's newest sample
   kOther,             // a refusal code the core added later; counted, never lost
   kCount
 };
@@ -49,6 +50,8 @@ constexpr std::string_view ToString(RejectReason r) {
       return "alpha_out_of_range";
     case RejectReason::kChannelError:
       return "channel_error";
+    case RejectReason::kOutOfOrder:
+      return "out_of_order";
     case RejectReason::kOther:
       return "other";
     case RejectReason::kCount:
@@ -67,7 +70,10 @@ struct alignas(64) ChannelCounters {
   std::array<std::atomic<std::uint64_t>, kRejectReasonCount> rejected{};
   std::atomic<std::int64_t> last_sample_t_ns{0};
   std::atomic<std::uint64_t> estimates{0};
-  std::atomic<std::uint64_t> seq_gaps{0};  // seq values never received (loss upstream or in DDS)
+  // seq values never received (loss upstream or in DDS): not our own queue_overflow drops, and
+  // taken back when a late sample fills its gap (then counted in seq_reordered).
+  std::atomic<std::uint64_t> seq_gaps{0};
+  std::atomic<std::uint64_t> seq_reordered{0};           // samples that arrived after a later seq
   std::atomic<std::uint8_t> last_estimate_status{0xFF};  // core::EstimateStatus, 0xFF = none yet
   // Times the channel's window restarted on a new timeline (a publisher's clock reset, a replay).
   std::atomic<std::uint64_t> timeline_resets{0};

@@ -97,6 +97,9 @@ class WorkerPool::Worker {
     bool dirty = false;  // accepted samples since the last estimate
     std::uint64_t estimate_seq = 0;
     std::int64_t last_estimate_steady_ns = 0;
+    // Which of the kSeenBits seq values up to max_seen_seq arrived (bit i: max_seen_seq - i).
+    std::uint64_t seen_mask = 0;
+    std::uint64_t overflow_credited = 0;  // queue_overflow drops already taken off the gaps
     // The current run of `time_backwards` refusals (evidence of a new timeline).
     std::uint32_t backwards_run = 0;
     std::int64_t backwards_last_t_ns = 0;
@@ -200,24 +203,36 @@ class WorkerPool::Worker {
     }
     ChannelState& st = *slot;
     const std::uint64_t seq = m.input.seq;
-    // Seq values never received (upstream or DDS loss), whether or not the samples around the
-    // gap are valid: informational, not a rejection.
-    if (st.has_seen_seq && seq > st.max_seen_seq + 1) {
-      cc.seq_gaps.store(cc.seq_gaps.load(std::memory_order_relaxed) + (seq - st.max_seen_seq - 1),
-                        std::memory_order_relaxed);
-    }
-    if (!st.has_seen_seq || seq > st.max_seen_seq) st.max_seen_seq = seq;
-    st.has_seen_seq = true;
     const std::int64_t t_ns = m.input.sample.t_ns;
-    if (st.has_seq &&
-        (seq == st.last_seq || (seq < st.last_seq && t_ns <= st.estimator.last_t_ns()))) {
-      // A restarted publisher starts over in both seq and time: a run of such samples is a new
-      // timeline too, not a stream of duplicates.
-      if (seq != st.last_seq && t_ns < st.estimator.last_t_ns() && NewTimeline(st, t_ns)) {
-        StartTimeline(st, cc, seq);
-      } else {
-        Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);
-        return;
+    // seq 0: the publisher does not number its samples (before, every sample of such a publisher
+    // but its first was refused duplicate_seq): no duplicate or gap logic then.
+    if (seq != 0) {
+      switch (ClassifySeq(st, cc, seq)) {
+        case SeqClass::kNew:
+          break;
+        case SeqClass::kDuplicate:  // received before: a true duplicate, never a new timeline
+          Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);
+          return;
+        case SeqClass::kLate:  // counted as a gap when it was skipped; it arrived after all
+          if (t_ns < st.estimator.last_t_ns()) {
+            Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kOutOfOrder)]);
+            return;
+          }
+          break;
+        case SeqClass::kOld:
+          // Further back than the seen-window remembers. A restarted publisher starts over in
+          // both seq and time: a run of such samples is a new timeline, not duplicates.
+          // Judged against the last accepted seq, as far back as that goes: a refused sample
+          // with an absurd seq must not make its successors duplicates.
+          if (st.has_seq && seq <= st.last_seq && t_ns <= st.estimator.last_t_ns()) {
+            if (t_ns < st.estimator.last_t_ns() && NewTimeline(st, t_ns)) {
+              StartTimeline(st, cc, seq);
+            } else {
+              Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);
+              return;
+            }
+          }
+          break;
       }
     }
     core::Status added = st.estimator.Add(m.input.sample);
@@ -255,7 +270,49 @@ class WorkerPool::Worker {
     st.estimator.Restart();
     st.has_seq = false;
     st.max_seen_seq = seq;  // seq gaps are counted within one timeline
+    st.seen_mask = 1;
     Bump(cc.timeline_resets);
+  }
+
+  enum class SeqClass : std::uint8_t { kNew, kDuplicate, kLate, kOld };
+  static constexpr std::uint64_t kSeenBits = 64;
+
+  // Places a (non-zero) seq against what the channel received so far, and keeps seq_gaps to
+  // its meaning: seq values never received. Not gaps: samples this service dropped itself
+  // (queue_overflow, counted there) and samples that arrive late (reordering: seq_reordered).
+  static SeqClass ClassifySeq(ChannelState& st, ChannelCounters& cc, std::uint64_t seq) {
+    if (!st.has_seen_seq) {
+      st.has_seen_seq = true;
+      st.max_seen_seq = seq;
+      st.seen_mask = 1;
+      return SeqClass::kNew;
+    }
+    if (seq > st.max_seen_seq) {
+      const std::uint64_t ahead = seq - st.max_seen_seq;  // >= 1, no wrap-around
+      std::uint64_t missing = ahead - 1;
+      const std::uint64_t overflow =
+          cc.rejected[static_cast<std::size_t>(RejectReason::kQueueOverflow)].load(
+              std::memory_order_relaxed);
+      const std::uint64_t credit = std::min(missing, overflow - st.overflow_credited);
+      st.overflow_credited += credit;
+      missing -= credit;
+      if (missing > 0) {
+        cc.seq_gaps.store(cc.seq_gaps.load(std::memory_order_relaxed) + missing,
+                          std::memory_order_relaxed);
+      }
+      st.seen_mask = ahead >= kSeenBits ? 1 : (st.seen_mask << ahead) | 1;
+      st.max_seen_seq = seq;
+      return SeqClass::kNew;
+    }
+    const std::uint64_t behind = st.max_seen_seq - seq;
+    if (behind >= kSeenBits) return SeqClass::kOld;
+    const std::uint64_t bit = std::uint64_t{1} << behind;
+    if ((st.seen_mask & bit) != 0) return SeqClass::kDuplicate;
+    st.seen_mask |= bit;
+    const std::uint64_t gaps = cc.seq_gaps.load(std::memory_order_relaxed);
+    if (gaps > 0) cc.seq_gaps.store(gaps - 1, std::memory_order_relaxed);
+    Bump(cc.seq_reordered);
+    return SeqClass::kLate;
   }
 
   // Continues the current pass at sweep_pos_, estimating at most `slice` channels that are due

@@ -216,6 +216,12 @@ TEST(DdsLive, BadSamplesAreRejectedAndCountedWhileGoodChannelsContinue) {
   EXPECT_TRUE(service.at("shutting_down").get<bool>());
   EXPECT_EQ(service.at("channels_active").get<int>(), 40);
   EXPECT_EQ(status.size(), 40u);
+  // The service-wide identity, refusals before any channel state included (before: received left
+  // out the channel-limit samples that rejected counted).
+  EXPECT_EQ(service.at("samples_received").get<std::uint64_t>(),
+            service.at("samples_accepted").get<std::uint64_t>() +
+                service.at("samples_rejected").get<std::uint64_t>())
+      << service.dump();
   // Five extra channels were refused: their samples are counted, nothing else is lost.
   const auto refused = service.at("rejected_channel_limit").get<std::uint64_t>();
   EXPECT_GT(refused, 0u);

@@ -60,7 +60,8 @@ nlohmann::json OldChannelStatusJson(const ChannelStatusRecord& r) {
             {"time_in_future", r.rejected.time_in_future},
             {"sigma_out_of_bounds", r.rejected.sigma_out_of_bounds},
             {"alpha_out_of_range", r.rejected.alpha_out_of_range},
-            {"channel_error", r.rejected.channel_error}}},
+            {"channel_error", r.rejected.channel_error},
+            {"out_of_order", r.rejected.out_of_order}}},
           {"estimates_published", r.estimates_published},
           {"last_sample_t_ns", r.last_sample_t_ns},
           {"last_receive_t_ns", r.last_receive_t_ns},
@@ -70,6 +71,7 @@ nlohmann::json OldChannelStatusJson(const ChannelStatusRecord& r) {
                                        : std::string()},
           {"worker", r.worker},
           {"seq_gaps", r.seq_gaps},
+          {"seq_reordered", r.seq_reordered},
           {"timeline_resets", r.timeline_resets},
           {"error", r.error},
           {"publisher", r.publisher}};
@@ -88,6 +90,7 @@ nlohmann::json OldServiceStatusJson(const ServiceStatusRecord& r) {
           {"rejected_invalid_channel_id", r.rejected_invalid_channel_id},
           {"estimates_published", r.estimates_published},
           {"shutting_down", r.shutting_down},
+          {"rejected_sensor_not_permitted", r.rejected_sensor_not_permitted},
           {"publisher", r.publisher}};
 }
 

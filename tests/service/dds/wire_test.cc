@@ -179,7 +179,7 @@ TEST(WireChannelStatus, RoundTripKeepsEveryField) {
   r.published_t_ns = 11;
   r.samples_received = 12;
   r.samples_accepted = 13;
-  r.rejected = {14, 15, 16, 17, 18, 19, 25, 26, 27, 28};
+  r.rejected = {14, 15, 16, 17, 18, 19, 25, 26, 27, 28, 41};
   r.estimates_published = 20;
   r.last_sample_t_ns = 21;
   r.last_receive_t_ns = 22;
@@ -188,6 +188,7 @@ TEST(WireChannelStatus, RoundTripKeepsEveryField) {
   r.worker = 23;
   r.seq_gaps = 24;
   r.timeline_resets = 29;
+  r.seq_reordered = 42;
   r.error = "std::bad_alloc";
   idl::ChannelStatus w;
   ToWire(r, &w);
@@ -228,6 +229,7 @@ TEST(WireServiceStatus, RoundTripKeepsEveryField) {
   r.rejected_invalid_channel_id = 38;
   r.estimates_published = 39;
   r.shutting_down = true;
+  r.rejected_sensor_not_permitted = 40;
   idl::ServiceStatus w;
   ToWire(r, &w);
   EXPECT_EQ(nlohmann::json(FromWire(w)).dump(), nlohmann::json(r).dump());

@@ -420,5 +420,67 @@ TEST(WorkerPool, RefusesImplausibleSigmasAndAlphasByReason) {
   ExpectAccounted(cc);
 }
 
+// Counters with one meaning each (measured before: swapped rows counted duplicate_seq and also
+// left a seq gap; seq = 0 from a publisher that does not number its samples lost all but the
+// first; a seq of 2^64 - 1 made the gap count wrap).
+TEST(WorkerPool, SeqCountersSeparateGapsReorderingDuplicatesAndUnnumberedSamples) {
+  WorkerPool sut(SmallOptions(1), nullptr);
+  sut.Start();
+  std::mt19937_64 rng(15);
+  const PlanarChannel c = MakeChannel(rng);
+  // "swap": rows 5 and 6 swapped, row 9 sent twice, row 12 never sent.
+  for (std::uint64_t i : {0, 1, 2, 3, 4, 6, 5, 7, 8, 9, 9, 10, 11, 13, 14}) {
+    sut.Submit("swap", c.At(i, rng), 1);
+  }
+  // "unnumbered": seq 0 on every sample.
+  for (std::uint64_t i = 0; i < 30; ++i) {
+    InputSample s = c.At(i, rng);
+    s.seq = 0;
+    sut.Submit("unnumbered", s, 1);
+  }
+  // "top": seq runs up to the largest value, then wraps to 1 (time goes on).
+  for (std::uint64_t i = 0; i < 6; ++i) {
+    InputSample s = c.At(i, rng);
+    s.seq = i < 5 ? std::numeric_limits<std::uint64_t>::max() - 4 + i : 1;
+    sut.Submit("top", s, 1);
+  }
+  sut.StopAndDrain();
+  const ChannelCounters& sw = CountersOf(sut, "swap");
+  EXPECT_EQ(sw.seq_gaps.load(), 1u);  // row 12 only (row 5 was late, not lost)
+  EXPECT_EQ(sw.seq_reordered.load(), 1u);
+  EXPECT_EQ(Rejected(sw, RejectReason::kOutOfOrder), 1u);  // the window is in time order
+  EXPECT_EQ(Rejected(sw, RejectReason::kDuplicateSeq), 1u);
+  EXPECT_EQ(sw.accepted.load(), 13u);
+  ExpectAccounted(sw);
+  const ChannelCounters& un = CountersOf(sut, "unnumbered");
+  EXPECT_EQ(un.accepted.load(), 30u);
+  EXPECT_EQ(un.rejected_total(), 0u);
+  const ChannelCounters& top = CountersOf(sut, "top");
+  EXPECT_EQ(top.accepted.load(), 6u);
+  EXPECT_EQ(top.seq_gaps.load(), 0u);
+}
+
+// Samples this service dropped itself (its queue was full) are queue_overflow, not seq gaps.
+TEST(WorkerPool, QueueOverflowDropsAreNotCountedAsSeqGaps) {
+  PoolOptions o = SmallOptions(1);
+  o.queue_capacity = 64;
+  WorkerPool sut(o, nullptr);  // not started: the queue fills
+  std::mt19937_64 rng(16);
+  const PlanarChannel c = MakeChannel(rng);
+  std::uint64_t full = 0;
+  for (std::uint64_t i = 0; i < 2000; ++i) {
+    if (sut.Submit("x", c.At(i, rng), 1) == SubmitResult::kQueueFull) ++full;
+  }
+  sut.Start();
+  // Once the worker has taken what was queued, one more sample: its seq jumps over the drops.
+  while (sut.worker_counters(0).processed.load() < 2000 - full) std::this_thread::yield();
+  ASSERT_EQ(sut.Submit("x", c.At(2000, rng), 1), SubmitResult::kQueued);
+  sut.StopAndDrain();
+  const ChannelCounters& cc = sut.channel_counters(0);
+  ASSERT_GT(full, 0u);
+  EXPECT_EQ(Rejected(cc, RejectReason::kQueueOverflow), full);
+  EXPECT_EQ(cc.seq_gaps.load(), 0u);
+}
+
 }  // namespace
 }  // namespace goniobias::service
