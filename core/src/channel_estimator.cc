@@ -32,6 +32,8 @@ Result<void, ConfigProblems> Validate(const ChannelConfig& c) {
         "must be in (0, 0.5)");
   check(e.plane_turn_prior_rad >= 0.0 && std::isfinite(e.plane_turn_prior_rad),
         "plane_turn_prior_rad", "must be finite and >= 0 (0 = no prior)");
+  check(e.declared_sigma_tolerance >= 1.0 && std::isfinite(e.declared_sigma_tolerance),
+        "declared_sigma_tolerance", "must be finite and >= 1");
   check(e.fit.max_iterations >= 1, "fit.max_iterations", "must be >= 1");
   check(e.fit.huber_k > 0.0, "fit.huber_k", "must be > 0");
   check(e.fit.outlier_threshold >= 0.0, "fit.outlier_threshold", "must be >= 0 (0 = off)");
@@ -42,7 +44,9 @@ Result<void, ConfigProblems> Validate(const ChannelConfig& c) {
 }
 
 ChannelEstimator::ChannelEstimator(const ChannelConfig& config)
-    : config_(config), ring_(config.window_samples < 3 ? 3 : config.window_samples) {
+    : config_(config),
+      ring_(config.window_samples < 3 ? 3 : config.window_samples),
+      defaulted_(ring_.size(), 0) {
   GONIOBIAS_EXPECTS(Validate(config).ok());
 }
 
@@ -59,19 +63,26 @@ Status ChannelEstimator::Add(const Sample& sample) {
 
   Sample s = sample;
   s.alpha_rad = NormalizeAlphaRad(s.alpha_rad);
+  const std::uint8_t defaulted = s.sigma_beta_rad == 0.0 || s.sigma_alpha_rad == 0.0 ? 1 : 0;
   if (s.sigma_beta_rad == 0.0) s.sigma_beta_rad = config_.default_sigma_beta_rad;
   if (s.sigma_alpha_rad == 0.0) s.sigma_alpha_rad = config_.default_sigma_alpha_rad;
 
   if (!has_last_) last_estimate_t_ns_ = s.t_ns;
   if (size_ == ring_.size()) {  // full: overwrite the oldest
+    n_defaulted_ -= defaulted_[head_];
     ring_[head_] = s;
+    defaulted_[head_] = defaulted;
     head_ = (head_ + 1) % ring_.size();
   } else {
-    ring_[(head_ + size_) % ring_.size()] = s;
+    const std::size_t slot = (head_ + size_) % ring_.size();
+    ring_[slot] = s;
+    defaulted_[slot] = defaulted;
     ++size_;
   }
+  n_defaulted_ += defaulted;
   if (config_.window_ns > 0) {
     while (size_ > 0 && at(0).t_ns < s.t_ns - config_.window_ns) {
+      n_defaulted_ -= defaulted_[head_];
       head_ = (head_ + 1) % ring_.size();
       --size_;
     }
@@ -105,7 +116,13 @@ BiasEstimate ChannelEstimator::Estimate(std::vector<Sample>& scratch) {
     e.n_samples = static_cast<int>(size_);
     return e;
   }
-  return EstimateBias(scratch, config_.estimator);
+  EstimatorOptions options = config_.estimator;  // a copy of plain values, no allocation
+  if (config_.sigma_source) {
+    options.sigma_source = *config_.sigma_source;
+  } else if (n_defaulted_ > 0) {
+    options.sigma_source = SigmaSource::kResiduals;
+  }
+  return EstimateBias(scratch, options);
 }
 
 }  // namespace goniobias::core

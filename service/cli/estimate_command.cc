@@ -108,7 +108,13 @@ json ReportToJson(const core::BiasEstimate& e) {
       {"drift_shift_chi2", Num(e.drift_shift_chi2)},
       {"drift_shift_threshold", Num(e.drift_shift_threshold)},
       {"equivalent_turn_deg", Num(e.equivalent_turn_rad * kRadToDeg)},
-      {"consider_sigma_s_beta_arcsec", Num(e.consider_sigma_s_beta_rad * kRadToArcsec)}};
+      {"consider_sigma_s_beta_arcsec", Num(e.consider_sigma_s_beta_rad * kRadToArcsec)},
+      {"chi2_test_applied", e.chi2_test_applied}};
+  // Where the noise level of sigma comes from (docs/method.md, noise level from the residuals).
+  j["sigma_source"] = std::string(core::ToString(e.sigma_source));
+  j["noise_scale_beta"] = Num(e.noise_scale_beta);
+  j["noise_scale_alpha"] = Num(e.noise_scale_alpha);
+  j["noise_per_axis"] = e.noise_per_axis;
   if (e.change_point_t_ns != 0) {
     j["change_point_t_s"] = static_cast<double>(e.change_point_t_ns) * 1e-9;
   }
@@ -167,8 +173,12 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
     for (std::size_t i : refused_by_channel[order[c]]) {
       refuse(data.refused[i].reason, data.refused[i].line);
     }
+    bool placeholder_sigma = false;  // a sample took a default nobody declared
     for (std::size_t i : idx) {
       core::Sample s = data.rows[i].sample;
+      placeholder_sigma = placeholder_sigma ||
+                          (s.sigma_beta_rad == 0.0 && !settings.default_sigma_beta_declared) ||
+                          (s.sigma_alpha_rad == 0.0 && !settings.default_sigma_alpha_declared);
       if (s.sigma_beta_rad == 0.0) s.sigma_beta_rad = settings.default_sigma_beta_rad;
       if (s.sigma_alpha_rad == 0.0) s.sigma_alpha_rad = settings.default_sigma_alpha_rad;
       if (const core::Status check = core::CheckSample(s); !check) {
@@ -179,7 +189,10 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
       s.alpha_rad = core::NormalizeAlphaRad(s.alpha_rad);
       samples.push_back(s);
     }
-    const core::BiasEstimate e = core::EstimateBias(samples, settings.estimator);
+    core::EstimatorOptions options = settings.estimator;
+    options.sigma_source = settings.sigma_source.value_or(
+        placeholder_sigma ? core::SigmaSource::kResiduals : core::SigmaSource::kDeclared);
+    const core::BiasEstimate e = core::EstimateBias(samples, options);
     if (estimated != nullptr) estimated->push_back({order[c], samples_as_read, e, n_refused});
     json j = {{"channel_id", order[c]}};
     j.update(ReportToJson(e));
@@ -263,6 +276,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
     double max_bias_deg = 5.0;
     double max_sigma_arcsec = 1800.0;
     std::string method = "fit";
+    std::string sigma_source = "auto";
     bool table = false;
     std::string format = "auto";
     std::string tdm_out;
@@ -293,12 +307,21 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
                   "csv or tdm")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "csv", "tdm"}));
-  cmd->add_option("--sigma-beta-arcsec", args->sigma_beta_arcsec,
-                  "1-sigma noise of beta where the file gives none")
+  cmd->add_option(
+         "--sigma-beta-arcsec", args->sigma_beta_arcsec,
+         "1-sigma noise of beta where the file gives none (given: declared, see --sigma-source)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--sigma-alpha-arcsec", args->sigma_alpha_arcsec,
-                  "1-sigma noise of alpha where the file gives none")
+  cmd->add_option("--sigma-source", args->sigma_source,
+                  "noise level of the reported sigma: declared (the sigmas are the noise), "
+                  "residuals (they are weights; the noise per axis is estimated from the fit's "
+                  "residuals, the chi-square test is not applied) or auto (residuals for a channel "
+                  "with samples that have no sigma from the file nor from --sigma-*-arcsec)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "declared", "residuals"}));
+  cmd->add_option(
+         "--sigma-alpha-arcsec", args->sigma_alpha_arcsec,
+         "1-sigma noise of alpha where the file gives none (given: declared, see --sigma-source)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   cmd->add_option("--max-bias-deg", args->max_bias_deg, "prior bound on |S_beta|")
@@ -333,7 +356,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
                   "CSV input: the UTC instant of t_s = 0 (t_s counted as POSIX seconds); the "
                   "default makes t_s Unix time")
       ->capture_default_str();
-  cmd->callback([args, exit_code]() {
+  cmd->callback([args, exit_code, cmd]() {
     std::ifstream file;
     std::istream* in = &std::cin;
     if (args->input != "-") {
@@ -381,6 +404,12 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
     settings.estimator.window.max_abs_bias_rad = args->max_bias_deg * core::kDegToRad;
     settings.estimator.max_sigma_rad = args->max_sigma_arcsec * core::kArcsecToRad;
     settings.estimator.use_fit = args->method == "fit";
+    settings.default_sigma_beta_declared = cmd->count("--sigma-beta-arcsec") > 0;
+    settings.default_sigma_alpha_declared = cmd->count("--sigma-alpha-arcsec") > 0;
+    if (args->sigma_source != "auto") {
+      settings.sigma_source = args->sigma_source == "residuals" ? core::SigmaSource::kResiduals
+                                                                : core::SigmaSource::kDeclared;
+    }
     std::vector<EstimatedChannel> estimated;
     json out = EstimateChannels(data, settings, args->tdm_out.empty() ? nullptr : &estimated);
     if (!args->tdm_out.empty() && !WriteTdmOut(*args, text, data, std::move(estimated))) {

@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,12 @@ namespace goniobias::cli {
 struct EstimateSettings {
   double default_sigma_beta_rad = 10.0 * core::kArcsecToRad;
   double default_sigma_alpha_rad = 10.0 * core::kArcsecToRad;
+  // The defaults above were given by the user (--sigma-*-arcsec): they then declare the noise.
+  bool default_sigma_beta_declared = false;
+  bool default_sigma_alpha_declared = false;
+  // Unset (--sigma-source auto): per channel, residuals when a sample had no sigma from the file
+  // and none was declared by a flag, declared otherwise. Set: that source for every channel.
+  std::optional<core::SigmaSource> sigma_source;
   core::EstimatorOptions estimator;
 };
 

@@ -5,6 +5,7 @@
 #include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -120,6 +121,11 @@ constexpr std::uint32_t kMaxShards = 4096;
 bool IsLogLevel(const std::string& s) {
   return s == "trace" || s == "debug" || s == "info" || s == "warn" || s == "error" ||
          s == "critical" || s == "off";
+}
+
+// The config's spelling of ChannelConfig::sigma_source (unset: "auto").
+std::string SigmaSourceName(const std::optional<core::SigmaSource>& s) {
+  return s ? std::string(core::ToString(*s)) : std::string("auto");
 }
 
 std::string Join(const std::vector<std::string>& v) {
@@ -242,6 +248,19 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetDouble("max_abs_bias_rad", &c->channel.estimator.window.max_abs_bias_rad, 0.0, 0.78, true);
     r.GetDouble("max_sigma_rad", &c->channel.estimator.max_sigma_rad, 0.0, 1.0, true);
     r.GetBool("use_fit", &c->channel.estimator.use_fit);
+    // auto: declared while the samples carry their sigmas, residuals when one took a default.
+    std::string sigma_source = SigmaSourceName(c->channel.sigma_source);
+    r.GetString("sigma_source", &sigma_source, false);
+    if (sigma_source == "auto") {
+      c->channel.sigma_source.reset();
+    } else if (sigma_source == "declared") {
+      c->channel.sigma_source = core::SigmaSource::kDeclared;
+    } else if (sigma_source == "residuals") {
+      c->channel.sigma_source = core::SigmaSource::kResiduals;
+    } else {
+      errs.push_back("estimator.sigma_source: must be auto, declared or residuals (got '" +
+                     sigma_source + "')");
+    }
   });
   root.GetObject("status", [&](ObjectReader& r) {
     r.GetInt("period_ms", &c->status_period_ms, 10, kMaxMs);
@@ -332,7 +351,8 @@ std::string ToJson(const ServiceConfig& c) {
                     {"default_sigma_alpha_rad", c.channel.default_sigma_alpha_rad},
                     {"max_abs_bias_rad", c.channel.estimator.window.max_abs_bias_rad},
                     {"max_sigma_rad", c.channel.estimator.max_sigma_rad},
-                    {"use_fit", c.channel.estimator.use_fit}};
+                    {"use_fit", c.channel.estimator.use_fit},
+                    {"sigma_source", SigmaSourceName(c.channel.sigma_source)}};
   j["status"] = {{"period_ms", c.status_period_ms}, {"stale_after_ms", c.stale_after_ms}};
   j["http"] = {{"port", c.http_port}, {"address", c.http_address}};
   j["log"] = {{"level", c.log_level}, {"fastdds_level", c.fastdds_log_level}};

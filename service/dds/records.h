@@ -95,6 +95,9 @@ struct EstimateRecord {
   std::uint32_t n_samples_window = 0, n_outliers = 0;
   std::int64_t change_point_t_ns = 0;
   double fit_s_beta_rad = 0, fit_sigma_s_beta_rad = 0;
+  std::string sigma_source = "declared";  // core::ToString(core::SigmaSource)
+  double noise_scale_beta = 0, noise_scale_alpha = 0;
+  bool chi2_test_applied = false;
   // Reader side only (not on the wire): GUID prefix of the publishing participant, hex. Lets a
   // consumer tell which instance (shard, primary or standby) wrote the sample; the same prefix is
   // on that instance's ServiceStatus, which names it.
@@ -141,7 +144,9 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(EstimateRecord, channel_id, status, method, r
                                    drift_lr_chi2, triple_s_beta_rad, triple_sigma_s_beta_rad,
                                    n_triples_used, n_triples_rejected, estimate_seq, published_t_ns,
                                    arc_rad, n_samples_window, n_outliers, change_point_t_ns,
-                                   fit_s_beta_rad, fit_sigma_s_beta_rad, publisher)
+                                   fit_s_beta_rad, fit_sigma_s_beta_rad, sigma_source,
+                                   noise_scale_beta, noise_scale_alpha, chi2_test_applied,
+                                   publisher)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelRejections, non_finite, beta_out_of_range, invalid_sigma,
                                    time_backwards, duplicate_seq, queue_overflow)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelStatusRecord, channel_id, published_t_ns,

@@ -149,6 +149,10 @@ EstimateRecord ToRecord(std::string_view channel_id, const core::BiasEstimate& e
   r.change_point_t_ns = e.change_point_t_ns;
   r.fit_s_beta_rad = e.fit_s_beta_rad;
   r.fit_sigma_s_beta_rad = e.fit_sigma_s_beta_rad;
+  r.sigma_source = std::string(core::ToString(e.sigma_source));
+  r.noise_scale_beta = e.noise_scale_beta;
+  r.noise_scale_alpha = e.noise_scale_alpha;
+  r.chi2_test_applied = e.chi2_test_applied;
   return r;
 }
 
@@ -188,6 +192,10 @@ void ToWire(const EstimateRecord& r, idl::BiasEstimate* w) {
   w->fit_s_beta_rad(Finite(r.fit_s_beta_rad));
   w->fit_sigma_s_beta_rad(Finite(r.fit_sigma_s_beta_rad));
   Assign(w->reason(), reason);
+  Assign(w->sigma_source(), r.sigma_source);
+  w->noise_scale_beta(Finite(r.noise_scale_beta));
+  w->noise_scale_alpha(Finite(r.noise_scale_alpha));
+  w->chi2_test_applied(r.chi2_test_applied);
 }
 
 EstimateRecord FromWire(const idl::BiasEstimate& w) {
@@ -219,6 +227,10 @@ EstimateRecord FromWire(const idl::BiasEstimate& w) {
   r.change_point_t_ns = w.change_point_t_ns();
   r.fit_s_beta_rad = w.fit_s_beta_rad();
   r.fit_sigma_s_beta_rad = w.fit_sigma_s_beta_rad();
+  r.sigma_source = std::string(View(w.sigma_source()));
+  r.noise_scale_beta = w.noise_scale_beta();
+  r.noise_scale_alpha = w.noise_scale_alpha();
+  r.chi2_test_applied = w.chi2_test_applied();
   return r;
 }
 

@@ -31,4 +31,31 @@ SampsonResidual EvaluateSampsonResidual(const Sample& sample, double s_beta_rad,
 Eigen::Matrix3d PlaneFisherInformation(std::span<const Sample> samples, double s_beta_rad,
                                        const Eigen::Vector3d& normal);
 
+// Per-axis noise level of a window from the residuals of its planar fit at (S, normal): the a
+// posteriori variance of unit weight split by axis. Each residual's variance is
+// k_beta^2 f_beta + k_alpha^2 f_alpha, where f_beta = var_b g_b^2 / w^2 and f_alpha = 1 - f_beta
+// are the shares of the declared beta and alpha noise in its weight w^2 (fit.cc); the scales k
+// (real sigma / declared sigma) are the weighted least-squares regression of r^2 on (f_beta,
+// f_alpha), Var(r^2) = 2 E[r^2]^2, after dropping residuals beyond 5 robust sigmas. The axes are
+// separable only where f_beta varies enough along the track: when either variance has a standard
+// error above kMaxAxisNoiseRelativeError of the common level, or fewer than kMinAxisNoiseSamples
+// residuals remain, both get the common scale sum r^2 / (n - 3) (per_axis false). A per-axis
+// variance below kAxisNoiseFloor of the common one (an axis with no visible noise) is raised to
+// it, so that no weight becomes infinite. Precondition: sigmas > 0. Allocates 3 doubles per
+// sample.
+struct AxisNoise {
+  double scale_beta = 1.0;   // estimated sigma / declared sigma of beta
+  double scale_alpha = 1.0;  // estimated sigma / declared sigma of alpha
+  bool per_axis = false;     // false: one common scale (the axes are not separable here)
+  int n_used = 0;            // residuals used (after the 5-sigma cut)
+  // Covariance of the relative errors of the two variances (beta, alpha), from the regression;
+  // zero with the common scale.
+  Eigen::Matrix2d relative_variance_cov = Eigen::Matrix2d::Zero();
+};
+inline constexpr double kMaxAxisNoiseRelativeError = 0.2;
+inline constexpr int kMinAxisNoiseSamples = 30;
+inline constexpr double kAxisNoiseFloor = 1e-2;
+AxisNoise EstimateAxisNoise(std::span<const Sample> samples, double s_beta_rad,
+                            const Eigen::Vector3d& normal);
+
 }  // namespace goniobias::core::internal

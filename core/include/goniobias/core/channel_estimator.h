@@ -11,6 +11,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string_view>
 #include <vector>
 
@@ -27,6 +28,11 @@ struct ChannelConfig {
   std::int64_t recompute_every_ns = 0;         // cadence by sample time (0 = off)
   double default_sigma_beta_rad = 10.0 * kArcsecToRad;   // for samples whose sigma is 0
   double default_sigma_alpha_rad = 10.0 * kArcsecToRad;  // for samples whose sigma is 0
+  // Where the reported sigma's noise level comes from (estimator.h, SigmaSource). Unset: declared
+  // while every sample in the window carries its own sigmas, residuals as soon as one of them
+  // took a default_sigma_* (the default is then only a placeholder weight). When set it overrides
+  // estimator.sigma_source.
+  std::optional<SigmaSource> sigma_source;
   EstimatorOptions estimator;
 };
 
@@ -48,7 +54,8 @@ class ChannelEstimator {
   // Precondition (checked in debug builds): Validate(config) is ok. Allocates the ring.
   explicit ChannelEstimator(const ChannelConfig& config);
 
-  // Validates and stores one sample: alpha is normalised, zero sigmas take the defaults.
+  // Validates and stores one sample: alpha is normalised, zero sigmas take the defaults (and mark
+  // the sample as carrying no sigma of its own, see ChannelConfig::sigma_source).
   // Errors, when the sample is refused (the window is then unchanged): kNonFinite,
   // kBetaOutOfRange, kInvalidSigma, kTimeBackwards. Never allocates; the Status is a few bytes
   // returned in registers (the per-sample hot path).
@@ -78,14 +85,18 @@ class ChannelEstimator {
   [[nodiscard]] std::int64_t last_t_ns() const { return last_t_ns_; }
   [[nodiscard]] const ChannelConfig& config() const { return config_; }
   // Bytes this channel holds on the heap (the ring).
-  [[nodiscard]] std::size_t heap_bytes() const { return ring_.capacity() * sizeof(Sample); }
+  [[nodiscard]] std::size_t heap_bytes() const {
+    return ring_.capacity() * sizeof(Sample) + defaulted_.capacity();
+  }
 
  private:
   const Sample& at(std::size_t i) const { return ring_[(head_ + i) % ring_.size()]; }
 
   ChannelConfig config_;
   std::vector<Sample> ring_;
-  std::size_t head_ = 0;  // index of the oldest sample
+  std::vector<std::uint8_t> defaulted_;  // per ring slot: 1 when a sigma took the default
+  std::size_t n_defaulted_ = 0;          // such samples in the window
+  std::size_t head_ = 0;                 // index of the oldest sample
   std::size_t size_ = 0;
   std::uint64_t accepted_ = 0;
   std::int64_t last_t_ns_ = 0;

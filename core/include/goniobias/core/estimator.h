@@ -80,6 +80,23 @@ constexpr std::string_view ToString(EstimateMethod m) {
   return "unknown";
 }
 
+// Where the noise level of the reported sigma comes from (docs/method.md, noise level from the
+// residuals). The values are stable (the DDS adapter maps them).
+enum class SigmaSource : std::uint8_t {
+  kDeclared,   // the samples' sigmas are the noise: sigma is the Cramer-Rao bound they give
+  kResiduals,  // the samples' sigmas are placeholder weights: the noise is estimated from the
+               // residuals per axis and the reported sigma is scaled by it
+};
+constexpr std::string_view ToString(SigmaSource s) {
+  switch (s) {
+    case SigmaSource::kDeclared:
+      return "declared";
+    case SigmaSource::kResiduals:
+      return "residuals";
+  }
+  return "unknown";
+}
+
 struct EstimatorOptions {
   WindowOptions window;                    // triples, incl. the prior bound
   bool use_fit = true;                     // run the likelihood fit after the triples
@@ -90,6 +107,11 @@ struct EstimatorOptions {
   // shift of S) false-alarm at most the sum (3e-3 by default; measured in validity_test.cc).
   double chi2_false_alarm = 1e-3;
   double drift_false_alarm = 1e-3;
+  // The declared noise (kDeclared) may be off by this factor per axis before the chi-square test
+  // rejects: its threshold is tolerance^2 times the chi2(dof) quantile. The drift tests do not
+  // depend on it: they always run with the noise estimated from the residuals.
+  double declared_sigma_tolerance = 2.0;
+  SigmaSource sigma_source = SigmaSource::kDeclared;
   bool detect_change_point = true;  // look for a manoeuvre when the planar model is rejected
   // The drift test on every window is Rao's score test (asymptotically the likelihood ratio; one
   // pass). true: also iterate the drift fit on every window and test its likelihood ratio (costs
@@ -147,6 +169,14 @@ struct BiasEstimate {
   int n_outliers = 0;                       // samples dropped by the fit's residual rejection
   std::int64_t change_point_t_ns = 0;       // kSegmented: time of the first sample of the segment
   int fit_iterations = 0;
+  // Noise (docs/method.md, noise level from the residuals). noise_scale_*: real sigma / declared
+  // sigma per axis as estimated from the planar fit's residuals (equal when the window does not
+  // separate the axes: noise_per_axis false); NaN when the fit did not run.
+  SigmaSource sigma_source = SigmaSource::kDeclared;
+  double noise_scale_beta = kNaN;
+  double noise_scale_alpha = kNaN;
+  bool noise_per_axis = false;
+  bool chi2_test_applied = false;  // false with kResiduals: chi2 ~ dof by construction
 };
 
 // Runs the pipeline on one window. Preconditions (checked in debug builds): samples in time order
@@ -157,9 +187,13 @@ struct BiasEstimate {
 //
 // Decision rules (documented in docs/accuracy.md):
 //  1. triples -> planar ML fit started there (fallback to the triples if the fit fails).
-//  2. the planar model is rejected when chi2 > chi2_threshold, or drift_score_chi2 (or, when the
-//     drift fit was iterated, drift_lr_chi2) > drift_lr_threshold, or drift_shift_chi2 >
-//     drift_shift_threshold.
+//  2. the noise per axis is estimated from the planar fit's residuals (AxisNoise) and the plane
+//     refitted with it; the drift tests below run on that refit, so they are ratio tests that do
+//     not depend on the declared noise level. kResiduals: the refit is the reported estimate and
+//     the chi-square test is not applied. kDeclared: the declared fit is reported.
+//  2b. the planar model is rejected when (kDeclared) chi2 > chi2_threshold (declared_sigma_
+//     tolerance^2 times the chi2(dof) quantile), or drift_score_chi2 (or, when the drift fit was
+//     iterated, drift_lr_chi2) > drift_lr_threshold, or drift_shift_chi2 > drift_shift_threshold.
 //  3. rejected: a change point (manoeuvre) is searched; if two planes explain the window better
 //     than one drifting plane, the latest segment is estimated on its own -> kSegmented.
 //  4. otherwise kNonPlanar: S_beta stays the planar fit's; sigma = fit sigma * sqrt(max(1,

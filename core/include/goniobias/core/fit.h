@@ -129,6 +129,13 @@ struct DriftFit {
   // Rao score statistic g^T H^-1 g at the planar solution, chi2(2) under the planar model and
   // asymptotically equal to the likelihood ratio; needs no iteration.
   double score_chi2 = 0.0;
+  // The Gauss-Newton step from the planar solution that the score statistic measures: its drift
+  // rates b (score_chi2 = b^T C^-1 b with C = one_step_b_cov) and the change of S it brings. The
+  // estimator needs them apart to add the uncertainty of a noise level estimated from the
+  // residuals (estimator.h, decision rule 2).
+  Eigen::Vector2d one_step_b = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d one_step_b_cov = Eigen::Matrix2d::Zero();
+  double one_step_ds_rad = 0.0;
 };
 
 // Fits the drifting-plane model to the samples the planar fit used (the weights left in `ws` by
