@@ -160,7 +160,12 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
   // too (its cost prefers planes that move weight to where the residuals are small), and so its
   // residuals: estimate, refit and re-estimate until the ratio settles, then put the a
   // posteriori variance of unit weight at 1.
-  std::vector<Sample> rescaled(samples.begin(), samples.end());
+  // Thread-local like the fit's workspace (no allocation once warm), one per split depth: a
+  // segment is estimated while its parent's samples are still in use.
+  thread_local std::vector<Sample> rescaled_at_depth[kMaxSplitDepth + 1];
+  thread_local std::vector<double> noise_scratch;
+  std::vector<Sample>& rescaled = rescaled_at_depth[depth];
+  rescaled.assign(samples.begin(), samples.end());
   double scale_beta = 1.0, scale_alpha = 1.0;
   bool per_axis = false;
   Eigen::Matrix2d noise_cov = Eigen::Matrix2d::Zero();  // relative variance errors (beta, alpha)
@@ -177,7 +182,7 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
   std::optional<PlaneFit> tested = *fit;
   for (int round = 0; round < kNoiseRounds && tested; ++round) {
     const internal::AxisNoise noise =
-        internal::EstimateAxisNoise(rescaled, tested->s_beta_rad, tested->normal);
+        internal::EstimateAxisNoise(rescaled, tested->s_beta_rad, tested->normal, noise_scratch);
     scale_beta *= noise.scale_beta;
     scale_alpha *= noise.scale_alpha;
     per_axis = noise.per_axis;

@@ -530,11 +530,15 @@ Eigen::Matrix3d internal::PlaneFisherInformation(std::span<const Sample> samples
 }
 
 internal::AxisNoise internal::EstimateAxisNoise(std::span<const Sample> samples, double s_beta_rad,
-                                                const Eigen::Vector3d& normal) {
+                                                const Eigen::Vector3d& normal,
+                                                std::vector<double>& scratch) {
   GONIOBIAS_EXPECTS(internal::AreValidWithResolvedSigmas(samples));
   const Vec3 n = normal.normalized();
   const double cs = std::cos(s_beta_rad), ss = std::sin(s_beta_rad);
-  std::vector<double> r2(samples.size()), fb(samples.size());
+  scratch.resize(3 * samples.size());
+  const std::span<double> r2(scratch.data(), samples.size());
+  const std::span<double> fb(scratch.data() + samples.size(), samples.size());
+  const std::span<double> sorted(scratch.data() + 2 * samples.size(), samples.size());
   std::size_t m = 0;
   for (const Sample& s : samples) {
     const Row w = MakeRow(s, 0.0);
@@ -551,9 +555,9 @@ internal::AxisNoise internal::EstimateAxisNoise(std::span<const Sample> samples,
   if (m < 4) return out;
   // Robust level first (the median of chi2(1) is 0.4549), so that outliers the fit rejected do
   // not inflate the noise they are judged against.
-  std::vector<double> sorted(r2.begin(), r2.begin() + static_cast<std::ptrdiff_t>(m));
+  std::copy(r2.begin(), r2.begin() + static_cast<std::ptrdiff_t>(m), sorted.begin());
   std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(m / 2),
-                   sorted.end());
+                   sorted.begin() + static_cast<std::ptrdiff_t>(m));
   const double cut = 25.0 * std::max(sorted[m / 2] / 0.4549, std::numeric_limits<double>::min());
   double sum = 0.0;
   int used = 0;

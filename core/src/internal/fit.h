@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <span>
+#include <vector>
 
 #include "goniobias/core/types.h"
 
@@ -41,8 +42,8 @@ Eigen::Matrix3d PlaneFisherInformation(std::span<const Sample> samples, double s
 // error above kMaxAxisNoiseRelativeError of the common level, or fewer than kMinAxisNoiseSamples
 // residuals remain, both get the common scale sum r^2 / (n - 3) (per_axis false). A per-axis
 // variance below kAxisNoiseFloor of the common one (an axis with no visible noise) is raised to
-// it, so that no weight becomes infinite. Precondition: sigmas > 0. Allocates 3 doubles per
-// sample.
+// it, so that no weight becomes infinite. Precondition: sigmas > 0. `scratch` (3 doubles per
+// sample) only allocates when it grows.
 struct AxisNoise {
   double scale_beta = 1.0;   // estimated sigma / declared sigma of beta
   double scale_alpha = 1.0;  // estimated sigma / declared sigma of alpha
@@ -56,6 +57,6 @@ inline constexpr double kMaxAxisNoiseRelativeError = 0.2;
 inline constexpr int kMinAxisNoiseSamples = 30;
 inline constexpr double kAxisNoiseFloor = 1e-2;
 AxisNoise EstimateAxisNoise(std::span<const Sample> samples, double s_beta_rad,
-                            const Eigen::Vector3d& normal);
+                            const Eigen::Vector3d& normal, std::vector<double>& scratch);
 
 }  // namespace goniobias::core::internal
