@@ -114,6 +114,7 @@ void ApplyObservability(BiasEstimate& e, const EstimatorOptions& o) {
 BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOptions& options,
                             int depth) {
   BiasEstimate out;
+  out.sigma_source = options.sigma_source;
   out.n_samples = static_cast<int>(samples.size());
   out.n_samples_window = out.n_samples;
   if (!samples.empty()) {
@@ -212,7 +213,6 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
     ApplyObservability(out, options);
     return out;
   }
-  out.sigma_source = options.sigma_source;
   out.noise_scale_beta = scale_beta;
   out.noise_scale_alpha = scale_alpha;
   out.noise_per_axis = per_axis;

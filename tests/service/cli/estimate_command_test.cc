@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "cli/csv_reader.h"
 #include "service/cli/command_runner.h"
@@ -184,10 +185,62 @@ TEST(GoniobiasEstimate, MalformedFileExitsTwoNamingFileLineAndColumnWithNoJson) 
 TEST(GoniobiasEstimate, HelpDocumentsEveryFlag) {
   const ProcessResult sut = RunCommand(std::string(GONIOBIAS_EXE) + " estimate --help");
   EXPECT_EQ(sut.exit_code, 0);
-  for (const char* flag : {"--input", "--sigma-beta-arcsec", "--sigma-alpha-arcsec",
-                           "--max-bias-deg", "--method", "--table", "--truth", "--format"}) {
+  for (const char* flag :
+       {"--input", "--sigma-beta-arcsec", "--sigma-alpha-arcsec", "--sigma-source",
+        "--max-bias-deg", "--method", "--table", "--truth", "--format"}) {
     EXPECT_NE(sut.out.find(flag), std::string::npos) << flag;
   }
+}
+
+TEST(GoniobiasEstimate, ATdmWithoutSigmasIsEstimatedWithTheNoiseFromTheResiduals) {
+  // A TDM carries no per-sample sigma: the default is only a weight, the noise comes from the
+  // residuals and the chi-square test is not applied. The CSV it was written from declares its
+  // sigmas; so does a --sigma-*-arcsec flag.
+  const std::string csv = TempPath("noise.csv"), truth = TempPath("noise_truth.json"),
+                    tdm = TempPath("noise.tdm");
+  const ProcessResult gen =
+      RunCommand(std::string(GONIOBIAS_EXE) + " example --channels 4 --seed 5 -o " + csv +
+                 " --truth-out " + truth);
+  ASSERT_EQ(gen.exit_code, 0) << gen.err;
+  const ProcessResult from_csv =
+      RunCommand(std::string(GONIOBIAS_EXE) + " estimate --input " + csv + " --tdm-out " + tdm);
+  ASSERT_EQ(from_csv.exit_code, 0) << from_csv.err;
+  const auto sources = [](const ProcessResult& r, int* with_numbers) {
+    std::vector<std::string> out;
+    *with_numbers = 0;
+    for (const json& ch : json::parse(r.out)["channels"]) {
+      out.push_back(ch["sigma_source"].get<std::string>());
+      if (ch["status"] != "ok") continue;
+      ++*with_numbers;
+      const bool residuals = ch["sigma_source"] == "residuals";
+      EXPECT_EQ(ch["validity"]["chi2_test_applied"], !residuals) << ch.dump();
+      EXPECT_EQ(ch["validity"]["chi2_threshold"].is_null(), residuals) << ch.dump();
+      EXPECT_TRUE(ch["noise_scale_beta"].is_number()) << ch.dump();
+      EXPECT_TRUE(ch["noise_scale_alpha"].is_number()) << ch.dump();
+    }
+    return out;
+  };
+  int ok = 0;
+  for (const std::string& s : sources(from_csv, &ok)) EXPECT_EQ(s, "declared");
+  EXPECT_GE(ok, 4);
+  const ProcessResult from_tdm =
+      RunCommand(std::string(GONIOBIAS_EXE) + " estimate --input " + tdm + " --truth " + truth);
+  ASSERT_EQ(from_tdm.exit_code, 0) << from_tdm.err;
+  for (const std::string& s : sources(from_tdm, &ok)) EXPECT_EQ(s, "residuals");
+  EXPECT_GE(ok, 4);
+  for (const json& ch : json::parse(from_tdm.out)["channels"]) {
+    if (ch["status"] == "ok" && ch["error_over_sigma"].is_number()) {
+      EXPECT_LE(std::abs(ch["error_over_sigma"].get<double>()), 4.0) << ch.dump();
+    }
+  }
+  const ProcessResult flagged = RunCommand(std::string(GONIOBIAS_EXE) + " estimate --input " + tdm +
+                                           " --sigma-beta-arcsec 10 --sigma-alpha-arcsec 10");
+  ASSERT_EQ(flagged.exit_code, 0) << flagged.err;
+  for (const std::string& s : sources(flagged, &ok)) EXPECT_EQ(s, "declared");
+  const ProcessResult forced = RunCommand(std::string(GONIOBIAS_EXE) + " estimate --input " + csv +
+                                          " --sigma-source residuals");
+  ASSERT_EQ(forced.exit_code, 0) << forced.err;
+  for (const std::string& s : sources(forced, &ok)) EXPECT_EQ(s, "residuals");
 }
 
 }  // namespace

@@ -39,6 +39,24 @@ TEST(ServiceConfig, ReportsEveryProblemInOneMessage) {
   }
 }
 
+TEST(ServiceConfig, SigmaSourceIsAutoDeclaredOrResiduals) {
+  ServiceConfig c;
+  std::string errors;
+  ASSERT_TRUE(ParseServiceConfig("{}", &c, &errors)) << errors;
+  EXPECT_FALSE(c.channel.sigma_source.has_value());  // auto: residuals when a sigma is missing
+  ASSERT_TRUE(ParseServiceConfig(R"({"estimator": {"sigma_source": "residuals"}})", &c, &errors))
+      << errors;
+  EXPECT_EQ(c.channel.sigma_source, core::SigmaSource::kResiduals);
+  ServiceConfig again;
+  ASSERT_TRUE(ParseServiceConfig(ToJson(c), &again, &errors)) << errors;
+  EXPECT_EQ(again.channel.sigma_source, core::SigmaSource::kResiduals);
+  ASSERT_TRUE(ParseServiceConfig(R"({"estimator": {"sigma_source": "declared"}})", &c, &errors))
+      << errors;
+  EXPECT_EQ(c.channel.sigma_source, core::SigmaSource::kDeclared);
+  ASSERT_FALSE(ParseServiceConfig(R"({"estimator": {"sigma_source": "guess"}})", &c, &errors));
+  EXPECT_NE(errors.find("estimator.sigma_source"), std::string::npos) << errors;
+}
+
 TEST(ServiceConfig, RejectsInvalidJsonWithAPosition) {
   ServiceConfig c;
   std::string errors;

@@ -56,6 +56,10 @@ EstimateRecord DistinctEstimate() {
   r.change_point_t_ns = 1004;
   r.fit_s_beta_rad = 1.625e-4;
   r.fit_sigma_s_beta_rad = 2.375e-6;
+  r.sigma_source = "residuals";
+  r.noise_scale_beta = 1.875;
+  r.noise_scale_alpha = 0.4375;
+  r.chi2_test_applied = true;
   return r;
 }
 
@@ -139,7 +143,8 @@ TEST(WireEstimate, NoNonFiniteNumberReachesTheWireFromCoresDefaultEstimate) {
   for (double x :
        {w.s_beta_rad(), w.sigma_s_beta_rad(), w.crlb_sigma_s_beta_rad(), w.chi2(),
         w.plane_inclination_rad(), w.plane_node_rad(), w.drift_lr_chi2(), w.triple_s_beta_rad(),
-        w.triple_sigma_s_beta_rad(), w.arc_rad(), w.fit_s_beta_rad(), w.fit_sigma_s_beta_rad()}) {
+        w.triple_sigma_s_beta_rad(), w.arc_rad(), w.fit_s_beta_rad(), w.fit_sigma_s_beta_rad(),
+        w.noise_scale_beta(), w.noise_scale_alpha()}) {
     EXPECT_EQ(x, 0.0);
   }
 }
@@ -167,6 +172,11 @@ TEST(WireEstimate, CoreEstimateMapsOntoTheRecord) {
   EXPECT_EQ(sut.t_ns, 9);
   EXPECT_EQ(sut.estimate_seq, 4u);
   EXPECT_EQ(sut.published_t_ns, 123);
+  EXPECT_EQ(sut.sigma_source, "declared");
+  e.sigma_source = core::SigmaSource::kResiduals;
+  e.noise_scale_beta = 2.0;
+  EXPECT_EQ(ToRecord("ch", e, 4, 123).sigma_source, "residuals");
+  EXPECT_EQ(ToRecord("ch", e, 4, 123).noise_scale_beta, 2.0);
 }
 
 TEST(WireEstimate, AnUnknownWireStatusReadsAsFitDiverged) {
