@@ -40,7 +40,7 @@ TEST(ChannelEstimator, SlidesByCountAndByTime) {
   ChannelEstimator by_count(cfg);
   for (int t = 0; t < 25; ++t) ASSERT_TRUE(by_count.Add({t, 0.1, 0.01 * t, 0, 0}).ok());
   EXPECT_EQ(by_count.size(), 10u);
-  EXPECT_EQ(by_count.heap_bytes(), 10 * sizeof(Sample));
+  EXPECT_EQ(by_count.heap_bytes(), 10 * (sizeof(Sample) + 1));  // + the sigma-defaulted flags
 }
 
 TEST(ChannelEstimator, EstimatesOnTheCadenceAndConvergesToTheTruth) {

@@ -85,7 +85,7 @@ TEST(ChannelFit, TimeWindowBoundsTheSamplesTheFitUses) {
   EXPECT_EQ(sut.size(), 100u);
   EXPECT_EQ(e.n_samples_window, 100);
   EXPECT_EQ(e.t_last_ns - e.t_first_ns, cfg.window_ns);
-  EXPECT_EQ(sut.heap_bytes(), 500 * sizeof(Sample));  // fixed at construction
+  EXPECT_EQ(sut.heap_bytes(), 500 * (sizeof(Sample) + 1));  // fixed at construction
 }
 
 TEST(ChannelFit, SlidingWindowSplitsAtAManoeuvreAndRecoversWhenItLeaves) {

@@ -84,7 +84,7 @@ class ChannelEstimator {
   [[nodiscard]] std::uint64_t accepted() const { return accepted_; }
   [[nodiscard]] std::int64_t last_t_ns() const { return last_t_ns_; }
   [[nodiscard]] const ChannelConfig& config() const { return config_; }
-  // Bytes this channel holds on the heap (the ring).
+  // Bytes this channel holds on the heap (the ring and its per-slot sigma-defaulted flags).
   [[nodiscard]] std::size_t heap_bytes() const {
     return ring_.capacity() * sizeof(Sample) + defaulted_.capacity();
   }
