@@ -203,12 +203,14 @@ TEST(GoniobiasEstimate, ATdmWithoutSigmasIsEstimatedWithTheNoiseFromTheResiduals
                  " --truth-out " + truth);
   ASSERT_EQ(gen.exit_code, 0) << gen.err;
   const ProcessResult from_csv =
-      RunCommand(std::string(GONIOBIAS_EXE) + " estimate --input " + csv + " --tdm-out " + tdm);
+      RunCommand(std::string(GONIOBIAS_EXE) + " estimate --input " + csv + " --tdm-out " + tdm +
+                 " --tdm-t0 2024-01-01T00:00:00");
   ASSERT_EQ(from_csv.exit_code, 0) << from_csv.err;
   const auto sources = [](const ProcessResult& r, int* with_numbers) {
     std::vector<std::string> out;
     *with_numbers = 0;
-    for (const json& ch : json::parse(r.out)["channels"]) {
+    const json report = json::parse(r.out);
+    for (const json& ch : report["channels"]) {
       out.push_back(ch["sigma_source"].get<std::string>());
       if (ch["status"] != "ok") continue;
       ++*with_numbers;
@@ -228,7 +230,8 @@ TEST(GoniobiasEstimate, ATdmWithoutSigmasIsEstimatedWithTheNoiseFromTheResiduals
   ASSERT_EQ(from_tdm.exit_code, 0) << from_tdm.err;
   for (const std::string& s : sources(from_tdm, &ok)) EXPECT_EQ(s, "residuals");
   EXPECT_GE(ok, 4);
-  for (const json& ch : json::parse(from_tdm.out)["channels"]) {
+  const json tdm_report = json::parse(from_tdm.out);
+  for (const json& ch : tdm_report["channels"]) {
     if (ch["status"] == "ok" && ch["error_over_sigma"].is_number()) {
       EXPECT_LE(std::abs(ch["error_over_sigma"].get<double>()), 4.0) << ch.dump();
     }
