@@ -187,10 +187,12 @@ struct BiasEstimate {
 //
 // Decision rules (documented in docs/accuracy.md):
 //  1. triples -> planar ML fit started there (fallback to the triples if the fit fails).
-//  2. the noise per axis is estimated from the planar fit's residuals (AxisNoise) and the plane
-//     refitted with it; the drift tests below run on that refit, so they are ratio tests that do
-//     not depend on the declared noise level. kResiduals: the refit is the reported estimate and
-//     the chi-square test is not applied. kDeclared: the declared fit is reported.
+//  2. the noise per axis is estimated from the planar fit's residuals (a common scale where the
+//     window cannot separate the axes; docs/method.md 6.8) and the plane refitted with it; the
+//     drift tests below run on that refit, so they are ratio tests that do not depend on the
+//     declared noise level, with the noise estimate's own uncertainty added to the drift step's
+//     covariance (J V J^T). kResiduals: the refit is the reported estimate and the chi-square
+//     test is not applied. kDeclared: the declared fit is reported.
 //  2b. the planar model is rejected when (kDeclared) chi2 > chi2_threshold (declared_sigma_
 //     tolerance^2 times the chi2(dof) quantile), or drift_score_chi2 (or, when the drift fit was
 //     iterated, drift_lr_chi2) > drift_lr_threshold, or drift_shift_chi2 > drift_shift_threshold.
