@@ -40,7 +40,7 @@ TEST(ChannelEstimator, SlidesByCountAndByTime) {
   ChannelEstimator by_count(cfg);
   for (int t = 0; t < 25; ++t) ASSERT_TRUE(by_count.Add({t, 0.1, 0.01 * t, 0, 0}).ok());
   EXPECT_EQ(by_count.size(), 10u);
-  EXPECT_EQ(by_count.heap_bytes(), 10 * sizeof(Sample));
+  EXPECT_EQ(by_count.heap_bytes(), 10 * (sizeof(Sample) + 1));  // + the sigma-defaulted flags
 }
 
 TEST(ChannelEstimator, EstimatesOnTheCadenceAndConvergesToTheTruth) {
@@ -119,9 +119,17 @@ TEST(ChannelEstimator, RestartEmptiesTheWindowForANewTimeline) {
   EXPECT_EQ(sut.Add({5, 0.1, 0.2, 0, 0}).error().code, ErrorCode::kTimeBackwards);
   sut.Restart();
   EXPECT_EQ(sut.size(), 0u);
+  // The new timeline's samples carry their sigmas: the emptied window's defaulted samples must
+  // not make its estimate take the noise from the residuals.
+  for (int t = 5; t < 30; ++t) {
+    ASSERT_TRUE(sut.Add({t, 0.1 + 0.001 * t, 0.01 * t, 1e-5, 1e-5}).ok());
+  }
+  std::vector<Sample> scratch;
+  EXPECT_EQ(sut.Estimate(scratch).sigma_source, SigmaSource::kDeclared);
+  sut.Restart();
   EXPECT_TRUE(sut.Add({5, 0.1, 0.2, 0, 0}).ok());
   EXPECT_EQ(sut.size(), 1u);
-  EXPECT_EQ(sut.accepted(), 11u);
+  EXPECT_EQ(sut.accepted(), 36u);
 }
 
 std::vector<std::string_view> Fields(const ConfigProblems& problems) {
