@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -154,6 +156,48 @@ TEST_F(Security, PermittedSensorsEstimatesReachAPermittedConsumer) {
   EXPECT_EQ(testing::MetricValue(m, "goniobias_dds_secure"), 1) << m;
   Stop(serve);
   EXPECT_NE(serve.Stderr().find("security on"), std::string::npos) << serve.Stderr();
+}
+
+// A recorded file replayed under a sensor's identity: every row of its sensor is accepted; a
+// file that mixes sensors is refused before anything is sent (one identity, one partition).
+TEST_F(Security, ReplayPublishesARecordedFileUnderItsSensorsIdentity) {
+  const std::string csv = dir_ + "/pass.csv", mixed = dir_ + "/mixed.csv";
+  {
+    std::ofstream f(csv), g(mixed);
+    f << "channel_id,t_s,beta_deg,alpha_deg\n";
+    g << "channel_id,t_s,beta_deg,alpha_deg\n";
+    for (int i = 0; i < 200; ++i) {
+      const double alpha = -40.0 + 0.4 * i;
+      const double beta =
+          std::atan(std::tan(35.0 * M_PI / 180) * std::sin((alpha + 10) * M_PI / 180)) * 180 /
+              M_PI +
+          0.02;
+      f << "A/rep," << 0.1 * i << ',' << beta << ',' << alpha << '\n';
+      g << (i % 2 == 0 ? "A/rep," : "B/rep,") << 0.1 * i << ',' << beta << ',' << alpha << '\n';
+    }
+  }
+  Child serve(ServeArgs("service"), dir_ + "/serve.out", dir_ + "/serve.err");
+  ASSERT_TRUE(WaitServing()) << serve.Stderr();
+  Child bad(Join({kExe, "replay", "--input", mixed, "--domain", std::to_string(domain_),
+                  "--as-fast-as-possible"},
+                 SecurityArgs("sensor_A")),
+            dir_ + "/bad.out", dir_ + "/bad.err");
+  EXPECT_EQ(bad.Wait(seconds(30)).value_or(-1), 2) << bad.Stderr();
+  EXPECT_NE(bad.Stderr().find("channel B/rep belongs to sensor B"), std::string::npos)
+      << bad.Stderr();
+  Child replay(Join({kExe, "replay", "--input", csv, "--domain", std::to_string(domain_),
+                     "--as-fast-as-possible", "--wait-match-s", "15"},
+                    SecurityArgs("sensor_A")),
+               dir_ + "/replay.out", dir_ + "/replay.err");
+  EXPECT_EQ(replay.Wait(seconds(40)).value_or(-1), 0) << replay.Stderr();
+  EXPECT_TRUE(testing::WaitUntil(
+      [&] { return testing::MetricValue(Metrics(), "goniobias_samples_accepted_total") >= 200; },
+      seconds(20)))
+      << Metrics() << serve.Stderr();
+  const std::string m = Metrics();
+  EXPECT_EQ(testing::MetricValue(m, "goniobias_samples_accepted_total"), 200) << m;
+  EXPECT_EQ(Rejected(m, "sensor_not_permitted"), 0) << m;
+  Stop(serve);
 }
 
 TEST_F(Security, UnauthenticatedParticipantNeitherReceivesEstimatesNorGetsSamplesAccepted) {
