@@ -41,6 +41,10 @@ nlohmann::json OldEstimateJson(const EstimateRecord& r) {
           {"fit_s_beta_rad", r.fit_s_beta_rad},
           {"fit_sigma_s_beta_rad", r.fit_sigma_s_beta_rad},
           {"reason", r.reason},
+          {"sigma_source", r.sigma_source},
+          {"noise_scale_beta", r.noise_scale_beta},
+          {"noise_scale_alpha", r.noise_scale_alpha},
+          {"chi2_test_applied", r.chi2_test_applied},
           {"publisher", r.publisher}};
 }
 
