@@ -63,10 +63,10 @@ spec:
             - "3"
             - --service-name
             - $(POD_NAME)
-            # SHARED ownership (the default): consumers need no ownership QoS. For a standby pair
-            # (docs/deploy.md "Standby pair") add --exclusive-ownership --ownership-strength 20
-            # here and run a second StatefulSet goniobias-standby with --exclusive-ownership
-            # --ownership-strength 10; consumers must then request EXCLUSIVE.
+            # SHARED ownership (the default): consumers need no ownership QoS. A standby per shard
+            # is the overlay deploy/k8s/standby (kubectl apply -k deploy/k8s/standby): it patches
+            # these args to EXCLUSIVE at strength 20 and adds StatefulSet goniobias-standby at 10;
+            # its consumers must request EXCLUSIVE (docs/deploy.md "Standby pair").
           env:
             - name: SHARD_INDEX
               valueFrom:

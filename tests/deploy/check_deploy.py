@@ -665,7 +665,136 @@ def check_k8s(root):
     if not any(((d.get("metadata") or {}).get("annotations") or {}).get("prometheus.io/scrape") == "true"
                for _, d in by_kind.get("Service", [])):
         p.add("deploy/k8s", "no Service with prometheus.io/scrape annotations for /metrics")
+    check_k8s_standby(root, p)
     return p.finish()
+
+
+# ---- the standby overlay (deploy/k8s/standby) ----------------------------------------------------
+
+STANDBY_DIR = "deploy/k8s/standby"
+
+
+def json_patch_add(doc, ops, p, where):
+    """Applies the `add` operations of a JSON patch (RFC 6902) to a copy of doc, as kustomize does."""
+    doc = json.loads(json.dumps(doc))
+    for op in ops:
+        if op.get("op") != "add":
+            p.add(where, f"patch op {op.get('op')!r}: only add is checked here")
+            continue
+        parts = [x.replace("~1", "/").replace("~0", "~") for x in op["path"].split("/")[1:]]
+        node = doc
+        try:
+            for key in parts[:-1]:
+                node = node[int(key)] if isinstance(node, list) else node[key]
+            last = parts[-1]
+            if isinstance(node, list):
+                node.insert(len(node) if last == "-" else int(last), op["value"])
+            else:
+                node[last] = op["value"]
+        except (KeyError, IndexError, ValueError, TypeError):
+            p.add(where, f"patch path {op['path']} does not exist in the base")
+    return doc
+
+
+def flag_value(args, flag):
+    return args[args.index(flag) + 1] if flag in args and args.index(flag) + 1 < len(args) else None
+
+
+def standby_statefulsets(root, p):
+    """(primary as patched, standby, standby file's other objects), or None when absent."""
+    kpath = os.path.join(root, STANDBY_DIR, "kustomization.yaml")
+    if not os.path.exists(kpath):
+        return None
+    kz = load_yaml_docs(kpath)[0]
+    where = f"{STANDBY_DIR}/kustomization.yaml"
+    res = kz.get("resources") or []
+    if not any(os.path.normpath(os.path.join(STANDBY_DIR, r)) == "deploy/k8s" for r in res):
+        p.add(where, "resources must include the base (../)")
+    others = []
+    standby = None
+    for r in res:
+        path = os.path.join(root, STANDBY_DIR, r)
+        if not os.path.exists(path):
+            p.add(where, f"resource {r} does not exist")
+        elif os.path.isfile(path):
+            for d in load_yaml_docs(path):
+                if isinstance(d, dict) and d.get("kind") == "StatefulSet":
+                    standby = (f"{STANDBY_DIR}/{r}", d)
+                elif isinstance(d, dict):
+                    others.append((f"{STANDBY_DIR}/{r}", d))
+    if not any(i.get("name") == "goniobias" for i in kz.get("images") or []):
+        p.add(where, "no images entry for goniobias (the base's does not reach the overlay's own resources)")
+    base = [d for w, d in k8s_docs(root) if isinstance(d, dict) and d.get("kind") == "StatefulSet"]
+    if not base or standby is None:
+        p.add(where, "needs the base StatefulSet and a standby StatefulSet")
+        return None
+    primary = base[0]
+    patched = False
+    for pt in kz.get("patches") or []:
+        t = pt.get("target") or {}
+        if t.get("kind") == "StatefulSet" and t.get("name") == primary["metadata"]["name"]:
+            ops = load_yaml_docs(os.path.join(root, STANDBY_DIR, pt["path"]))[0]
+            primary = json_patch_add(primary, ops, p, f"{STANDBY_DIR}/{pt['path']}")
+            patched = True
+    if not patched:
+        p.add(where, "no patch of the base StatefulSet: the primaries would stay SHARED")
+    return (f"{where} (patched base)", primary), standby, others
+
+
+def check_k8s_standby(root, p):
+    got = standby_statefulsets(root, p)
+    if got is None:
+        return
+    (pw, primary), (sw, standby), others = got
+    pspec, sspec = primary["spec"], standby["spec"]
+    pc = pspec["template"]["spec"]["containers"][0]
+    sc = sspec["template"]["spec"]["containers"][0]
+    check_container(p, sw, sc, sspec["template"]["spec"].get("securityContext") or {},
+                    {v.get("name"): v for v in sspec["template"]["spec"].get("volumes") or []})
+    pa, sa = [str(a) for a in pc.get("args") or []], [str(a) for a in sc.get("args") or []]
+    for w, a in ((pw, pa), (sw, sa)):
+        if "--exclusive-ownership" not in a:
+            p.add(w, "serve without --exclusive-ownership: a standby pair needs EXCLUSIVE on both")
+        if flag_value(a, "--warmup-ms") is None:
+            p.add(w, "no --warmup-ms: a restarted replica would take channels back with an empty window")
+    try:
+        ps, ss = int(flag_value(pa, "--ownership-strength")), int(flag_value(sa, "--ownership-strength"))
+        if not ps > ss:
+            p.add(sw, f"standby strength {ss} is not below the primary's {ps}")
+    except (TypeError, ValueError):
+        p.add(sw, "--ownership-strength missing or not an integer on the primary or the standby")
+    if pspec.get("replicas") != sspec.get("replicas") or flag_value(pa, "--shard-count") != flag_value(sa, "--shard-count"):
+        p.add(sw, "replicas/--shard-count differ from the primary's: shards would have no standby or two")
+    plab = pspec["template"]["metadata"]["labels"]
+    slab = sspec["template"]["metadata"]["labels"]
+    if plab.get("app.kubernetes.io/component") == slab.get("app.kubernetes.io/component"):
+        p.add(sw, "same component label as the primaries: their Services and spread would mix the two")
+    # Everything else of the pod is the primary's (one image, config, probes, limits, hardening).
+    for key in ("image", "env", "ports", "startupProbe", "livenessProbe", "readinessProbe", "resources",
+                "securityContext", "volumeMounts"):
+        if pc.get(key) != sc.get(key):
+            p.add(sw, f"container {key} differs from the primary's")
+    for key in ("volumes", "securityContext", "terminationGracePeriodSeconds", "automountServiceAccountToken"):
+        if pspec["template"]["spec"].get(key) != sspec["template"]["spec"].get(key):
+            p.add(sw, f"pod {key} differs from the primary's")
+    services = {d["metadata"]["name"]: d for _, d in others if d.get("kind") == "Service"}
+    svc = services.get(sspec.get("serviceName"))
+    if svc is None or (svc.get("spec") or {}).get("clusterIP") != "None":
+        p.add(sw, f"serviceName {sspec.get('serviceName')!r} is not a headless Service of the overlay")
+    elif any(slab.get(k) != v for k, v in (svc["spec"].get("selector") or {}).items()):
+        p.add(sw, "its headless Service does not select the standby pods")
+    for w, d in k8s_docs(root):
+        if isinstance(d, dict) and d.get("kind") == "Service":
+            sel = (d.get("spec") or {}).get("selector") or {}
+            if sel and all(slab.get(k) == v for k, v in sel.items()):
+                p.add(w, "a base Service selects the standby pods too")
+    anti = ((sspec["template"]["spec"].get("affinity") or {}).get("podAntiAffinity") or {})
+    terms = anti.get("preferredDuringSchedulingIgnoredDuringExecution") or []
+    if not any("apps.kubernetes.io/pod-index" in ((t.get("podAffinityTerm") or {}).get("matchLabelKeys") or [])
+               for t in terms):
+        p.add(sw, "no podAntiAffinity against the primary of the same pod index")
+    print(f"ok: standby overlay: primary strength {flag_value(pa, '--ownership-strength')}, standby "
+          f"{flag_value(sa, '--ownership-strength')}, {sspec.get('replicas')} shards each")
 
 
 # ---- ConfigMap in step with the repository's files ------------------------------------------------
@@ -742,7 +871,11 @@ def serve_invocations(root):
         rel = f"deploy/compose/{f}"
         if os.path.exists(os.path.join(root, rel)):
             out += compose_serve_invocations(root, rel, mapping)
-    for where, d in k8s_docs(root):
+    workloads = list(k8s_docs(root))
+    got = standby_statefulsets(root, Problems("standby"))
+    if got is not None:
+        workloads += [got[0], got[1]]
+    for where, d in workloads:
         if not isinstance(d, dict) or d.get("kind") not in ("StatefulSet", "Deployment"):
             continue
         for c in d["spec"]["template"]["spec"].get("containers") or []:

@@ -1,7 +1,8 @@
 #!/bin/sh
 # `kubectl kustomize deploy/k8s` renders (ctest deploy_kustomize): the kustomization, its resources
 # and the ConfigMap parse as kustomize reads them, and the render holds every object the manifests
-# define. Offline: nothing is applied (no cluster here; docs/deploy.md).
+# define; so does the standby overlay deploy/k8s/standby (base + goniobias-standby, primaries
+# patched to EXCLUSIVE). Offline: nothing is applied (no cluster here; docs/deploy.md).
 # Usage: kustomize_render.sh REPO_ROOT [PYTHON]     Exit: 0 ok, 1 fails, 77 kubectl is missing.
 set -eu
 root=$1
@@ -31,4 +32,20 @@ if missing:
     print(f"FAIL: not in the render: {missing}")
     sys.exit(1)
 print(f"kustomize: {len(got)} objects rendered")
+PY
+kubectl kustomize "$root/deploy/k8s/standby" >"$out"
+"$py" - "$out" <<'PY'
+import sys, yaml
+docs = {(d["kind"], d["metadata"]["name"]): d for d in yaml.safe_load_all(open(sys.argv[1])) if d}
+need = [("StatefulSet", "goniobias"), ("StatefulSet", "goniobias-standby"), ("Service", "goniobias-standby")]
+missing = [k for k in need if k not in docs]
+if missing:
+    print(f"FAIL: standby overlay render lacks {missing}")
+    sys.exit(1)
+for name in ("goniobias", "goniobias-standby"):
+    args = docs[("StatefulSet", name)]["spec"]["template"]["spec"]["containers"][0]["args"]
+    if "--exclusive-ownership" not in args:
+        print(f"FAIL: rendered {name} is not EXCLUSIVE")
+        sys.exit(1)
+print(f"kustomize standby overlay: {len(docs)} objects rendered, both StatefulSets EXCLUSIVE")
 PY
