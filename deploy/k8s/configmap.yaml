@@ -75,6 +75,7 @@ data:
             <type>SHM</type>
             <segment_size>16777216</segment_size>
             <port_queue_capacity>8192</port_queue_capacity>
+            <healthy_check_timeout_ms>250</healthy_check_timeout_ms>
           </transport_descriptor>
         </transport_descriptors>
 
@@ -98,6 +99,14 @@ data:
 
         <participant profile_name="goniobias_shm">
           <rtps>
+            <builtin>
+              <discovery_config>
+                <leaseAnnouncement>
+                  <sec>0</sec>
+                  <nanosec>250000000</nanosec>
+                </leaseAnnouncement>
+              </discovery_config>
+            </builtin>
             <userTransports>
               <transport_id>goniobias_shm</transport_id>
             </userTransports>

@@ -33,6 +33,7 @@
 #include "dds/fastdds_log.h"
 #include "dds/participant.h"
 #include "dds/sample_ingest.h"
+#include "dds/shm_cleanup.h"
 #include "pool/worker_pool.h"
 #include "shard/shard_filter.h"
 
@@ -186,6 +187,17 @@ int RunServe(const ServeFlags& flags) {
     }
   }
 
+  // A predecessor killed with -9 left its shared-memory files; a participant that reuses its
+  // ports waits for Fast DDS's zombie detection before data flows. Harmless without SHM.
+  if (const ShmCleanup shm = CleanStaleShm();
+      shm.segments_removed + shm.ports_removed > 0 || !shm.errors.empty()) {
+    spdlog::info(
+        "serve: removed stale shared-memory files of dead processes from /dev/shm: {} segments, "
+        "{} ports ({} in use by live processes){}{}",
+        shm.segments_removed, shm.ports_removed, shm.in_use,
+        shm.errors.empty() ? "" : "; could not check or remove: ",
+        shm.errors.empty() ? "" : shm.errors.front());
+  }
   Participant participant(ParticipantOptionsFor(cfg));
   EstimatePublisher publisher(participant, EstimatePublisherOptionsFor(cfg));
   DdsEstimateSink sink(&publisher, cfg.channel.window_samples, cfg.ownership.warmup_ms);

@@ -1,0 +1,102 @@
+// CleanStaleShm on a scratch directory laid out as Fast DDS lays out /dev/shm: only the files of
+// segments and ports whose lock no one holds, and that are old enough, are removed.
+#include "dds/shm_cleanup.h"
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace goniobias::service {
+namespace {
+
+namespace fs = std::filesystem;
+
+class ShmCleanupTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char tmpl[] = "/tmp/goniobias_shm_test_XXXXXX";
+    ASSERT_NE(::mkdtemp(tmpl), nullptr);
+    dir_ = tmpl;
+  }
+  void TearDown() override {
+    if (held_fd_ >= 0) ::close(held_fd_);
+    fs::remove_all(dir_);
+  }
+  // Creates the file, with its modification time age_s seconds in the past.
+  void Make(const std::string& name, int age_s = 60) {
+    const std::string path = dir_ + "/" + name;
+    std::ofstream(path).put('x');
+    const struct timespec t[2] = {{time(nullptr) - age_s, 0}, {time(nullptr) - age_s, 0}};
+    ASSERT_EQ(::utimensat(AT_FDCWD, path.c_str(), t, 0), 0);
+  }
+  // Holds an exclusive flock on the file, as its live owner would (another open file
+  // description: flock conflicts across them even within one process).
+  void Hold(const std::string& name) {
+    held_fd_ = ::open((dir_ + "/" + name).c_str(), O_WRONLY | O_APPEND);
+    ASSERT_GE(held_fd_, 0);
+    ASSERT_EQ(::flock(held_fd_, LOCK_EX | LOCK_NB), 0);
+  }
+  bool Exists(const std::string& name) const { return fs::exists(dir_ + "/" + name); }
+
+  std::string dir_;
+  int held_fd_ = -1;
+};
+
+TEST_F(ShmCleanupTest, RemovesOnlyWhatNoLiveProcessHolds) {
+  // A dead participant: data segment and its lock, nobody holds it.
+  Make("fastrtps_0f82c07a57fe3eb4");
+  Make("fastrtps_0f82c07a57fe3eb4_el");
+  // A live participant: its lock is held.
+  Make("fastrtps_1111222233334444");
+  Make("fastrtps_1111222233334444_el");
+  Hold("fastrtps_1111222233334444_el");
+  // A dead unicast port and a dead multicast port, each with its semaphore file.
+  Make("fastrtps_port26660");
+  Make("fastrtps_port26660_el");
+  Make("sem.fastrtps_port26660_mutex");
+  Make("fastrtps_port26650");
+  Make("fastrtps_port26650_sl");
+  Make("sem.fastrtps_port26650_mutex");
+  // Being created right now: unlocked but fresh.
+  Make("fastrtps_aaaabbbbccccdddd", 0);
+  Make("fastrtps_aaaabbbbccccdddd_el", 0);
+  // Not Fast DDS's.
+  Make("libpod_lock");
+  Make("fastrtps_short_el");
+
+  const ShmCleanup r = CleanStaleShm(dir_, 1000);
+  EXPECT_EQ(r.segments_removed, 1);
+  EXPECT_EQ(r.ports_removed, 2);
+  EXPECT_EQ(r.in_use, 1);
+  EXPECT_EQ(r.too_recent, 1);
+  EXPECT_TRUE(r.errors.empty()) << r.errors.front();
+
+  for (const char* gone :
+       {"fastrtps_0f82c07a57fe3eb4", "fastrtps_0f82c07a57fe3eb4_el", "fastrtps_port26660",
+        "fastrtps_port26660_el", "sem.fastrtps_port26660_mutex", "fastrtps_port26650",
+        "fastrtps_port26650_sl", "sem.fastrtps_port26650_mutex"}) {
+    EXPECT_FALSE(Exists(gone)) << gone;
+  }
+  for (const char* kept :
+       {"fastrtps_1111222233334444", "fastrtps_1111222233334444_el", "fastrtps_aaaabbbbccccdddd",
+        "fastrtps_aaaabbbbccccdddd_el", "libpod_lock", "fastrtps_short_el"}) {
+    EXPECT_TRUE(Exists(kept)) << kept;
+  }
+}
+
+TEST_F(ShmCleanupTest, AMissingDirectoryIsAnErrorNotACrash) {
+  const ShmCleanup r = CleanStaleShm(dir_ + "/absent");
+  EXPECT_EQ(r.segments_removed + r.ports_removed + r.in_use, 0);
+  ASSERT_EQ(r.errors.size(), 1u);
+  EXPECT_NE(r.errors[0].find("absent"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace goniobias::service
