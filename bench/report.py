@@ -27,13 +27,15 @@ def main(src, dst):
     if r.get("throughput"):
         lines += ["### Service throughput vs bare Fast DDS subscriber (same run)", "",
                   "| transport | samples/msg | channels | bare samples/s | service samples/s | ratio "
-                  "(target ≥ 0.90) | service CPU % | queue overflow |",
-                  "|---|---|---|---|---|---|---|---|"]
+                  "(target ≥ 0.90) | service CPU % | queue overflow | estimates | estimates "
+                  "deferred |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for t in r["throughput"]:
             lines.append(f"| {t['profile'].replace('goniobias_', '')} | {t['batch']} | {t['channels']} | "
                          f"{fmt(t['bare_per_s'])} | {fmt(t['service_per_s'])} | "
                          f"{fmt(t['ratio'], '.3f')} | {fmt(t['service_cpu_percent'])} | "
-                         f"{fmt(t['service_queue_overflow'])} |")
+                         f"{fmt(t['service_queue_overflow'])} | {fmt(t.get('estimates'))} | "
+                         f"{fmt(t.get('estimates_deferred'))} |")
         lines += ["", "Target at 1,000 channels: ≥ 50,000 samples/s delivered to the estimator "
                   "(load generator on the same 2 cores).", ""]
     if r.get("latency"):

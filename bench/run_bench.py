@@ -179,12 +179,16 @@ def bench_accuracy(bld, out, quick):
     return {"dir": acc_dir}
 
 
-def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, pki=None):
+def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, pki=None,
+                     rate_hz=0, recompute_every=1000000, seconds=None):
+    """rate_hz: total samples/s of the load generator (0 = as fast as write() returns);
+    recompute_every: the service's count cadence (the default 1000000 leaves estimation to the
+    once-a-second wall clock; 32 is the service's own default, the overload case)."""
     rows = []
     ks = ks or ([10, 100] if quick else [10, 100, 1000, 10000])
     profiles = profiles or ["goniobias_shm", "goniobias_udp_loopback"]
     batches = batches or [1, 32]
-    seconds = 2.0 if quick else 8.0
+    seconds = seconds or (2.0 if quick else 8.0)
     for profile in profiles:
         for batch in batches:
             for k in ks:
@@ -194,7 +198,8 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                 # samples: at these per-channel rates the count cadence would spend the cores on
                 # fits (docs/performance.md); ingest is what is measured here.
                 svc = Service(exe, domain, profile, k,
-                              extra=["--recompute-every", "1000000", "--estimate-period-ms", "1000",
+                              extra=["--recompute-every", str(recompute_every),
+                                     "--estimate-period-ms", "1000",
                                      *security_args(pki, "service")])
                 try:
                     before = metrics(svc.port)
@@ -205,7 +210,8 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                                             *tb_security(pki, "service")],
                                            stdout=subprocess.PIPE, text=True)
                     pub = run_json([tb, "pub", *common, "--duration-s", str(seconds),
-                                    "--wait-readers", "2", *tb_security(pki, "sensor_A")],
+                                    "--rate-hz", str(rate_hz), "--wait-readers", "2",
+                                    *tb_security(pki, "sensor_A")],
                                    timeout=seconds + 60)
                     cpu1 = cpu_seconds(svc.proc.pid)
                     time.sleep(1.0)  # let queues drain before reading totals
@@ -220,6 +226,10 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                        "pub_samples": pub["samples"], "pub_seconds": pub["seconds"],
                        "bare_samples": bare["samples"], "service_samples": delivered,
                        "service_queue_overflow": overflow,
+                       "rate_hz": rate_hz, "recompute_every": recompute_every,
+                       "estimates": after.get("goniobias_estimates_total", 0),
+                       # Absent (None) from a service without the overload shedding.
+                       "estimates_deferred": after.get("goniobias_estimates_deferred_total"),
                        "bare_per_s": bare["samples"] / pub["seconds"],
                        "service_per_s": delivered / pub["seconds"],
                        "ratio": delivered / bare["samples"] if bare["samples"] else None,
@@ -228,7 +238,8 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                 rows.append(row)
                 log(f"  bare {row['bare_per_s']:.0f}/s service {row['service_per_s']:.0f}/s "
                     f"ratio {row['ratio'] if row['ratio'] is None else round(row['ratio'], 3)} "
-                    f"cpu {row['service_cpu_percent']:.0f}%")
+                    f"cpu {row['service_cpu_percent']:.0f}% overflow {overflow} "
+                    f"estimates {row['estimates']} deferred {row['estimates_deferred']}")
     return rows
 
 
@@ -344,6 +355,13 @@ def main():
     ap.add_argument("--out", default=None, help="results folder (default BUILD_DIR/bench-results)")
     ap.add_argument("--qos-file", default=QOS_FILE, help="XML QoS profiles for every participant")
     ap.add_argument("--channels", default="", help="throughput channel counts, e.g. 1000,10000")
+    ap.add_argument("--batches", default="", help="throughput samples per message, e.g. 32")
+    ap.add_argument("--profiles", default="", help="throughput transports, e.g. goniobias_shm")
+    ap.add_argument("--rate-hz", type=float, default=0,
+                    help="throughput: total samples/s offered (0 = as fast as possible)")
+    ap.add_argument("--recompute-every", type=int, default=1000000,
+                    help="throughput: the service's count cadence (32 = its default)")
+    ap.add_argument("--seconds", type=float, default=0, help="throughput: seconds per run")
     args = ap.parse_args()
     globals()["QOS_FILE"] = os.path.abspath(args.qos_file)
     out = args.out or os.path.join(args.build_dir, "bench-results")
@@ -361,7 +379,12 @@ def main():
         results["accuracy"] = bench_accuracy(args.build_dir, out, args.quick)
     if "throughput" in only:
         ks = [int(k) for k in args.channels.split(",") if k]
-        results["throughput"] = bench_throughput(exe, tb, out, args.quick, ks)
+        batches = [int(b) for b in args.batches.split(",") if b]
+        profiles = [p for p in args.profiles.split(",") if p]
+        results["throughput"] = bench_throughput(exe, tb, out, args.quick, ks, profiles, batches,
+                                                 rate_hz=args.rate_hz,
+                                                 recompute_every=args.recompute_every,
+                                                 seconds=args.seconds or None)
     if "latency" in only:
         results["latency"] = bench_latency(exe, tb, out, args.quick)
     if "memory" in only:

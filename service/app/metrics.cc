@@ -67,6 +67,20 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
   os << "goniobias_estimates_total " << t.estimates << '\n';
   head("goniobias_estimates_published_total", "counter", "estimates written to DDS");
   os << "goniobias_estimates_published_total " << out.estimates_written << '\n';
+  head("goniobias_estimates_deferred_total", "counter",
+       "estimates run later than due because the worker drained samples first (overload: the "
+       "channel's estimate cadence stretched instead of samples being dropped)");
+  std::uint64_t deferred = 0;
+  for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
+    deferred += pool.worker_counters(w).estimates_deferred.load(std::memory_order_relaxed);
+  }
+  os << "goniobias_estimates_deferred_total " << deferred
+     << '
+'; head("goniobias_estimates_pending", "gauge",
+         "channels due for an estimate, waiting (a worker)");
+  per_worker("goniobias_estimates_pending", [&](std::uint32_t w) {
+    return pool.worker_counters(w).estimates_pending.load(std::memory_order_relaxed);
+  });
   head("goniobias_queue_depth", "gauge", "messages waiting in a worker queue (approximate)");
   per_worker("goniobias_queue_depth", [&](std::uint32_t w) { return pool.queue_depth(w); });
   head("goniobias_queue_capacity", "gauge", "capacity of each worker queue");

@@ -98,7 +98,7 @@ int RunMonitor(const MonitorFlags& f) {
   ropt.topics.service_status = f.service_status_topic;
   ropt.max_channels = f.max_channels;
   ropt.exclusive_ownership = f.exclusive_ownership;
-  ropt.order_estimates_by_t_ns = !f.unordered;
+  ropt.order_estimates = !f.unordered;
   const bool table = !f.json && isatty(STDOUT_FILENO);
   std::map<std::string, EstimateRecord> latest;
   std::set<std::string> complete;  // channels with an estimate of >= min_n_samples samples
@@ -146,8 +146,8 @@ int RunMonitor(const MonitorFlags& f) {
     }
     out_of_order = reader.counters().estimates_out_of_order;
   }
-  // On stderr, so that stdout stays one record per estimate/status: what the consumer-side t_ns
-  // order dropped (an artefact of a fail-over or take-over between replicas).
+  // On stderr, so that stdout stays one record per estimate/status: what the consumer-side order
+  // dropped (DDS duplicates, an artefact of a fail-over or take-over between replicas).
   std::fprintf(stderr, "%s\n",
                nlohmann::json{{"type", "monitor_summary"},
                               {"estimates_delivered", received},
@@ -200,8 +200,10 @@ void RegisterMonitorCommand(CLI::App& app, int* exit_code) {
                 "EXCLUSIVE instead of SHARED readers, for a service run with "
                 "ownership.exclusive = true (a standby pair)");
   cmd->add_flag("--unordered", f->unordered,
-                "deliver every estimate received, also one whose t_ns is not newer than the "
-                "channel's last (default: such estimates are dropped and counted)");
+                "deliver every estimate received, also one older than the channel's last "
+                "(default: such estimates are dropped and counted; order: the same service "
+                "instance by estimate_seq, a restarted instance always, a concurrent replica by "
+                "t_ns)");
   AddSecurityFlags(cmd, &f->security);
   cmd->callback([f, exit_code] { *exit_code = RunMonitor(*f); });
 }

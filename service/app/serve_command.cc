@@ -130,8 +130,14 @@ HttpEndpoint::Readiness Readiness(const WorkerPool& pool, const Participant& par
     if (pool.worker_counters(w).errors.load(std::memory_order_relaxed) > 0) {
       return {false, "worker " + std::to_string(w) + " stopped (see the log and /metrics)"};
     }
-    if (pool.queue_depth(w) * 10 >= pool.options().queue_capacity * 9) {
-      return {false, "worker " + std::to_string(w) + " queue at least 90 % full"};
+    // Estimates are shed before samples (their cadence stretches), so a queue this full means
+    // ingest itself no longer keeps up.
+    if (const std::size_t depth = pool.queue_depth(w);
+        depth * 10 >= pool.options().queue_capacity * 9) {
+      return {false, "worker " + std::to_string(w) + " queue at least 90 % full (" +
+                         std::to_string(depth) + " of " +
+                         std::to_string(pool.options().queue_capacity) +
+                         " messages): samples are about to be refused as queue_overflow"};
     }
   }
   if (participant.remote_participants() == 0 && ingest.counters().sample_writers_matched == 0) {

@@ -53,6 +53,7 @@ void StatusPublisher::PublishChannels(bool force) {
     r.rejected.out_of_order = rejected(RejectReason::kOutOfOrder);
     r.seq_reordered = c.seq_reordered.load(std::memory_order_relaxed);
     r.timeline_resets = c.timeline_resets.load(std::memory_order_relaxed);
+    r.estimates_deferred = c.estimates_deferred.load(std::memory_order_relaxed);
     if (c.failed.load(std::memory_order_acquire)) r.error = c.failure;  // written before the flag
     Snapshot& s = last_[i];
     const std::uint64_t rejected_total = c.rejected_total();

@@ -3,6 +3,7 @@
 
 #include <atomic>
 #include <mutex>
+#include <random>
 
 #include "common/clock.h"
 #include "dds/endpoints.h"
@@ -32,12 +33,23 @@ struct EstimatePublisher::Impl {
   std::mutex estimate_mutex;
   std::mutex status_mutex;  // both status writers: the status cadence is one thread anyway
   std::atomic<std::uint64_t> write_failures{0}, estimates_written{0};
+  ServiceInstance instance;
 };
+
+ServiceInstance ServiceInstance::New() {
+  std::random_device rd;
+  ServiceInstance s;
+  // Two 32-bit draws: random_device yields unsigned int. 0 is kept for "not set".
+  while (s.id == 0) s.id = (static_cast<std::uint64_t>(rd()) << 32) ^ rd();
+  s.start_t_ns = WallNs();
+  return s;
+}
 
 EstimatePublisher::EstimatePublisher(Participant& participant,
                                      const EstimatePublisherOptions& options)
     : impl_(std::make_unique<Impl>(participant)) {
   Impl& d = *impl_;
+  d.instance = options.instance.id != 0 ? options.instance : ServiceInstance::New();
   const std::int32_t channels = endpoints::Instances(options.max_channels, false);
   auto make = [&](const std::string& topic, const fdds::TypeSupport& type, const char* profile,
                   std::int32_t instances) {
@@ -71,7 +83,10 @@ bool EstimatePublisher::WriteEstimate(std::string_view channel_id, const core::B
                                       std::uint64_t estimate_seq, std::int64_t published_t_ns) {
   Impl& d = *impl_;
   wire::idl::BiasEstimate w;
-  wire::ToWire(wire::ToRecord(channel_id, e, estimate_seq, published_t_ns), &w);
+  EstimateRecord r = wire::ToRecord(channel_id, e, estimate_seq, published_t_ns);
+  r.service_instance_id = d.instance.id;
+  r.service_start_t_ns = d.instance.start_t_ns;
+  wire::ToWire(r, &w);
   if (!d.Write(d.estimate_writer, d.estimate_mutex, &w)) return false;
   d.estimates_written.fetch_add(1, std::memory_order_relaxed);
   return true;
@@ -99,6 +114,8 @@ void EstimatePublisher::Flush(std::int64_t timeout_ms) {
     (void)w->wait_for_acknowledgments(endpoints::DurationMs(deadline - SteadyMs()));
   }
 }
+
+const ServiceInstance& EstimatePublisher::instance() const { return impl_->instance; }
 
 EstimatePublisher::Counters EstimatePublisher::counters() const {
   Counters c;

@@ -17,10 +17,20 @@
 
 namespace goniobias::service {
 
+// Names one run of the service on every estimate it publishes, so that a consumer can order
+// estimates across restarts (estimate_seq starts over at 1 in each instance; docs/service.md,
+// "Ordering").
+struct ServiceInstance {
+  std::uint64_t id = 0;          // random, non-zero
+  std::int64_t start_t_ns = 0;   // wall clock when the instance started
+  static ServiceInstance New();  // a fresh random id, started now
+};
+
 struct EstimatePublisherOptions {
   EstimateTopics topics;
   std::uint32_t max_channels = 1024;  // instances of the per-channel writers
   OwnershipOptions ownership;
+  ServiceInstance instance;  // id 0: ServiceInstance::New() when the publisher is made
 };
 
 class EstimatePublisher {
@@ -48,6 +58,7 @@ class EstimatePublisher {
   void Flush(std::int64_t timeout_ms);
 
   Counters counters() const;  // any thread
+  const ServiceInstance& instance() const;
 
  private:
   struct Impl;

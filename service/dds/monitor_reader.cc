@@ -7,6 +7,7 @@
 
 #include "common/clock.h"
 #include "dds/endpoints.h"
+#include "dds/estimate_order.h"
 #include "dds/wire.h"
 
 namespace goniobias::service {
@@ -14,17 +15,12 @@ namespace goniobias::service {
 struct MonitorReader::Impl {
   Impl(Participant& p, const MonitorReaderOptions& o) : e(p.entities()), opt(o) {}
 
-  // Delivers `r` unless an estimate of its channel with the same or a newer t_ns was delivered.
+  // Delivers `r` unless it is out of order for its channel (dds/estimate_order.h).
   bool InOrder(const EstimateRecord& r) {
-    if (!opt.order_estimates_by_t_ns) return true;
-    auto [it, inserted] = last_t_ns.try_emplace(r.channel_id, r.t_ns);
-    if (inserted) return true;
-    if (r.t_ns <= it->second) {
-      out_of_order.fetch_add(1, std::memory_order_relaxed);
-      return false;
-    }
-    it->second = r.t_ns;
-    return true;
+    if (!opt.order_estimates) return true;
+    if (order.Accept(r)) return true;
+    out_of_order.fetch_add(1, std::memory_order_relaxed);
+    return false;
   }
 
   Participant::Entities& e;
@@ -33,7 +29,7 @@ struct MonitorReader::Impl {
   fdds::DataReader* estimate_reader = nullptr;
   fdds::DataReader* channel_status_reader = nullptr;
   fdds::DataReader* service_status_reader = nullptr;
-  std::unordered_map<std::string, std::int64_t> last_t_ns;  // per channel, delivered
+  EstimateOrder order;  // per channel, what was delivered
   std::atomic<std::uint64_t> out_of_order{0};
 };
 

@@ -1,10 +1,12 @@
 // A consumer of the service's output: readers of BiasEstimates, ChannelStatus and ServiceStatus
 // (TRANSIENT_LOCAL: a late joiner receives the latest sample of every instance), polled.
 //
-// Consumer-side order: with order_estimates_by_t_ns an estimate is delivered only when its t_ns
-// is newer than the last delivered one of its channel; the rest is counted. During an ownership
-// fail-over or take-over the new owner's first estimate can be older than the old owner's last
-// (docs/service.md), and Fast DDS 2.9 refuses DESTINATION_ORDER BY_SOURCE_TIMESTAMP.
+// Consumer-side order: with order_estimates an estimate is delivered only when it is newer than
+// the last delivered one of its channel by the rule of dds/estimate_order.h (the same service
+// instance: estimate_seq; a restarted one: always; an overlapping replica: t_ns); the rest is
+// counted. During an ownership fail-over or take-over the new owner's first estimate can be older
+// than the old owner's last (docs/service.md), and Fast DDS 2.9 refuses DESTINATION_ORDER
+// BY_SOURCE_TIMESTAMP.
 //
 // Threads: Take* from one thread at a time; counters() and WaitEstimateWritersMatched from any.
 // Errors: the constructor throws std::runtime_error naming the entity that failed.
@@ -23,13 +25,13 @@ struct MonitorReaderOptions {
   EstimateTopics topics;
   std::uint32_t max_channels = 1024;  // instances the per-channel readers hold
   bool exclusive_ownership = false;   // must match the writers' ownership kind
-  bool order_estimates_by_t_ns = true;
+  bool order_estimates = true;
 };
 
 class MonitorReader {
  public:
   struct Counters {
-    std::uint64_t estimates_out_of_order = 0;  // dropped: t_ns not newer (see above)
+    std::uint64_t estimates_out_of_order = 0;  // dropped: not newer (see above)
     std::uint32_t estimate_writers_matched = 0;
   };
 

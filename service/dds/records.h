@@ -98,6 +98,9 @@ struct EstimateRecord {
   std::string sigma_source = "declared";  // core::ToString(core::SigmaSource)
   double noise_scale_beta = 0, noise_scale_alpha = 0;
   bool chi2_test_applied = false;
+  // The publishing service instance (docs/service.md, "Ordering"): estimate_seq counts within it.
+  std::uint64_t service_instance_id = 0;
+  std::int64_t service_start_t_ns = 0;
   // Reader side only (not on the wire): GUID prefix of the publishing participant, hex. Lets a
   // consumer tell which instance (shard, primary or standby) wrote the sample; the same prefix is
   // on that instance's ServiceStatus, which names it.
@@ -127,8 +130,9 @@ struct ChannelStatusRecord {
   std::uint32_t worker = 0;
   std::uint64_t seq_gaps = 0;
   std::uint64_t timeline_resets = 0, seq_reordered = 0;
-  std::string error;      // "" unless the channel failed (then: why)
-  std::string publisher;  // reader side only, as in EstimateRecord
+  std::uint64_t estimates_deferred = 0;  // ran later than due: the worker drained samples first
+  std::string error;                     // "" unless the channel failed (then: why)
+  std::string publisher;                 // reader side only, as in EstimateRecord
 };
 
 struct ServiceStatusRecord {
@@ -151,7 +155,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(EstimateRecord, channel_id, status, method, r
                                    arc_rad, n_samples_window, n_outliers, change_point_t_ns,
                                    fit_s_beta_rad, fit_sigma_s_beta_rad, sigma_source,
                                    noise_scale_beta, noise_scale_alpha, chi2_test_applied,
-                                   publisher)
+                                   service_instance_id, service_start_t_ns, publisher)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelRejections, non_finite, beta_out_of_range, invalid_sigma,
                                    time_backwards, duplicate_seq, queue_overflow, time_in_future,
                                    sigma_out_of_bounds, alpha_out_of_range, channel_error,
@@ -160,7 +164,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelStatusRecord, channel_id, published_t_
                                    samples_received, samples_accepted, rejected,
                                    estimates_published, last_sample_t_ns, last_receive_t_ns, stale,
                                    last_estimate_status, worker, seq_gaps, seq_reordered,
-                                   timeline_resets, error, publisher)
+                                   timeline_resets, error, estimates_deferred, publisher)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ServiceStatusRecord, service_name, published_t_ns,
                                    channels_active, max_channels, samples_received,
                                    samples_accepted, samples_rejected, rejected_channel_limit,

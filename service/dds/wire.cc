@@ -205,6 +205,8 @@ void ToWire(const EstimateRecord& r, idl::BiasEstimate* w) {
   w->noise_scale_beta(Finite(r.noise_scale_beta));
   w->noise_scale_alpha(Finite(r.noise_scale_alpha));
   w->chi2_test_applied(r.chi2_test_applied);
+  w->service_instance_id(r.service_instance_id);
+  w->service_start_t_ns(r.service_start_t_ns);
 }
 
 EstimateRecord FromWire(const idl::BiasEstimate& w) {
@@ -240,6 +242,8 @@ EstimateRecord FromWire(const idl::BiasEstimate& w) {
   r.noise_scale_beta = w.noise_scale_beta();
   r.noise_scale_alpha = w.noise_scale_alpha();
   r.chi2_test_applied = w.chi2_test_applied();
+  r.service_instance_id = w.service_instance_id();
+  r.service_start_t_ns = w.service_start_t_ns();
   return r;
 }
 
@@ -271,6 +275,7 @@ void ToWire(const ChannelStatusRecord& r, idl::ChannelStatus* w) {
   Assign(w->error(), r.error);
   w->rejected_out_of_order(r.rejected.out_of_order);
   w->seq_reordered(r.seq_reordered);
+  w->estimates_deferred(r.estimates_deferred);
 }
 
 ChannelStatusRecord FromWire(const idl::ChannelStatus& w) {
@@ -300,6 +305,7 @@ ChannelStatusRecord FromWire(const idl::ChannelStatus& w) {
   r.error = std::string(View(w.error()));
   r.rejected.out_of_order = w.rejected_out_of_order();
   r.seq_reordered = w.seq_reordered();
+  r.estimates_deferred = w.estimates_deferred();
   return r;
 }
 

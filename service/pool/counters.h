@@ -81,6 +81,9 @@ struct alignas(64) ChannelCounters {
   // written before the release store) says why. Its later samples are refused kChannelError.
   std::atomic<bool> failed{false};
   char failure[96] = {};
+  // Estimates that ran later than the worker round in which they fell due, because the worker
+  // drained its queue first (overload: the channel's estimate cadence stretched).
+  std::atomic<std::uint64_t> estimates_deferred{0};
 
   std::uint64_t rejected_total() const {
     std::uint64_t sum = 0;
@@ -97,6 +100,8 @@ struct alignas(64) WorkerCounters {
   std::atomic<std::uint64_t> channels{0};
   std::atomic<std::uint64_t> errors{0};  // exceptions caught at the thread entry: worker stopped
   std::atomic<std::uint64_t> channel_errors{0};  // channels failed by an exception (worker lives)
+  std::atomic<std::uint64_t> estimates_deferred{0};  // sum of its channels' estimates_deferred
+  std::atomic<std::uint64_t> estimates_pending{0};   // gauge: channels due, waiting for an estimate
 };
 
 // Totals that belong to no known channel; writer: the ingest thread.

@@ -60,7 +60,10 @@ class WorkerPool::Worker {
         index_(index),
         queue_(pool->options_.queue_capacity),
         producer_token_(queue_),
-        states_(pool->options_.max_channels) {
+        states_(pool->options_.max_channels),
+        due_ring_(pool->options_.max_channels),
+        defer_depth_(pool->options_.estimate_defer_depth > 0 ? pool->options_.estimate_defer_depth
+                                                             : pool->options_.queue_capacity / 16) {
     owned_.reserve(pool->options_.max_channels);
     // Capped: a window too large to allocate must fail its channels (Fail), not the pool.
     scratch_.reserve(std::min<std::size_t>(pool->options_.channel.window_samples, 1 << 16));
@@ -103,6 +106,8 @@ class WorkerPool::Worker {
     // The current run of `time_backwards` refusals (evidence of a new timeline).
     std::uint32_t backwards_run = 0;
     std::int64_t backwards_last_t_ns = 0;
+    bool due_queued = false;      // in the worker's FIFO of due channels
+    std::uint64_t due_round = 0;  // the worker round in which it fell due
   };
 
   void Run() noexcept {
@@ -137,19 +142,17 @@ class WorkerPool::Worker {
           empty_polls = 0;
         }
         const std::int64_t t0 = SteadyNs();
-        for (std::size_t i = 0; i < n; ++i) Process(buf[i], t0);
+        for (std::size_t i = 0; i < n; ++i) Process(buf[i]);
         std::int64_t t1 = SteadyNs();
         if (period_ns > 0 && t1 - last_sweep_ns >= period_ns) {
-          sweep_pos_ = 0;  // start a new pass over the owned channels
-          sweeping_ = true;
+          MarkPeriodDue(t1, period_ns);
           last_sweep_ns = t1;
         }
-        if (sweeping_) {
-          // A bounded slice per loop, so samples are not held behind a whole pass: at 10,000
-          // channels one pass is ~0.5 s of estimates and the queues overflowed behind it.
-          sweeping_ = SweepSlice(t1, period_ns, kSweepSlice);
+        if (due_count_ > 0) {
+          RunDue(n);
           t1 = SteadyNs();
         }
+        ++round_;
         if (n > 0) {
           counters.processed.store(counters.processed.load(std::memory_order_relaxed) + n,
                                    std::memory_order_relaxed);
@@ -167,14 +170,14 @@ class WorkerPool::Worker {
 
   // One channel's failure must not stop the worker: an exception in its processing (a window it
   // cannot allocate, a bug on its data) fails that channel alone, with the reason in its status.
-  void Process(const Message& m, std::int64_t now_ns) {
+  void Process(const Message& m) {
     ChannelCounters& cc = pool_->channels_[m.channel_index];
     if (cc.failed.load(std::memory_order_relaxed)) {
       Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kChannelError)]);
       return;
     }
     try {
-      ProcessSample(m, now_ns);
+      ProcessSample(m);
     } catch (const std::exception& e) {
       Fail(m.channel_index, e.what());
     } catch (...) {
@@ -190,7 +193,7 @@ class WorkerPool::Worker {
     Bump(counters.channel_errors);
   }
 
-  void ProcessSample(const Message& m, std::int64_t now_ns) {
+  void ProcessSample(const Message& m) {
     ChannelCounters& cc = pool_->channels_[m.channel_index];
     std::unique_ptr<ChannelState>& slot = states_[m.channel_index];
     if (!slot) {  // first sample of the channel: the one allocation per channel
@@ -250,7 +253,8 @@ class WorkerPool::Worker {
     st.dirty = true;
     Bump(cc.accepted);
     cc.last_sample_t_ns.store(m.input.sample.t_ns, std::memory_order_relaxed);
-    if (st.estimator.EstimateDue()) Estimate(m.channel_index, st, now_ns, false);
+    // Not estimated here: the estimate waits in the due FIFO until the queue has room (RunDue).
+    if (st.estimator.EstimateDue()) MarkDue(m.channel_index, st);
   }
 
   // Counts a `time_backwards` refusal into the channel's current run; true when the run is long
@@ -315,19 +319,62 @@ class WorkerPool::Worker {
     return SeqClass::kLate;
   }
 
-  // Continues the current pass at sweep_pos_, estimating at most `slice` channels that are due
-  // (new samples, last estimate older than period_ns). Returns true while the pass is unfinished.
-  bool SweepSlice(std::int64_t now_ns, std::int64_t period_ns, int slice) {
-    int done = 0;
-    while (sweep_pos_ < owned_.size() && done < slice) {
-      const std::uint32_t idx = owned_[sweep_pos_++];
+  // Queues a channel whose estimate fell due; once: a channel already waiting keeps its place,
+  // and its cadence stretches over the samples that arrive meanwhile.
+  void MarkDue(std::uint32_t idx, ChannelState& st) {
+    if (st.due_queued) return;
+    st.due_queued = true;
+    st.due_round = round_;
+    // Never full: a channel is in the ring at most once and the ring holds max_channels.
+    due_ring_[(due_head_ + due_count_) % due_ring_.size()] = idx;
+    ++due_count_;
+    counters.estimates_pending.store(due_count_, std::memory_order_relaxed);
+  }
+
+  // Wall-clock cadence: queues the channels with new samples whose last estimate is older than
+  // period_ns. Only marks (a few ns per channel), so a pass over 10,000 channels does not hold
+  // samples behind ~0.5 s of estimates as running them in place did.
+  void MarkPeriodDue(std::int64_t now_ns, std::int64_t period_ns) {
+    for (std::uint32_t idx : owned_) {
       if (!states_[idx]) continue;  // failed
       ChannelState& st = *states_[idx];
-      if (!st.dirty || now_ns - st.last_estimate_steady_ns < period_ns) continue;
-      Estimate(idx, st, now_ns, false);
-      ++done;
+      if (st.dirty && now_ns - st.last_estimate_steady_ns >= period_ns) MarkDue(idx, st);
     }
-    return sweep_pos_ < owned_.size();
+  }
+
+  // Runs waiting estimates, oldest due first, without letting samples pile up behind them: while
+  // the queue is below the defer mark they run until it reaches the mark again; above it, one
+  // runs per estimate_forced_every messages taken (so every due channel is estimated eventually:
+  // FIFO order, and a bounded number of messages per estimate). Deterministic: no clock.
+  void RunDue(std::size_t taken) {
+    if (queue_.size_approx() < defer_depth_) {
+      forced_credit_ = 0;
+      do {
+        RunOneDue();
+      } while (due_count_ > 0 && queue_.size_approx() < defer_depth_);
+      return;
+    }
+    forced_credit_ += taken;
+    if (forced_credit_ >= pool_->options_.estimate_forced_every) {
+      forced_credit_ = 0;
+      RunOneDue();
+    }
+  }
+
+  void RunOneDue() {
+    const std::uint32_t idx = due_ring_[due_head_];
+    due_head_ = (due_head_ + 1) % due_ring_.size();
+    --due_count_;
+    counters.estimates_pending.store(due_count_, std::memory_order_relaxed);
+    if (!states_[idx]) return;  // failed while it waited
+    ChannelState& st = *states_[idx];
+    st.due_queued = false;
+    if (!st.dirty) return;  // nothing new since (a timeline restart emptied it, say)
+    if (st.due_round != round_) {
+      Bump(pool_->channels_[idx].estimates_deferred);
+      Bump(counters.estimates_deferred);
+    }
+    Estimate(idx, st, SteadyNs(), false);
   }
 
   // Estimates channels with samples since their last estimate: all of them when `final`,
@@ -372,10 +419,14 @@ class WorkerPool::Worker {
   moodycamel::ProducerToken producer_token_;
   std::vector<std::unique_ptr<ChannelState>> states_;  // by channel index; only ours non-null
   std::vector<std::uint32_t> owned_;
-  // Wall-clock sweep in slices (worker thread only).
-  static constexpr int kSweepSlice = 16;  // ~1 ms of estimates between two dequeues
-  std::size_t sweep_pos_ = 0;
-  bool sweeping_ = false;
+  // Channels whose estimate is due, oldest first (a ring: each channel at most once). Worker
+  // thread only.
+  std::vector<std::uint32_t> due_ring_;
+  std::size_t due_head_ = 0;
+  std::size_t due_count_ = 0;
+  std::size_t defer_depth_;
+  std::uint64_t forced_credit_ = 0;  // messages taken since the last forced estimate
+  std::uint64_t round_ = 0;          // dequeue rounds of the worker loop
   std::vector<core::Sample> scratch_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
@@ -390,6 +441,9 @@ WorkerPool::WorkerPool(const PoolOptions& options, EstimateSink* sink)
   if (options.workers == 0) throw std::invalid_argument("pool: workers must be >= 1");
   if (options.max_channels == 0) throw std::invalid_argument("pool: max_channels must be >= 1");
   if (options.queue_capacity < 64) throw std::invalid_argument("pool: queue_capacity < 64");
+  if (options.estimate_forced_every == 0) {
+    throw std::invalid_argument("pool: estimate_forced_every must be >= 1");
+  }
   if (const auto valid = core::Validate(options.channel); !valid) {
     std::string what = "pool: invalid channel config";
     for (const core::ConfigProblem& p : valid.error()) {

@@ -40,6 +40,14 @@ struct PoolOptions {
   // themselves, are a new timeline (the publisher's clock was reset, a replay started over): the
   // window restarts there (counted timeline_resets). 0 = never.
   std::uint32_t timeline_reset_after = 16;
+  // Overload sheds estimates, not samples. A due estimate (by count, sample time or wall clock)
+  // waits in its worker's FIFO of due channels while the worker's queue holds at least this many
+  // messages: the worker drains samples first, and the channel's cadence stretches (counted
+  // estimates_deferred). 0 = queue_capacity / 16.
+  std::size_t estimate_defer_depth = 0;
+  // While estimates wait, one still runs (the oldest due) per this many messages taken, so that
+  // no due channel waits forever even when ingest keeps the queue above the mark. >= 1.
+  std::uint32_t estimate_forced_every = 16384;
 };
 
 // Receives every estimate. Called on the worker thread that owns the channel; calls for one

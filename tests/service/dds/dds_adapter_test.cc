@@ -13,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/clock.h"
 #include "dds/estimate_publisher.h"
 #include "dds/monitor_reader.h"
 #include "dds/participant.h"
@@ -225,7 +226,7 @@ TEST(MonitorReader, DropsAndCountsAnEstimateNotNewerThanTheChannelsLast) {
   std::vector<std::int64_t> t_ns;
   auto write_and_take = [&](std::int64_t t, std::uint64_t seq) {
     e.t_last_ns = t;
-    ASSERT_TRUE(sut.WriteEstimate("c", e, seq, 0));
+    ASSERT_TRUE(sut.WriteEstimate("c", e, seq, WallNs()));
     std::size_t before = t_ns.size();
     const std::uint64_t dropped = monitor.counters().estimates_out_of_order;
     PollUntil(
@@ -234,12 +235,51 @@ TEST(MonitorReader, DropsAndCountsAnEstimateNotNewerThanTheChannelsLast) {
           return t_ns.size() > before || monitor.counters().estimates_out_of_order > dropped;
         });
   };
+  // One service instance: its estimate_seq orders its estimates, whatever their sample time.
   write_and_take(100, 1);
-  write_and_take(90, 2);   // older: dropped
-  write_and_take(100, 3);  // equal: a duplicate, dropped
-  write_and_take(110, 4);
-  EXPECT_EQ(t_ns, (std::vector<std::int64_t>{100, 110}));
+  write_and_take(110, 1);  // the same seq again: a duplicate, dropped
+  write_and_take(90, 2);   // a window restarted on a new timeline: delivered
+  write_and_take(120, 2);  // seq not newer: dropped
+  write_and_take(130, 3);
+  EXPECT_EQ(t_ns, (std::vector<std::int64_t>{100, 90, 130}));
   EXPECT_EQ(monitor.counters().estimates_out_of_order, 2u);
+}
+
+// A running monitor and a service that restarts on a replay from the start: the new instance's
+// estimates are older in sample time and start over in seq, and must be delivered all the same.
+TEST(MonitorReader, DeliversARestartedServicesEstimatesThoughTheirSampleTimeStartsOver) {
+  const int domain = testing::TestDomain(1);
+  Participant consumer(Options(domain));
+  MonitorReader monitor(consumer, MonitorReaderOptions{});
+  std::vector<EstimateRecord> got;
+  core::BiasEstimate e;
+  auto write_and_take = [&](EstimatePublisher& pub, std::int64_t t, std::uint64_t seq) {
+    e.t_last_ns = t;
+    ASSERT_TRUE(pub.WriteEstimate("c", e, seq, WallNs()));
+    std::size_t before = got.size();
+    const std::uint64_t dropped = monitor.counters().estimates_out_of_order;
+    PollUntil(
+        [&] { monitor.TakeEstimates([&](const EstimateRecord& r) { got.push_back(r); }); },
+        [&] { return got.size() > before || monitor.counters().estimates_out_of_order > dropped; });
+  };
+  {
+    Participant service(Options(domain));
+    EstimatePublisher first(service, EstimatePublisherOptions{});
+    ASSERT_TRUE(monitor.WaitEstimateWritersMatched(1, 20000));
+    write_and_take(first, 5000, 1);
+    write_and_take(first, 6000, 2);
+  }
+  Participant service(Options(domain));
+  EstimatePublisher second(service, EstimatePublisherOptions{});
+  ASSERT_TRUE(monitor.WaitEstimateWritersMatched(1, 20000));
+  write_and_take(second, 100, 1);
+  write_and_take(second, 200, 2);
+  ASSERT_EQ(got.size(), 4u) << "dropped: " << monitor.counters().estimates_out_of_order;
+  EXPECT_EQ(got[2].t_ns, 100);
+  EXPECT_EQ(got[3].t_ns, 200);
+  EXPECT_NE(got[0].service_instance_id, got[2].service_instance_id);
+  EXPECT_LT(got[0].service_start_t_ns, got[2].service_start_t_ns);
+  EXPECT_EQ(monitor.counters().estimates_out_of_order, 0u);
 }
 
 TEST(Participant, RolesShareOneParticipantAndOneTopicPerName) {

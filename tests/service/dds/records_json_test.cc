@@ -45,6 +45,8 @@ nlohmann::json OldEstimateJson(const EstimateRecord& r) {
           {"noise_scale_beta", r.noise_scale_beta},
           {"noise_scale_alpha", r.noise_scale_alpha},
           {"chi2_test_applied", r.chi2_test_applied},
+          {"service_instance_id", r.service_instance_id},
+          {"service_start_t_ns", r.service_start_t_ns},
           {"publisher", r.publisher}};
 }
 
@@ -78,6 +80,7 @@ nlohmann::json OldChannelStatusJson(const ChannelStatusRecord& r) {
           {"seq_reordered", r.seq_reordered},
           {"timeline_resets", r.timeline_resets},
           {"error", r.error},
+          {"estimates_deferred", r.estimates_deferred},
           {"publisher", r.publisher}};
 }
 
@@ -118,6 +121,8 @@ TEST(RecordJson, EstimateHasTheMonitorsFieldsAndValues) {
   r.t_ns = 7;
   r.estimate_seq = 3;
   r.fit_sigma_s_beta_rad = 0.5;
+  r.service_instance_id = 0x8000000000000001ULL;  // above 2^63: JSON keeps it unsigned
+  r.service_start_t_ns = 1'700'000'000'000'000'000;
   r.publisher = "0102";
   EXPECT_EQ(WithType("estimate", r).dump(), OldEstimateJson(r).dump());
 }
@@ -129,6 +134,7 @@ TEST(RecordJson, ChannelStatusNestsRejectionsAndShowsNoStatusAsEmpty) {
   r.rejected.queue_overflow = 6;
   r.rejected.time_in_future = 7;
   r.timeline_resets = 1;
+  r.estimates_deferred = 5;
   r.error = "cannot allocate";
   r.stale = true;
   EXPECT_EQ(WithType("channel_status", r).dump(), OldChannelStatusJson(r).dump());

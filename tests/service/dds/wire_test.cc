@@ -60,6 +60,8 @@ EstimateRecord DistinctEstimate() {
   r.noise_scale_beta = 1.875;
   r.noise_scale_alpha = 0.4375;
   r.chi2_test_applied = true;
+  r.service_instance_id = 0xfedcba9876543210ULL;
+  r.service_start_t_ns = 1005;
   return r;
 }
 
@@ -199,6 +201,7 @@ TEST(WireChannelStatus, RoundTripKeepsEveryField) {
   r.seq_gaps = 24;
   r.timeline_resets = 29;
   r.seq_reordered = 42;
+  r.estimates_deferred = 43;
   r.error = "std::bad_alloc";
   idl::ChannelStatus w;
   ToWire(r, &w);
