@@ -3,7 +3,6 @@
 
 #include <atomic>
 #include <string>
-#include <unordered_map>
 
 #include "common/clock.h"
 #include "dds/endpoints.h"

@@ -107,6 +107,7 @@ class WorkerPool::Worker {
     std::uint32_t backwards_run = 0;
     std::int64_t backwards_last_t_ns = 0;
     bool due_queued = false;      // in the worker's FIFO of due channels
+    bool due_by_period = false;   // queued by the wall-clock cadence, not the estimator's own
     std::uint64_t due_round = 0;  // the worker round in which it fell due
   };
 
@@ -254,7 +255,7 @@ class WorkerPool::Worker {
     Bump(cc.accepted);
     cc.last_sample_t_ns.store(m.input.sample.t_ns, std::memory_order_relaxed);
     // Not estimated here: the estimate waits in the due FIFO until the queue has room (RunDue).
-    if (st.estimator.EstimateDue()) MarkDue(m.channel_index, st);
+    if (st.estimator.EstimateDue()) MarkDue(m.channel_index, st, false);
   }
 
   // Counts a `time_backwards` refusal into the channel's current run; true when the run is long
@@ -321,7 +322,8 @@ class WorkerPool::Worker {
 
   // Queues a channel whose estimate fell due; once: a channel already waiting keeps its place,
   // and its cadence stretches over the samples that arrive meanwhile.
-  void MarkDue(std::uint32_t idx, ChannelState& st) {
+  void MarkDue(std::uint32_t idx, ChannelState& st, bool by_period) {
+    st.due_by_period = st.due_by_period || by_period;
     if (st.due_queued) return;
     st.due_queued = true;
     st.due_round = round_;
@@ -338,7 +340,7 @@ class WorkerPool::Worker {
     for (std::uint32_t idx : owned_) {
       if (!states_[idx]) continue;  // failed
       ChannelState& st = *states_[idx];
-      if (st.dirty && now_ns - st.last_estimate_steady_ns >= period_ns) MarkDue(idx, st);
+      if (st.dirty && now_ns - st.last_estimate_steady_ns >= period_ns) MarkDue(idx, st, true);
     }
   }
 
@@ -369,7 +371,10 @@ class WorkerPool::Worker {
     if (!states_[idx]) return;  // failed while it waited
     ChannelState& st = *states_[idx];
     st.due_queued = false;
-    if (!st.dirty) return;  // nothing new since (a timeline restart emptied it, say)
+    const bool by_period = st.due_by_period;
+    st.due_by_period = false;
+    // Nothing new since, or no longer due: a timeline restart emptied the window meanwhile.
+    if (!st.dirty || (!by_period && !st.estimator.EstimateDue())) return;
     if (st.due_round != round_) {
       Bump(pool_->channels_[idx].estimates_deferred);
       Bump(counters.estimates_deferred);

@@ -65,7 +65,7 @@ PoolOptions BehindOptions() {
   return o;
 }
 
-struct Run {
+struct Drained {
   std::vector<DepthSink::Seen> seen;
   std::vector<std::uint64_t> deferred;  // per channel index
   std::uint64_t worker_deferred = 0;
@@ -73,14 +73,14 @@ struct Run {
   std::vector<InputSample> first_channel;  // channel 0's samples, for their times
 };
 
-Run QueueEverythingThenDrain(const PoolOptions& o) {
+Drained QueueEverythingThenDrain(const PoolOptions& o) {
   DepthSink sink;
   WorkerPool sut(o, &sink);
   sink.set_pool(&sut);
   std::mt19937_64 rng(2024);
   std::vector<PlanarChannel> ch;
   for (int k = 0; k < kChannels; ++k) ch.push_back(MakeChannel(rng));
-  Run run;
+  Drained run;
   // Round robin, as a station publishes: every channel falls due within a few rounds.
   for (std::uint64_t i = 0; i < kSamplesPerChannel; ++i) {
     for (int k = 0; k < kChannels; ++k) {
@@ -103,7 +103,7 @@ Run QueueEverythingThenDrain(const PoolOptions& o) {
 }
 
 TEST(WorkerPoolOverload, AWorkerBehindItsQueueDrainsSamplesAndDefersEstimates) {
-  const Run run = QueueEverythingThenDrain(BehindOptions());
+  const Drained run = QueueEverythingThenDrain(BehindOptions());
   EXPECT_EQ(run.accepted, kChannels * kSamplesPerChannel);
   EXPECT_EQ(run.rejected, 0u);
   // While the queue is above the mark, at most one estimate per kForcedEvery messages taken
@@ -123,7 +123,7 @@ TEST(WorkerPoolOverload, AWorkerBehindItsQueueDrainsSamplesAndDefersEstimates) {
 }
 
 TEST(WorkerPoolOverload, EveryDueChannelIsEstimatedWhileTheQueueStaysDeep) {
-  const Run run = QueueEverythingThenDrain(BehindOptions());
+  const Drained run = QueueEverythingThenDrain(BehindOptions());
   // Every channel falls due within min_samples + kCadence of its own samples (the staggered
   // count cadence), i.e. within that many rounds of kChannels messages; due channels are served
   // oldest first, one per kForcedEvery messages (plus one bulk of 64 of slack each). So each
