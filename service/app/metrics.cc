@@ -74,10 +74,8 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
   for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
     deferred += pool.worker_counters(w).estimates_deferred.load(std::memory_order_relaxed);
   }
-  os << "goniobias_estimates_deferred_total " << deferred
-     << '
-'; head("goniobias_estimates_pending", "gauge",
-         "channels due for an estimate, waiting (a worker)");
+  os << "goniobias_estimates_deferred_total " << deferred << '\n';
+  head("goniobias_estimates_pending", "gauge", "channels due for an estimate, waiting (a worker)");
   per_worker("goniobias_estimates_pending", [&](std::uint32_t w) {
     return pool.worker_counters(w).estimates_pending.load(std::memory_order_relaxed);
   });
