@@ -6,7 +6,9 @@
 //     higher. estimate_seq is the instance's publication order, so a window restarted on a new
 //     timeline (its t_ns going back) is still delivered, and a DDS duplicate is not;
 //  2. another instance that started after the last delivered estimate was published (a
-//     restart: the old instance was gone, its seq count starts over): always;
+//     restart: the old instance was gone, its seq count starts over): always; conversely an
+//     estimate published before the last one's instance started (a predecessor's, arriving
+//     late) never;
 //  3. another instance whose life overlaps the last one's (a replica of a standby pair taking
 //     over), or an instance of unknown identity (id 0, a service older than these fields): its
 //     t_ns is newer. Both replicas estimate the same samples, so sample time orders them, and the
@@ -50,6 +52,8 @@ class EstimateOrder {
       return r.estimate_seq > last.seq;
     }
     if (known && r.service_start_t_ns > last.published_t_ns) return true;
+    // The converse: published before the last one's instance started, so by a predecessor.
+    if (known && r.published_t_ns < last.start_t_ns) return false;
     return r.t_ns > last.t_ns;
   }
 
