@@ -79,8 +79,10 @@ Drained QueueEverythingThenDrain(const PoolOptions& o) {
   sink.set_pool(&sut);
   std::mt19937_64 rng(2024);
   std::vector<PlanarChannel> ch;
+  ch.reserve(kChannels);
   for (int k = 0; k < kChannels; ++k) ch.push_back(MakeChannel(rng));
   Drained run;
+  run.first_channel.reserve(kSamplesPerChannel);
   // Round robin, as a station publishes: every channel falls due within a few rounds.
   for (std::uint64_t i = 0; i < kSamplesPerChannel; ++i) {
     for (int k = 0; k < kChannels; ++k) {
