@@ -24,8 +24,11 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
   };
   head("goniobias_up", "gauge", "1 while serving, 0 while shutting down");
   os << "goniobias_up " << (shutting_down ? 0 : 1) << '\n';
-  head("goniobias_channels_active", "gauge", "channels seen since start");
-  os << "goniobias_channels_active " << pool.registry().size() << '\n';
+  head("goniobias_channels_active", "gauge", "channels holding a slot");
+  os << "goniobias_channels_active " << t.channels_live << '\n';
+  head("goniobias_channels_expired_total", "counter",
+       "channels whose slot was freed after pool.channel_expiry_s without a sample");
+  os << "goniobias_channels_expired_total " << t.channels_expired << '\n';
   head("goniobias_channels_max", "gauge", "configured max_channels");
   os << "goniobias_channels_max " << pool.registry().capacity() << '\n';
   head("goniobias_samples_received_total", "counter", "samples of known channels received");
@@ -41,6 +44,8 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
      << '\n';
   os << "goniobias_samples_rejected_total{reason=\"invalid_channel_id\"} "
      << t.rejected_invalid_channel_id << '\n';
+  os << "goniobias_samples_rejected_total{reason=\"sensor_quota\"} " << t.rejected_sensor_quota
+     << '\n';
   // Secure profile: samples of a channel whose sensor the writer is not permitted for, refused
   // by the ingest before any channel state (dds/sample_ingest.h).
   os << "goniobias_samples_rejected_total{reason=\"sensor_not_permitted\"} "

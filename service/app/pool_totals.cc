@@ -21,8 +21,22 @@ PoolTotals SumPoolCounters(const WorkerPool& pool) {
       pool.ingest_counters().rejected_channel_limit.load(std::memory_order_relaxed);
   t.rejected_invalid_channel_id =
       pool.ingest_counters().rejected_invalid_channel_id.load(std::memory_order_relaxed);
+  t.rejected_sensor_quota =
+      pool.ingest_counters().rejected_sensor_quota.load(std::memory_order_relaxed);
+  // Freed slots read zero (their counters were folded in here when freed).
+  const RetiredCounters& gone = pool.retired_counters();
+  t.received += gone.received.load(std::memory_order_relaxed);
+  t.accepted += gone.accepted.load(std::memory_order_relaxed);
+  t.estimates += gone.estimates.load(std::memory_order_relaxed);
+  t.timeline_resets += gone.timeline_resets.load(std::memory_order_relaxed);
+  for (std::size_t r = 0; r < kRejectReasonCount; ++r) {
+    t.rejected[r] += gone.rejected[r].load(std::memory_order_relaxed);
+  }
+  t.channels_live = pool.registry().live();
+  t.channels_expired = pool.ingest_counters().channels_expired.load(std::memory_order_relaxed);
   for (std::uint64_t r : t.rejected) t.rejected_all += r;
-  t.rejected_all += t.rejected_channel_limit + t.rejected_invalid_channel_id;
+  t.rejected_all +=
+      t.rejected_channel_limit + t.rejected_invalid_channel_id + t.rejected_sensor_quota;
   return t;
 }
 

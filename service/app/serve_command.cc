@@ -54,7 +54,7 @@ class FailureLog {
   explicit FailureLog(const WorkerPool& pool)
       : pool_(pool),
         worker_logged_(pool.worker_count()),
-        channel_logged_(pool.registry().capacity()) {}
+        channel_logged_(pool.registry().capacity(), 0) {}
 
   void Check() {
     for (std::uint32_t w = 0; w < pool_.worker_count(); ++w) {
@@ -72,23 +72,40 @@ class FailureLog {
       const std::uint32_t n = pool_.registry().size();
       for (std::uint32_t i = 0; i < n; ++i) {
         const ChannelCounters& c = pool_.channel_counters(i);
-        if (!channel_logged_[i] && c.failed.load(std::memory_order_acquire)) {
-          channel_logged_[i] = true;
+        // By generation: a slot freed after its channel expired may fail again for a new one.
+        ChannelIdCopy id;
+        if (!pool_.registry().CopyId(i, &id) || channel_logged_[i] == id.generation) continue;
+        if (c.failed.load(std::memory_order_acquire)) {
+          channel_logged_[i] = id.generation;
           spdlog::error(
               "serve: channel {} failed: {}; its samples are refused channel_error, every other "
               "channel goes on",
-              pool_.registry().id(i), c.failure);
+              id.view(), c.failure);
         }
       }
       channel_errors_seen_ = channel_errors_now_;
     }
     channel_errors_now_ = 0;
+    // Expiry is counted by the pool; logged here as one line per status period, not one per
+    // channel (a flood of short-lived ids would otherwise flood the log).
+    const std::uint64_t expired =
+        pool_.ingest_counters().channels_expired.load(std::memory_order_relaxed);
+    if (expired != expired_logged_) {
+      spdlog::info(
+          "serve: {} channel(s) expired (no sample for {} s): final estimate and status "
+          "published, slots freed ({} expired since start, {} of {} slots held)",
+          expired - expired_logged_, static_cast<double>(pool_.options().channel_expiry_ns) / 1e9,
+          expired, pool_.registry().live(), pool_.registry().capacity());
+      expired_logged_ = expired;
+    }
   }
 
  private:
   const WorkerPool& pool_;
-  std::vector<bool> worker_logged_, channel_logged_;
+  std::vector<bool> worker_logged_;
+  std::vector<std::uint32_t> channel_logged_;  // generation logged per slot (0: none)
   std::uint64_t channel_errors_seen_ = 0, channel_errors_now_ = 0;
+  std::uint64_t expired_logged_ = 0;
 };
 
 // Runs until a signal or max_runtime_s, publishing status on its period. Returns the signal (0:
@@ -150,7 +167,14 @@ int RunServe(const ServeFlags& flags) {
   }
   SetupLogging(cfg.log_level);
   const FastDdsLogToSpdlog fastdds_log(cfg.fastdds_log_level);  // outlives every DDS entity
-  const PoolOptions pool_options = ToPoolOptions(cfg);
+  PoolOptions pool_options = ToPoolOptions(cfg);
+  // Once per sensor (again only after it held no slot): called on the ingest thread.
+  pool_options.on_sensor_quota = [quota = cfg.max_channels_per_sensor](std::string_view sensor) {
+    spdlog::warn(
+        "serve: sensor '{}' holds pool.max_channels_per_sensor = {} channels: samples of its new "
+        "channels are refused (reason sensor_quota; further refusals are only counted)",
+        sensor, quota);
+  };
   spdlog::info(
       "serve: {} domain {} profile {} workers {} max_channels {} queue {} shard {}/{} ownership "
       "{} strength {} lease {} ms warmup {} ms security {}",
@@ -234,11 +258,11 @@ int RunServe(const ServeFlags& flags) {
   http.reset();
   const PoolTotals t = SumPoolCounters(pool);
   spdlog::info(
-      "serve: stopped after drain in {} ms: channels {} received {} accepted {} rejected {} "
-      "estimates {} other_shard {} held_warmup {} sensor_not_permitted {} "
+      "serve: stopped after drain in {} ms: channels {} (expired {}) received {} accepted {} "
+      "rejected {} estimates {} other_shard {} held_warmup {} sensor_not_permitted {} "
       "participants_unauthorized {}",
-      SteadyMs() - t_stop, pool.registry().size(), t.received, t.accepted, t.rejected_all,
-      t.estimates, shard.other_shard_samples(), sink.held(),
+      SteadyMs() - t_stop, t.channels_live, t.channels_expired, t.received, t.accepted,
+      t.rejected_all, t.estimates, shard.other_shard_samples(), sink.held(),
       ingest.counters().samples_sensor_not_permitted, participant.participants_unauthorized());
   return 0;
 }  // ingest (readers), pool, sink, publisher (writers), participant, then Fast DDS's log

@@ -17,6 +17,11 @@ void AddServeFlags(CLI::App* cmd, ServeFlags* flags) {
   cmd->add_option("--qos-file", flags->qos_file, "XML profiles file (default deploy/qos/...)");
   cmd->add_option("--workers", flags->workers, "worker threads (0 = cores)");
   cmd->add_option("--max-channels", flags->max_channels, "channels beyond this are refused");
+  cmd->add_option("--channel-expiry-s", flags->channel_expiry_s,
+                  "a channel without a sample for this long frees its slot (0 = never; "
+                  "pool.channel_expiry_s)");
+  cmd->add_option("--max-channels-per-sensor", flags->max_channels_per_sensor,
+                  "slots one sensor may hold (0 = no quota; pool.max_channels_per_sensor)");
   cmd->add_option("--queue-capacity", flags->queue_capacity, "messages per worker queue");
   cmd->add_option("--http-port", flags->http_port, "HTTP /healthz and /metrics port (0 = off)");
   cmd->add_option("--estimate-period-ms", flags->estimate_period_ms,
@@ -61,6 +66,8 @@ ServiceConfig ResolveServeConfig(const ServeFlags& f) {
   if (f.log_level) cfg.log_level = *f.log_level;
   if (f.workers) cfg.workers = *f.workers;
   if (f.max_channels) cfg.max_channels = *f.max_channels;
+  if (f.channel_expiry_s) cfg.channel_expiry_s = *f.channel_expiry_s;
+  if (f.max_channels_per_sensor) cfg.max_channels_per_sensor = *f.max_channels_per_sensor;
   if (f.queue_capacity) cfg.queue_capacity = *f.queue_capacity;
   if (f.http_port) cfg.http_port = *f.http_port;
   if (f.estimate_period_ms) cfg.estimate_period_ms = *f.estimate_period_ms;

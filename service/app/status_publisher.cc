@@ -1,6 +1,7 @@
 // Status publication of `serve` (see status_publisher.h).
 #include "app/status_publisher.h"
 
+#include <atomic>
 #include <utility>
 
 #include "app/pool_totals.h"
@@ -22,12 +23,16 @@ void StatusPublisher::PublishChannels(bool force) {
   const std::int64_t now = WallNs();
   const std::uint32_t n = pool_.registry().size();
   for (std::uint32_t i = 0; i < n; ++i) {
+    // A slot may be freed and reused under us (channel expiry): copy the id with its
+    // generation, read the counters, and drop the record if the generation moved meanwhile.
+    ChannelIdCopy id;
+    if (!pool_.registry().CopyId(i, &id)) continue;  // free slot
     const ChannelCounters& c = pool_.channel_counters(i);
     auto rejected = [&](RejectReason why) {
       return c.rejected[static_cast<std::size_t>(why)].load(std::memory_order_relaxed);
     };
     ChannelStatusRecord r;
-    r.channel_id = std::string(pool_.registry().id(i));
+    r.channel_id = std::string(id.view());
     r.published_t_ns = now;
     r.samples_received = c.received.load(std::memory_order_relaxed);
     r.samples_accepted = c.accepted.load(std::memory_order_relaxed);
@@ -54,17 +59,21 @@ void StatusPublisher::PublishChannels(bool force) {
     r.seq_reordered = c.seq_reordered.load(std::memory_order_relaxed);
     r.timeline_resets = c.timeline_resets.load(std::memory_order_relaxed);
     if (c.failed.load(std::memory_order_acquire)) r.error = c.failure;  // written before the flag
-    Snapshot& s = last_[i];
     const std::uint64_t rejected_total = c.rejected_total();
-    if (!force && s.valid && s.received == r.samples_received && s.rejected == rejected_total &&
-        s.estimates == r.estimates_published && s.stale == r.stale &&
-        s.timeline_resets == r.timeline_resets && s.failed == !r.error.empty()) {
+    // Pairs with the fence in WorkerPool::FreeSlot: counters read as zeroed imply a new generation.
+    std::atomic_thread_fence(std::memory_order_acquire);
+    if (pool_.registry().generation(i) != id.generation) continue;
+    Snapshot& s = last_[i];
+    if (!force && s.valid && s.generation == id.generation && s.received == r.samples_received &&
+        s.rejected == rejected_total && s.estimates == r.estimates_published &&
+        s.stale == r.stale && s.timeline_resets == r.timeline_resets &&
+        s.failed == !r.error.empty()) {
       continue;
     }
     if (publisher_.WriteChannelStatus(r)) {
-      s = Snapshot{
-          true,    r.samples_received, rejected_total, r.estimates_published, r.timeline_resets,
-          r.stale, !r.error.empty()};
+      s = Snapshot{true,           id.generation,         r.samples_received,
+                   rejected_total, r.estimates_published, r.timeline_resets,
+                   r.stale,        !r.error.empty()};
     }
   }
 }
@@ -74,7 +83,7 @@ void StatusPublisher::PublishService(bool shutting_down) {
   ServiceStatusRecord r;
   r.service_name = service_name_;
   r.published_t_ns = WallNs();
-  r.channels_active = pool_.registry().size();
+  r.channels_active = t.channels_live;
   r.max_channels = pool_.registry().capacity();
   r.rejected_sensor_not_permitted =
       ingest_ != nullptr ? ingest_->counters().samples_sensor_not_permitted : 0;
@@ -82,13 +91,20 @@ void StatusPublisher::PublishService(bool shutting_down) {
   // the samples refused before any channel state too (channel limit, invalid id, sensor not
   // permitted). Other shards' samples are neither: they are not this instance's.
   r.samples_received = t.received + t.rejected_channel_limit + t.rejected_invalid_channel_id +
-                       r.rejected_sensor_not_permitted;
+                       t.rejected_sensor_quota + r.rejected_sensor_not_permitted;
   r.samples_accepted = t.accepted;
   r.samples_rejected = t.rejected_all + r.rejected_sensor_not_permitted;
   r.rejected_channel_limit = t.rejected_channel_limit;
   r.rejected_invalid_channel_id = t.rejected_invalid_channel_id;
   r.estimates_published = t.estimates;
   r.shutting_down = shutting_down;
+  r.channels_expired = t.channels_expired;
+  r.rejected_sensor_quota = t.rejected_sensor_quota;
+  if (ingest_ != nullptr) {
+    const SampleIngest::Counters in = ingest_->counters();
+    r.dds_samples_lost = in.samples_lost;
+    r.dds_samples_rejected = in.samples_rejected;
+  }
   publisher_.WriteServiceStatus(r);
 }
 

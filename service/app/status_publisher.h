@@ -36,6 +36,7 @@ class StatusPublisher {
   // What the last published status of a channel said (valid = published at least once).
   struct Snapshot {
     bool valid = false;
+    std::uint32_t generation = 0;  // the slot's channel the snapshot is of
     std::uint64_t received = 0, rejected = 0, estimates = 0, timeline_resets = 0;
     bool stale = false, failed = false;
   };

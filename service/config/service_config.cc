@@ -171,6 +171,19 @@ void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
         "reader history), above the budget of " + std::to_string(c.memory_budget_mb) +
         " MiB: lower estimator.window_samples or pool.max_channels, or raise the budget");
   }
+  if (c.channel_expiry_s > 0 &&
+      c.channel_expiry_s * 1000 <= c.stale_after_ms + c.status_period_ms) {
+    errors->push_back("pool.channel_expiry_s: " + std::to_string(c.channel_expiry_s) +
+                      " s must exceed status.stale_after_ms + status.period_ms (" +
+                      std::to_string(c.stale_after_ms + c.status_period_ms) +
+                      " ms), so that a channel's stale status is published before its slot is "
+                      "freed; 0 = never expire");
+  }
+  if (c.max_channels_per_sensor > c.max_channels) {
+    errors->push_back("pool.max_channels_per_sensor: " + std::to_string(c.max_channels_per_sensor) +
+                      " exceeds pool.max_channels (" + std::to_string(c.max_channels) +
+                      "); 0 = no quota");
+  }
   if (c.dds.service_name.size() > 64) errors->push_back("dds.service_name: at most 64 characters");
   if (c.shard.count < 1 || c.shard.count > kMaxShards) {
     errors->push_back("shard.count: must be in [1, " + std::to_string(kMaxShards) + "], got " +
@@ -247,6 +260,8 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetInt("workers", &c->workers, 0, 256);
     r.GetInt("queue_capacity", &c->queue_capacity, 64, 1 << 22);  // 56 B per message
     r.GetInt("max_channels", &c->max_channels, 1, 1 << 22);
+    r.GetInt("channel_expiry_s", &c->channel_expiry_s, 0, kMaxMs / 1000);
+    r.GetInt("max_channels_per_sensor", &c->max_channels_per_sensor, 0, 1 << 22);
     r.GetInt("memory_budget_mb", &c->memory_budget_mb, 16, 1 << 24);
   });
   root.GetObject("estimator", [&](ObjectReader& r) {
@@ -353,6 +368,8 @@ PoolOptions ToPoolOptions(const ServiceConfig& c) {
   p.estimate_period_ms = c.estimate_period_ms;
   p.max_future_skew_ns = c.max_future_skew_ms * 1'000'000;
   p.timeline_reset_after = c.timeline_reset_after;
+  p.channel_expiry_ns = c.channel_expiry_s * 1'000'000'000;
+  p.max_channels_per_sensor = c.max_channels_per_sensor;
   return p;
 }
 
@@ -381,6 +398,8 @@ std::string ToJson(const ServiceConfig& c) {
   j["pool"] = {{"workers", c.workers},
                {"queue_capacity", c.queue_capacity},
                {"max_channels", c.max_channels},
+               {"channel_expiry_s", c.channel_expiry_s},
+               {"max_channels_per_sensor", c.max_channels_per_sensor},
                {"memory_budget_mb", c.memory_budget_mb}};
   j["estimator"] = {{"window_samples", c.channel.window_samples},
                     {"window_ms", c.channel.window_ns / 1'000'000},

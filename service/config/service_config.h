@@ -66,6 +66,15 @@ struct ServiceConfig {
   // config needing more is refused at start rather than dying under a container's memory limit.
   std::uint64_t memory_budget_mb = 1024;
   std::uint32_t max_channels = 1024;
+  // A channel without a sample for this long gives its slot back (final estimate and status
+  // stay published; counted channels_expired). 10 min: far beyond a pause within a pass (the
+  // window restarts if the channel comes back) and beyond stale_after + a status period (its
+  // stale status is out before the slot goes), short enough that a flood of one-off ids is gone
+  // within minutes. 0 = never (a fixed channel set whose windows must survive long gaps).
+  std::int64_t channel_expiry_s = 600;
+  // A sensor may hold at most this many slots (0 = no quota): one misbehaving source then cannot
+  // take every slot.
+  std::uint32_t max_channels_per_sensor = 0;
   std::int64_t estimate_period_ms = 1000;  // wall-clock cadence for channels with news
   std::int64_t status_period_ms = 1000;    // ChannelStatus / ServiceStatus cadence
   std::int64_t stale_after_ms = 5000;      // no sample for longer: stale

@@ -140,6 +140,8 @@ struct ServiceStatusRecord {
   std::uint64_t estimates_published = 0;
   bool shutting_down = false;
   std::uint64_t rejected_sensor_not_permitted = 0;
+  std::uint64_t channels_expired = 0, rejected_sensor_quota = 0;
+  std::uint64_t dds_samples_lost = 0, dds_samples_rejected = 0;
   std::string publisher;  // reader side only, as in EstimateRecord
 };
 
@@ -165,6 +167,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ServiceStatusRecord, service_name, published_
                                    channels_active, max_channels, samples_received,
                                    samples_accepted, samples_rejected, rejected_channel_limit,
                                    rejected_invalid_channel_id, estimates_published, shutting_down,
-                                   rejected_sensor_not_permitted, publisher)
+                                   rejected_sensor_not_permitted, channels_expired,
+                                   rejected_sensor_quota, dds_samples_lost, dds_samples_rejected,
+                                   publisher)
 
 }  // namespace goniobias::service

@@ -53,11 +53,15 @@ struct SampleIngest::Impl final : endpoints::QosMismatchLogger {
                                const fdds::SubscriptionMatchedStatus& s) override {
     writers_matched.store(static_cast<std::uint32_t>(s.current_count), std::memory_order_relaxed);
   }
-  void on_sample_lost(fdds::DataReader*, const fdds::SampleLostStatus& s) override {
-    samples_lost.store(static_cast<std::uint64_t>(s.total_count), std::memory_order_relaxed);
+  // total_count is per reader and both readers share this listener: one total per reader (a
+  // single stored total let each reader's report overwrite the other's).
+  std::size_t ReaderSlot(const fdds::DataReader* r) const { return r == batch_reader ? 1 : 0; }
+  void on_sample_lost(fdds::DataReader* r, const fdds::SampleLostStatus& s) override {
+    samples_lost[ReaderSlot(r)].store(static_cast<std::uint64_t>(s.total_count),
+                                      std::memory_order_relaxed);
   }
-  void on_sample_rejected(fdds::DataReader*, const fdds::SampleRejectedStatus& s) override {
-    samples_rejected.store(s.total_count, std::memory_order_relaxed);
+  void on_sample_rejected(fdds::DataReader* r, const fdds::SampleRejectedStatus& s) override {
+    samples_rejected[ReaderSlot(r)].store(s.total_count, std::memory_order_relaxed);
   }
 
   Participant::Entities& e;
@@ -69,8 +73,8 @@ struct SampleIngest::Impl final : endpoints::QosMismatchLogger {
   wire::idl::AngleSample take_sample;
   wire::idl::AngleSampleBatch take_batch;
 
-  std::atomic<std::uint64_t> samples_lost{0}, samples_rejected{0}, listener_errors{0},
-      sensor_not_permitted{0};
+  std::atomic<std::uint64_t> samples_lost[2] = {0, 0}, samples_rejected[2] = {0, 0};
+  std::atomic<std::uint64_t> listener_errors{0}, sensor_not_permitted{0};
   // The taker's copy of the writers' sensors, dropped whenever discovery changed them: a lookup
   // per sample without a lock.
   struct WriterEntry {
@@ -255,8 +259,10 @@ std::size_t SampleIngest::TakeSamples(const SampleCallback& sink) {
 SampleIngest::Counters SampleIngest::counters() const {
   const Impl& d = *impl_;
   Counters c;
-  c.samples_lost = d.samples_lost.load(std::memory_order_relaxed);
-  c.samples_rejected = d.samples_rejected.load(std::memory_order_relaxed);
+  for (std::size_t r = 0; r < 2; ++r) {
+    c.samples_lost += d.samples_lost[r].load(std::memory_order_relaxed);
+    c.samples_rejected += d.samples_rejected[r].load(std::memory_order_relaxed);
+  }
   c.sample_writers_matched = d.writers_matched.load(std::memory_order_relaxed);
   c.listener_errors = d.listener_errors.load(std::memory_order_relaxed);
   c.samples_sensor_not_permitted = d.sensor_not_permitted.load(std::memory_order_relaxed);

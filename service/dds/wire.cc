@@ -316,6 +316,10 @@ void ToWire(const ServiceStatusRecord& r, idl::ServiceStatus* w) {
   w->estimates_published(r.estimates_published);
   w->shutting_down(r.shutting_down);
   w->rejected_sensor_not_permitted(r.rejected_sensor_not_permitted);
+  w->channels_expired(r.channels_expired);
+  w->rejected_sensor_quota(r.rejected_sensor_quota);
+  w->dds_samples_lost(r.dds_samples_lost);
+  w->dds_samples_rejected(r.dds_samples_rejected);
 }
 
 ServiceStatusRecord FromWire(const idl::ServiceStatus& w) {
@@ -332,6 +336,10 @@ ServiceStatusRecord FromWire(const idl::ServiceStatus& w) {
   r.estimates_published = w.estimates_published();
   r.shutting_down = w.shutting_down();
   r.rejected_sensor_not_permitted = w.rejected_sensor_not_permitted();
+  r.channels_expired = w.channels_expired();
+  r.rejected_sensor_quota = w.rejected_sensor_quota();
+  r.dds_samples_lost = w.dds_samples_lost();
+  r.dds_samples_rejected = w.dds_samples_rejected();
   return r;
 }
 

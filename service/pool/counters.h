@@ -103,6 +103,25 @@ struct alignas(64) WorkerCounters {
 struct alignas(64) IngestCounters {
   std::atomic<std::uint64_t> rejected_channel_limit{0};
   std::atomic<std::uint64_t> rejected_invalid_channel_id{0};
+  // Samples of a new channel refused because its sensor already holds max_channels_per_sensor
+  // slots (one misbehaving source cannot take every slot).
+  std::atomic<std::uint64_t> rejected_sensor_quota{0};
+  // Channels whose slot was freed after channel_expiry idle (their counters are in
+  // RetiredCounters from then on).
+  std::atomic<std::uint64_t> channels_expired{0};
+};
+
+// The counters of every channel whose slot was freed, folded in when the slot is freed so that
+// service totals (received = accepted + rejected) survive the release. Writer: the ingest thread
+// (it frees slots); readers add them to the live channels' sums.
+struct alignas(64) RetiredCounters {
+  std::atomic<std::uint64_t> received{0};
+  std::atomic<std::uint64_t> accepted{0};
+  std::array<std::atomic<std::uint64_t>, kRejectReasonCount> rejected{};
+  std::atomic<std::uint64_t> estimates{0};
+  std::atomic<std::uint64_t> seq_gaps{0};
+  std::atomic<std::uint64_t> seq_reordered{0};
+  std::atomic<std::uint64_t> timeline_resets{0};
 };
 
 }  // namespace goniobias::service

@@ -60,7 +60,14 @@ class WorkerPool::Worker {
         index_(index),
         queue_(pool->options_.queue_capacity),
         producer_token_(queue_),
-        states_(pool->options_.max_channels) {
+        states_(pool->options_.max_channels),
+        activity_ns_(pool->options_.max_channels, 0),
+        tracked_(pool->options_.max_channels, 0),
+        // Each slot is retired at most once per message it received, and a note is taken at the
+        // producer's next Submit: max_channels notes suffice; a full queue only delays a
+        // retirement.
+        retire_queue_(pool->options_.max_channels + 64),
+        retire_token_(retire_queue_) {
     owned_.reserve(pool->options_.max_channels);
     // Capped: a window too large to allocate must fail its channels (Fail), not the pool.
     scratch_.reserve(std::min<std::size_t>(pool->options_.channel.window_samples, 1 << 16));
@@ -69,6 +76,10 @@ class WorkerPool::Worker {
   // Producer side (the single ingest thread). Never allocates: the blocks were preallocated by
   // the queue's constructor and the explicit producer's index covers all of them.
   bool TryEnqueue(const Message& m) { return queue_.try_enqueue(producer_token_, m); }
+  // Producer side: the next slot this worker retired (RetireChannel), if any.
+  bool TakeRetired(RetireNote* note) {
+    return retire_queue_.try_dequeue_from_producer(retire_token_, *note);
+  }
 
   void Start() {
     thread_ = std::thread([this] { Run(); });
@@ -116,6 +127,12 @@ class WorkerPool::Worker {
       constexpr int kBusyPolls = 200;
       int empty_polls = 0;
       std::int64_t last_sweep_ns = SteadyNs();
+      const std::int64_t expiry_ns = pool_->options_.channel_expiry_ns;
+      // Idle channels are looked for a few times per expiry (at most once a second): a channel
+      // is freed between 1 and ~1.25 expiry periods after its last sample.
+      const std::int64_t expiry_check_ns =
+          std::clamp<std::int64_t>(expiry_ns / 4, 1'000'000, 1'000'000'000);
+      std::int64_t last_expiry_check_ns = last_sweep_ns;
       for (;;) {
         // Acquire before the dequeue: if stop was set, every message is already in the queue.
         const bool stopping = stop_.load(std::memory_order_acquire);
@@ -144,6 +161,12 @@ class WorkerPool::Worker {
           sweeping_ = true;
           last_sweep_ns = t1;
         }
+        if (expiry_ns > 0 && !sweeping_ && !stopping &&
+            t1 - last_expiry_check_ns >= expiry_check_ns) {
+          ExpireIdle(t1, expiry_ns);  // between passes: owned_ is compacted
+          last_expiry_check_ns = t1;
+          t1 = SteadyNs();
+        }
         if (sweeping_) {
           // A bounded slice per loop, so samples are not held behind a whole pass: at 10,000
           // channels one pass is ~0.5 s of estimates and the queues overflowed behind it.
@@ -168,6 +191,7 @@ class WorkerPool::Worker {
   // One channel's failure must not stop the worker: an exception in its processing (a window it
   // cannot allocate, a bug on its data) fails that channel alone, with the reason in its status.
   void Process(const Message& m, std::int64_t now_ns) {
+    TrackActivity(m.channel_index, now_ns);
     ChannelCounters& cc = pool_->channels_[m.channel_index];
     if (cc.failed.load(std::memory_order_relaxed)) {
       Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kChannelError)]);
@@ -198,7 +222,6 @@ class WorkerPool::Worker {
       const std::uint64_t h = Fnv1a64(pool_->registry_.id(m.channel_index));
       slot = std::make_unique<ChannelState>(pool_->options_.channel,
                                             static_cast<std::uint32_t>(h >> 40));
-      owned_.push_back(m.channel_index);
       Bump(counters.channels);
     }
     ChannelState& st = *slot;
@@ -315,6 +338,60 @@ class WorkerPool::Worker {
     return SeqClass::kLate;
   }
 
+  // --- Channel lifecycle (worker side) -------------------------------------------------------
+  // A slot is this worker's from the first message it dequeues for it until it sends the slot
+  // back in a RetireNote; the producer rewrites the slot only after taking that note, and only if
+  // no message for it is still in flight. Everything the worker keeps per channel is indexed by
+  // slot, so it must all be dropped in ReleaseChannelState before the note leaves.
+
+  // Every dequeued message, valid or not: the channel is alive, and the count goes in the note.
+  void TrackActivity(std::uint32_t idx, std::int64_t now_ns) {
+    ++pool_->processed_[idx];
+    activity_ns_[idx] = now_ns;
+    if (tracked_[idx] == 0) {  // a new channel, or one that came back after its retirement
+      tracked_[idx] = 1;
+      owned_.push_back(idx);  // reserved for max_channels: never allocates
+    }
+  }
+
+  // Retires every owned channel idle for expiry_ns (nothing dequeued for it), compacting owned_.
+  // Called between sweep passes only, so sweep_pos_ is not invalidated.
+  void ExpireIdle(std::int64_t now_ns, std::int64_t expiry_ns) {
+    std::size_t keep = 0;
+    for (const std::uint32_t idx : owned_) {
+      if (now_ns - activity_ns_[idx] < expiry_ns || !RetireChannel(idx, now_ns)) {
+        owned_[keep++] = idx;
+      }
+    }
+    owned_.resize(keep);  // shrinking: never allocates
+  }
+
+  // Publishes the channel's final estimate (when it has news), drops its state and hands the slot
+  // back. False when the note could not be queued: the channel stays owned and is tried again.
+  bool RetireChannel(std::uint32_t idx, std::int64_t now_ns) {
+    if (states_[idx] && states_[idx]->dirty) Estimate(idx, *states_[idx], now_ns, true);
+    ReleaseChannelState(idx);
+    const RetireNote note{idx, pool_->registry_.generation(idx), pool_->processed_[idx]};
+    // SYNC POINT: the queue's release/acquire hands the slot (its counters, processed_) to the
+    // producer; nothing of the slot is touched here afterwards unless a new message arrives.
+    if (!retire_queue_.try_enqueue(retire_token_, note)) return false;
+    tracked_[idx] = 0;
+    pool_->retire_pending_.fetch_add(1, std::memory_order_release);
+    return true;
+  }
+
+  // Drops everything this worker keeps for the channel in slot `idx`: the estimator window
+  // (destroyed with the state, which also returns its memory), the seq and timeline tracking and
+  // the cadence. Per-channel state added to the worker later (pass trackers, combiner inputs) must
+  // be reset here too, or a reused slot would inherit the previous channel's.
+  void ReleaseChannelState(std::uint32_t idx) {
+    if (states_[idx]) {
+      states_[idx].reset();
+      counters.channels.store(counters.channels.load(std::memory_order_relaxed) - 1,
+                              std::memory_order_relaxed);
+    }
+  }
+
   // Continues the current pass at sweep_pos_, estimating at most `slice` channels that are due
   // (new samples, last estimate older than period_ns). Returns true while the pass is unfinished.
   bool SweepSlice(std::int64_t now_ns, std::int64_t period_ns, int slice) {
@@ -372,6 +449,10 @@ class WorkerPool::Worker {
   moodycamel::ProducerToken producer_token_;
   std::vector<std::unique_ptr<ChannelState>> states_;  // by channel index; only ours non-null
   std::vector<std::uint32_t> owned_;
+  std::vector<std::int64_t> activity_ns_;  // by slot: steady time of its last dequeued message
+  std::vector<std::uint8_t> tracked_;      // by slot: in owned_
+  moodycamel::ConcurrentQueue<RetireNote> retire_queue_;  // to the producer
+  moodycamel::ProducerToken retire_token_;
   // Wall-clock sweep in slices (worker thread only).
   static constexpr int kSweepSlice = 16;  // ~1 ms of estimates between two dequeues
   std::size_t sweep_pos_ = 0;
@@ -386,8 +467,19 @@ WorkerPool::WorkerPool(const PoolOptions& options, EstimateSink* sink)
       sink_(sink),
       registry_(options.max_channels == 0 ? 1 : options.max_channels),
       channels_(new ChannelCounters[options.max_channels == 0 ? 1 : options.max_channels]),
-      owner_(new std::uint32_t[options.max_channels == 0 ? 1 : options.max_channels]) {
+      owner_(new std::uint32_t[options.max_channels == 0 ? 1 : options.max_channels]),
+      enqueued_(new std::uint64_t[options.max_channels == 0 ? 1 : options.max_channels]()),
+      processed_(new std::uint64_t[options.max_channels == 0 ? 1 : options.max_channels]()) {
   if (options.workers == 0) throw std::invalid_argument("pool: workers must be >= 1");
+  if (options.channel_expiry_ns < 0) {
+    throw std::invalid_argument("pool: channel_expiry_ns must be >= 0");
+  }
+  if (options.max_channels_per_sensor > 0 && options.max_channels > 0) {
+    sensors_ = std::make_unique<ChannelRegistry>(options.max_channels);
+    sensor_slots_.reset(new std::uint32_t[options.max_channels]());
+    sensor_quota_logged_.reset(new bool[options.max_channels]());
+    sensor_of_.reset(new std::uint32_t[options.max_channels]());
+  }
   if (options.max_channels == 0) throw std::invalid_argument("pool: max_channels must be >= 1");
   if (options.queue_capacity < 64) throw std::invalid_argument("pool: queue_capacity < 64");
   if (const auto valid = core::Validate(options.channel); !valid) {
@@ -413,7 +505,28 @@ void WorkerPool::Start() {
 
 SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& sample,
                                 std::int64_t receive_wall_ns) {
-  const ChannelRegistry::Lookup l = registry_.FindOrInsert(channel_id);
+  // Acquire pairs with the workers' release increment; the notes themselves come through the
+  // retire queues. One relaxed-cost load per sample while nothing expires.
+  if (retire_pending_.load(std::memory_order_acquire) != 0) ReclaimRetired();
+  ChannelRegistry::Lookup l{ChannelRegistry::Outcome::kChannelLimit, ChannelRegistry::kNone};
+  std::uint32_t sensor = ChannelRegistry::kNone;
+  if (sensors_ != nullptr) {
+    // Quota: only a channel not yet known costs a second probe (the quota check sits between).
+    l = registry_.Find(channel_id);
+    if (l.outcome == ChannelRegistry::Outcome::kChannelLimit) {  // not present
+      if (!QuotaAdmits(channel_id, &sensor)) {
+        Bump(ingest_.rejected_sensor_quota);
+        return SubmitResult::kSensorQuota;
+      }
+      l = registry_.FindOrInsert(channel_id);
+      if (l.outcome != ChannelRegistry::Outcome::kInserted && sensor != ChannelRegistry::kNone &&
+          sensor_slots_[sensor] == 0) {
+        sensors_->Release(sensor);  // admitted a new sensor, but the channel got no slot
+      }
+    }
+  } else {
+    l = registry_.FindOrInsert(channel_id);
+  }
   switch (l.outcome) {
     case ChannelRegistry::Outcome::kInvalidId:
       Bump(ingest_.rejected_invalid_channel_id);
@@ -423,6 +536,10 @@ SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& 
       return SubmitResult::kChannelLimit;
     case ChannelRegistry::Outcome::kInserted:
       owner_[l.index] = ShardOf(registry_.hash(l.index), worker_count());
+      if (sensors_ != nullptr) {
+        sensor_of_[l.index] = sensor;  // kNone: an id with an empty sensor part, not counted
+        if (sensor != ChannelRegistry::kNone) ++sensor_slots_[sensor];
+      }
       break;
     case ChannelRegistry::Outcome::kFound:
       break;
@@ -440,7 +557,84 @@ SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& 
     Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kQueueOverflow)]);
     return SubmitResult::kQueueFull;
   }
+  ++enqueued_[l.index];
   return SubmitResult::kQueued;
+}
+
+// --- Channel lifecycle (producer side) ------------------------------------------------------
+
+void WorkerPool::ReclaimRetired() {
+  std::uint64_t taken = 0;
+  RetireNote note{};
+  for (auto& w : workers_) {
+    while (w->TakeRetired(&note)) {
+      ++taken;
+      // The worker processed every message we enqueued for the slot: nothing is in flight and
+      // nothing can be enqueued any more once the id is out of the table. Otherwise a sample
+      // arrived after the worker decided: the channel lives on and the note is void.
+      if (registry_.generation(note.channel_index) == note.generation &&
+          enqueued_[note.channel_index] == note.processed) {
+        FreeSlot(note.channel_index);
+      }
+    }
+  }
+  if (taken > 0) retire_pending_.fetch_sub(taken, std::memory_order_relaxed);
+}
+
+void WorkerPool::FreeSlot(std::uint32_t index) {
+  // The generation turns even first; the fence orders that before the counters are zeroed, so a
+  // reader that saw a zeroed counter and re-checks the generation (acquire fence, then load)
+  // knows the slot changed and drops what it read (StatusPublisher).
+  registry_.Release(index);
+  std::atomic_thread_fence(std::memory_order_release);
+  ChannelCounters& cc = channels_[index];
+  // Fold into the retired totals, then zero: the service-wide identity received = accepted +
+  // rejected keeps holding after the release (readers may see a sample twice for an instant).
+  auto fold = [](std::atomic<std::uint64_t>& into, std::atomic<std::uint64_t>& from) {
+    into.store(into.load(std::memory_order_relaxed) + from.load(std::memory_order_relaxed),
+               std::memory_order_relaxed);
+    from.store(0, std::memory_order_relaxed);
+  };
+  fold(retired_.received, cc.received);
+  fold(retired_.accepted, cc.accepted);
+  for (std::size_t r = 0; r < kRejectReasonCount; ++r) fold(retired_.rejected[r], cc.rejected[r]);
+  fold(retired_.estimates, cc.estimates);
+  fold(retired_.seq_gaps, cc.seq_gaps);
+  fold(retired_.seq_reordered, cc.seq_reordered);
+  fold(retired_.timeline_resets, cc.timeline_resets);
+  cc.last_receive_wall_ns.store(0, std::memory_order_relaxed);
+  cc.last_sample_t_ns.store(0, std::memory_order_relaxed);
+  cc.last_estimate_status.store(0xFF, std::memory_order_relaxed);
+  // `failure` keeps its old text until a new failure rewrites it: readers only read it after an
+  // acquire of failed == true of the current generation.
+  cc.failed.store(false, std::memory_order_relaxed);
+  if (sensors_ != nullptr) {
+    const std::uint32_t s = sensor_of_[index];
+    if (s != ChannelRegistry::kNone && --sensor_slots_[s] == 0) {
+      sensors_->Release(s);  // the sensor holds no slot: forget it (and its log-once mark)
+      sensor_quota_logged_[s] = false;
+    }
+  }
+  Bump(ingest_.channels_expired);
+}
+
+bool WorkerPool::QuotaAdmits(std::string_view channel_id, std::uint32_t* sensor) {
+  const std::string_view sensor_id = options_.sensor_map != nullptr
+                                         ? core::SensorIdOf(channel_id, *options_.sensor_map)
+                                         : core::DefaultSensorId(channel_id);
+  const ChannelRegistry::Lookup s = sensors_->FindOrInsert(sensor_id);
+  // No sensor slot (more sensors than channels: impossible while the channel table has room) or
+  // an invalid id: the channel lookup decides (channel limit, invalid id).
+  if (s.index == ChannelRegistry::kNone) return true;
+  if (sensor_slots_[s.index] < options_.max_channels_per_sensor) {
+    *sensor = s.index;
+    return true;
+  }
+  if (!sensor_quota_logged_[s.index]) {
+    sensor_quota_logged_[s.index] = true;
+    if (options_.on_sensor_quota) options_.on_sensor_quota(sensor_id);
+  }
+  return false;
 }
 
 void WorkerPool::StopAndDrain() {

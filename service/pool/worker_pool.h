@@ -12,6 +12,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string_view>
 #include <thread>
@@ -19,6 +20,7 @@
 
 #include "goniobias/core/channel_estimator.h"
 #include "goniobias/core/estimator.h"
+#include "goniobias/core/sensor_id.h"
 #include "goniobias/core/types.h"
 #include "pool/channel_registry.h"
 #include "pool/counters.h"
@@ -40,6 +42,17 @@ struct PoolOptions {
   // themselves, are a new timeline (the publisher's clock was reset, a replay started over): the
   // window restarts there (counted timeline_resets). 0 = never.
   std::uint32_t timeline_reset_after = 16;
+  // > 0: a channel that received nothing for this long is retired by its worker (final estimate
+  // if it has news, state released) and its slot freed for a new channel (counted
+  // channels_expired). 0 = slots are never freed.
+  std::int64_t channel_expiry_ns = 0;
+  // > 0: a sensor (core::SensorIdOf) may hold at most this many slots; samples of its further
+  // new channels are refused and counted rejected_sensor_quota. 0 = no quota.
+  std::uint32_t max_channels_per_sensor = 0;
+  const core::SensorMap* sensor_map = nullptr;  // optional, must outlive the pool
+  // Called on the producer thread the first time a sensor's new channel is refused by the quota
+  // (again only after the sensor held no slot for a while). Must not throw.
+  std::function<void(std::string_view sensor_id)> on_sensor_quota;
 };
 
 // Receives every estimate. Called on the worker thread that owns the channel; calls for one
@@ -63,7 +76,8 @@ enum class SubmitResult : std::uint8_t {
   kQueueFull,
   kChannelLimit,
   kInvalidChannelId,
-  kTimeInFuture
+  kTimeInFuture,
+  kSensorQuota
 };
 
 class WorkerPool {
@@ -78,7 +92,8 @@ class WorkerPool {
 
   // Single producer. Resolves the channel, counts it, and enqueues without blocking. Every
   // outcome other than kQueued is counted (per channel for a full queue, in ingest_counters()
-  // otherwise). Never allocates, never blocks. Must not be called after StopAndDrain() began.
+  // otherwise). Frees the slots the workers retired first (ReclaimRetired). Never allocates,
+  // never blocks. Must not be called after StopAndDrain() began.
   SubmitResult Submit(std::string_view channel_id, const InputSample& sample,
                       std::int64_t receive_wall_ns);
 
@@ -90,6 +105,10 @@ class WorkerPool {
   const ChannelRegistry& registry() const { return registry_; }
   const ChannelCounters& channel_counters(std::uint32_t index) const { return channels_[index]; }
   const IngestCounters& ingest_counters() const { return ingest_; }
+  const RetiredCounters& retired_counters() const { return retired_; }
+  // Slots the workers retired that the producer has not taken back yet (it does at its next
+  // Submit).
+  std::uint64_t retire_pending() const { return retire_pending_.load(std::memory_order_relaxed); }
   std::uint32_t worker_count() const { return static_cast<std::uint32_t>(workers_.size()); }
   const WorkerCounters& worker_counters(std::uint32_t w) const;
   std::size_t queue_depth(std::uint32_t w) const;  // approximate
@@ -104,6 +123,30 @@ class WorkerPool {
   std::unique_ptr<ChannelCounters[]> channels_;
   std::unique_ptr<std::uint32_t[]> owner_;  // channel index -> worker, written before publishing
   IngestCounters ingest_;
+  RetiredCounters retired_;
+
+  // Channel lifecycle (producer side). A worker retires an idle channel and sends the slot back
+  // in a note carrying how many of its messages it had processed; the producer frees the slot
+  // only if that equals what it enqueued (nothing in flight), otherwise the channel came back
+  // in the meantime and stays.
+  struct RetireNote {
+    std::uint32_t channel_index;
+    std::uint32_t generation;
+    std::uint64_t processed;
+  };
+  void ReclaimRetired();
+  void FreeSlot(std::uint32_t index);
+  bool QuotaAdmits(std::string_view channel_id, std::uint32_t* sensor);
+  // Messages per slot: enqueued (producer only) and processed (the slot's current worker only;
+  // ownership passes through the note and the queue, so plain integers suffice). Both monotone.
+  std::unique_ptr<std::uint64_t[]> enqueued_;
+  std::unique_ptr<std::uint64_t[]> processed_;
+  std::atomic<std::uint64_t> retire_pending_{0};  // notes sent and not yet taken
+  // Quota: sensors holding slots, the slots each holds, and each channel's sensor (producer).
+  std::unique_ptr<ChannelRegistry> sensors_;
+  std::unique_ptr<std::uint32_t[]> sensor_slots_;
+  std::unique_ptr<bool[]> sensor_quota_logged_;
+  std::unique_ptr<std::uint32_t[]> sensor_of_;
   std::vector<std::unique_ptr<Worker>> workers_;
   bool started_ = false;
   bool stopped_ = false;
