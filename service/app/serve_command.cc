@@ -220,9 +220,12 @@ int RunServe(const ServeFlags& flags) {
   // Other shards' samples are dropped here, before the registry: no channel state, counted apart
   // from refusals (shard_filter.h). One caller at a time (SampleIngest's guarantee), as both
   // ShardFilter::Owns and WorkerPool::Submit require.
-  ingest.Start([&](std::string_view id, const InputSample& s) {
-    if (shard.Owns(id)) pool.Submit(id, s, WallNs());
-  });
+  // Idle: the ingest thread frees the slots of expired channels while no sample comes.
+  ingest.Start(
+      [&](std::string_view id, const InputSample& s) {
+        if (shard.Owns(id)) pool.Submit(id, s, WallNs());
+      },
+      [&] { pool.Reclaim(); });
 
   std::atomic<bool> shutting_down{false};
   std::optional<HttpEndpoint> http;

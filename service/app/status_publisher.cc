@@ -17,7 +17,17 @@ StatusPublisher::StatusPublisher(std::string service_name, std::int64_t stale_af
       stale_ns_(stale_after_ms * 1'000'000),
       pool_(pool),
       publisher_(publisher),
-      last_(pool.registry().capacity()) {}
+      last_(pool.registry().capacity()),
+      retain_expired_(pool.registry().capacity() + 256) {}
+
+void StatusPublisher::Expired(Snapshot& s) {
+  expired_.push_back(std::move(s.channel_id));
+  s = Snapshot{};
+  while (expired_.size() > retain_expired_) {
+    publisher_.Forget(expired_.front());
+    expired_.pop_front();
+  }
+}
 
 void StatusPublisher::PublishChannels(bool force) {
   const std::int64_t now = WallNs();
@@ -26,7 +36,9 @@ void StatusPublisher::PublishChannels(bool force) {
     // A slot may be freed and reused under us (channel expiry): copy the id with its
     // generation, read the counters, and drop the record if the generation moved meanwhile.
     ChannelIdCopy id;
-    if (!pool_.registry().CopyId(i, &id)) continue;  // free slot
+    const bool live = pool_.registry().CopyId(i, &id);
+    if (last_[i].valid && (!live || last_[i].generation != id.generation)) Expired(last_[i]);
+    if (!live) continue;  // free slot
     const ChannelCounters& c = pool_.channel_counters(i);
     auto rejected = [&](RejectReason why) {
       return c.rejected[static_cast<std::size_t>(why)].load(std::memory_order_relaxed);
@@ -71,9 +83,15 @@ void StatusPublisher::PublishChannels(bool force) {
       continue;
     }
     if (publisher_.WriteChannelStatus(r)) {
-      s = Snapshot{true,           id.generation,         r.samples_received,
-                   rejected_total, r.estimates_published, r.timeline_resets,
-                   r.stale,        !r.error.empty()};
+      s.valid = true;
+      s.generation = id.generation;
+      s.received = r.samples_received;
+      s.rejected = rejected_total;
+      s.estimates = r.estimates_published;
+      s.timeline_resets = r.timeline_resets;
+      s.stale = r.stale;
+      s.failed = !r.error.empty();
+      if (s.channel_id != r.channel_id) s.channel_id = r.channel_id;
     }
   }
 }

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,7 @@ class StatusPublisher {
   struct Snapshot {
     bool valid = false;
     std::uint32_t generation = 0;  // the slot's channel the snapshot is of
+    std::string channel_id;
     std::uint64_t received = 0, rejected = 0, estimates = 0, timeline_resets = 0;
     bool stale = false, failed = false;
   };
@@ -46,6 +48,12 @@ class StatusPublisher {
   const WorkerPool& pool_;
   EstimatePublisher& publisher_;
   std::vector<Snapshot> last_;  // per channel index, sized for max_channels
+  // Expired channels whose last estimate and status are still in the writers, oldest first.
+  // Beyond retain_expired_ the oldest is unregistered (EstimatePublisher::Forget): the writers
+  // hold 2 x max_channels + 256 instances, max_channels of them for the live channels.
+  std::deque<std::string> expired_;
+  std::size_t retain_expired_;
+  void Expired(Snapshot& s);
 };
 
 }  // namespace goniobias::service

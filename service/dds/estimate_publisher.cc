@@ -38,7 +38,9 @@ EstimatePublisher::EstimatePublisher(Participant& participant,
                                      const EstimatePublisherOptions& options)
     : impl_(std::make_unique<Impl>(participant)) {
   Impl& d = *impl_;
-  const std::int32_t channels = endpoints::Instances(options.max_channels, false);
+  // Headroom beyond max_channels: expired channels keep their last estimate and status published
+  // while new channels take their slots (StatusPublisher unregisters the oldest beyond it).
+  const std::int32_t channels = endpoints::Instances(options.max_channels, true);
   auto make = [&](const std::string& topic, const fdds::TypeSupport& type, const char* profile,
                   std::int32_t instances) {
     fdds::DataWriterQos qos = endpoints::WriterQos(d.e, profile, 1, instances);
@@ -65,6 +67,22 @@ EstimatePublisher::~EstimatePublisher() {
   endpoints::DeleteWriter(d.e, d.service_status_writer);
   endpoints::DeleteWriter(d.e, d.channel_status_writer);
   endpoints::DeleteWriter(d.e, d.estimate_writer);
+}
+
+void EstimatePublisher::Forget(std::string_view channel_id) {
+  Impl& d = *impl_;
+  {
+    wire::idl::BiasEstimate w;
+    wire::ToWire(wire::ToRecord(channel_id, core::BiasEstimate{}, 0, 0), &w);
+    std::lock_guard<std::mutex> lock(d.estimate_mutex);  // getKey is not reentrant
+    (void)d.estimate_writer->unregister_instance(&w, fdds::HANDLE_NIL);
+  }
+  ChannelStatusRecord r;
+  r.channel_id = std::string(channel_id);
+  wire::idl::ChannelStatus w;
+  wire::ToWire(r, &w);
+  std::lock_guard<std::mutex> lock(d.status_mutex);
+  (void)d.channel_status_writer->unregister_instance(&w, fdds::HANDLE_NIL);
 }
 
 bool EstimatePublisher::WriteEstimate(std::string_view channel_id, const core::BiasEstimate& e,

@@ -42,6 +42,12 @@ class EstimatePublisher {
                      std::uint64_t estimate_seq, std::int64_t published_t_ns);
   bool WriteChannelStatus(const ChannelStatusRecord& r);
   bool WriteServiceStatus(const ServiceStatusRecord& r);
+  // Unregisters the channel's instance on the estimate and channel-status writers: their last
+  // samples leave the writers' history (consumers see the instance NOT_ALIVE_NO_WRITERS). For
+  // expired channels only once the writers' instance room is needed (StatusPublisher). Any
+  // thread. A writer that never wrote the instance refuses, harmlessly (a channel without
+  // estimates): the results are not counted.
+  void Forget(std::string_view channel_id);
 
   // Blocks until every writer had its samples acknowledged by every matched reader, or the
   // timeout (milliseconds, shared by the three writers).

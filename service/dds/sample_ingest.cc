@@ -96,7 +96,22 @@ struct SampleIngest::Impl final : endpoints::QosMismatchLogger {
   std::atomic<bool> direct_enabled{false};
   std::atomic<int> in_listener{0};
   SampleCallback direct_sink;
+  std::function<void()> idle;
   std::jthread fallback;
+
+  // Runs `idle` as the producer if nobody is taking now (a taker feeds the pool, whose Submit
+  // does the same work).
+  void RunIdle() {
+    if (!idle || take_busy.exchange(true, std::memory_order_acquire)) return;
+    try {
+      idle();
+    } catch (...) {
+      listener_errors.fetch_add(1, std::memory_order_relaxed);
+    }
+    take_busy.store(false, std::memory_order_release);
+    // A caller that left a mark while we held the guard returned at once: take for it.
+    if (take_again.load(std::memory_order_acquire)) TakeSamples(direct_sink);
+  }
 };
 
 std::size_t SampleIngest::Impl::TakeSamples(const SampleCallback& sink) {
@@ -212,9 +227,10 @@ SampleIngest::~SampleIngest() {
   endpoints::DeleteReader(impl_->e, impl_->sample_reader);
 }
 
-void SampleIngest::Start(SampleCallback sink) {
+void SampleIngest::Start(SampleCallback sink, std::function<void()> idle) {
   Impl& d = *impl_;
   d.direct_sink = std::move(sink);
+  d.idle = std::move(idle);
   // SYNC POINT: pairs with the listener's load: the sink is fully constructed when seen.
   d.direct_enabled.store(true, std::memory_order_seq_cst);
   d.TakeSamples(d.direct_sink);  // whatever arrived before
@@ -224,6 +240,7 @@ void SampleIngest::Start(SampleCallback sink) {
         d.data_sem.wait(50'000);
         d.data_pending.store(false, std::memory_order_release);
         d.TakeSamples(d.direct_sink);
+        d.RunIdle();
       }
       d.TakeSamples(d.direct_sink);  // what arrived before the stop was requested
     } catch (const std::exception& ex) {

@@ -54,8 +54,10 @@ class SampleIngest {
 
   // From now on the listeners call `sink` for every sample as it arrives, and a fallback thread
   // takes what arrives around Start and Stop (woken by the listeners while not started, and every
-  // 50 ms). Call once.
-  void Start(SampleCallback sink);
+  // 50 ms). `idle` (optional) is called by the fallback thread on each of its wake-ups, as the
+  // sink's single producer (under the same guard, skipped when a taker is at work): the pool
+  // frees retired channel slots there while no sample arrives. Call once.
+  void Start(SampleCallback sink, std::function<void()> idle = {});
   // After it returns `sink` is no longer called: the listeners have left it and the fallback
   // thread made a last take and exited. Call it before stopping what `sink` feeds. Idempotent.
   void Stop();

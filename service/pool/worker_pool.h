@@ -97,6 +97,13 @@ class WorkerPool {
   SubmitResult Submit(std::string_view channel_id, const InputSample& sample,
                       std::int64_t receive_wall_ns);
 
+  // The producer (the thread that calls Submit), while it has nothing to submit: frees the slots
+  // the workers retired (Submit does it too), so that slot counts and channels_expired do not
+  // wait for the next sample. Never allocates, never blocks.
+  void Reclaim() {
+    if (retire_pending_.load(std::memory_order_acquire) != 0) ReclaimRetired();
+  }
+
   // Workers process everything queued, publish a final estimate of every channel with samples
   // since its last estimate, and exit. Idempotent. Call after the producer stopped submitting.
   void StopAndDrain();

@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "pool/channel_registry.h"
-#include "pool/pool_test_util.h"
 #include "pool/worker_pool.h"
+#include "pool_test_util.h"
 
 namespace goniobias::service {
 namespace {
@@ -78,7 +78,7 @@ PoolOptions LifecycleOptions() {
   o.max_channels = 4;
   o.channel.window_samples = 128;
   o.channel.min_samples = 12;
-  o.channel.recompute_every_samples = 0;
+  o.channel.recompute_every_samples = 1000;  // no estimate before the final one
   o.estimate_period_ms = 0;
   o.idle_wait_us = 1000;
   o.channel_expiry_ns = 200'000'000;  // the tests wait for it, never sleep for it
