@@ -133,6 +133,7 @@ TEST(ChannelLifecycle, SlotsTakenByAFloodOfNaNIdsAreFreedAfterExpiryForNewGoodCh
   ASSERT_TRUE(WaitFor([&] { return sut.retire_pending() == 4; }));
   std::mt19937_64 rng(11);
   std::vector<PlanarChannel> good;
+  good.reserve(4);
   for (int k = 0; k < 4; ++k) good.push_back(MakeChannel(rng));
   for (std::uint64_t i = 0; i < 120; ++i) {
     for (int k = 0; k < 4; ++k) {
