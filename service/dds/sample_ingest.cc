@@ -280,6 +280,20 @@ SampleIngest::Counters SampleIngest::counters() const {
     c.samples_lost += d.samples_lost[r].load(std::memory_order_relaxed);
     c.samples_rejected += d.samples_rejected[r].load(std::memory_order_relaxed);
   }
+  // Also the readers' own status: Fast DDS 2.9.1 does not call the listener for every refusal.
+  std::uint64_t polled_lost = 0, polled_rejected = 0;
+  for (fdds::DataReader* r : {d.sample_reader, d.batch_reader}) {
+    fdds::SampleLostStatus lost;
+    fdds::SampleRejectedStatus rejected;
+    if (r->get_sample_lost_status(lost) == ReturnCode_t::RETCODE_OK) {
+      polled_lost += static_cast<std::uint64_t>(lost.total_count);
+    }
+    if (r->get_sample_rejected_status(rejected) == ReturnCode_t::RETCODE_OK) {
+      polled_rejected += rejected.total_count;
+    }
+  }
+  c.samples_lost = std::max(c.samples_lost, polled_lost);
+  c.samples_rejected = std::max(c.samples_rejected, polled_rejected);
   c.sample_writers_matched = d.writers_matched.load(std::memory_order_relaxed);
   c.listener_errors = d.listener_errors.load(std::memory_order_relaxed);
   c.samples_sensor_not_permitted = d.sensor_not_permitted.load(std::memory_order_relaxed);

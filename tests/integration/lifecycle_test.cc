@@ -134,7 +134,11 @@ TEST(ChannelLifecycleLive, FloodedSlotsExpireAndNewGoodChannelsGetThemWithEstima
   EXPECT_EQ(u64("dds_samples_lost"), 0u);
   EXPECT_EQ(u64("dds_samples_rejected"), 0u);
   EXPECT_GE(u64("channels_expired"), static_cast<std::uint64_t>(kMaxChannels));
-  EXPECT_EQ(service.at("channels_active").get<int>(), kGood);
+  // A good channel may itself expire between the end of its station and the stop: then it is
+  // counted expired instead of active.
+  EXPECT_EQ(u64("channels_active") + u64("channels_expired"),
+            static_cast<std::uint64_t>(kGood + kMaxChannels))
+      << service.dump();
 
   // The flood channels that held a slot: their last status stays published (stale, one NaN).
   int flood_statuses = 0;

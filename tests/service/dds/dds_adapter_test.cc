@@ -84,6 +84,54 @@ TEST(SampleIngest, TakesFiftyChannelsPastTheDefaultTenInstanceLimit) {
   EXPECT_GE(sut.counters().sample_writers_matched, 1u);
 }
 
+// More new ids than the readers' instance limit (2 x max_channels + 256) on both input topics while
+// nothing takes: DDS refuses the excess. Every sample is then either delivered or counted by the
+// readers (before, the two readers' reports shared one total and overwrote each other).
+TEST(SampleIngest, SamplesBeyondTheInstanceLimitOfBothReadersAreAllCounted) {
+  const int domain = testing::TestDomain(1);
+  Participant service(Options(domain));
+  SampleIngestOptions io;
+  io.max_channels = 2;  // 260 instances per reader
+  SampleIngest sut(service, io);
+  Participant station(Options(domain));
+  SampleWriterOptions wo;
+  wo.max_channels = 400;
+  SampleWriter writer(station, wo);
+  ASSERT_TRUE(writer.WaitReadersMatched(1, 20000));
+  constexpr int kIds = 350;
+  for (int k = 0; k < kIds; ++k) {
+    ASSERT_TRUE(writer.WriteSample("s" + std::to_string(k), Sample(1, 0.0)));
+    const std::vector<InputSample> one = {Sample(1, 0.0)};
+    ASSERT_TRUE(writer.WriteBatch("b" + std::to_string(k), one));
+  }
+  std::size_t delivered = 0;
+  auto accounted = [&] {
+    const SampleIngest::Counters c = sut.counters();
+    return delivered + c.samples_rejected + c.samples_lost;
+  };
+  // Not started: the histories fill up to their limits before the first take.
+  const auto end = steady_clock::now() + std::chrono::seconds(20);
+  while (accounted() < 2u * kIds && steady_clock::now() < end) {
+    sut.WaitForData(100000);
+    delivered += sut.TakeSamples([](std::string_view, const InputSample&) {});
+  }
+  const SampleIngest::Counters c = sut.counters();
+  EXPECT_EQ(accounted(), 2u * kIds) << "delivered " << delivered << " rejected "
+                                    << c.samples_rejected << " lost " << c.samples_lost;
+  EXPECT_GT(c.samples_rejected + c.samples_lost, 0u) << "the limit was not reached";
+  // The taken instances are empty now: new ids must get through again.
+  for (int k = 0; k < 100; ++k) {
+    ASSERT_TRUE(writer.WriteSample("n" + std::to_string(k), Sample(1, 0.0)));
+  }
+  std::size_t later = 0;
+  const auto end2 = steady_clock::now() + std::chrono::seconds(10);
+  while (later < 100 && steady_clock::now() < end2) {
+    sut.WaitForData(100000);
+    later += sut.TakeSamples([](std::string_view, const InputSample&) {});
+  }
+  EXPECT_EQ(later, 100u) << "new ids after the limit was reached";
+}
+
 TEST(SampleIngest, StartedItDeliversOnTheReceiveThreadsAndStopEndsDelivery) {
   const int domain = testing::TestDomain(7);
   Participant service(Options(domain));
