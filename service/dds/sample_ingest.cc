@@ -280,7 +280,9 @@ SampleIngest::Counters SampleIngest::counters() const {
     c.samples_lost += d.samples_lost[r].load(std::memory_order_relaxed);
     c.samples_rejected += d.samples_rejected[r].load(std::memory_order_relaxed);
   }
-  // Also the readers' own status: Fast DDS 2.9.1 does not call the listener for every refusal.
+  // The readers' own statuses too: Fast DDS 2.9.1 counts a sample of a new instance beyond
+  // max_instances there as lost without calling on_sample_lost (measured: 180 of 180 dropped
+  // samples in the status, 0 through the listener).
   std::uint64_t polled_lost = 0, polled_rejected = 0;
   for (fdds::DataReader* r : {d.sample_reader, d.batch_reader}) {
     fdds::SampleLostStatus lost;
