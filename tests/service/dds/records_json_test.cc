@@ -95,6 +95,10 @@ nlohmann::json OldServiceStatusJson(const ServiceStatusRecord& r) {
           {"estimates_published", r.estimates_published},
           {"shutting_down", r.shutting_down},
           {"rejected_sensor_not_permitted", r.rejected_sensor_not_permitted},
+          {"channels_expired", r.channels_expired},
+          {"rejected_sensor_quota", r.rejected_sensor_quota},
+          {"dds_samples_lost", r.dds_samples_lost},
+          {"dds_samples_rejected", r.dds_samples_rejected},
           {"publisher", r.publisher}};
 }
 
