@@ -81,7 +81,9 @@ PoolOptions LifecycleOptions() {
   o.channel.recompute_every_samples = 1000;  // no estimate before the final one
   o.estimate_period_ms = 0;
   o.idle_wait_us = 1000;
-  o.channel_expiry_ns = 200'000'000;  // the tests wait for it, never sleep for it
+  // Long against any stall of a loaded (or TSan) run, so that a good channel never expires
+  // mid-stream; the tests wait for the expiry, never sleep for it.
+  o.channel_expiry_ns = 1'000'000'000;
   return o;
 }
 
