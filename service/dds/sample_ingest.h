@@ -37,8 +37,8 @@ class SampleIngest {
   using SampleCallback = std::function<void(std::string_view channel_id, const InputSample&)>;
 
   struct Counters {
-    std::uint64_t samples_lost = 0;      // DDS-level loss reported by the readers
-    std::uint64_t samples_rejected = 0;  // refused by the readers' resource limits
+    std::uint64_t samples_lost = 0;            // DDS-level loss reported by the readers
+    std::uint64_t samples_rejected = 0;        // refused by the readers' resource limits
     std::uint32_t sample_writers_matched = 0;  // current publications matched
     std::uint64_t listener_errors = 0;         // exceptions caught around the callback
     // check_sensor: samples whose channel belongs to a sensor their writer is not permitted for
