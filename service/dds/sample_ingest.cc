@@ -53,11 +53,15 @@ struct SampleIngest::Impl final : endpoints::QosMismatchLogger {
                                const fdds::SubscriptionMatchedStatus& s) override {
     writers_matched.store(static_cast<std::uint32_t>(s.current_count), std::memory_order_relaxed);
   }
-  void on_sample_lost(fdds::DataReader*, const fdds::SampleLostStatus& s) override {
-    samples_lost.store(static_cast<std::uint64_t>(s.total_count), std::memory_order_relaxed);
+  // total_count is per reader and both readers share this listener: one total per reader (a
+  // single stored total let each reader's report overwrite the other's).
+  std::size_t ReaderSlot(const fdds::DataReader* r) const { return r == batch_reader ? 1 : 0; }
+  void on_sample_lost(fdds::DataReader* r, const fdds::SampleLostStatus& s) override {
+    samples_lost[ReaderSlot(r)].store(static_cast<std::uint64_t>(s.total_count),
+                                      std::memory_order_relaxed);
   }
-  void on_sample_rejected(fdds::DataReader*, const fdds::SampleRejectedStatus& s) override {
-    samples_rejected.store(s.total_count, std::memory_order_relaxed);
+  void on_sample_rejected(fdds::DataReader* r, const fdds::SampleRejectedStatus& s) override {
+    samples_rejected[ReaderSlot(r)].store(s.total_count, std::memory_order_relaxed);
   }
 
   Participant::Entities& e;
@@ -69,8 +73,8 @@ struct SampleIngest::Impl final : endpoints::QosMismatchLogger {
   wire::idl::AngleSample take_sample;
   wire::idl::AngleSampleBatch take_batch;
 
-  std::atomic<std::uint64_t> samples_lost{0}, samples_rejected{0}, listener_errors{0},
-      sensor_not_permitted{0};
+  std::atomic<std::uint64_t> samples_lost[2] = {0, 0}, samples_rejected[2] = {0, 0};
+  std::atomic<std::uint64_t> listener_errors{0}, sensor_not_permitted{0};
   // The taker's copy of the writers' sensors, dropped whenever discovery changed them: a lookup
   // per sample without a lock.
   struct WriterEntry {
@@ -92,7 +96,22 @@ struct SampleIngest::Impl final : endpoints::QosMismatchLogger {
   std::atomic<bool> direct_enabled{false};
   std::atomic<int> in_listener{0};
   SampleCallback direct_sink;
+  std::function<void()> idle;
   std::jthread fallback;
+
+  // Runs `idle` as the producer if nobody is taking now (a taker feeds the pool, whose Submit
+  // does the same work).
+  void RunIdle() {
+    if (!idle || take_busy.exchange(true, std::memory_order_acquire)) return;
+    try {
+      idle();
+    } catch (...) {
+      listener_errors.fetch_add(1, std::memory_order_relaxed);
+    }
+    take_busy.store(false, std::memory_order_release);
+    // A caller that left a mark while we held the guard returned at once: take for it.
+    if (take_again.load(std::memory_order_acquire)) TakeSamples(direct_sink);
+  }
 };
 
 std::size_t SampleIngest::Impl::TakeSamples(const SampleCallback& sink) {
@@ -208,9 +227,10 @@ SampleIngest::~SampleIngest() {
   endpoints::DeleteReader(impl_->e, impl_->sample_reader);
 }
 
-void SampleIngest::Start(SampleCallback sink) {
+void SampleIngest::Start(SampleCallback sink, std::function<void()> idle) {
   Impl& d = *impl_;
   d.direct_sink = std::move(sink);
+  d.idle = std::move(idle);
   // SYNC POINT: pairs with the listener's load: the sink is fully constructed when seen.
   d.direct_enabled.store(true, std::memory_order_seq_cst);
   d.TakeSamples(d.direct_sink);  // whatever arrived before
@@ -220,6 +240,7 @@ void SampleIngest::Start(SampleCallback sink) {
         d.data_sem.wait(50'000);
         d.data_pending.store(false, std::memory_order_release);
         d.TakeSamples(d.direct_sink);
+        d.RunIdle();
       }
       d.TakeSamples(d.direct_sink);  // what arrived before the stop was requested
     } catch (const std::exception& ex) {
@@ -255,8 +276,26 @@ std::size_t SampleIngest::TakeSamples(const SampleCallback& sink) {
 SampleIngest::Counters SampleIngest::counters() const {
   const Impl& d = *impl_;
   Counters c;
-  c.samples_lost = d.samples_lost.load(std::memory_order_relaxed);
-  c.samples_rejected = d.samples_rejected.load(std::memory_order_relaxed);
+  for (std::size_t r = 0; r < 2; ++r) {
+    c.samples_lost += d.samples_lost[r].load(std::memory_order_relaxed);
+    c.samples_rejected += d.samples_rejected[r].load(std::memory_order_relaxed);
+  }
+  // The readers' own statuses too: Fast DDS 2.9.1 counts a sample of a new instance beyond
+  // max_instances there as lost without calling on_sample_lost (measured: 180 of 180 dropped
+  // samples in the status, 0 through the listener).
+  std::uint64_t polled_lost = 0, polled_rejected = 0;
+  for (fdds::DataReader* r : {d.sample_reader, d.batch_reader}) {
+    fdds::SampleLostStatus lost;
+    fdds::SampleRejectedStatus rejected;
+    if (r->get_sample_lost_status(lost) == ReturnCode_t::RETCODE_OK) {
+      polled_lost += static_cast<std::uint64_t>(lost.total_count);
+    }
+    if (r->get_sample_rejected_status(rejected) == ReturnCode_t::RETCODE_OK) {
+      polled_rejected += rejected.total_count;
+    }
+  }
+  c.samples_lost = std::max(c.samples_lost, polled_lost);
+  c.samples_rejected = std::max(c.samples_rejected, polled_rejected);
   c.sample_writers_matched = d.writers_matched.load(std::memory_order_relaxed);
   c.listener_errors = d.listener_errors.load(std::memory_order_relaxed);
   c.samples_sensor_not_permitted = d.sensor_not_permitted.load(std::memory_order_relaxed);
