@@ -166,8 +166,7 @@ class WorkerPool::Worker {
           MarkPeriodDue(t1, period_ns);
           last_sweep_ns = t1;
         }
-        if (expiry_ns > 0 && !stopping &&
-            t1 - last_expiry_check_ns >= expiry_check_ns) {
+        if (expiry_ns > 0 && !stopping && t1 - last_expiry_check_ns >= expiry_check_ns) {
           ExpireIdle(t1, expiry_ns);  // between passes: owned_ is compacted
           last_expiry_check_ns = t1;
           t1 = SteadyNs();
@@ -509,8 +508,8 @@ class WorkerPool::Worker {
   std::size_t due_head_ = 0;
   std::size_t due_count_ = 0;
   std::size_t defer_depth_;
-  std::uint64_t forced_credit_ = 0;  // messages taken since the last forced estimate
-  std::uint64_t round_ = 0;          // dequeue rounds of the worker loop
+  std::uint64_t forced_credit_ = 0;        // messages taken since the last forced estimate
+  std::uint64_t round_ = 0;                // dequeue rounds of the worker loop
   std::vector<std::int64_t> activity_ns_;  // by slot: steady time of its last dequeued message
   std::vector<std::uint8_t> tracked_;      // by slot: in owned_
   moodycamel::ConcurrentQueue<RetireNote> retire_queue_;  // to the producer
