@@ -97,6 +97,9 @@ struct alignas(64) WorkerCounters {
   std::atomic<std::uint64_t> channels{0};
   std::atomic<std::uint64_t> errors{0};  // exceptions caught at the thread entry: worker stopped
   std::atomic<std::uint64_t> channel_errors{0};  // channels failed by an exception (worker lives)
+  // Passes and sensors (PoolOptions::passes): finished passes estimated, sensor updates made.
+  std::atomic<std::uint64_t> passes{0};
+  std::atomic<std::uint64_t> sensor_estimates{0};
 };
 
 // Totals that belong to no known channel; writer: the ingest thread.

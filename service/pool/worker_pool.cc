@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <exception>
+#include <map>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -62,6 +63,7 @@ class WorkerPool::Worker {
         producer_token_(queue_),
         states_(pool->options_.max_channels) {
     owned_.reserve(pool->options_.max_channels);
+    finished_passes_.reserve(pool->options_.passes.config.max_manoeuvres_per_pass + 2);
     // Capped: a window too large to allocate must fail its channels (Fail), not the pool.
     scratch_.reserve(std::min<std::size_t>(pool->options_.channel.window_samples, 1 << 16));
   }
@@ -85,6 +87,7 @@ class WorkerPool::Worker {
   WorkerCounters counters;
 
  private:
+  struct SensorState;
   struct ChannelState {
     ChannelState(const core::ChannelConfig& c, std::uint32_t cadence_offset) : estimator(c) {
       estimator.StaggerCadence(cadence_offset);
@@ -103,6 +106,21 @@ class WorkerPool::Worker {
     // The current run of `time_backwards` refusals (evidence of a new timeline).
     std::uint32_t backwards_run = 0;
     std::int64_t backwards_last_t_ns = 0;
+    // Passes (PoolOptions::passes; null when off). `sensor` points into the worker's sensors_.
+    std::unique_ptr<core::PassTracker> passes;
+    SensorState* sensor = nullptr;
+    std::string_view sensor_id;  // the key of *sensor in sensors_ (stable: a map node)
+    int next_pass_index = 0;     // published pass index of the channel: 0, 1, ... (pass.h)
+    std::int64_t last_accept_steady_ns = 0;
+  };
+
+  // One sensor's combination of the passes of all its channels; every one of them is on this
+  // worker (the worker choice hashes the sensor id), so no lock.
+  struct SensorState {
+    explicit SensorState(const core::SensorCombinerConfig& c) : combiner(c) {}
+    core::SensorCombiner combiner;
+    int next_pass_id = 0;  // the combiner's pass label: the sensor's passes in arrival order
+    std::uint64_t seq = 0;
   };
 
   void Run() noexcept {
@@ -116,6 +134,7 @@ class WorkerPool::Worker {
       constexpr int kBusyPolls = 200;
       int empty_polls = 0;
       std::int64_t last_sweep_ns = SteadyNs();
+      std::int64_t last_pass_check_ns = last_sweep_ns;
       for (;;) {
         // Acquire before the dequeue: if stop was set, every message is already in the queue.
         const bool stopping = stop_.load(std::memory_order_acquire);
@@ -144,6 +163,10 @@ class WorkerPool::Worker {
           sweeping_ = true;
           last_sweep_ns = t1;
         }
+        if (pool_->options_.passes.enabled && t1 - last_pass_check_ns >= kPassCheckNs) {
+          CloseIdlePasses(t1);
+          last_pass_check_ns = t1;
+        }
         if (sweeping_) {
           // A bounded slice per loop, so samples are not held behind a whole pass: at 10,000
           // channels one pass is ~0.5 s of estimates and the queues overflowed behind it.
@@ -160,6 +183,7 @@ class WorkerPool::Worker {
         if (stopping && n == 0) break;
       }
       Sweep(SteadyNs(), 0, true);
+      CloseAllPasses();
     } catch (...) {
       Bump(counters.errors);  // a bug: counted and visible in /metrics, never a crash
     }
@@ -200,6 +224,7 @@ class WorkerPool::Worker {
                                             static_cast<std::uint32_t>(h >> 40));
       owned_.push_back(m.channel_index);
       Bump(counters.channels);
+      if (pool_->options_.passes.enabled) StartPasses(m.channel_index, *slot);
     }
     ChannelState& st = *slot;
     const std::uint64_t seq = m.input.seq;
@@ -226,6 +251,7 @@ class WorkerPool::Worker {
           // with an absurd seq must not make its successors duplicates.
           if (st.has_seq && seq <= st.last_seq && t_ns <= st.estimator.last_t_ns()) {
             if (t_ns < st.estimator.last_t_ns() && NewTimeline(st, t_ns)) {
+              RestartPasses(m.channel_index, st);
               StartTimeline(st, cc, seq);
             } else {
               Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);
@@ -237,6 +263,7 @@ class WorkerPool::Worker {
     }
     core::Status added = st.estimator.Add(m.input.sample);
     if (!added && added.error().code == core::ErrorCode::kTimeBackwards && NewTimeline(st, t_ns)) {
+      RestartPasses(m.channel_index, st);
       StartTimeline(st, cc, seq);
       added = st.estimator.Add(m.input.sample);
     }
@@ -250,7 +277,102 @@ class WorkerPool::Worker {
     st.dirty = true;
     Bump(cc.accepted);
     cc.last_sample_t_ns.store(m.input.sample.t_ns, std::memory_order_relaxed);
+    if (st.passes) TrackPass(m.channel_index, st, m.input.sample, now_ns);
     if (st.estimator.EstimateDue()) Estimate(m.channel_index, st, now_ns, false);
+  }
+
+  // ---- Passes and sensors (PoolOptions::passes) --------------------------------------------
+
+  // The channel's pass tracker and its sensor's state (created on the sensor's first channel).
+  void StartPasses(std::uint32_t idx, ChannelState& st) {
+    const PoolOptions& o = pool_->options_;
+    st.passes = std::make_unique<core::PassTracker>(o.passes.config);
+    const std::string_view sensor = core::SensorIdOf(pool_->registry_.id(idx), o.sensor_map);
+    auto it = sensors_.find(sensor);
+    if (it == sensors_.end()) {
+      it = sensors_.try_emplace(std::string(sensor), o.passes.sensor).first;
+    }
+    st.sensor = &it->second;
+    st.sensor_id = it->first;
+  }
+
+  // An accepted sample, resolved as `goniobias estimate` resolves it (zero sigmas take the
+  // channel's defaults, alpha normalised), into the open pass. A gap closes the pass first.
+  void TrackPass(std::uint32_t idx, ChannelState& st, core::Sample s, std::int64_t now_ns) {
+    const core::ChannelConfig& c = pool_->options_.channel;
+    if (s.sigma_beta_rad == 0.0) s.sigma_beta_rad = c.default_sigma_beta_rad;
+    if (s.sigma_alpha_rad == 0.0) s.sigma_alpha_rad = c.default_sigma_alpha_rad;
+    s.alpha_rad = core::NormalizeAlphaRad(s.alpha_rad);
+    st.last_accept_steady_ns = now_ns;
+    finished_passes_.clear();
+    if (st.passes->Add(s, &finished_passes_)) PublishPasses(idx, st);
+  }
+
+  // Closes the channel's open pass (if any) and publishes it. `end`: kGap for the idle timeout,
+  // kOpen at the final drain. Also the function to call before a channel's state is released
+  // (then with kOpen): the open pass is published, not lost.
+  void ClosePass(std::uint32_t idx, ChannelState& st, core::PassEnd end) {
+    if (!st.passes || st.passes->open_raw_samples() == 0) return;
+    finished_passes_.clear();
+    st.passes->Close(end, &finished_passes_);
+    PublishPasses(idx, st);
+  }
+
+  // A new timeline (StartTimeline): the open pass ends where the old timeline did, and the
+  // tracker starts over (it needs time order); the channel's pass index keeps counting.
+  void RestartPasses(std::uint32_t idx, ChannelState& st) {
+    if (!st.passes) return;
+    ClosePass(idx, st, core::PassEnd::kGap);
+    st.passes = std::make_unique<core::PassTracker>(pool_->options_.passes.config);
+  }
+
+  void PublishPasses(std::uint32_t idx, ChannelState& st) {
+    const std::string_view channel = pool_->registry_.id(idx);
+    for (core::PassEstimate& p : finished_passes_) {
+      p.index = st.next_pass_index++;
+      Bump(counters.passes);
+      if (pool_->sink_ != nullptr) pool_->sink_->OnPass(channel, st.sensor_id, index_, p);
+      SensorState& sensor = *st.sensor;
+      sensor.combiner.Add(p, sensor.next_pass_id++);
+      ++sensor.seq;
+      Bump(counters.sensor_estimates);
+      if (pool_->sink_ != nullptr) {
+        pool_->sink_->OnSensor(st.sensor_id, index_, sensor.combiner.Estimate(), sensor.seq);
+      }
+    }
+    finished_passes_.clear();
+  }
+
+  // The pass timeout: a channel idle (wall clock) longer than the timeout has finished its pass.
+  void CloseIdlePasses(std::int64_t now_ns) {
+    const PassOptions& o = pool_->options_.passes;
+    const std::int64_t timeout_ns =
+        o.idle_timeout_ms > 0 ? o.idle_timeout_ms * 1'000'000 : o.config.gap_ns;
+    for (std::uint32_t idx : owned_) {
+      if (!states_[idx]) continue;  // failed
+      ChannelState& st = *states_[idx];
+      if (!st.passes || st.passes->open_raw_samples() == 0) continue;
+      if (now_ns - st.last_accept_steady_ns <= timeout_ns) continue;
+      GuardedClose(idx, st, core::PassEnd::kGap);
+    }
+  }
+
+  // End of service: every open pass is published, as `goniobias estimate` closes the last one.
+  void CloseAllPasses() {
+    for (std::uint32_t idx : owned_) {
+      if (states_[idx]) GuardedClose(idx, *states_[idx], core::PassEnd::kOpen);
+    }
+  }
+
+  // ClosePass outside the per-sample guard (Process): an exception fails the channel alone.
+  void GuardedClose(std::uint32_t idx, ChannelState& st, core::PassEnd end) noexcept {
+    try {
+      ClosePass(idx, st, end);
+    } catch (const std::exception& e) {
+      Fail(idx, e.what());
+    } catch (...) {
+      Fail(idx, "unknown exception in a pass estimate");
+    }
   }
 
   // Counts a `time_backwards` refusal into the channel's current run; true when the run is long
@@ -377,6 +499,11 @@ class WorkerPool::Worker {
   std::size_t sweep_pos_ = 0;
   bool sweeping_ = false;
   std::vector<core::Sample> scratch_;
+  // Passes and sensors (worker thread only). A std::map: node addresses are stable (ChannelState
+  // points at them) and a string_view finds a sensor without allocating.
+  std::map<std::string, SensorState, std::less<>> sensors_;
+  std::vector<core::PassEstimate> finished_passes_;
+  static constexpr std::int64_t kPassCheckNs = 100'000'000;  // idle-pass scan every 100 ms
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
@@ -396,6 +523,17 @@ WorkerPool::WorkerPool(const PoolOptions& options, EstimateSink* sink)
       what.append("; ").append(p.field).append(": ").append(p.message);
     }
     throw std::invalid_argument(what);
+  }
+  if (options_.passes.enabled) {
+    const core::PassConfig& pc = options_.passes.config;
+    if (pc.gap_ns <= 0) throw std::invalid_argument("pool: passes.gap_ns must be > 0");
+    if (pc.max_pass_bins < 64 || pc.max_pass_bins % 2 != 0) {
+      throw std::invalid_argument("pool: passes.max_pass_bins must be even and >= 64");
+    }
+    if (options_.passes.idle_timeout_ms < 0) {
+      throw std::invalid_argument("pool: passes.idle_timeout_ms must be >= 0");
+    }
+    options_.passes.config.estimator = options_.channel.estimator;
   }
   workers_.reserve(options.workers);
   for (std::uint32_t w = 0; w < options.workers; ++w) {
@@ -422,7 +560,7 @@ SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& 
       Bump(ingest_.rejected_channel_limit);
       return SubmitResult::kChannelLimit;
     case ChannelRegistry::Outcome::kInserted:
-      owner_[l.index] = ShardOf(registry_.hash(l.index), worker_count());
+      owner_[l.index] = WorkerOf(l.index);
       break;
     case ChannelRegistry::Outcome::kFound:
       break;
@@ -455,7 +593,12 @@ const WorkerCounters& WorkerPool::worker_counters(std::uint32_t w) const {
 }
 std::size_t WorkerPool::queue_depth(std::uint32_t w) const { return workers_[w]->depth(); }
 std::uint32_t WorkerPool::WorkerOf(std::uint32_t channel_index) const {
-  return ShardOf(registry_.hash(channel_index), worker_count());
+  return WorkerOfSensor(core::SensorIdOf(registry_.id(channel_index), options_.sensor_map));
+}
+std::uint32_t WorkerPool::WorkerOfSensor(std::string_view sensor_id) const {
+  // Workers follow sensors as shards do (shard/shard_filter.h), but without the shard's
+  // finaliser, so that the shard and the worker of a sensor are not correlated.
+  return ShardOf(Fnv1a64(sensor_id), worker_count());
 }
 
 }  // namespace goniobias::service

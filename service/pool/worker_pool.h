@@ -19,11 +19,27 @@
 
 #include "goniobias/core/channel_estimator.h"
 #include "goniobias/core/estimator.h"
+#include "goniobias/core/pass.h"
+#include "goniobias/core/sensor_estimate.h"
+#include "goniobias/core/sensor_id.h"
 #include "goniobias/core/types.h"
 #include "pool/channel_registry.h"
 #include "pool/counters.h"
 
 namespace goniobias::service {
+
+// Passes and sensors on the workers (docs/sensors.md): per channel a core::PassTracker fed with
+// every accepted sample, per sensor a core::SensorCombiner fed with every finished pass.
+struct PassOptions {
+  bool enabled = false;
+  // gap_ns, bins, manoeuvre split; `estimator` is replaced by PoolOptions::channel.estimator, so
+  // that a pass is estimated as `goniobias estimate` estimates it.
+  core::PassConfig config;
+  // A pass also ends when its channel received nothing (wall clock) for this long, so that it is
+  // published without waiting for the next pass's first sample. 0 = config.gap_ns.
+  std::int64_t idle_timeout_ms = 0;
+  core::SensorCombinerConfig sensor;
+};
 
 struct PoolOptions {
   std::uint32_t workers = 1;               // >= 1
@@ -40,6 +56,11 @@ struct PoolOptions {
   // themselves, are a new timeline (the publisher's clock was reset, a replay started over): the
   // window restarts there (counted timeline_resets). 0 = never.
   std::uint32_t timeline_reset_after = 16;
+  // channel -> sensor (core::SensorIdOf). The worker of a channel is chosen by a hash of its
+  // sensor id, so one worker owns every channel of a sensor and the sensor's combiner lives there
+  // without a lock.
+  core::SensorMap sensor_map;
+  PassOptions passes;
 };
 
 // Receives every estimate. Called on the worker thread that owns the channel; calls for one
@@ -50,6 +71,14 @@ class EstimateSink {
   virtual void OnEstimate(std::string_view channel_id, std::uint32_t worker,
                           const core::BiasEstimate& estimate, std::uint64_t estimate_seq,
                           bool final_estimate) noexcept = 0;
+  // A finished pass of `channel_id` (PoolOptions::passes). Same thread rules as OnEstimate.
+  virtual void OnPass(std::string_view /*channel_id*/, std::string_view /*sensor_id*/,
+                      std::uint32_t /*worker*/, const core::PassEstimate& /*pass*/) noexcept {}
+  // The sensor's estimate after a pass of one of its channels was added. Called on the worker
+  // that owns the sensor (all its channels); sensor_seq is 1, 2, ... per sensor.
+  virtual void OnSensor(std::string_view /*sensor_id*/, std::uint32_t /*worker*/,
+                        const core::SensorEstimate& /*estimate*/,
+                        std::uint64_t /*sensor_seq*/) noexcept {}
 };
 
 // One input sample as it crosses the queue: fixed size, trivially copyable.
@@ -94,6 +123,8 @@ class WorkerPool {
   const WorkerCounters& worker_counters(std::uint32_t w) const;
   std::size_t queue_depth(std::uint32_t w) const;  // approximate
   std::uint32_t WorkerOf(std::uint32_t channel_index) const;
+  // The worker that owns every channel of `sensor_id`. Any thread, never allocates.
+  std::uint32_t WorkerOfSensor(std::string_view sensor_id) const;
   const PoolOptions& options() const { return options_; }
 
  private:
