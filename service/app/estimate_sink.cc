@@ -24,4 +24,22 @@ void DdsEstimateSink::OnEstimate(std::string_view channel_id, std::uint32_t /*wo
   }
 }
 
+void DdsEstimateSink::OnPass(std::string_view channel_id, std::string_view sensor_id,
+                             std::uint32_t /*worker*/, const core::PassEstimate& pass) noexcept {
+  try {
+    publisher_->WritePassEstimate(channel_id, sensor_id, pass, WallNs());
+  } catch (...) {
+    failures_.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+void DdsEstimateSink::OnSensor(std::string_view sensor_id, std::uint32_t /*worker*/,
+                               const core::SensorEstimate& e, std::uint64_t sensor_seq) noexcept {
+  try {
+    publisher_->WriteSensorEstimate(sensor_id, e, sensor_seq, WallNs());
+  } catch (...) {
+    failures_.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
 }  // namespace goniobias::service

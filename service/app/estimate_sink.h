@@ -30,6 +30,11 @@ class DdsEstimateSink final : public EstimateSink {
 
   void OnEstimate(std::string_view channel_id, std::uint32_t worker, const core::BiasEstimate& e,
                   std::uint64_t estimate_seq, bool final_estimate) noexcept override;
+  // Passes and sensors are published as they finish: no warm-up gate (a pass is complete).
+  void OnPass(std::string_view channel_id, std::string_view sensor_id, std::uint32_t worker,
+              const core::PassEstimate& pass) noexcept override;
+  void OnSensor(std::string_view sensor_id, std::uint32_t worker, const core::SensorEstimate& e,
+                std::uint64_t sensor_seq) noexcept override;
 
   std::uint64_t failures() const { return failures_.load(std::memory_order_relaxed); }
   std::uint64_t held() const { return held_.load(std::memory_order_relaxed); }

@@ -1,6 +1,7 @@
 // `goniobias monitor`: subscribes to BiasEstimates (TRANSIENT_LOCAL: the latest estimate of every
-// channel arrives at once) and optionally the status topics; shows a refreshing table on a
-// terminal or one JSON object per line (--json). Bounded by --count, --duration-s,
+// channel arrives at once), SensorBiasEstimates and PassBiasEstimates (every sensor's latest
+// estimate, every channel's latest passes) and optionally the status topics; shows a refreshing
+// table on a terminal or one JSON object per line (--json). Bounded by --count, --duration-s,
 // --until-channels or a signal.
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -41,6 +42,8 @@ struct MonitorFlags {
   std::string qos_file;
   std::string estimates_topic = "BiasEstimates", channel_status_topic = "ChannelStatus",
               service_status_topic = "ServiceStatus";
+  std::string sensor_estimates_topic = "SensorBiasEstimates",
+              pass_estimates_topic = "PassBiasEstimates";
   std::string log_level = "warn";
   bool exclusive_ownership = false;
   bool unordered = false;
@@ -57,8 +60,24 @@ std::string JsonLine(const char* type, const Record& r) {
   return j.dump();
 }
 
+// The station view: one line per sensor (its passes combined), after the channels.
+void PrintSensors(const std::map<std::string, SensorEstimateRecord>& sensors,
+                  std::uint64_t passes_received) {
+  std::printf("\nsensors %zu  passes received %llu\n", sensors.size(),
+              static_cast<unsigned long long>(passes_received));
+  std::printf("%-24s %-14s %14s %12s %6s %6s %12s\n", "sensor", "status", "S_beta arcsec",
+              "sigma arcsec", "used", "seen", "chi2/thresh");
+  for (const auto& [id, r] : sensors) {
+    std::printf("%-24s %-14s %14.3f %12.3f %6u %6u %5.1f/%-6.1f\n", id.c_str(),
+                std::string(core::ToString(r.status)).c_str(), r.s_beta_rad * kRadToArcsec,
+                r.sigma_s_beta_rad * kRadToArcsec, r.passes_used, r.passes_seen, r.consistency_chi2,
+                r.consistency_threshold);
+  }
+}
+
 void PrintTable(const std::map<std::string, EstimateRecord>& latest, std::uint64_t received,
-                double elapsed_s) {
+                double elapsed_s, const std::map<std::string, SensorEstimateRecord>& sensors,
+                std::uint64_t passes_received) {
   std::printf("\033[H\033[2J");  // home + clear
   std::printf("goniobias monitor  %.1f s  estimates received %llu  channels %zu\n\n", elapsed_s,
               static_cast<unsigned long long>(received), latest.size());
@@ -78,6 +97,7 @@ void PrintTable(const std::map<std::string, EstimateRecord>& latest, std::uint64
   std::printf("\nby status:");
   for (const auto& [s, n] : by_status) std::printf("  %s %d", s.c_str(), n);
   std::printf("\n");
+  if (!sensors.empty()) PrintSensors(sensors, passes_received);
   std::fflush(stdout);
 }
 
@@ -96,13 +116,16 @@ int RunMonitor(const MonitorFlags& f) {
   ropt.topics.estimates = f.estimates_topic;
   ropt.topics.channel_status = f.channel_status_topic;
   ropt.topics.service_status = f.service_status_topic;
+  ropt.topics.sensor_estimates = f.sensor_estimates_topic;
+  ropt.topics.pass_estimates = f.pass_estimates_topic;
   ropt.max_channels = f.max_channels;
   ropt.exclusive_ownership = f.exclusive_ownership;
   ropt.order_estimates_by_t_ns = !f.unordered;
   const bool table = !f.json && isatty(STDOUT_FILENO);
   std::map<std::string, EstimateRecord> latest;
   std::set<std::string> complete;  // channels with an estimate of >= min_n_samples samples
-  std::uint64_t received = 0;
+  std::map<std::string, SensorEstimateRecord> sensors;  // latest per sensor
+  std::uint64_t received = 0, passes_received = 0;
   double elapsed = 0.0;
   std::uint64_t out_of_order = 0;
   std::set<std::string> shut_down;  // service names that announced shutting_down
@@ -120,6 +143,16 @@ int RunMonitor(const MonitorFlags& f) {
         if (r.n_samples >= f.min_n_samples) complete.insert(r.channel_id);
         latest[r.channel_id] = r;
       });
+      // Before the service status: the service acknowledges these before it announces its
+      // shutdown, so a reader that sees shutting_down has taken them already.
+      reader.TakeSensorEstimates([&](const SensorEstimateRecord& r) {
+        if (f.json) std::printf("%s\n", JsonLine("sensor_estimate", r).c_str());
+        sensors[r.sensor_id] = r;
+      });
+      reader.TakePassEstimates([&](const PassEstimateRecord& r) {
+        ++passes_received;
+        if (f.json) std::printf("%s\n", JsonLine("pass_estimate", r).c_str());
+      });
       if (f.status) {
         reader.TakeChannelStatus([&](const ChannelStatusRecord& r) {
           if (f.json) std::printf("%s\n", JsonLine("channel_status", r).c_str());
@@ -136,7 +169,7 @@ int RunMonitor(const MonitorFlags& f) {
       const auto now = std::chrono::steady_clock::now();
       elapsed = std::chrono::duration<double>(now - start).count();
       if (table && now - last_draw >= std::chrono::seconds(1)) {
-        PrintTable(latest, received, elapsed);
+        PrintTable(latest, received, elapsed, sensors, passes_received);
         last_draw = now;
       }
       if (f.count > 0 && received >= f.count) done = true;
@@ -154,13 +187,20 @@ int RunMonitor(const MonitorFlags& f) {
                               {"estimates_out_of_order_dropped", out_of_order}}
                    .dump()
                    .c_str());
-  if (table) PrintTable(latest, received, elapsed);
+  if (table) PrintTable(latest, received, elapsed, sensors, passes_received);
   if (!f.json && !table) {
     // Not a terminal and not JSON: one summary line per channel.
     for (const auto& [id, r] : latest) {
       std::printf("%s %s s_beta_arcsec=%.3f sigma_arcsec=%.3f n=%u\n", id.c_str(),
                   std::string(core::ToString(r.status)).c_str(), r.s_beta_rad * kRadToArcsec,
                   r.sigma_s_beta_rad * kRadToArcsec, r.n_samples);
+    }
+    for (const auto& [id, r] : sensors) {
+      std::printf(
+          "sensor %s %s s_beta_arcsec=%.3f sigma_arcsec=%.3f passes_used=%u "
+          "passes_seen=%u\n",
+          id.c_str(), std::string(core::ToString(r.status)).c_str(), r.s_beta_rad * kRadToArcsec,
+          r.sigma_s_beta_rad * kRadToArcsec, r.passes_used, r.passes_seen);
     }
   }
   std::fflush(stdout);
@@ -173,8 +213,10 @@ void RegisterMonitorCommand(CLI::App& app, int* exit_code) {
   auto f = std::make_shared<MonitorFlags>();
   CLI::App* cmd = app.add_subcommand(
       "monitor",
-      "Subscribe to BiasEstimates and show the latest estimate per channel (a refreshing table "
-      "on a terminal; --json: one JSON object per line per estimate received).");
+      "Subscribe to BiasEstimates, SensorBiasEstimates and PassBiasEstimates and show the latest "
+      "estimate per channel and per sensor (a refreshing table on a terminal; --json: one JSON "
+      "object per line per record received, \"type\" estimate, sensor_estimate or "
+      "pass_estimate).");
   cmd->add_option("--domain", f->domain, "DDS domain id")->required();
   cmd->add_option("--duration-s", f->duration_s, "stop after this long (0 = no limit)");
   cmd->add_option("--count", f->count, "stop after this many estimates (0 = no limit)");
@@ -192,6 +234,9 @@ void RegisterMonitorCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--estimates-topic", f->estimates_topic, "estimates topic name");
   cmd->add_option("--channel-status-topic", f->channel_status_topic, "channel status topic name");
   cmd->add_option("--service-status-topic", f->service_status_topic, "service status topic name");
+  cmd->add_option("--sensor-estimates-topic", f->sensor_estimates_topic,
+                  "sensor estimates topic name");
+  cmd->add_option("--pass-estimates-topic", f->pass_estimates_topic, "pass estimates topic name");
   cmd->add_option("--shutdowns", f->shutdowns,
                   "with --until-shutdown: stop once this many distinct services announced their "
                   "shutdown (the shards of a sharded service)");

@@ -191,7 +191,8 @@ int RunServe(const ServeFlags& flags) {
   DdsEstimateSink sink(&publisher, cfg.channel.window_samples, cfg.ownership.warmup_ms);
   WorkerPool pool(pool_options, &sink);
   pool.Start();
-  ShardFilter shard(cfg.shard.index, cfg.shard.count);
+  // Shards follow sensors with the same map the workers use (pool_options.sensor_map).
+  ShardFilter shard(cfg.shard.index, cfg.shard.count, &pool_options.sensor_map);
   SampleIngest ingest(participant, SampleIngestOptionsFor(cfg));
   // Other shards' samples are dropped here, before the registry: no channel state, counted apart
   // from refusals (shard_filter.h). One caller at a time (SampleIngest's guarantee), as both

@@ -1,6 +1,8 @@
 // `serve` flags and option mapping (see serve_options.h).
 #include "app/serve_options.h"
 
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 #include "app/security_flags.h"
@@ -49,6 +51,22 @@ void AddServeFlags(CLI::App* cmd, ServeFlags* flags) {
                   "stop by itself after this long (0 = run until a signal)");
   cmd->add_flag("--print-config", flags->print_config,
                 "print the effective configuration as JSON and exit");
+  cmd->add_option("--passes", flags->passes,
+                  "split each channel into passes and publish PassBiasEstimates and "
+                  "SensorBiasEstimates (passes.enabled; true/false)");
+  cmd->add_option("--pass-gap-s", flags->pass_gap_s,
+                  "a step in sample time above this starts a new pass of the channel, as "
+                  "`estimate --pass-gap-s` (passes.gap_s)");
+  cmd->add_option("--pass-idle-timeout-ms", flags->pass_idle_timeout_ms,
+                  "a channel with no sample for this long (wall clock) finishes its pass "
+                  "(passes.idle_timeout_ms; 0 = the gap)");
+  cmd->add_option("--sensor-map", flags->sensor_map_file,
+                  "JSON file {\"CHANNEL_ID\": \"SENSOR_ID\", ...}, as `estimate --sensor-map`: "
+                  "merged over sensors.map")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--sensor-process-noise-rad2-per-s", flags->sensor_process_noise_rad2_per_s,
+                  "random-walk variance rate of a sensor's S_beta across passes; 0 = constant "
+                  "(sensors.process_noise_rad2_per_s)");
   AddSecurityFlags(cmd, &flags->security);
 }
 
@@ -73,6 +91,22 @@ ServiceConfig ResolveServeConfig(const ServeFlags& f) {
   if (f.ownership_strength) cfg.ownership.strength = *f.ownership_strength;
   if (f.liveliness_lease_ms) cfg.ownership.liveliness_lease_ms = *f.liveliness_lease_ms;
   if (f.warmup_ms) cfg.ownership.warmup_ms = *f.warmup_ms;
+  if (f.passes) cfg.passes.enabled = *f.passes;
+  if (f.pass_gap_s) cfg.passes.gap_s = *f.pass_gap_s;
+  if (f.pass_idle_timeout_ms) cfg.passes.idle_timeout_ms = *f.pass_idle_timeout_ms;
+  if (f.sensor_process_noise_rad2_per_s) {
+    cfg.sensors.process_noise_rad2_per_s = *f.sensor_process_noise_rad2_per_s;
+  }
+  if (!f.sensor_map_file.empty()) {
+    std::ifstream in(f.sensor_map_file);
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string error;
+    if (!in || !ParseSensorMap(text.str(), &cfg.sensors.map, &error)) {
+      throw std::runtime_error("--sensor-map " + f.sensor_map_file + ": " +
+                               (error.empty() ? "cannot read" : error));
+    }
+  }
   MergeSecurity(f.security, &cfg.security);
   std::string errors;
   if (!ValidateServiceConfig(cfg, &errors)) {
@@ -113,6 +147,9 @@ EstimatePublisherOptions EstimatePublisherOptionsFor(const ServiceConfig& cfg) {
   o.topics.estimates = cfg.dds.topics.estimates;
   o.topics.channel_status = cfg.dds.topics.channel_status;
   o.topics.service_status = cfg.dds.topics.service_status;
+  o.topics.sensor_estimates = cfg.dds.topics.sensor_estimates;
+  o.topics.pass_estimates = cfg.dds.topics.pass_estimates;
+  o.passes = cfg.passes.enabled;
   o.max_channels = cfg.max_channels;
   o.ownership.exclusive = cfg.ownership.exclusive;
   o.ownership.strength = cfg.ownership.strength;

@@ -31,6 +31,11 @@ struct ServeFlags {
   double max_runtime_s = 0.0;
   bool print_config = false;
   bool exclusive_ownership = false;  // true sets ownership.exclusive; false leaves the config's
+  // Passes and sensors (passes.*, sensors.*).
+  std::optional<double> pass_gap_s, sensor_process_noise_rad2_per_s;
+  std::optional<std::int64_t> pass_idle_timeout_ms;
+  std::optional<bool> passes;
+  std::string sensor_map_file;  // merged over sensors.map (the file's entries win)
 };
 
 // Declares every flag of `serve` on `cmd`, writing into `*flags` (which must outlive parsing).

@@ -83,6 +83,23 @@ class ObjectReader {
     *out = std::move(s);
   }
 
+  // An object of strings, e.g. {"CHANNEL": "SENSOR"}: every value a non-empty string.
+  void GetStringMap(const char* key, core::SensorMap* out) {
+    const json* v = Take(key);
+    if (v == nullptr) return;
+    if (!v->is_object()) {
+      Error(key, "must be an object of strings");
+      return;
+    }
+    for (auto it = v->begin(); it != v->end(); ++it) {
+      if (!it->is_string() || it->get_ref<const std::string&>().empty()) {
+        errors_->push_back(path_ + key + "." + it.key() + ": must be a non-empty string");
+        continue;
+      }
+      (*out)[it.key()] = it->get<std::string>();
+    }
+  }
+
   void GetObject(const char* key, const std::function<void(ObjectReader&)>& f) {
     const json* v = Take(key);
     if (v == nullptr) return;
@@ -172,6 +189,20 @@ void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
         " MiB: lower estimator.window_samples or pool.max_channels, or raise the budget");
   }
   if (c.dds.service_name.size() > 64) errors->push_back("dds.service_name: at most 64 characters");
+  if (c.passes.max_pass_bins < 64 || c.passes.max_pass_bins % 2 != 0) {
+    errors->push_back("passes.max_pass_bins: must be even and >= 64, got " +
+                      std::to_string(c.passes.max_pass_bins));
+  }
+  if (!(c.passes.gap_s > 0.0 && c.passes.gap_s <= 1e7)) {
+    errors->push_back("passes.gap_s: must be in (0, 1e7]");
+  }
+  for (const auto& [channel, sensor] : c.sensors.map) {
+    if (channel.empty() || channel.size() > kMaxChannelIdLength || sensor.empty() ||
+        sensor.size() > kMaxChannelIdLength) {
+      errors->push_back("sensors.map." + channel + ": channel and sensor ids must have 1 to " +
+                        std::to_string(kMaxChannelIdLength) + " bytes");
+    }
+  }
   if (c.shard.count < 1 || c.shard.count > kMaxShards) {
     errors->push_back("shard.count: must be in [1, " + std::to_string(kMaxShards) + "], got " +
                       std::to_string(c.shard.count));
@@ -222,6 +253,8 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
       t.GetString("estimates", &c->dds.topics.estimates, false);
       t.GetString("channel_status", &c->dds.topics.channel_status, false);
       t.GetString("service_status", &c->dds.topics.service_status, false);
+      t.GetString("sensor_estimates", &c->dds.topics.sensor_estimates, false);
+      t.GetString("pass_estimates", &c->dds.topics.pass_estimates, false);
     });
   });
   root.GetObject("shard", [&](ObjectReader& r) {
@@ -292,6 +325,19 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetInt("port", &c->http_port, 0, 65535);
     r.GetString("address", &c->http_address, false);
   });
+  root.GetObject("passes", [&](ObjectReader& r) {
+    r.GetBool("enabled", &c->passes.enabled);
+    r.GetDouble("gap_s", &c->passes.gap_s, 0.0, 1e7, true);
+    r.GetInt("idle_timeout_ms", &c->passes.idle_timeout_ms, 0, kMaxMs);
+    r.GetInt("max_pass_bins", &c->passes.max_pass_bins, 64, 1 << 20);
+    r.GetBool("split_manoeuvres", &c->passes.split_manoeuvres);
+  });
+  root.GetObject("sensors", [&](ObjectReader& r) {
+    r.GetStringMap("map", &c->sensors.map);
+    r.GetDouble("process_noise_rad2_per_s", &c->sensors.process_noise_rad2_per_s, 0.0, 1.0, false);
+    r.GetDouble("pass_false_alarm", &c->sensors.pass_false_alarm, 0.0, 0.5, true);
+    r.GetDouble("consistency_false_alarm", &c->sensors.consistency_false_alarm, 0.0, 0.5, true);
+  });
   root.GetObject("log", [&](ObjectReader& r) {
     r.GetString("level", &c->log_level, false);
     r.GetString("fastdds_level", &c->fastdds_log_level, false);
@@ -301,6 +347,27 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
   if (!errs.empty()) {
     *errors = Join(errs);
     return false;
+  }
+  return true;
+}
+
+bool ParseSensorMap(const std::string& json_text, core::SensorMap* map, std::string* error) {
+  json doc;
+  std::string parse_error;
+  if (!ParseStrictJson(json_text, &doc, &parse_error)) {
+    *error = parse_error;
+    return false;
+  }
+  if (!doc.is_object()) {
+    *error = "the top level must be an object {\"CHANNEL_ID\": \"SENSOR_ID\", ...}";
+    return false;
+  }
+  for (auto it = doc.begin(); it != doc.end(); ++it) {
+    if (!it->is_string() || it->get_ref<const std::string&>().empty()) {
+      *error = "channel \"" + it.key() + "\": the sensor id must be a non-empty string";
+      return false;
+    }
+    (*map)[it.key()] = it->get<std::string>();
   }
   return true;
 }
@@ -337,11 +404,16 @@ std::uint64_t EstimatedMemoryBytes(const ServiceConfig& c) {
   constexpr std::uint64_t kScratchBytesPerSample = 220;
   constexpr std::uint64_t kQueueBytesPerMessage = 56;
   constexpr std::uint64_t kHistoryBytesPerSample = 128;
+  // A pass tracker reserves its bins up front: a sample and a count per bin.
+  constexpr std::uint64_t kPassBytesPerBin = sizeof(core::Sample) + sizeof(std::int32_t);
   const std::uint64_t window = c.channel.window_samples;
   const std::uint64_t workers = ToPoolOptions(c).workers;
   return c.max_channels * window * kRingBytesPerSample +
          workers * (window * kScratchBytesPerSample + c.queue_capacity * kQueueBytesPerMessage) +
-         std::uint64_t{c.max_channels} * c.dds.sample_history_depth * kHistoryBytesPerSample;
+         std::uint64_t{c.max_channels} * c.dds.sample_history_depth * kHistoryBytesPerSample +
+         (c.passes.enabled
+              ? std::uint64_t{c.max_channels} * c.passes.max_pass_bins * kPassBytesPerBin
+              : 0);
 }
 
 PoolOptions ToPoolOptions(const ServiceConfig& c) {
@@ -353,6 +425,16 @@ PoolOptions ToPoolOptions(const ServiceConfig& c) {
   p.estimate_period_ms = c.estimate_period_ms;
   p.max_future_skew_ns = c.max_future_skew_ms * 1'000'000;
   p.timeline_reset_after = c.timeline_reset_after;
+  p.sensor_map = c.sensors.map;
+  p.passes.enabled = c.passes.enabled;
+  // As `goniobias estimate --pass-gap-s` rounds it: the same gap, the same passes.
+  p.passes.config.gap_ns = static_cast<std::int64_t>(std::llround(c.passes.gap_s * 1e9));
+  p.passes.config.max_pass_bins = c.passes.max_pass_bins;
+  p.passes.config.split_manoeuvres = c.passes.split_manoeuvres;
+  p.passes.idle_timeout_ms = c.passes.idle_timeout_ms;
+  p.passes.sensor.process_noise_rad2_per_s = c.sensors.process_noise_rad2_per_s;
+  p.passes.sensor.pass_false_alarm = c.sensors.pass_false_alarm;
+  p.passes.sensor.consistency_false_alarm = c.sensors.consistency_false_alarm;
   return p;
 }
 
@@ -368,7 +450,9 @@ std::string ToJson(const ServiceConfig& c) {
                 {"batches", c.dds.topics.batches},
                 {"estimates", c.dds.topics.estimates},
                 {"channel_status", c.dds.topics.channel_status},
-                {"service_status", c.dds.topics.service_status}}}};
+                {"service_status", c.dds.topics.service_status},
+                {"sensor_estimates", c.dds.topics.sensor_estimates},
+                {"pass_estimates", c.dds.topics.pass_estimates}}}};
   j["shard"] = {{"index", c.shard.index}, {"count", c.shard.count}};
   j["ownership"] = {{"exclusive", c.ownership.exclusive},
                     {"strength", c.ownership.strength},
@@ -399,6 +483,17 @@ std::string ToJson(const ServiceConfig& c) {
                     {"max_sample_sigma_rad", c.channel.bounds.max_sigma_rad},
                     {"max_abs_alpha_rad", c.channel.bounds.max_abs_alpha_rad},
                     {"sigma_source", SigmaSourceName(c.channel.sigma_source)}};
+  j["passes"] = {{"enabled", c.passes.enabled},
+                 {"gap_s", c.passes.gap_s},
+                 {"idle_timeout_ms", c.passes.idle_timeout_ms},
+                 {"max_pass_bins", c.passes.max_pass_bins},
+                 {"split_manoeuvres", c.passes.split_manoeuvres}};
+  json sensor_map = json::object();
+  for (const auto& [channel, sensor] : c.sensors.map) sensor_map[channel] = sensor;
+  j["sensors"] = {{"map", sensor_map},
+                  {"process_noise_rad2_per_s", c.sensors.process_noise_rad2_per_s},
+                  {"pass_false_alarm", c.sensors.pass_false_alarm},
+                  {"consistency_false_alarm", c.sensors.consistency_false_alarm}};
   j["status"] = {{"period_ms", c.status_period_ms}, {"stale_after_ms", c.stale_after_ms}};
   j["http"] = {{"port", c.http_port}, {"address", c.http_address}};
   j["log"] = {{"level", c.log_level}, {"fastdds_level", c.fastdds_log_level}};

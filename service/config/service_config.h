@@ -19,6 +19,8 @@ struct TopicNames {
   std::string estimates = "BiasEstimates";
   std::string channel_status = "ChannelStatus";
   std::string service_status = "ServiceStatus";
+  std::string sensor_estimates = "SensorBiasEstimates";
+  std::string pass_estimates = "PassBiasEstimates";
 };
 
 struct DdsConfig {
@@ -54,6 +56,27 @@ struct OwnershipConfig {
   std::int64_t warmup_ms = 0;
 };
 
+// Passes of each channel (docs/sensors.md): split at a gap in sample time (and at manoeuvres),
+// each estimated as a whole, as `goniobias estimate` does with the same keys.
+struct PassesConfig {
+  bool enabled = true;
+  double gap_s = 60.0;  // a larger step in sample time starts a new pass (--pass-gap-s offline)
+  // A pass also ends after this long without a sample (wall clock); 0 = gap_s.
+  std::int64_t idle_timeout_ms = 0;
+  std::uint32_t max_pass_bins = 2048;  // memory bound of one pass (even, >= 64)
+  bool split_manoeuvres = true;
+};
+
+// Sensors: which channels share a bias, and how their passes combine (core/sensor_estimate.h).
+struct SensorsConfig {
+  // channel_id -> sensor_id; a channel not named takes the part of its id before the first '/'.
+  // Shards and workers follow it.
+  core::SensorMap map;
+  double process_noise_rad2_per_s = 0.0;  // random walk of S_beta across passes; 0 = constant
+  double pass_false_alarm = 1e-3;
+  double consistency_false_alarm = 1e-3;
+};
+
 struct ServiceConfig {
   DdsConfig dds;
   ShardConfig shard;
@@ -75,7 +98,9 @@ struct ServiceConfig {
   // window on the new timeline (0 = never).
   std::uint32_t timeline_reset_after = 16;
   core::ChannelConfig channel;  // window, cadence, default sigmas, max bias
-  int http_port = 0;            // 0 = no HTTP endpoint
+  PassesConfig passes;
+  SensorsConfig sensors;
+  int http_port = 0;  // 0 = no HTTP endpoint
   std::string http_address = "127.0.0.1";
   std::string log_level = "info";             // trace debug info warn error critical off
   std::string fastdds_log_level = "warning";  // error warning info
@@ -87,6 +112,10 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* config, std
 
 // Cross-field validation after flag overrides; same contract.
 bool ValidateServiceConfig(const ServiceConfig& config, std::string* errors);
+
+// A sensor map file's text, {"CHANNEL_ID": "SENSOR_ID", ...} (the format of `goniobias estimate
+// --sensor-map`), into *map. On a problem returns false with what and where in *error.
+bool ParseSensorMap(const std::string& json_text, core::SensorMap* map, std::string* error);
 
 // Reads and parses a file; on failure throws std::runtime_error with all problems (edge only).
 ServiceConfig LoadServiceConfigFile(const std::string& path);

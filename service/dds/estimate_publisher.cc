@@ -29,9 +29,13 @@ struct EstimatePublisher::Impl {
   fdds::DataWriter* estimate_writer = nullptr;
   fdds::DataWriter* channel_status_writer = nullptr;
   fdds::DataWriter* service_status_writer = nullptr;
+  fdds::DataWriter* sensor_writer = nullptr;  // null unless options.passes
+  fdds::DataWriter* pass_writer = nullptr;
   std::mutex estimate_mutex;
+  std::mutex sensor_mutex, pass_mutex;
   std::mutex status_mutex;  // both status writers: the status cadence is one thread anyway
   std::atomic<std::uint64_t> write_failures{0}, estimates_written{0};
+  std::atomic<std::uint64_t> sensor_estimates_written{0}, pass_estimates_written{0};
 };
 
 EstimatePublisher::EstimatePublisher(Participant& participant,
@@ -40,8 +44,8 @@ EstimatePublisher::EstimatePublisher(Participant& participant,
   Impl& d = *impl_;
   const std::int32_t channels = endpoints::Instances(options.max_channels, false);
   auto make = [&](const std::string& topic, const fdds::TypeSupport& type, const char* profile,
-                  std::int32_t instances) {
-    fdds::DataWriterQos qos = endpoints::WriterQos(d.e, profile, 1, instances);
+                  std::int32_t instances, std::int32_t depth = 1) {
+    fdds::DataWriterQos qos = endpoints::WriterQos(d.e, profile, depth, instances);
     endpoints::ApplyOwnership(options.ownership, &qos);
     return endpoints::MakeWriter(d.e, d.e.Topic(topic, type), qos, &d.qos_mismatch_logger, topic);
   };
@@ -53,7 +57,16 @@ EstimatePublisher::EstimatePublisher(Participant& participant,
     // One instance per service name; a few in case a process publishes under more than one.
     d.service_status_writer =
         make(options.topics.service_status, d.e.service_status_type, "goniobias_status_writer", 4);
+    if (options.passes) {
+      // A sensor has at least one channel: the channel bound bounds the sensors too.
+      d.sensor_writer = make(options.topics.sensor_estimates, d.e.sensor_estimate_type,
+                             "goniobias_sensors_writer", channels);
+      d.pass_writer = make(options.topics.pass_estimates, d.e.pass_estimate_type,
+                           "goniobias_passes_writer", channels, kPassHistoryDepth);
+    }
   } catch (...) {
+    endpoints::DeleteWriter(d.e, d.sensor_writer);
+    endpoints::DeleteWriter(d.e, d.service_status_writer);
     endpoints::DeleteWriter(d.e, d.channel_status_writer);
     endpoints::DeleteWriter(d.e, d.estimate_writer);
     throw;
@@ -62,6 +75,8 @@ EstimatePublisher::EstimatePublisher(Participant& participant,
 
 EstimatePublisher::~EstimatePublisher() {
   Impl& d = *impl_;
+  endpoints::DeleteWriter(d.e, d.pass_writer);
+  endpoints::DeleteWriter(d.e, d.sensor_writer);
   endpoints::DeleteWriter(d.e, d.service_status_writer);
   endpoints::DeleteWriter(d.e, d.channel_status_writer);
   endpoints::DeleteWriter(d.e, d.estimate_writer);
@@ -91,11 +106,37 @@ bool EstimatePublisher::WriteServiceStatus(const ServiceStatusRecord& r) {
   return d.Write(d.service_status_writer, d.status_mutex, &w);
 }
 
+bool EstimatePublisher::WriteSensorEstimate(std::string_view sensor_id,
+                                            const core::SensorEstimate& e,
+                                            std::uint64_t estimate_seq,
+                                            std::int64_t published_t_ns) {
+  Impl& d = *impl_;
+  if (d.sensor_writer == nullptr) return false;
+  wire::idl::SensorBiasEstimate w;
+  wire::ToWire(wire::ToRecord(sensor_id, e, estimate_seq, published_t_ns), &w);
+  if (!d.Write(d.sensor_writer, d.sensor_mutex, &w)) return false;
+  d.sensor_estimates_written.fetch_add(1, std::memory_order_relaxed);
+  return true;
+}
+
+bool EstimatePublisher::WritePassEstimate(std::string_view channel_id, std::string_view sensor_id,
+                                          const core::PassEstimate& p,
+                                          std::int64_t published_t_ns) {
+  Impl& d = *impl_;
+  if (d.pass_writer == nullptr) return false;
+  wire::idl::PassBiasEstimate w;
+  wire::ToWire(wire::ToRecord(channel_id, sensor_id, p, published_t_ns), &w);
+  if (!d.Write(d.pass_writer, d.pass_mutex, &w)) return false;
+  d.pass_estimates_written.fetch_add(1, std::memory_order_relaxed);
+  return true;
+}
+
 void EstimatePublisher::Flush(std::int64_t timeout_ms) {
   Impl& d = *impl_;
   const std::int64_t deadline = SteadyMs() + timeout_ms;
-  for (fdds::DataWriter* w :
-       {d.estimate_writer, d.channel_status_writer, d.service_status_writer}) {
+  for (fdds::DataWriter* w : {d.estimate_writer, d.channel_status_writer, d.service_status_writer,
+                              d.sensor_writer, d.pass_writer}) {
+    if (w == nullptr) continue;
     (void)w->wait_for_acknowledgments(endpoints::DurationMs(deadline - SteadyMs()));
   }
 }
@@ -104,6 +145,8 @@ EstimatePublisher::Counters EstimatePublisher::counters() const {
   Counters c;
   c.write_failures = impl_->write_failures.load(std::memory_order_relaxed);
   c.estimates_written = impl_->estimates_written.load(std::memory_order_relaxed);
+  c.sensor_estimates_written = impl_->sensor_estimates_written.load(std::memory_order_relaxed);
+  c.pass_estimates_written = impl_->pass_estimates_written.load(std::memory_order_relaxed);
   return c;
 }
 

@@ -1,5 +1,7 @@
 // The service's output: writers of BiasEstimates, ChannelStatus and ServiceStatus (RELIABLE,
-// TRANSIENT_LOCAL, KEEP_LAST 1 per channel, from the XML profiles), with the configured ownership.
+// TRANSIENT_LOCAL, KEEP_LAST 1 per channel, from the XML profiles), with the configured ownership;
+// with passes on, SensorBiasEstimates (KEEP_LAST 1 per sensor) and PassBiasEstimates (KEEP_LAST
+// kPassHistoryDepth per channel: a late joiner gets each channel's latest passes).
 //
 // Threads: every Write* is thread-safe; writes are serialised per writer by a mutex (one
 // generated PubSubType is not safe for concurrent key computation, docs/fastdds.md). They run at
@@ -21,13 +23,18 @@ struct EstimatePublisherOptions {
   EstimateTopics topics;
   std::uint32_t max_channels = 1024;  // instances of the per-channel writers
   OwnershipOptions ownership;
+  bool passes = false;  // create the sensor and pass writers
 };
+
+// Passes of one channel a PassBiasEstimates writer keeps for late joiners.
+inline constexpr std::int32_t kPassHistoryDepth = 8;
 
 class EstimatePublisher {
  public:
   struct Counters {
     std::uint64_t write_failures = 0;  // write() returned an error, any of the three writers
     std::uint64_t estimates_written = 0;
+    std::uint64_t sensor_estimates_written = 0, pass_estimates_written = 0;
   };
 
   // `participant` must outlive this object.
@@ -42,6 +49,11 @@ class EstimatePublisher {
                      std::uint64_t estimate_seq, std::int64_t published_t_ns);
   bool WriteChannelStatus(const ChannelStatusRecord& r);
   bool WriteServiceStatus(const ServiceStatusRecord& r);
+  // Only with options.passes (otherwise false, not counted).
+  bool WriteSensorEstimate(std::string_view sensor_id, const core::SensorEstimate& e,
+                           std::uint64_t estimate_seq, std::int64_t published_t_ns);
+  bool WritePassEstimate(std::string_view channel_id, std::string_view sensor_id,
+                         const core::PassEstimate& p, std::int64_t published_t_ns);
 
   // Blocks until every writer had its samples acknowledged by every matched reader, or the
   // timeout (milliseconds, shared by the three writers).

@@ -7,6 +7,7 @@
 
 #include "common/clock.h"
 #include "dds/endpoints.h"
+#include "dds/estimate_publisher.h"
 #include "dds/wire.h"
 
 namespace goniobias::service {
@@ -33,6 +34,8 @@ struct MonitorReader::Impl {
   fdds::DataReader* estimate_reader = nullptr;
   fdds::DataReader* channel_status_reader = nullptr;
   fdds::DataReader* service_status_reader = nullptr;
+  fdds::DataReader* sensor_reader = nullptr;
+  fdds::DataReader* pass_reader = nullptr;
   std::unordered_map<std::string, std::int64_t> last_t_ns;  // per channel, delivered
   std::atomic<std::uint64_t> out_of_order{0};
 };
@@ -57,7 +60,13 @@ MonitorReader::MonitorReader(Participant& participant, const MonitorReaderOption
         make(options.topics.channel_status, d.e.channel_status_type, 1, channels, nullptr);
     d.service_status_reader =
         make(options.topics.service_status, d.e.service_status_type, 1, 64, nullptr);
+    d.sensor_reader =
+        make(options.topics.sensor_estimates, d.e.sensor_estimate_type, 4, channels, nullptr);
+    d.pass_reader = make(options.topics.pass_estimates, d.e.pass_estimate_type, kPassHistoryDepth,
+                         channels, nullptr);
   } catch (...) {
+    endpoints::DeleteReader(d.e, d.sensor_reader);
+    endpoints::DeleteReader(d.e, d.service_status_reader);
     endpoints::DeleteReader(d.e, d.channel_status_reader);
     endpoints::DeleteReader(d.e, d.estimate_reader);
     throw;
@@ -66,6 +75,8 @@ MonitorReader::MonitorReader(Participant& participant, const MonitorReaderOption
 
 MonitorReader::~MonitorReader() {
   Impl& d = *impl_;
+  endpoints::DeleteReader(d.e, d.pass_reader);
+  endpoints::DeleteReader(d.e, d.sensor_reader);
   endpoints::DeleteReader(d.e, d.service_status_reader);
   endpoints::DeleteReader(d.e, d.channel_status_reader);
   endpoints::DeleteReader(d.e, d.estimate_reader);
@@ -101,6 +112,30 @@ std::size_t MonitorReader::TakeServiceStatus(
       impl_->service_status_reader, 64,
       [&](const wire::idl::ServiceStatus& w, const fdds::SampleInfo& info) {
         ServiceStatusRecord r = wire::FromWire(w);
+        r.publisher = endpoints::PublisherOf(info);
+        sink(r);
+        return true;
+      });
+}
+
+std::size_t MonitorReader::TakeSensorEstimates(
+    const std::function<void(const SensorEstimateRecord&)>& sink) {
+  return endpoints::TakeLoaned<wire::idl::SensorBiasEstimate>(
+      impl_->sensor_reader, 1024,
+      [&](const wire::idl::SensorBiasEstimate& w, const fdds::SampleInfo& info) {
+        SensorEstimateRecord r = wire::FromWire(w);
+        r.publisher = endpoints::PublisherOf(info);
+        sink(r);
+        return true;
+      });
+}
+
+std::size_t MonitorReader::TakePassEstimates(
+    const std::function<void(const PassEstimateRecord&)>& sink) {
+  return endpoints::TakeLoaned<wire::idl::PassBiasEstimate>(
+      impl_->pass_reader, 1024,
+      [&](const wire::idl::PassBiasEstimate& w, const fdds::SampleInfo& info) {
+        PassEstimateRecord r = wire::FromWire(w);
         r.publisher = endpoints::PublisherOf(info);
         sink(r);
         return true;

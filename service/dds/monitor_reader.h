@@ -1,5 +1,6 @@
-// A consumer of the service's output: readers of BiasEstimates, ChannelStatus and ServiceStatus
-// (TRANSIENT_LOCAL: a late joiner receives the latest sample of every instance), polled.
+// A consumer of the service's output: readers of BiasEstimates, ChannelStatus, ServiceStatus,
+// SensorBiasEstimates and PassBiasEstimates (TRANSIENT_LOCAL: a late joiner receives the latest
+// sample of every instance, the latest kPassHistoryDepth passes of every channel), polled.
 //
 // Consumer-side order: with order_estimates_by_t_ns an estimate is delivered only when its t_ns
 // is newer than the last delivered one of its channel; the rest is counted. During an ownership
@@ -44,6 +45,8 @@ class MonitorReader {
   std::size_t TakeEstimates(const std::function<void(const EstimateRecord&)>& sink);
   std::size_t TakeChannelStatus(const std::function<void(const ChannelStatusRecord&)>& sink);
   std::size_t TakeServiceStatus(const std::function<void(const ServiceStatusRecord&)>& sink);
+  std::size_t TakeSensorEstimates(const std::function<void(const SensorEstimateRecord&)>& sink);
+  std::size_t TakePassEstimates(const std::function<void(const PassEstimateRecord&)>& sink);
 
   // Waits (condition, not sleep) until `n` estimate writers matched, or the timeout.
   bool WaitEstimateWritersMatched(std::uint32_t n, std::int64_t timeout_ms);

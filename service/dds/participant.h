@@ -45,6 +45,8 @@ struct EstimateTopics {
   std::string estimates = "BiasEstimates";
   std::string channel_status = "ChannelStatus";
   std::string service_status = "ServiceStatus";
+  std::string sensor_estimates = "SensorBiasEstimates";
+  std::string pass_estimates = "PassBiasEstimates";
 };
 
 // Ownership of BiasEstimates / ChannelStatus / ServiceStatus, applied to writers and readers

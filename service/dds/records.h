@@ -13,6 +13,8 @@
 #include <string>
 
 #include "goniobias/core/estimator.h"
+#include "goniobias/core/pass.h"
+#include "goniobias/core/sensor_estimate.h"
 
 // core's enums as their stable names (core::ToString); core itself stays free of JSON. Parsing
 // an unknown name throws nlohmann::json::other_error; parsing walks the values up to the last one
@@ -71,6 +73,43 @@ struct adl_serializer<std::optional<goniobias::core::EstimateStatus>> {
     } else {
       s = j.get<goniobias::core::EstimateStatus>();
     }
+  }
+};
+
+// core's sensor status and pass end as their stable names, as the estimate status above.
+template <>
+struct adl_serializer<goniobias::core::SensorStatus> {
+  static void to_json(json& j, goniobias::core::SensorStatus s) {
+    j = std::string(goniobias::core::ToString(s));
+  }
+  static void from_json(const json& j, goniobias::core::SensorStatus& s) {
+    const std::string& name = j.get_ref<const std::string&>();
+    for (int i = 0; i <= static_cast<int>(goniobias::core::SensorStatus::kNoPasses); ++i) {
+      const auto candidate = static_cast<goniobias::core::SensorStatus>(i);
+      if (goniobias::core::ToString(candidate) == name) {
+        s = candidate;
+        return;
+      }
+    }
+    throw json::other_error::create(501, "unknown sensor status '" + name + "'", &j);
+  }
+};
+
+template <>
+struct adl_serializer<goniobias::core::PassEnd> {
+  static void to_json(json& j, goniobias::core::PassEnd e) {
+    j = std::string(goniobias::core::ToString(e));
+  }
+  static void from_json(const json& j, goniobias::core::PassEnd& e) {
+    const std::string& name = j.get_ref<const std::string&>();
+    for (int i = 0; i <= static_cast<int>(goniobias::core::PassEnd::kOpen); ++i) {
+      const auto candidate = static_cast<goniobias::core::PassEnd>(i);
+      if (goniobias::core::ToString(candidate) == name) {
+        e = candidate;
+        return;
+      }
+    }
+    throw json::other_error::create(501, "unknown pass end '" + name + "'", &j);
   }
 };
 
@@ -143,6 +182,53 @@ struct ServiceStatusRecord {
   std::string publisher;  // reader side only, as in EstimateRecord
 };
 
+// SensorBiasEstimates: one sensor's combination of the passes of all its channels.
+struct SensorEstimateRecord {
+  std::string sensor_id;
+  core::SensorStatus status = core::SensorStatus::kNoPasses;
+  std::string reason;
+  double s_beta_rad = 0, sigma_s_beta_rad = 0, filter_sigma_s_beta_rad = 0;
+  std::uint32_t passes_seen = 0, passes_used = 0;
+  double consistency_chi2 = 0;
+  std::uint32_t consistency_dof = 0;
+  double consistency_threshold = 0;
+  std::uint32_t n_disagreeing_passes = 0, steps_detected = 0;
+  std::int64_t step_t_ns = 0, t_first_ns = 0, t_last_ns = 0, t_ns = 0;
+  std::uint64_t estimate_seq = 0;
+  std::int64_t published_t_ns = 0;
+  std::string publisher;  // reader side only, as in EstimateRecord
+};
+
+// PassBiasEstimates: one finished pass of one channel.
+struct PassEstimateRecord {
+  std::string channel_id;
+  std::uint32_t pass_index = 0;
+  std::string sensor_id;
+  std::int64_t t_first_ns = 0, t_last_ns = 0;
+  std::uint64_t n_raw_samples = 0;
+  std::uint32_t n_bins = 0, bin_size = 1;
+  core::PassEnd end = core::PassEnd::kOpen;
+  core::EstimateStatus status = core::EstimateStatus::kTooFewSamples;
+  core::EstimateMethod method = core::EstimateMethod::kNone;
+  double s_beta_rad = 0, sigma_s_beta_rad = 0, crlb_sigma_s_beta_rad = 0, chi2 = 0;
+  std::uint32_t dof = 0;
+  double arc_rad = 0;
+  std::string reason;
+  std::int64_t published_t_ns = 0;
+  std::string publisher;  // reader side only, as in EstimateRecord
+};
+
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorEstimateRecord, sensor_id, status, reason, s_beta_rad,
+                                   sigma_s_beta_rad, filter_sigma_s_beta_rad, passes_seen,
+                                   passes_used, consistency_chi2, consistency_dof,
+                                   consistency_threshold, n_disagreeing_passes, steps_detected,
+                                   step_t_ns, t_first_ns, t_last_ns, t_ns, estimate_seq,
+                                   published_t_ns, publisher)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(PassEstimateRecord, channel_id, pass_index, sensor_id,
+                                   t_first_ns, t_last_ns, n_raw_samples, n_bins, bin_size, end,
+                                   status, method, s_beta_rad, sigma_s_beta_rad,
+                                   crlb_sigma_s_beta_rad, chi2, dof, arc_rad, reason,
+                                   published_t_ns, publisher)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(EstimateRecord, channel_id, status, method, reason, t_ns,
                                    t_first_ns, s_beta_rad, sigma_s_beta_rad, crlb_sigma_s_beta_rad,
                                    chi2, n_samples, dof, plane_inclination_rad, plane_node_rad,

@@ -83,4 +83,19 @@ ChannelStatusRecord FromWire(const idl::ChannelStatus& w);
 void ToWire(const ServiceStatusRecord& r, idl::ServiceStatus* w);
 ServiceStatusRecord FromWire(const idl::ServiceStatus& w);
 
+// ---- Sensors and passes -----------------------------------------------------------------------
+
+// core's sensor estimate and pass as records, as they are (NaN stays NaN; ToWire applies the
+// wire's rules: a sensor with no number is sent as no_passes with zeros, a pass whose numbers are
+// not finite as fit_diverged, as an estimate is).
+SensorEstimateRecord ToRecord(std::string_view sensor_id, const core::SensorEstimate& e,
+                              std::uint64_t estimate_seq, std::int64_t published_t_ns);
+PassEstimateRecord ToRecord(std::string_view channel_id, std::string_view sensor_id,
+                            const core::PassEstimate& p, std::int64_t published_t_ns);
+
+void ToWire(const SensorEstimateRecord& r, idl::SensorBiasEstimate* w);
+SensorEstimateRecord FromWire(const idl::SensorBiasEstimate& w);  // publisher left empty
+void ToWire(const PassEstimateRecord& r, idl::PassBiasEstimate* w);
+PassEstimateRecord FromWire(const idl::PassBiasEstimate& w);  // publisher left empty
+
 }  // namespace goniobias::service::wire

@@ -1,0 +1,215 @@
+// Sensors and passes live: a recorded night of three sensors (two with two channels by the id
+// prefix, one named by the config's sensor map), each channel with two passes an hour apart in
+// sample time, each pass on its own plane, is replayed into `serve`. The service publishes one
+// PassBiasEstimates sample per pass and each sensor's combination on SensorBiasEstimates; the same
+// file through `goniobias estimate --sensor-map` gives the same pass and sensor numbers. Real
+// processes on loopback UDP, a test-only domain; waits are on conditions with generous deadlines.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "integration/process_util.h"
+
+namespace goniobias::service {
+namespace {
+
+using nlohmann::json;
+using std::chrono::seconds;
+using testing::Child;
+using testing::ReadJsonLines;
+
+const std::string kExe = GONIOBIAS_EXE;
+constexpr double kArcsecPerRad = 206264.80624709636;
+constexpr double kPi = 3.14159265358979323846;
+
+json ParseOrEmpty(const std::string& text) {
+  json j = json::parse(text, nullptr, false);
+  return j.is_discarded() ? json::object() : j;
+}
+
+struct Channel {
+  std::string id, sensor;
+  double truth_arcsec;
+};
+
+// Rows of a CSV: per channel, per pass, 240 samples 0.5 s apart on a plane of random inclination
+// and node; passes 3600 s apart; declared sigmas of 5 arcsec, Gaussian noise of that sigma. Rows
+// in time order (as a station records them).
+std::string WriteNight(const std::string& path, const std::vector<Channel>& channels) {
+  std::mt19937_64 rng(20261215);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  constexpr double kSigmaArcsec = 5.0;
+  struct Row {
+    double t_s;
+    std::string line;
+  };
+  std::vector<Row> rows;
+  for (std::size_t c = 0; c < channels.size(); ++c) {
+    for (int pass = 0; pass < 2; ++pass) {
+      const double incl = (45.0 + 20.0 * u(rng)) * kPi / 180.0;
+      const double node = kPi * u(rng);
+      const double alpha0 = -node - 0.5 + 0.2 * u(rng);
+      const double t0 = 1000.0 + 3600.0 * pass + 7.0 * static_cast<double>(c);
+      for (int i = 0; i < 240; ++i) {
+        const double alpha = alpha0 + 0.01 * i;
+        const double beta = std::atan(std::tan(incl) * std::sin(alpha + node));
+        const double b =
+            beta + (channels[c].truth_arcsec + kSigmaArcsec * noise(rng)) / kArcsecPerRad;
+        const double a = alpha + kSigmaArcsec * noise(rng) / kArcsecPerRad;
+        char line[256];
+        const double t = t0 + 0.5 * i;
+        std::snprintf(line, sizeof line, "%s,%.3f,%.12f,%.12f,%.1f,%.1f\n", channels[c].id.c_str(),
+                      t, b * 180.0 / kPi, a * 180.0 / kPi, kSigmaArcsec, kSigmaArcsec);
+        rows.push_back({t, line});
+      }
+    }
+  }
+  std::stable_sort(rows.begin(), rows.end(),
+                   [](const Row& x, const Row& y) { return x.t_s < y.t_s; });
+  std::ofstream o(path);
+  o << "channel_id,t_s,beta_deg,alpha_deg,sigma_beta_arcsec,sigma_alpha_arcsec\n";
+  for (const Row& r : rows) o << r.line;
+  return path;
+}
+
+TEST(SensorsLive, PassesAndSensorsArePublishedWithTheOfflineNumbers) {
+  const int domain = testing::TestDomain(9);
+  const std::string dir = testing::TempDir("sensors_live");
+  const std::vector<Channel> channels = {{"THEO-1/F1", "THEO-1", 30.0},
+                                         {"THEO-1/F2", "THEO-1", 30.0},
+                                         {"THEO-2/F1", "THEO-2", -50.0},
+                                         {"THEO-2/F7", "THEO-2", -50.0},
+                                         {"TRK-9", "RADAR-3", 80.0}};
+  const std::string csv = WriteNight(dir + "/night.csv", channels);
+  {
+    std::ofstream o(dir + "/map.json");
+    o << R"({"TRK-9": "RADAR-3"})";
+  }
+  // Gap 600 s: the hour between passes splits them, the 0.5 s steps within a pass do not.
+  Child offline(
+      {kExe, "estimate", "--input", csv, "--pass-gap-s", "600", "--sensor-map", dir + "/map.json"},
+      dir + "/offline.out", dir + "/offline.err");
+  ASSERT_EQ(offline.Wait(seconds(60)), 0) << offline.Stderr();
+  const json off = ParseOrEmpty(offline.Stdout());
+  ASSERT_TRUE(off.contains("sensors")) << offline.Stdout();
+  ASSERT_EQ(off["sensors"].size(), 3u);
+
+  // The same map as a config key (sensors.map), the same gap as a config key (passes.gap_s);
+  // two workers, so that the sensors really are placed (and all of a sensor's channels together).
+  {
+    std::ofstream o(dir + "/serve.json");
+    o << R"({"passes": {"gap_s": 600}, "sensors": {"map": {"TRK-9": "RADAR-3"}},
+             "pool": {"workers": 2}, "status": {"period_ms": 300}})";
+  }
+  Child serve({kExe, "serve", "--config", dir + "/serve.json", "--domain", std::to_string(domain),
+               "--log-level", "info"},
+              dir + "/serve.out", dir + "/serve.err");
+  ASSERT_TRUE(serve.started());
+  Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
+                 "--until-shutdown", "--duration-s", "90"},
+                dir + "/monitor.out", dir + "/monitor.err");
+  Child replay({kExe, "replay", "--input", csv, "--domain", std::to_string(domain),
+                "--as-fast-as-possible", "--batch", "20", "--wait-match-s", "30"},
+               dir + "/replay.out", dir + "/replay.err");
+  ASSERT_EQ(replay.Wait(seconds(60)), 0) << replay.Stderr();
+  const json summary = ParseOrEmpty(replay.Stdout());
+  ASSERT_EQ(summary.value("type", ""), "replay_summary") << replay.Stdout();
+  const std::uint64_t in_file = summary["samples_in_file"];
+  ASSERT_TRUE(testing::WaitUntil(
+      [&] {
+        std::map<std::string, std::uint64_t> accepted;
+        for (const json& j : ReadJsonLines(monitor.Stdout())) {
+          if (j.value("type", "") == "channel_status") {
+            accepted[j["channel_id"]] = j["samples_accepted"];
+          }
+        }
+        std::uint64_t n = 0;
+        for (const auto& [id, k] : accepted) n += k;
+        return n >= in_file;
+      },
+      seconds(30)))
+      << "the service did not accept every replayed sample";
+  // The last pass of each channel is still open (no next sample, idle timeout = the gap, 600 s):
+  // the drain closes it, as the end of the file closes it offline.
+  serve.Signal(SIGTERM);
+  ASSERT_EQ(serve.Wait(seconds(20)), 0) << serve.Stderr();
+  ASSERT_TRUE(monitor.Wait(seconds(30)).has_value()) << "monitor did not see the shutdown";
+
+  std::map<std::pair<std::string, int>, json> live_passes;
+  std::map<std::string, json> live_sensors;
+  int pass_records = 0;
+  for (const json& j : ReadJsonLines(monitor.Stdout())) {
+    const std::string type = j.value("type", "");
+    if (type == "pass_estimate") {
+      ++pass_records;
+      live_passes[{j["channel_id"], j["pass_index"].get<int>()}] = j;
+    } else if (type == "sensor_estimate") {
+      json& s = live_sensors[j["sensor_id"]];
+      if (s.is_null() || s["estimate_seq"] < j["estimate_seq"]) s = j;
+    }
+  }
+  EXPECT_EQ(pass_records, 10) << "one record per finished pass";
+  ASSERT_EQ(live_passes.size(), 10u);
+
+  // Passes: the offline numbers exactly (the same samples, the same bins, the same estimator).
+  double worst_pass = 0.0;
+  for (const json& oc : off["channels"]) {
+    const std::string id = oc["channel_id"];
+    ASSERT_EQ(oc["passes"].size(), 2u) << id;
+    for (const json& op : oc["passes"]) {
+      const int k = op["pass_index"];
+      SCOPED_TRACE(id + " pass " + std::to_string(k));
+      ASSERT_TRUE(live_passes.count({id, k}));
+      const json& lp = live_passes[{id, k}];
+      EXPECT_EQ(lp["sensor_id"], oc["sensor_id"]);
+      EXPECT_EQ(lp["n_raw_samples"], op["n_raw_samples"]);
+      EXPECT_EQ(lp["status"], op["status"]);
+      EXPECT_NEAR(lp["t_first_ns"].get<double>() * 1e-9, op["pass_t_first_s"].get<double>(), 1e-6);
+      const double sigma = op["sigma_s_beta_rad"];
+      const double d = std::abs(lp["s_beta_rad"].get<double>() - op["s_beta_rad"].get<double>());
+      EXPECT_LE(d, 0.1 * sigma);
+      worst_pass = std::max(worst_pass, d / sigma);
+    }
+  }
+  // Sensors: offline's combination, and within 4 sigma of the truth.
+  double worst_sensor = 0.0;
+  for (const json& os : off["sensors"]) {
+    const std::string id = os["sensor_id"];
+    SCOPED_TRACE(id);
+    ASSERT_TRUE(live_sensors.count(id)) << "no live sensor estimate";
+    const json& ls = live_sensors[id];
+    double truth = 0.0;
+    int n_channels = 0;
+    for (const Channel& c : channels) {
+      if (c.sensor == id) {
+        truth = c.truth_arcsec / kArcsecPerRad;
+        ++n_channels;
+      }
+    }
+    ASSERT_GT(n_channels, 0);
+    EXPECT_EQ(ls["passes_seen"], 2 * n_channels);
+    EXPECT_EQ(ls["passes_seen"], os["passes_seen"]);
+    EXPECT_EQ(ls["passes_used"], os["passes_used"]);
+    EXPECT_EQ(ls["status"], os["status"]);
+    const double sigma = os["sigma_s_beta_rad"];
+    const double d = std::abs(ls["s_beta_rad"].get<double>() - os["s_beta_rad"].get<double>());
+    EXPECT_LE(d, 0.1 * sigma) << "live " << ls["s_beta_rad"] << " offline " << os["s_beta_rad"];
+    worst_sensor = std::max(worst_sensor, d / sigma);
+    EXPECT_LT(std::abs(ls["s_beta_rad"].get<double>() - truth),
+              4.0 * ls["sigma_s_beta_rad"].get<double>());
+  }
+  std::printf("sensors live vs estimate: worst |d|/sigma pass %.3g, sensor %.3g\n", worst_pass,
+              worst_sensor);
+}
+
+}  // namespace
+}  // namespace goniobias::service
