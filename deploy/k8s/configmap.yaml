@@ -156,6 +156,48 @@ data:
           </times>
         </data_writer>
 
+        <!-- SensorBiasEstimates (KEEP_LAST 1 per sensor) and PassBiasEstimates (KEEP_LAST 8 per
+             channel), set in code: as the estimates, a late joiner gets the latest of each. -->
+        <data_writer profile_name="goniobias_sensors_writer">
+          <qos>
+            <reliability>
+              <kind>RELIABLE</kind>
+              <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
+            </reliability>
+            <durability><kind>TRANSIENT_LOCAL</kind></durability>
+            <ownership><kind>SHARED</kind></ownership>
+            <ownershipStrength><value>0</value></ownershipStrength>
+            <liveliness>
+              <kind>AUTOMATIC</kind>
+              <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+              <announcement_period><sec>0</sec><nanosec>333000000</nanosec></announcement_period>
+            </liveliness>
+          </qos>
+          <times>
+            <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+          </times>
+        </data_writer>
+
+        <data_writer profile_name="goniobias_passes_writer">
+          <qos>
+            <reliability>
+              <kind>RELIABLE</kind>
+              <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
+            </reliability>
+            <durability><kind>TRANSIENT_LOCAL</kind></durability>
+            <ownership><kind>SHARED</kind></ownership>
+            <ownershipStrength><value>0</value></ownershipStrength>
+            <liveliness>
+              <kind>AUTOMATIC</kind>
+              <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+              <announcement_period><sec>0</sec><nanosec>333000000</nanosec></announcement_period>
+            </liveliness>
+          </qos>
+          <times>
+            <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+          </times>
+        </data_writer>
+
         <data_writer profile_name="goniobias_status_writer">
           <qos>
             <reliability>

@@ -63,7 +63,11 @@ struct PassesConfig {
   double gap_s = 60.0;  // a larger step in sample time starts a new pass (--pass-gap-s offline)
   // A pass also ends after this long without a sample (wall clock); 0 = gap_s.
   std::int64_t idle_timeout_ms = 0;
-  std::uint32_t max_pass_bins = 2048;  // memory bound of one pass (even, >= 64)
+  // Memory bound of one pass (even, >= 64): every channel reserves this many bins (44 B each)
+  // when its first sample arrives. 512 (22 KiB per channel) keeps 10,000 channels inside the
+  // default memory budget; `goniobias estimate` bins at 2048, so passes of more than 512 samples
+  // give the offline numbers exactly only with 2048 here (docs/sensors.md).
+  std::uint32_t max_pass_bins = 512;
   bool split_manoeuvres = true;
 };
 
