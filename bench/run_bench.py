@@ -179,7 +179,8 @@ def bench_accuracy(bld, out, quick):
     return {"dir": acc_dir}
 
 
-def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, pki=None):
+def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, pki=None,
+                     passes=None):
     rows = []
     ks = ks or ([10, 100] if quick else [10, 100, 1000, 10000])
     profiles = profiles or ["goniobias_shm", "goniobias_udp_loopback"]
@@ -193,9 +194,18 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                 # Estimation on the wall clock (each channel once a second), not every 32
                 # samples: at these per-channel rates the count cadence would spend the cores on
                 # fits (docs/performance.md); ingest is what is measured here.
+                # passes None: the service's default (passes and sensors on); "on"/"off" forces it.
+                pass_args = [] if passes is None else ["--passes", "true" if passes == "on" else "false"]
+                if passes == "on":
+                    # Sensors of 8 channels each (the bench's ids carry no sensor prefix): the
+                    # combiners and the worker choice by sensor are exercised too.
+                    map_path = os.path.join(out, f"sensor_map_{k}.json")
+                    with open(map_path, "w") as f:
+                        json.dump({f"bench-{c:05d}": f"SENSOR-{c // 8}" for c in range(k)}, f)
+                    pass_args += ["--sensor-map", map_path]
                 svc = Service(exe, domain, profile, k,
                               extra=["--recompute-every", "1000000", "--estimate-period-ms", "1000",
-                                     *security_args(pki, "service")])
+                                     *pass_args, *security_args(pki, "service")])
                 try:
                     before = metrics(svc.port)
                     cpu0 = cpu_seconds(svc.proc.pid)
@@ -217,6 +227,7 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                 delivered = after.get(key, 0) - before.get(key, 0)
                 overflow = after.get('goniobias_samples_rejected_total{reason="queue_overflow"}', 0)
                 row = {"profile": profile, "secure": bool(pki), "batch": batch, "channels": k,
+                       "passes": passes or "default",
                        "pub_samples": pub["samples"], "pub_seconds": pub["seconds"],
                        "bare_samples": bare["samples"], "service_samples": delivered,
                        "service_queue_overflow": overflow,
@@ -344,6 +355,11 @@ def main():
     ap.add_argument("--out", default=None, help="results folder (default BUILD_DIR/bench-results)")
     ap.add_argument("--qos-file", default=QOS_FILE, help="XML QoS profiles for every participant")
     ap.add_argument("--channels", default="", help="throughput channel counts, e.g. 1000,10000")
+    ap.add_argument("--passes", choices=["on", "off"], default=None,
+                    help="throughput: force the service's passes and sensors on or off "
+                         "(default: the service's default, on)")
+    ap.add_argument("--profiles", default="", help="throughput profiles, e.g. goniobias_shm")
+    ap.add_argument("--batches", default="", help="throughput batch sizes, e.g. 1,32")
     args = ap.parse_args()
     globals()["QOS_FILE"] = os.path.abspath(args.qos_file)
     out = args.out or os.path.join(args.build_dir, "bench-results")
@@ -361,7 +377,10 @@ def main():
         results["accuracy"] = bench_accuracy(args.build_dir, out, args.quick)
     if "throughput" in only:
         ks = [int(k) for k in args.channels.split(",") if k]
-        results["throughput"] = bench_throughput(exe, tb, out, args.quick, ks)
+        profiles = [p for p in args.profiles.split(",") if p]
+        batches = [int(b) for b in args.batches.split(",") if b]
+        results["throughput"] = bench_throughput(exe, tb, out, args.quick, ks, profiles or None,
+                                                 batches or None, passes=args.passes)
     if "latency" in only:
         results["latency"] = bench_latency(exe, tb, out, args.quick)
     if "memory" in only:
