@@ -6,7 +6,10 @@
 // Workers own their channels' state outright: no lock anywhere on the sample path.
 // Allocation: after Start(), Submit() and the worker's per-sample path never allocate, except once
 // per channel when its first sample arrives (its estimator window). Estimation (on the cadence)
-// allocates scratch inside core::EstimateBias; the sink may allocate.
+// allocates scratch inside core::EstimateBias; the sink may allocate. With passes on
+// (PoolOptions::passes), a channel's first sample also reserves its pass bins (and the first
+// channel of a sensor its combiner); a pass is estimated when it closes (a gap, the idle timeout,
+// the drain), which allocates as an estimate does.
 // This header does not include Fast DDS: the pool is tested (and TSan-tested) without DDS.
 #pragma once
 
