@@ -33,6 +33,7 @@ struct MonitorFlags {
   std::uint64_t count = 0;
   bool json = false;
   bool status = false;
+  bool sensors = false;  // JSON: also the sensor and pass lines
   bool until_shutdown = false;
   std::uint32_t shutdowns = 1;  // --until-shutdown: distinct services that must announce it
   std::uint32_t until_channels = 0;
@@ -146,12 +147,12 @@ int RunMonitor(const MonitorFlags& f) {
       // Before the service status: the service acknowledges these before it announces its
       // shutdown, so a reader that sees shutting_down has taken them already.
       reader.TakeSensorEstimates([&](const SensorEstimateRecord& r) {
-        if (f.json) std::printf("%s\n", JsonLine("sensor_estimate", r).c_str());
+        if (f.json && f.sensors) std::printf("%s\n", JsonLine("sensor_estimate", r).c_str());
         sensors[r.sensor_id] = r;
       });
       reader.TakePassEstimates([&](const PassEstimateRecord& r) {
         ++passes_received;
-        if (f.json) std::printf("%s\n", JsonLine("pass_estimate", r).c_str());
+        if (f.json && f.sensors) std::printf("%s\n", JsonLine("pass_estimate", r).c_str());
       });
       if (f.status) {
         reader.TakeChannelStatus([&](const ChannelStatusRecord& r) {
@@ -215,13 +216,18 @@ void RegisterMonitorCommand(CLI::App& app, int* exit_code) {
       "monitor",
       "Subscribe to BiasEstimates, SensorBiasEstimates and PassBiasEstimates and show the latest "
       "estimate per channel and per sensor (a refreshing table on a terminal; --json: one JSON "
-      "object per line per record received, \"type\" estimate, sensor_estimate or "
-      "pass_estimate).");
+      "object per line per estimate received; with --sensors also \"type\" sensor_estimate and "
+      "pass_estimate lines).");
   cmd->add_option("--domain", f->domain, "DDS domain id")->required();
   cmd->add_option("--duration-s", f->duration_s, "stop after this long (0 = no limit)");
   cmd->add_option("--count", f->count, "stop after this many estimates (0 = no limit)");
   cmd->add_flag("--json", f->json, "JSON lines on stdout");
   cmd->add_flag("--status", f->status, "also print ChannelStatus and ServiceStatus (JSON mode)");
+  // Opt-in, as --status: consumers of the JSON lines read every line without "type" filtering
+  // as an estimate.
+  cmd->add_flag("--sensors", f->sensors,
+                "also print SensorBiasEstimates and PassBiasEstimates (JSON mode; the table and "
+                "the summary always show the sensors)");
   cmd->add_flag("--until-shutdown", f->until_shutdown,
                 "stop when the service announces its shutdown (after its final estimates)");
   cmd->add_option("--until-channels", f->until_channels,

@@ -115,7 +115,7 @@ TEST(SensorsLive, PassesAndSensorsArePublishedWithTheOfflineNumbers) {
               dir + "/serve.out", dir + "/serve.err");
   ASSERT_TRUE(serve.started());
   Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
-                 "--until-shutdown", "--duration-s", "90"},
+                 "--sensors", "--until-shutdown", "--duration-s", "90"},
                 dir + "/monitor.out", dir + "/monitor.err");
   Child replay({kExe, "replay", "--input", csv, "--domain", std::to_string(domain),
                 "--as-fast-as-possible", "--batch", "20", "--wait-match-s", "30"},
