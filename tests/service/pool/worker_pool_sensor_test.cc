@@ -121,6 +121,7 @@ TEST(WorkerPoolSensors, EveryChannelOfASensorLandsOnOneWorker) {
   }
   // The six sensors are spread over more than one worker (the choice is a hash, not a constant).
   std::vector<std::uint32_t> used;
+  used.reserve(worker_of_sensor.size());
   for (const auto& [sensor, w] : worker_of_sensor) used.push_back(w);
   std::sort(used.begin(), used.end());
   EXPECT_GT(std::unique(used.begin(), used.end()) - used.begin(), 1);
