@@ -180,10 +180,11 @@ def bench_accuracy(bld, out, quick):
 
 
 def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, pki=None,
-                     rate_hz=0, recompute_every=1000000, seconds=None):
+                     rate_hz=0, recompute_every=1000000, seconds=None, passes=None):
     """rate_hz: total samples/s of the load generator (0 = as fast as write() returns);
     recompute_every: the service's count cadence (the default 1000000 leaves estimation to the
-    once-a-second wall clock; 32 is the service's own default, the overload case)."""
+    once-a-second wall clock; 32 is the service's own default, the overload case); passes: force
+    the service's passes and sensors on or off (None: the service's default)."""
     rows = []
     ks = ks or ([10, 100] if quick else [10, 100, 1000, 10000])
     profiles = profiles or ["goniobias_shm", "goniobias_udp_loopback"]
@@ -197,10 +198,19 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                 # Estimation on the wall clock (each channel once a second), not every 32
                 # samples: at these per-channel rates the count cadence would spend the cores on
                 # fits (docs/performance.md); ingest is what is measured here.
+                # passes None: the service's default (passes and sensors on); "on"/"off" forces it.
+                pass_args = [] if passes is None else ["--passes", "true" if passes == "on" else "false"]
+                if passes == "on":
+                    # Sensors of 8 channels each (the bench's ids carry no sensor prefix): the
+                    # combiners and the worker choice by sensor are exercised too.
+                    map_path = os.path.join(out, f"sensor_map_{k}.json")
+                    with open(map_path, "w") as f:
+                        json.dump({f"bench-{c:05d}": f"SENSOR-{c // 8}" for c in range(k)}, f)
+                    pass_args += ["--sensor-map", map_path]
                 svc = Service(exe, domain, profile, k,
                               extra=["--recompute-every", str(recompute_every),
                                      "--estimate-period-ms", "1000",
-                                     *security_args(pki, "service")])
+                                     *pass_args, *security_args(pki, "service")])
                 try:
                     before = metrics(svc.port)
                     cpu0 = cpu_seconds(svc.proc.pid)
@@ -223,6 +233,7 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                 delivered = after.get(key, 0) - before.get(key, 0)
                 overflow = after.get('goniobias_samples_rejected_total{reason="queue_overflow"}', 0)
                 row = {"profile": profile, "secure": bool(pki), "batch": batch, "channels": k,
+                       "passes": passes or "default",
                        "pub_samples": pub["samples"], "pub_seconds": pub["seconds"],
                        "bare_samples": bare["samples"], "service_samples": delivered,
                        "service_queue_overflow": overflow,
@@ -362,6 +373,9 @@ def main():
     ap.add_argument("--recompute-every", type=int, default=1000000,
                     help="throughput: the service's count cadence (32 = its default)")
     ap.add_argument("--seconds", type=float, default=0, help="throughput: seconds per run")
+    ap.add_argument("--passes", choices=["on", "off"], default=None,
+                    help="throughput: force the service's passes and sensors on or off "
+                         "(default: the service's default, on)")
     args = ap.parse_args()
     globals()["QOS_FILE"] = os.path.abspath(args.qos_file)
     out = args.out or os.path.join(args.build_dir, "bench-results")
@@ -384,7 +398,8 @@ def main():
         results["throughput"] = bench_throughput(exe, tb, out, args.quick, ks, profiles, batches,
                                                  rate_hz=args.rate_hz,
                                                  recompute_every=args.recompute_every,
-                                                 seconds=args.seconds or None)
+                                                 seconds=args.seconds or None,
+                                                 passes=args.passes)
     if "latency" in only:
         results["latency"] = bench_latency(exe, tb, out, args.quick)
     if "memory" in only:

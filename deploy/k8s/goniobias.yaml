@@ -64,7 +64,7 @@ spec:
             - --service-name
             - $(POD_NAME)
             # SHARED ownership (the default): consumers need no ownership QoS. A standby per shard
-            # is the overlay deploy/k8s/standby (kubectl apply -k deploy/k8s/standby): it patches
+            # is the overlay deploy/k8s-standby (kubectl apply -k deploy/k8s-standby): it patches
             # these args to EXCLUSIVE at strength 20 and adds StatefulSet goniobias-standby at 10;
             # its consumers must request EXCLUSIVE (docs/deploy.md "Standby pair").
           env:

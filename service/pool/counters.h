@@ -102,6 +102,9 @@ struct alignas(64) WorkerCounters {
   std::atomic<std::uint64_t> channel_errors{0};  // channels failed by an exception (worker lives)
   std::atomic<std::uint64_t> estimates_deferred{0};  // sum of its channels' estimates_deferred
   std::atomic<std::uint64_t> estimates_pending{0};   // gauge: channels due, waiting for an estimate
+  // Passes and sensors (PoolOptions::passes): finished passes estimated, sensor updates made.
+  std::atomic<std::uint64_t> passes{0};
+  std::atomic<std::uint64_t> sensor_estimates{0};
 };
 
 // Totals that belong to no known channel; writer: the ingest thread.

@@ -669,9 +669,9 @@ def check_k8s(root):
     return p.finish()
 
 
-# ---- the standby overlay (deploy/k8s/standby) ----------------------------------------------------
+# ---- the standby overlay (deploy/k8s-standby) ----------------------------------------------------
 
-STANDBY_DIR = "deploy/k8s/standby"
+STANDBY_DIR = "deploy/k8s-standby"
 
 
 def json_patch_add(doc, ops, p, where):
@@ -709,7 +709,7 @@ def standby_statefulsets(root, p):
     where = f"{STANDBY_DIR}/kustomization.yaml"
     res = kz.get("resources") or []
     if not any(os.path.normpath(os.path.join(STANDBY_DIR, r)) == "deploy/k8s" for r in res):
-        p.add(where, "resources must include the base (../)")
+        p.add(where, "resources must include the base (../k8s)")
     others = []
     standby = None
     for r in res:

@@ -1,7 +1,7 @@
 #!/bin/sh
 # `kubectl kustomize deploy/k8s` renders (ctest deploy_kustomize): the kustomization, its resources
 # and the ConfigMap parse as kustomize reads them, and the render holds every object the manifests
-# define; so does the standby overlay deploy/k8s/standby (base + goniobias-standby, primaries
+# define; so does the standby overlay deploy/k8s-standby (base + goniobias-standby, primaries
 # patched to EXCLUSIVE). Offline: nothing is applied (no cluster here; docs/deploy.md).
 # Usage: kustomize_render.sh REPO_ROOT [PYTHON]     Exit: 0 ok, 1 fails, 77 kubectl is missing.
 set -eu
@@ -33,7 +33,7 @@ if missing:
     sys.exit(1)
 print(f"kustomize: {len(got)} objects rendered")
 PY
-kubectl kustomize "$root/deploy/k8s/standby" >"$out"
+kubectl kustomize "$root/deploy/k8s-standby" >"$out"
 "$py" - "$out" <<'PY'
 import sys, yaml
 docs = {(d["kind"], d["metadata"]["name"]): d for d in yaml.safe_load_all(open(sys.argv[1])) if d}

@@ -1,7 +1,7 @@
 ---
-# The standby StatefulSet of deploy/k8s/standby: one standby pod per shard of the base StatefulSet
+# The standby StatefulSet of deploy/k8s-standby: one standby pod per shard of the base StatefulSet
 # goniobias (same replicas, same --shard-count; pod goniobias-standby-K serves shard K). Kept in
-# step with ../goniobias.yaml by tests/deploy/check_deploy.py (k8s check): everything but the
+# step with ../k8s/goniobias.yaml by tests/deploy/check_deploy.py (k8s check): everything but the
 # names, the component label, the ownership flags and the anti-affinity must be the same.
 apiVersion: apps/v1
 kind: StatefulSet

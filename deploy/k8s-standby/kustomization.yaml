@@ -1,5 +1,6 @@
 ---
-# A standby per shard: kubectl apply -k deploy/k8s/standby   (instead of deploy/k8s, not beside it)
+# A standby per shard: kubectl apply -k deploy/k8s-standby   (instead of deploy/k8s, not in
+# addition to it). It sits next to the base directory: kustomize refuses an overlay inside its base.
 # The base (ConfigMap, discovery, the sharded StatefulSet goniobias and its Services) with the
 # primaries switched to EXCLUSIVE ownership at strength 20, plus StatefulSet goniobias-standby:
 # the same shards at strength 10. Consumers of this deployment must read with OWNERSHIP EXCLUSIVE
@@ -7,7 +8,7 @@
 apiVersion: kustomize.config.k8s.io/v1beta1
 kind: Kustomization
 resources:
-  - ../
+  - ../k8s
   - goniobias-standby.yaml
 patches:
   - path: primary-exclusive.yaml
