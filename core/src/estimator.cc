@@ -43,6 +43,8 @@ constexpr int kNoiseRounds = 6;
 constexpr double kNoiseRatioSettled = 0.01;
 // Relative variance step of the noise Jacobian of the drift step.
 constexpr double kNoiseJacobianStep = 0.1;
+// Confidence of the set of axis ratios the drift tests are put to (per window).
+constexpr double kAxisRatioExclusion = 1e-2;
 // kModelSensitive when the consider sigma exceeds the fit sigma by this factor.
 constexpr double kModelSensitiveInflation = 2.0;
 
@@ -183,6 +185,7 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
   double scale_beta = 1.0, scale_alpha = 1.0;
   bool per_axis = false;
   Eigen::Matrix2d noise_cov = Eigen::Matrix2d::Zero();  // relative variance errors (beta, alpha)
+  Eigen::Vector2d split = Eigen::Vector2d::Ones();      // common scale: the split it stands for
   const auto refit_with = [&](double kb, double ka,
                               const PlaneFit& from) -> std::optional<PlaneFit> {
     for (std::size_t i = 0; i < samples.size(); ++i) {
@@ -201,6 +204,7 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
     scale_alpha *= noise.scale_alpha;
     per_axis = noise.per_axis;
     noise_cov = noise.relative_variance_cov;
+    split = noise.relative_variances;
     tested = refit_with(scale_beta, scale_alpha, *tested);
     if (std::abs(noise.scale_beta / noise.scale_alpha - 1.0) < kNoiseRatioSettled) break;
   }
@@ -312,22 +316,30 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
     const double ds_js = js.dot(noise_cov * js);
     if (std::isfinite(ds_js)) shift_extra_var = std::max(0.0, ds_js);
   }
-  const auto drift_tests = [&](const DriftFit& d) {
+  // The drift statistics of drift fit d against planar fit base; score_factor and shift_extra_var
+  // allow for the uncertainty of the noise estimate (above). Sets the out fields, returns reject.
+  const auto drift_tests_against = [&](const DriftFit& d, const PlaneFit& base, double factor,
+                                       double extra_var) {
     out.drift_s_beta_rad = d.s_beta_rad;
     out.drift_sigma_s_beta_rad = d.sigma_s_beta_rad;
     out.drift_turn_rad = d.turn_rad;
-    out.drift_score_chi2 = d.score_chi2 * score_factor;
-    if (d.iterations > 0) out.drift_lr_chi2 = std::max(0.0, tested->chi2 - d.chi2) * score_factor;
+    out.drift_score_chi2 = d.score_chi2 * factor;
+    out.drift_lr_chi2 = kNaN;
+    out.drift_shift_chi2 = kNaN;
+    if (d.iterations > 0) out.drift_lr_chi2 = std::max(0.0, base.chi2 - d.chi2) * factor;
     const double var_diff = d.sigma_s_beta_rad * d.sigma_s_beta_rad -
-                            tested->sigma_s_beta_rad * tested->sigma_s_beta_rad + shift_extra_var;
+                            base.sigma_s_beta_rad * base.sigma_s_beta_rad + extra_var;
     if (var_diff > 0.0) {
-      const double diff = d.s_beta_rad - tested->s_beta_rad;
+      const double diff = d.s_beta_rad - base.s_beta_rad;
       out.drift_shift_chi2 = diff * diff / var_diff;
     }
     return out.drift_score_chi2 > out.drift_lr_threshold ||
            (std::isfinite(out.drift_lr_chi2) && out.drift_lr_chi2 > out.drift_lr_threshold) ||
            (std::isfinite(out.drift_shift_chi2) &&
             out.drift_shift_chi2 > out.drift_shift_threshold);
+  };
+  const auto drift_tests = [&](const DriftFit& d) {
+    return drift_tests_against(d, *tested, score_factor, shift_extra_var);
   };
   if (drift) {
     drift_rejects = drift_tests(*drift);
@@ -344,6 +356,60 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
         drift = iterated;
         drift_rejects = drift_tests(*drift) || drift_rejects;
       }
+    }
+  }
+
+  // --- the axis ratio a short window cannot tell ---
+  // With one common scale (the window cannot separate the axes' noise) the ratio of the axes'
+  // sigmas stays the declared one, and that may be off by declared_sigma_tolerance per axis, so
+  // by its square between the axes. The drift statistics lean on that ratio (a mis-weighted
+  // window tilts coherently) further than the first-order allowance C + J V J^T covers at a 4x
+  // error: measured, those windows were most of the false alarms. So a drift rejection stands
+  // only if the planar model is rejected under every ratio of that range (a composite null,
+  // tested at its least favourable member: the false-alarm rate is at most drift_false_alarm for
+  // any ratio on the grid, whatever the declared one). A ratio the window's own residuals exclude
+  // is not tried (the regression's split and its covariance, at the drift tests' false-alarm
+  // rate: a confidence set, so the two rates add), so a longer window keeps the tests' power.
+  // Runs only after a rejection.
+  if (drift_rejects && drift && !per_axis && options.declared_sigma_tolerance > 1.0) {
+    const double t = options.declared_sigma_tolerance;
+    const double exclude_chi2 = ChiSquareUpperQuantile(1, kAxisRatioExclusion);
+    const auto excluded = [&](double sigma_ratio) {
+      // Variance ratio h: is (kb, ka) of the regression consistent with ka = h kb?
+      const double h = sigma_ratio * sigma_ratio;
+      const Eigen::Vector2d c(h, -1.0);
+      const double var = c.dot(noise_cov * c);
+      const double d = c.dot(split);
+      return var > 0.0 && std::isfinite(var) && d * d > exclude_chi2 * var;
+    };
+    bool explained = false;
+    for (const double ratio : {1.0 / (t * t), 1.0 / t, t, t * t}) {
+      if (excluded(ratio)) continue;
+      auto f = refit_with(scale_beta, scale_alpha * ratio, *tested);
+      if (!f || f->dof <= 0) continue;
+      const double unit = std::sqrt(f->chi2 / f->dof);
+      if (!std::isfinite(unit) || unit <= 0.0) continue;
+      f = refit_with(scale_beta * unit, scale_alpha * ratio * unit, *f);
+      if (!f) continue;
+      auto d = FitDriftingPlane(tested_samples, *f, fit_options, ws, DriftFitMode::kIterate);
+      if (d && !drift_tests_against(*d, *f, 1.0, 0.0)) {
+        explained = true;
+        out.drift_axis_ratio = ratio;
+        break;
+      }
+    }
+    if (explained) {
+      drift_rejects = false;
+    } else {
+      // Every ratio rejects: the reported statistics are the estimated noise's again, and the
+      // change-point search below runs on those samples.
+      tested = refit_with(scale_beta, scale_alpha, *tested);
+      if (!tested) {
+        out.reason = "the likelihood fit did not converge; the triple estimate is reported";
+        ApplyObservability(out, options);
+        return out;
+      }
+      drift_tests(*drift);
     }
   }
 

@@ -605,7 +605,10 @@ internal::AxisNoise internal::EstimateAxisNoise(std::span<const Sample> samples,
       !(std::sqrt(cov(1, 1)) <= kMaxAxisNoiseRelativeError * level)) {
     // The common scale, but with the uncertainty of the split it stands for (relative to the
     // common level), which the drift tests then allow for.
-    if (cov.allFinite()) out.relative_variance_cov = cov / (common * common);
+    if (cov.allFinite()) {
+      out.relative_variance_cov = cov / (common * common);
+      out.relative_variances = Eigen::Vector2d(kb, ka) / common;
+    }
     return out;
   }
   out.scale_beta = std::sqrt(kb);

@@ -108,19 +108,20 @@ TEST(Noise, FalseAlarmRateHoldsWhenTheDeclaredSigmaIsOffByTwoPerAxis) {
       }
       std::printf("[ MC       ] declared/true beta %.1f alpha %.1f: %d of %d flagged\n", kb, ka,
                   flagged, kTrialsPerCell);
-      // Measured 0 to 17 per cell (docs/accuracy.md: the most at declared/true 2 and 0.5, where
-      // short windows cannot separate the axes); before the per-axis noise estimate the
-      // mis-declared cells flagged 7 to 250 of 250.
-      EXPECT_LE(flagged, 25) << "declared/true beta " << kb << " alpha " << ka << ", seed " << seed;
+      // Measured 0 per cell (docs/accuracy.md); 0.75 expected at the design rate, 5 is its
+      // Poisson 99.9 % point. Before the drift tests were put to every axis ratio the window
+      // cannot exclude, 0 to 17 per cell (the most at declared/true 2 and 0.5, where short
+      // windows cannot separate the axes); before the per-axis noise estimate, 7 to 250.
+      EXPECT_LE(flagged, 5) << "declared/true beta " << kb << " alpha " << ka << ", seed " << seed;
       total_flagged += flagged;
       total += kTrialsPerCell;
     }
   }
   std::printf("[ MC       ] mis-declared grid: false-alarm rate %.4f (%d of %d), design <= 0.003\n",
               static_cast<double>(total_flagged) / total, total_flagged, total);
-  // The design (3e-3, 6.75 windows) is not reached: measured 31 (1.4 %), against 792 (35 %)
-  // before; 45 (2 %) guards that. docs/accuracy.md says where the rest comes from.
-  EXPECT_LE(total_flagged, 45) << "seed " << seed;
+  // The design: at most 3e-3 (6.75 windows); 15 is beyond its Poisson 99.9 % point. Measured 0;
+  // before the axis-ratio hypotheses 31 (1.4 %), before the per-axis noise estimate 792 (35 %).
+  EXPECT_LE(total_flagged, 15) << "seed " << seed;
 }
 
 struct NeesStats {

@@ -52,6 +52,9 @@ struct AxisNoise {
   // Covariance of the relative errors of the two variances (beta, alpha), from the regression;
   // zero with the common scale.
   Eigen::Matrix2d relative_variance_cov = Eigen::Matrix2d::Zero();
+  // With the common scale: the regression's two variances relative to the common level (what the
+  // split would have been), the centre of relative_variance_cov; (1, 1) when not computed.
+  Eigen::Vector2d relative_variances = Eigen::Vector2d::Ones();
 };
 inline constexpr double kMaxAxisNoiseRelativeError = 0.2;
 inline constexpr int kMinAxisNoiseSamples = 30;

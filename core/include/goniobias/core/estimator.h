@@ -176,6 +176,11 @@ struct BiasEstimate {
   double noise_scale_beta = kNaN;
   double noise_scale_alpha = kNaN;
   bool noise_per_axis = false;
+  // When the axes could not be separated and the drift tests rejected with the declared ratio of
+  // the axes' sigmas: the ratio (alpha's sigma scale / beta's, relative to the declared one) under
+  // which the planar model still passed them, so the window was not flagged; the drift_* fields
+  // are then that ratio's. NaN when the declared ratio was not put in doubt.
+  double drift_axis_ratio = kNaN;
   bool chi2_test_applied = false;  // false with kResiduals: chi2 ~ dof by construction
 };
 
@@ -196,6 +201,9 @@ struct BiasEstimate {
 //  2b. the planar model is rejected when (kDeclared) chi2 > chi2_threshold (declared_sigma_
 //     tolerance^2 times the chi2(dof) quantile), or drift_score_chi2 (or, when the drift fit was
 //     iterated, drift_lr_chi2) > drift_lr_threshold, or drift_shift_chi2 > drift_shift_threshold.
+//     A drift rejection with one common scale (noise_per_axis false) stands only if it holds
+//     under every ratio of the axes' sigmas within declared_sigma_tolerance^2 of the declared
+//     one (drift_axis_ratio: the ratio that passed, when one did).
 //  3. rejected: a change point (manoeuvre) is searched; if two planes explain the window better
 //     than one drifting plane, the latest segment is estimated on its own -> kSegmented.
 //  4. otherwise kNonPlanar: S_beta stays the planar fit's; sigma = fit sigma * sqrt(max(1,
