@@ -196,6 +196,12 @@ void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
                       " ms), so that a channel's stale status is published before its slot is "
                       "freed; 0 = never expire");
   }
+  if (c.estimate_defer_depth >= c.queue_capacity) {
+    errors->push_back("pool.estimate_defer_depth: " + std::to_string(c.estimate_defer_depth) +
+                      " must be below pool.queue_capacity (" + std::to_string(c.queue_capacity) +
+                      "): estimates would be deferred only once samples overflow; 0 = "
+                      "queue_capacity / 16");
+  }
   if (c.max_channels_per_sensor > c.max_channels) {
     errors->push_back("pool.max_channels_per_sensor: " + std::to_string(c.max_channels_per_sensor) +
                       " exceeds pool.max_channels (" + std::to_string(c.max_channels) +
@@ -295,6 +301,8 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetInt("max_channels", &c->max_channels, 1, 1 << 22);
     r.GetInt("channel_expiry_s", &c->channel_expiry_s, 0, kMaxMs / 1000);
     r.GetInt("max_channels_per_sensor", &c->max_channels_per_sensor, 0, 1 << 22);
+    r.GetInt("estimate_defer_depth", &c->estimate_defer_depth, 0, 1 << 22);
+    r.GetInt("estimate_forced_every", &c->estimate_forced_every, 1, 1 << 30);
     r.GetInt("memory_budget_mb", &c->memory_budget_mb, 16, 1 << 24);
   });
   root.GetObject("estimator", [&](ObjectReader& r) {
@@ -442,6 +450,8 @@ PoolOptions ToPoolOptions(const ServiceConfig& c) {
   p.timeline_reset_after = c.timeline_reset_after;
   p.channel_expiry_ns = c.channel_expiry_s * 1'000'000'000;
   p.max_channels_per_sensor = c.max_channels_per_sensor;
+  p.estimate_defer_depth = c.estimate_defer_depth;
+  p.estimate_forced_every = c.estimate_forced_every;
   p.sensor_map = c.sensors.map;
   p.passes.enabled = c.passes.enabled;
   // As `goniobias estimate --pass-gap-s` rounds it: the same gap, the same passes.
@@ -484,6 +494,8 @@ std::string ToJson(const ServiceConfig& c) {
                {"max_channels", c.max_channels},
                {"channel_expiry_s", c.channel_expiry_s},
                {"max_channels_per_sensor", c.max_channels_per_sensor},
+               {"estimate_defer_depth", c.estimate_defer_depth},
+               {"estimate_forced_every", c.estimate_forced_every},
                {"memory_budget_mb", c.memory_budget_mb}};
   j["estimator"] = {{"window_samples", c.channel.window_samples},
                     {"window_ms", c.channel.window_ns / 1'000'000},

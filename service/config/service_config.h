@@ -102,6 +102,11 @@ struct ServiceConfig {
   // A sensor may hold at most this many slots (0 = no quota): one misbehaving source then cannot
   // take every slot.
   std::uint32_t max_channels_per_sensor = 0;
+  // Overload: a worker whose queue holds at least this many messages defers due estimates (their
+  // cadence stretches, counted estimates_deferred) to drain samples first; 0 = queue_capacity/16.
+  std::uint64_t estimate_defer_depth = 0;
+  // While deferring, one estimate still runs per this many messages, so none waits forever.
+  std::uint32_t estimate_forced_every = 16384;
   std::int64_t estimate_period_ms = 1000;  // wall-clock cadence for channels with news
   std::int64_t status_period_ms = 1000;    // ChannelStatus / ServiceStatus cadence
   std::int64_t stale_after_ms = 5000;      // no sample for longer: stale

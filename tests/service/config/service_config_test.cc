@@ -57,6 +57,26 @@ TEST(ServiceConfig, SigmaSourceIsAutoDeclaredOrResiduals) {
   EXPECT_NE(errors.find("estimator.sigma_source"), std::string::npos) << errors;
 }
 
+TEST(ServiceConfig, OverloadKeysReachThePoolAndADeferMarkAtTheQueueIsRefused) {
+  ServiceConfig c;
+  std::string errors;
+  ASSERT_TRUE(ParseServiceConfig(
+      R"({"pool": {"queue_capacity": 4096, "estimate_defer_depth": 512,
+                   "estimate_forced_every": 100}})",
+      &c, &errors))
+      << errors;
+  const PoolOptions p = ToPoolOptions(c);
+  EXPECT_EQ(p.estimate_defer_depth, 512u);
+  EXPECT_EQ(p.estimate_forced_every, 100u);
+  ASSERT_FALSE(ParseServiceConfig(
+      R"({"pool": {"queue_capacity": 4096, "estimate_defer_depth": 4096}})", &c, &errors));
+  EXPECT_NE(errors.find("pool.estimate_defer_depth: 4096 must be below pool.queue_capacity"),
+            std::string::npos)
+      << errors;
+  ASSERT_FALSE(ParseServiceConfig(R"({"pool": {"estimate_forced_every": 0}})", &c, &errors));
+  EXPECT_NE(errors.find("pool.estimate_forced_every"), std::string::npos) << errors;
+}
+
 TEST(ServiceConfig, RejectsInvalidJsonWithAPosition) {
   ServiceConfig c;
   std::string errors;
