@@ -80,6 +80,20 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
     deferred += pool.worker_counters(w).estimates_deferred.load(std::memory_order_relaxed);
   }
   os << "goniobias_estimates_deferred_total " << deferred << '\n';
+  std::uint64_t passes = 0, sensor_updates = 0;
+  for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
+    passes += pool.worker_counters(w).passes.load(std::memory_order_relaxed);
+    sensor_updates += pool.worker_counters(w).sensor_estimates.load(std::memory_order_relaxed);
+  }
+  head("goniobias_passes_total", "counter", "finished passes estimated (docs/sensors.md)");
+  os << "goniobias_passes_total " << passes << '\n';
+  head("goniobias_pass_estimates_published_total", "counter", "pass estimates written to DDS");
+  os << "goniobias_pass_estimates_published_total " << out.pass_estimates_written << '\n';
+  head("goniobias_sensor_updates_total", "counter",
+       "sensor estimates updated from a finished pass (every channel of a sensor on one worker)");
+  os << "goniobias_sensor_updates_total " << sensor_updates << '\n';
+  head("goniobias_sensor_estimates_published_total", "counter", "sensor estimates written to DDS");
+  os << "goniobias_sensor_estimates_published_total " << out.sensor_estimates_written << '\n';
   head("goniobias_estimates_pending", "gauge", "channels due for an estimate, waiting (a worker)");
   per_worker("goniobias_estimates_pending", [&](std::uint32_t w) {
     return pool.worker_counters(w).estimates_pending.load(std::memory_order_relaxed);

@@ -110,8 +110,9 @@ TEST(SensorsLive, PassesAndSensorsArePublishedWithTheOfflineNumbers) {
     o << R"({"passes": {"gap_s": 600}, "sensors": {"map": {"TRK-9": "RADAR-3"}},
              "pool": {"workers": 2}, "status": {"period_ms": 300}})";
   }
+  const int http_port = 20000 + static_cast<int>((::getpid() + 4241) % 20000);
   Child serve({kExe, "serve", "--config", dir + "/serve.json", "--domain", std::to_string(domain),
-               "--log-level", "info"},
+               "--http-port", std::to_string(http_port), "--log-level", "info"},
               dir + "/serve.out", dir + "/serve.err");
   ASSERT_TRUE(serve.started());
   Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
@@ -138,6 +139,22 @@ TEST(SensorsLive, PassesAndSensorsArePublishedWithTheOfflineNumbers) {
       },
       seconds(30)))
       << "the service did not accept every replayed sample";
+  // Each channel's first pass ended at its gap (5 passes), the second is still open: /metrics
+  // counts what was finished, estimated and published, and each updated its sensor.
+  std::string metrics;
+  const auto metric = [&](const char* name) { return testing::MetricValue(metrics, name); };
+  EXPECT_TRUE(testing::WaitUntil(
+      [&] {
+        metrics = testing::HttpGet(http_port, "/metrics");
+        return metric("goniobias_pass_estimates_published_total") >= 5 &&
+               metric("goniobias_sensor_estimates_published_total") >= 5;
+      },
+      seconds(30)))
+      << metrics;
+  EXPECT_EQ(metric("goniobias_passes_total"), 5) << metrics;
+  EXPECT_EQ(metric("goniobias_pass_estimates_published_total"), 5) << metrics;
+  EXPECT_EQ(metric("goniobias_sensor_updates_total"), 5) << metrics;
+  EXPECT_EQ(metric("goniobias_sensor_estimates_published_total"), 5) << metrics;
   // The last pass of each channel is still open (no next sample, idle timeout = the gap, 600 s):
   // the drain closes it, as the end of the file closes it offline.
   serve.Signal(SIGTERM);
