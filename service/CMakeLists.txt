@@ -30,8 +30,10 @@ add_library(goniobias::cli ALIAS goniobias_cli)
 target_include_directories(goniobias_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(goniobias_cli PRIVATE ${GONIOBIAS_WARNINGS})
 find_package(tinyxml2 REQUIRED)  # the TDM reader's XML form (Debian libtinyxml2-dev)
+# The sensor-map parser is the service config's (goniobias_pool: no Fast DDS), so that offline
+# and live read a map the same way.
 target_link_libraries(goniobias_cli PUBLIC goniobias::core nlohmann_json::nlohmann_json CLI11::CLI11
-                      PRIVATE tinyxml2::tinyxml2)
+                      PRIVATE goniobias::pool tinyxml2::tinyxml2)
 
 # ---- pool + config: no Fast DDS here ---------------------------------------------------------
 add_library(goniobias_pool STATIC

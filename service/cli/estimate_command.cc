@@ -13,6 +13,7 @@
 
 #include "cli/tdm_reader.h"
 #include "cli/tdm_writer.h"
+#include "config/service_config.h"
 
 namespace goniobias::cli {
 namespace {
@@ -518,22 +519,17 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
     }
     core::SensorMap sensor_map;
     if (!args->sensor_map.empty()) {
+      // The parser `serve --sensor-map` and the config's sensors.map use: one rule offline and
+      // live (strict JSON: a channel given twice is refused).
       std::ifstream mf(args->sensor_map);
-      const json m = json::parse(mf, nullptr, /*allow_exceptions=*/false);
-      if (!mf || m.is_discarded() || !m.is_object()) {
-        std::fprintf(stderr, "%s: not a JSON object {\"CHANNEL_ID\": \"SENSOR_ID\", ...}\n",
-                     args->sensor_map.c_str());
+      std::stringstream text;
+      text << mf.rdbuf();
+      std::string error;
+      if (!mf || !service::ParseSensorMap(text.str(), &sensor_map, &error)) {
+        std::fprintf(stderr, "%s: %s\n", args->sensor_map.c_str(),
+                     error.empty() ? "cannot read" : error.c_str());
         *exit_code = 2;
         return;
-      }
-      for (const auto& [channel, sensor] : m.items()) {
-        if (!sensor.is_string() || sensor.get<std::string>().empty()) {
-          std::fprintf(stderr, "%s: channel \"%s\": the sensor id must be a non-empty string\n",
-                       args->sensor_map.c_str(), channel.c_str());
-          *exit_code = 2;
-          return;
-        }
-        sensor_map.emplace(channel, sensor.get<std::string>());
       }
     }
     EstimateSettings settings;
