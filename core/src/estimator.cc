@@ -185,7 +185,7 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
   double scale_beta = 1.0, scale_alpha = 1.0;
   bool per_axis = false;
   Eigen::Matrix2d noise_cov = Eigen::Matrix2d::Zero();  // relative variance errors (beta, alpha)
-  Eigen::Vector2d split = Eigen::Vector2d::Ones();      // common scale: the split it stands for
+  Eigen::Vector2d axis_split = Eigen::Vector2d::Ones();  // common scale: the split it stands for
   const auto refit_with = [&](double kb, double ka,
                               const PlaneFit& from) -> std::optional<PlaneFit> {
     for (std::size_t i = 0; i < samples.size(); ++i) {
@@ -204,7 +204,7 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
     scale_alpha *= noise.scale_alpha;
     per_axis = noise.per_axis;
     noise_cov = noise.relative_variance_cov;
-    split = noise.relative_variances;
+    axis_split = noise.relative_variances;
     tested = refit_with(scale_beta, scale_alpha, *tested);
     if (std::abs(noise.scale_beta / noise.scale_alpha - 1.0) < kNoiseRatioSettled) break;
   }
@@ -379,7 +379,7 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
       const double h = sigma_ratio * sigma_ratio;
       const Eigen::Vector2d c(h, -1.0);
       const double var = c.dot(noise_cov * c);
-      const double d = c.dot(split);
+      const double d = c.dot(axis_split);
       return var > 0.0 && std::isfinite(var) && d * d > exclude_chi2 * var;
     };
     bool explained = false;

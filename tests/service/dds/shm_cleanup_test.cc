@@ -64,14 +64,15 @@ TEST_F(ShmCleanupTest, RemovesOnlyWhatNoLiveProcessHolds) {
   Make("fastrtps_port26650");
   Make("fastrtps_port26650_sl");
   Make("sem.fastrtps_port26650_mutex");
-  // Being created right now: unlocked but fresh.
+  // Being created right now: unlocked but fresh. (The file times have whole seconds and a
+  // sanitizer build is slow: the age limit below is far from both 0 s and the dead files' 60 s.)
   Make("fastrtps_aaaabbbbccccdddd", 0);
   Make("fastrtps_aaaabbbbccccdddd_el", 0);
   // Not Fast DDS's.
   Make("libpod_lock");
   Make("fastrtps_short_el");
 
-  const ShmCleanup r = CleanStaleShm(dir_, 1000);
+  const ShmCleanup r = CleanStaleShm(dir_, 30000);
   EXPECT_EQ(r.segments_removed, 1);
   EXPECT_EQ(r.ports_removed, 2);
   EXPECT_EQ(r.in_use, 1);
