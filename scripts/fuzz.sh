@@ -10,7 +10,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 seconds=60
 if [[ "${1:-}" == "--seconds" ]]; then seconds=$2; shift 2; fi
 targets=("$@")
-((${#targets[@]})) || targets=(fuzz_csv fuzz_tdm fuzz_config fuzz_ingest)
+((${#targets[@]})) || targets=(fuzz_csv fuzz_tdm fuzz_config fuzz_ingest fuzz_checkpoint)
 build_dir=${FUZZ_BUILD_DIR:-$root/build-fuzz}
 "$root/scripts/install-deps.sh" >/dev/null
 "$root/scripts/install-deps.sh" --dev >/dev/null

@@ -39,6 +39,7 @@ target_link_libraries(goniobias_cli PUBLIC goniobias::core nlohmann_json::nlohma
 add_library(goniobias_pool STATIC
   pool/channel_registry.cc
   pool/worker_pool.cc
+  pool/checkpoint.cc
   config/service_config.cc
   config/strict_json.cc)
 add_library(goniobias::pool ALIAS goniobias_pool)

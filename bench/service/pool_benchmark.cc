@@ -8,6 +8,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <random>
 #include <string>
 #include <thread>
@@ -87,6 +89,90 @@ BENCHMARK(BM_PoolThroughput)
     ->Args({2, 1000, 0})
     ->Args({1, 1000, 1})
     ->Args({2, 1000, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// The window checkpoint of a running pool: every channel's full 256-sample window copied by
+// its worker (Snapshot) and written to a file (encode, write, fsync, rename), then read back and
+// refilled into a new pool (what a restarted service does before it starts). Arguments: channels.
+// The file goes to $TMPDIR (default /tmp): a tmpfs measures the copy, a disk adds its fsync.
+std::vector<ChannelCheckpoint> FullWindows(int channels) {
+  const std::vector<InputSample> samples = PlanarSamples(channels, 256, 2);
+  std::vector<ChannelCheckpoint> out(static_cast<std::size_t>(channels));
+  for (int k = 0; k < channels; ++k) out[k].channel_id = "bench/" + std::to_string(k);
+  for (std::size_t j = 0; j < samples.size(); ++j) {
+    ChannelCheckpoint& c = out[j % static_cast<std::size_t>(channels)];
+    c.window.push_back(samples[j].sample);
+    c.sigma_defaulted.push_back(0);
+    c.last_seq = samples[j].seq;
+    c.has_seq = true;
+  }
+  return out;
+}
+
+PoolOptions CheckpointBenchOptions(int channels) {
+  PoolOptions o;
+  o.workers = 2;
+  o.max_channels = static_cast<std::uint32_t>(channels);
+  o.channel.recompute_every_samples = 1u << 30;  // the restored windows' estimates aside
+  o.estimate_period_ms = 0;
+  return o;
+}
+
+std::string CheckpointPath() {
+  const char* tmp = std::getenv("TMPDIR");
+  return std::string(tmp != nullptr ? tmp : "/tmp") + "/goniobias_bench_windows.ckpt";
+}
+
+void BM_CheckpointWrite(benchmark::State& state) {
+  const auto channels = static_cast<int>(state.range(0));
+  WorkerPool pool(CheckpointBenchOptions(channels), nullptr);
+  pool.Restore(FullWindows(channels));
+  pool.Start();
+  std::vector<ChannelCheckpoint> windows;
+  // Not timed: the first answer waits for the restored windows' estimates (due at once).
+  if (!pool.Snapshot(&windows, 600000)) state.SkipWithError("snapshot timed out");
+  std::size_t bytes = 0;
+  double snapshot_s = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (!pool.Snapshot(&windows, 60000)) state.SkipWithError("snapshot timed out");
+    snapshot_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!WriteCheckpointFile(CheckpointPath(), windows).empty()) state.SkipWithError("write");
+  }
+  bytes = std::filesystem::file_size(CheckpointPath());
+  pool.StopAndDrain();
+  state.counters["file_MB"] = static_cast<double>(bytes) / 1e6;
+  // The part the workers spend copying (samples wait meanwhile); the rest is the writer's.
+  state.counters["snapshot_ms"] = 1e3 * snapshot_s / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_CheckpointWrite)
+    ->ArgNames({"channels"})
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_CheckpointRestore(benchmark::State& state) {
+  const auto channels = static_cast<int>(state.range(0));
+  if (!WriteCheckpointFile(CheckpointPath(), FullWindows(channels)).empty()) {
+    state.SkipWithError("write");
+  }
+  for (auto _ : state) {
+    bool missing = false;
+    const CheckpointReadResult r = ReadCheckpointFile(CheckpointPath(), &missing);
+    WorkerPool pool(CheckpointBenchOptions(channels), nullptr);
+    const RestoreReport rep = pool.Restore(r.channels);
+    benchmark::DoNotOptimize(rep.samples);
+    state.PauseTiming();  // the pool's teardown is not part of a restart's delay
+    pool.StopAndDrain();
+    state.ResumeTiming();
+  }
+}
+BENCHMARK(BM_CheckpointRestore)
+    ->ArgNames({"channels"})
+    ->Arg(1000)
+    ->Arg(10000)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

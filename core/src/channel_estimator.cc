@@ -108,6 +108,25 @@ Status ChannelEstimator::Add(const Sample& sample) {
   return {};
 }
 
+void ChannelEstimator::CopyWindow(std::vector<Sample>* samples,
+                                  std::vector<std::uint8_t>* sigma_defaulted) const {
+  samples->clear();
+  sigma_defaulted->clear();
+  for (std::size_t i = 0; i < size_; ++i) {
+    samples->push_back(at(i));
+    sigma_defaulted->push_back(defaulted_[(head_ + i) % ring_.size()]);
+  }
+}
+
+Status ChannelEstimator::Readd(const Sample& stored, bool sigma_defaulted) {
+  if (Status added = Add(stored); !added) return added;
+  if (sigma_defaulted) {  // Add saw non-zero (already defaulted) sigmas and marked it 0
+    defaulted_[(head_ + size_ - 1) % ring_.size()] = 1;
+    ++n_defaulted_;
+  }
+  return {};
+}
+
 void ChannelEstimator::Restart() {
   head_ = 0;
   size_ = 0;

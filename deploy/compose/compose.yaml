@@ -96,7 +96,20 @@ services:
     environment:
       <<: *dds-client-env
       GONIOBIAS_HTTP_PORT: "8080"
-    volumes: *config-volumes
+    # The config mounts, plus the window checkpoint's volume (checkpoint.dir): a restarted
+    # container estimates from full windows at once.
+    volumes:
+      - type: bind
+        source: ../config/goniobias-k8s.json
+        target: /etc/goniobias/goniobias.json
+        read_only: true
+      - type: bind
+        source: ../qos/goniobias_qos.xml
+        target: /etc/goniobias/qos.xml
+        read_only: true
+      - type: volume
+        source: goniobias-state
+        target: /var/lib/goniobias
     ports:
       - "127.0.0.1:${GONIOBIAS_HTTP_HOST_PORT:-8080}:8080"
     depends_on:
@@ -139,3 +152,6 @@ services:
 networks:
   dds:
     driver: bridge
+
+volumes:
+  goniobias-state:

@@ -46,6 +46,9 @@ services:
         source: ../qos/goniobias_qos.xml
         target: /etc/goniobias/qos.xml
         read_only: true
+      - type: volume  # its own window checkpoint (checkpoint.dir), never the primary's
+        source: goniobias-standby-state
+        target: /var/lib/goniobias
     ports:
       - "127.0.0.1:${GONIOBIAS_STANDBY_HOST_PORT:-8081}:8080"
     depends_on:
@@ -53,3 +56,6 @@ services:
     # No healthcheck key: the image's HEALTHCHECK on /healthz applies.
     stop_grace_period: 30s
     restart: unless-stopped
+
+volumes:
+  goniobias-standby-state:

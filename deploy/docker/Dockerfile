@@ -78,9 +78,13 @@ RUN missing=$(ldd /usr/local/bin/goniobias /usr/bin/fast-discovery-server | grep
       echo "$missing" >&2; exit 1; \
     fi; \
     /usr/local/bin/goniobias serve --config /etc/goniobias/goniobias.json --print-config >/dev/null
+# /var/lib/goniobias: the window checkpoint's directory (checkpoint.dir in the deploy config),
+# the service user's; a volume mounted there (compose: a named volume, k8s: an emptyDir) starts
+# with this ownership.
 RUN groupadd --system --gid 10001 goniobias \
  && useradd --system --uid 10001 --gid 10001 --no-create-home --home-dir /nonexistent \
-      --shell /usr/sbin/nologin goniobias
+      --shell /usr/sbin/nologin goniobias \
+ && install -d -o 10001 -g 10001 -m 0750 /var/lib/goniobias
 
 # simulate and monitor take --qos-file; without it they read GONIOBIAS_QOS_FILE (dds_node.cc).
 ENV GONIOBIAS_QOS_FILE=/etc/goniobias/qos.xml \

@@ -151,6 +151,8 @@ spec:
               readOnly: true
             - name: tmp
               mountPath: /tmp
+            - name: state
+              mountPath: /var/lib/goniobias
       volumes:
         - name: config
           configMap:
@@ -163,6 +165,9 @@ spec:
         - name: tmp
           emptyDir:
             sizeLimit: 16Mi
+        - name: state
+          emptyDir:
+            sizeLimit: 128Mi
 ---
 # Headless governing Service of the standbys (DNS goniobias-standby-K.goniobias-standby); its
 # annotations let Prometheus scrape the standbys' /metrics as well.

@@ -33,6 +33,10 @@ data:
         "port": 8080,
         "address": "0.0.0.0"
       },
+      "checkpoint": {
+        "dir": "/var/lib/goniobias",
+        "interval_s": 30
+      },
       "log": {
         "level": "info",
         "fastdds_level": "warning"

@@ -133,6 +133,11 @@ spec:
               readOnly: true
             - name: tmp
               mountPath: /tmp
+            # The window checkpoint (checkpoint.dir): an emptyDir outlives the container, so a
+            # container that crashed or was OOM-killed restarts from full windows; a rescheduled
+            # pod starts empty (a volumeClaimTemplate would keep it across nodes).
+            - name: state
+              mountPath: /var/lib/goniobias
       volumes:
         - name: config
           configMap:
@@ -145,6 +150,10 @@ spec:
         - name: tmp
           emptyDir:
             sizeLimit: 16Mi
+        # 4,096 channels x 256 samples x 41 B = 43 MB per checkpoint, and its .tmp while written.
+        - name: state
+          emptyDir:
+            sizeLimit: 128Mi
 ---
 # Headless: the StatefulSet's governing Service (stable DNS goniobias-K.goniobias per pod).
 apiVersion: v1

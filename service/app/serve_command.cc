@@ -13,6 +13,7 @@
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
@@ -109,10 +110,109 @@ class FailureLog {
   std::uint64_t expired_logged_ = 0;
 };
 
-// Runs until a signal or max_runtime_s, publishing status on its period. Returns the signal (0:
-// max runtime reached).
+// The window checkpoint (checkpoint.dir): read once before the pool starts, written on its
+// interval by the main thread and once after the drain. Failures are logged (once per kind until
+// a write succeeds again) and never stop the service: the checkpoint only shortens a restart.
+class WindowCheckpoint {
+ public:
+  explicit WindowCheckpoint(const CheckpointConfig& c)
+      : path_(c.dir.empty() ? "" : c.dir + "/windows.ckpt"),
+        interval_ms_(c.interval_s * 1000),
+        next_ms_(SteadyMs() + interval_ms_) {}
+  bool enabled() const { return !path_.empty(); }
+
+  // Before pool.Start(). A file that does not read whole is moved aside (kept for a post-mortem)
+  // and the service starts with empty windows.
+  void Restore(WorkerPool& pool) {
+    if (!enabled()) return;
+    bool missing = false;
+    const CheckpointReadResult r = ReadCheckpointFile(path_, &missing);
+    if (missing) {
+      spdlog::info("serve: no window checkpoint at {} yet: windows start empty", path_);
+      return;
+    }
+    if (!r.error.empty()) {
+      const std::string aside = path_ + ".corrupt";
+      const bool moved = std::rename(path_.c_str(), aside.c_str()) == 0;
+      spdlog::error("serve: window checkpoint refused ({}); {}; windows start empty", r.error,
+                    moved ? "moved aside to " + aside : "could not move it aside");
+      return;
+    }
+    const RestoreReport rep = pool.Restore(r.channels);
+    spdlog::info("serve: restored {} channel windows ({} samples) from {}{}", rep.channels,
+                 rep.samples, path_,
+                 rep.channels_refused + rep.samples_refused > 0
+                     ? fmt::format("; refused {} channels, {} samples (first: {})",
+                                   rep.channels_refused, rep.samples_refused, rep.first_refusal)
+                     : std::string());
+  }
+
+  // Main thread, on the interval (final: after the drain, whatever the interval). The workers
+  // copy their windows (Snapshot: tens of ms for 10,000 channels); the file is encoded and
+  // written on a thread of its own (seconds for 100 MB with its fsync), so that status
+  // publishing does not wait. An interval that comes while the previous write still runs is
+  // skipped (logged at debug). The final write waits for any write in flight, then writes.
+  void MaybeWrite(WorkerPool& pool, std::int64_t now_ms, bool final_write) {
+    if (!enabled()) return;
+    if (!final_write && (interval_ms_ <= 0 || now_ms < next_ms_)) return;
+    next_ms_ = now_ms + interval_ms_;
+    if (writing_.valid()) {
+      if (!final_write && writing_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) {
+        spdlog::debug("serve: window checkpoint still being written: this interval skipped");
+        return;
+      }
+      Finished(writing_.get(), false);
+    }
+    const std::int64_t t0 = SteadyMs();
+    auto windows = std::make_shared<std::vector<ChannelCheckpoint>>();
+    if (!pool.Snapshot(windows.get(), 5000)) {
+      Failed("the workers did not hand over their windows within 5 s (or ran out of memory)");
+      return;
+    }
+    const std::int64_t snapshot_ms = SteadyMs() - t0;
+    writing_ = std::async(std::launch::async, [path = path_, windows, t0, snapshot_ms] {
+      const std::string e = WriteCheckpointFile(path, *windows);
+      return Outcome{e, windows->size(), snapshot_ms, SteadyMs() - t0};
+    });
+    if (final_write) Finished(writing_.get(), true);
+  }
+
+ private:
+  struct Outcome {
+    std::string error;
+    std::size_t channels;
+    std::int64_t snapshot_ms, total_ms;
+  };
+  void Finished(const Outcome& o, bool final_write) {
+    if (!o.error.empty()) {
+      Failed(o.error);
+      return;
+    }
+    if (!last_error_.empty()) spdlog::info("serve: window checkpoint written again to {}", path_);
+    last_error_.clear();
+    spdlog::log(final_write ? spdlog::level::info : spdlog::level::debug,
+                "serve: window checkpoint of {} channels written to {} in {} ms (windows copied "
+                "in {} ms)",
+                o.channels, path_, o.total_ms, o.snapshot_ms);
+  }
+  void Failed(const std::string& what) {
+    if (what != last_error_) {
+      spdlog::error("serve: window checkpoint not written ({}); the previous one stays", what);
+    }
+    last_error_ = what;
+  }
+  std::string path_;
+  std::int64_t interval_ms_;
+  std::int64_t next_ms_;
+  std::string last_error_;
+  std::future<Outcome> writing_;  // the write in flight, if any
+};
+
+// Runs until a signal or max_runtime_s, publishing status on its period and writing the window
+// checkpoint on its own. Returns the signal (0: max runtime reached).
 int WaitForStop(StopSignals& signals, StatusPublisher& status, FailureLog& failures,
-                std::int64_t status_period_ms, double max_runtime_s) {
+                WindowCheckpoint& checkpoint, WorkerPool& pool, std::int64_t status_period_ms,
+                double max_runtime_s) {
   const std::int64_t t_start = SteadyMs();
   std::int64_t next_status = t_start + status_period_ms;
   for (;;) {
@@ -126,6 +226,7 @@ int WaitForStop(StopSignals& signals, StatusPublisher& status, FailureLog& failu
       status.Publish(false, false);
       next_status = now + status_period_ms;
     }
+    checkpoint.MaybeWrite(pool, now, false);
     const int sig =
         signals.Wait(std::max<std::int64_t>(1, std::min<std::int64_t>(next_status - now, 200)));
     if (sig != 0) {
@@ -232,6 +333,8 @@ int RunServe(const ServeFlags& flags) {
   EstimatePublisher publisher(participant, EstimatePublisherOptionsFor(cfg));
   DdsEstimateSink sink(&publisher, cfg.channel.window_samples, cfg.ownership.warmup_ms);
   WorkerPool pool(pool_options, &sink);
+  WindowCheckpoint checkpoint(cfg.checkpoint);
+  checkpoint.Restore(pool);  // before Start: the refilled windows' estimates are due at once
   pool.Start();
   // Shards follow sensors with the same map the workers use (pool_options.sensor_map).
   ShardFilter shard(cfg.shard.index, cfg.shard.count, &pool_options.sensor_map);
@@ -264,13 +367,15 @@ int RunServe(const ServeFlags& flags) {
 
   StatusPublisher status(cfg.dds.service_name, cfg.stale_after_ms, pool, publisher, &ingest);
   FailureLog failures(pool);
-  WaitForStop(signals, status, failures, cfg.status_period_ms, flags.max_runtime_s);
+  WaitForStop(signals, status, failures, checkpoint, pool, cfg.status_period_ms,
+              flags.max_runtime_s);
 
   const std::int64_t t_stop = SteadyMs();
   shutting_down.store(true);
   ingest.Stop();        // nothing feeds the pool after this
   pool.StopAndDrain();  // final estimates are written by the workers here
-  failures.Check();     // what failed since the last status period
+  checkpoint.MaybeWrite(pool, SteadyMs(), true);
+  failures.Check();  // what failed since the last status period
   // Every channel's final status, then (once estimates and statuses are acknowledged, bounded)
   // the ServiceStatus with shutting_down = true: a reader that sees it has seen everything.
   status.PublishChannels(true);

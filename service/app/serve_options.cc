@@ -22,6 +22,10 @@ void AddServeFlags(CLI::App* cmd, ServeFlags* flags) {
   cmd->add_option("--channel-expiry-s", flags->channel_expiry_s,
                   "a channel without a sample for this long frees its slot (0 = never; "
                   "pool.channel_expiry_s)");
+  cmd->add_option("--checkpoint-dir", flags->checkpoint_dir,
+                  "directory of the window checkpoint (windows.ckpt: written every "
+                  "checkpoint.interval_s and at SIGTERM, read at start; empty = off; "
+                  "checkpoint.dir)");
   cmd->add_option("--max-channels-per-sensor", flags->max_channels_per_sensor,
                   "slots one sensor may hold (0 = no quota; pool.max_channels_per_sensor)");
   cmd->add_option("--queue-capacity", flags->queue_capacity, "messages per worker queue");
@@ -85,6 +89,7 @@ ServiceConfig ResolveServeConfig(const ServeFlags& f) {
   if (f.workers) cfg.workers = *f.workers;
   if (f.max_channels) cfg.max_channels = *f.max_channels;
   if (f.channel_expiry_s) cfg.channel_expiry_s = *f.channel_expiry_s;
+  if (f.checkpoint_dir) cfg.checkpoint.dir = *f.checkpoint_dir;
   if (f.max_channels_per_sensor) cfg.max_channels_per_sensor = *f.max_channels_per_sensor;
   if (f.queue_capacity) cfg.queue_capacity = *f.queue_capacity;
   if (f.http_port) cfg.http_port = *f.http_port;

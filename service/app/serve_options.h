@@ -21,6 +21,7 @@ struct ServeFlags {
   std::optional<std::string> profile, qos_file, log_level;
   std::optional<std::uint32_t> workers, max_channels, max_channels_per_sensor;
   std::optional<std::int64_t> channel_expiry_s;
+  std::optional<std::string> checkpoint_dir;
   std::optional<std::size_t> queue_capacity;
   std::optional<int> http_port;
   std::optional<std::int64_t> estimate_period_ms, status_period_ms;

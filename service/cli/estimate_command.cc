@@ -522,10 +522,10 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       // The parser `serve --sensor-map` and the config's sensors.map use: one rule offline and
       // live (strict JSON: a channel given twice is refused).
       std::ifstream mf(args->sensor_map);
-      std::stringstream text;
-      text << mf.rdbuf();
+      std::stringstream map_text;
+      map_text << mf.rdbuf();
       std::string error;
-      if (!mf || !service::ParseSensorMap(text.str(), &sensor_map, &error)) {
+      if (!mf || !service::ParseSensorMap(map_text.str(), &sensor_map, &error)) {
         std::fprintf(stderr, "%s: %s\n", args->sensor_map.c_str(),
                      error.empty() ? "cannot read" : error.c_str());
         *exit_code = 2;

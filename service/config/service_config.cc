@@ -361,6 +361,10 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetDouble("pass_false_alarm", &c->sensors.pass_false_alarm, 0.0, 0.5, true);
     r.GetDouble("consistency_false_alarm", &c->sensors.consistency_false_alarm, 0.0, 0.5, true);
   });
+  root.GetObject("checkpoint", [&](ObjectReader& r) {
+    r.GetString("dir", &c->checkpoint.dir, true);
+    r.GetInt("interval_s", &c->checkpoint.interval_s, 0, kMaxMs / 1000);
+  });
   root.GetObject("log", [&](ObjectReader& r) {
     r.GetString("level", &c->log_level, false);
     r.GetString("fastdds_level", &c->fastdds_log_level, false);
@@ -436,7 +440,10 @@ std::uint64_t EstimatedMemoryBytes(const ServiceConfig& c) {
          std::uint64_t{c.max_channels} * c.dds.sample_history_depth * kHistoryBytesPerSample +
          (c.passes.enabled
               ? std::uint64_t{c.max_channels} * c.passes.max_pass_bins * kPassBytesPerBin
-              : 0);
+              : 0) +
+         // A checkpoint holds a copy of every window and its encoded file at once (41 B per
+         // sample each) while it is written.
+         (c.checkpoint.dir.empty() ? 0 : 2 * c.max_channels * window * (kRingBytesPerSample + 1));
 }
 
 PoolOptions ToPoolOptions(const ServiceConfig& c) {
@@ -527,6 +534,7 @@ std::string ToJson(const ServiceConfig& c) {
                   {"consistency_false_alarm", c.sensors.consistency_false_alarm}};
   j["status"] = {{"period_ms", c.status_period_ms}, {"stale_after_ms", c.stale_after_ms}};
   j["http"] = {{"port", c.http_port}, {"address", c.http_address}};
+  j["checkpoint"] = {{"dir", c.checkpoint.dir}, {"interval_s", c.checkpoint.interval_s}};
   j["log"] = {{"level", c.log_level}, {"fastdds_level", c.fastdds_log_level}};
   return j.dump(2);
 }

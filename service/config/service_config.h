@@ -56,6 +56,14 @@ struct OwnershipConfig {
   std::int64_t warmup_ms = 0;
 };
 
+// Window checkpoints (docs/service.md, "Restarts"): the channels' windows written to
+// dir/windows.ckpt every interval_s and at the drain, read back at start, so that a restarted
+// service estimates from full windows at once. Empty dir = off.
+struct CheckpointConfig {
+  std::string dir;
+  std::int64_t interval_s = 60;  // 0 = only at the drain (SIGTERM)
+};
+
 // Passes of each channel (docs/sensors.md): split at a gap in sample time (and at manoeuvres),
 // each estimated as a whole, as `goniobias estimate` does with the same keys.
 struct PassesConfig {
@@ -118,6 +126,7 @@ struct ServiceConfig {
   core::ChannelConfig channel;  // window, cadence, default sigmas, max bias
   PassesConfig passes;
   SensorsConfig sensors;
+  CheckpointConfig checkpoint;
   int http_port = 0;  // 0 = no HTTP endpoint
   std::string http_address = "127.0.0.1";
   std::string log_level = "info";             // trace debug info warn error critical off

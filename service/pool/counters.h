@@ -105,6 +105,7 @@ struct alignas(64) WorkerCounters {
   // Passes and sensors (PoolOptions::passes): finished passes estimated, sensor updates made.
   std::atomic<std::uint64_t> passes{0};
   std::atomic<std::uint64_t> sensor_estimates{0};
+  std::atomic<std::uint64_t> snapshot_errors{0};  // checkpoint copies that failed (no memory)
 };
 
 // Totals that belong to no known channel; writer: the ingest thread.

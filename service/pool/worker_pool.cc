@@ -100,6 +100,79 @@ class WorkerPool::Worker {
   std::size_t depth() const { return queue_.size_approx(); }
   WorkerCounters counters;
 
+  // --- Checkpoints ---------------------------------------------------------------------------
+  // Before Start() only (no worker thread yet; std::thread's start publishes what is written
+  // here): the channel's state as its first sample would create it, refilled from `c`.
+  void Seed(std::uint32_t idx, const ChannelCheckpoint& c, RestoreReport* r) {
+    std::unique_ptr<ChannelState>& slot = states_[idx];
+    const std::uint64_t h = Fnv1a64(pool_->registry_.id(idx));
+    slot = std::make_unique<ChannelState>(pool_->options_.channel,
+                                          static_cast<std::uint32_t>(h >> 40));
+    Bump(counters.channels);
+    if (pool_->options_.passes.enabled) StartPasses(idx, *slot);
+    ChannelState& st = *slot;
+    for (std::size_t i = 0; i < c.window.size(); ++i) {
+      const bool defaulted = i < c.sigma_defaulted.size() && c.sigma_defaulted[i] != 0;
+      if (st.estimator.Readd(c.window[i], defaulted)) {
+        ++r->samples;
+      } else {
+        ++r->samples_refused;
+      }
+    }
+    if (c.has_seq) {
+      st.last_seq = c.last_seq;
+      st.has_seq = true;
+      st.max_seen_seq = c.last_seq;
+      st.has_seen_seq = true;
+      st.seen_mask = 1;
+    }
+    if (st.estimator.size() > 0) {
+      pool_->channels_[idx].last_sample_t_ns.store(st.estimator.last_t_ns(),
+                                                   std::memory_order_relaxed);
+      st.dirty = true;
+      // Due now, whatever the count cadence says: the point of the checkpoint is an estimate
+      // from the full window at once (queued as the wall-clock cadence queues, which runs it
+      // without asking the estimator's cadence).
+      if (st.estimator.size() >= st.estimator.config().min_samples) MarkDue(idx, st, true);
+    }
+    TrackActivity(idx, SteadyNs());  // owned, and its expiry counts from the restart
+    ++r->channels;
+  }
+
+  // The windows of this worker's live channels, appended to `out`. The worker's own thread (or
+  // any thread while none runs). Allocates.
+  bool TakeSnapshot(std::vector<ChannelCheckpoint>* out) noexcept {
+    try {
+      for (const std::uint32_t idx : owned_) {
+        if (!states_[idx]) continue;  // failed or released
+        const ChannelState& st = *states_[idx];
+        if (st.estimator.size() == 0) continue;
+        ChannelCheckpoint& c = out->emplace_back();
+        c.channel_id = std::string(pool_->registry_.id(idx));
+        c.last_seq = st.last_seq;
+        c.has_seq = st.has_seq;
+        st.estimator.CopyWindow(&c.window, &c.sigma_defaulted);
+      }
+    } catch (...) {
+      // Out of memory while copying: this worker's channels are left out of this checkpoint
+      // (the previous file stays until a complete one replaces it: see Snapshot's caller).
+      Bump(counters.snapshot_errors);
+      return false;
+    }
+    return true;
+  }
+  void RequestSnapshot() { snapshot_requested_.fetch_add(1, std::memory_order_relaxed); }
+  bool SnapshotReady() const {
+    return snapshot_done_.load(std::memory_order_acquire) ==
+           snapshot_requested_.load(std::memory_order_relaxed);
+  }
+  // After SnapshotReady(): false when the copy failed.
+  bool MoveSnapshot(std::vector<ChannelCheckpoint>* out) {
+    for (ChannelCheckpoint& c : snapshot_) out->push_back(std::move(c));
+    snapshot_.clear();
+    return snapshot_ok_;
+  }
+
  private:
   struct SensorState;
   struct ChannelState {
@@ -196,6 +269,14 @@ class WorkerPool::Worker {
         }
         if (due_count_ > 0) {
           RunDue(n);
+          t1 = SteadyNs();
+        }
+        if (const std::uint64_t r = snapshot_requested_.load(std::memory_order_acquire);
+            r != snapshot_done_.load(std::memory_order_relaxed)) {
+          snapshot_.clear();
+          snapshot_ok_ = TakeSnapshot(&snapshot_);
+          // Release pairs with SnapshotReady's acquire: the copy is complete when seen. SYNC POINT.
+          snapshot_done_.store(r, std::memory_order_release);
           t1 = SteadyNs();
         }
         ++round_;
@@ -646,6 +727,11 @@ class WorkerPool::Worker {
   static constexpr std::int64_t kPassCheckNs = 100'000'000;  // idle-pass scan every 100 ms
   std::atomic<bool> stop_{false};
   std::thread thread_;
+  // Snapshot requests (any one thread) and their completion (this worker): see Snapshot().
+  std::atomic<std::uint64_t> snapshot_requested_{0};
+  std::atomic<std::uint64_t> snapshot_done_{0};
+  std::vector<ChannelCheckpoint> snapshot_;
+  bool snapshot_ok_ = true;
 };
 
 WorkerPool::WorkerPool(const PoolOptions& options, EstimateSink* sink)
@@ -703,11 +789,8 @@ void WorkerPool::Start() {
   for (auto& w : workers_) w->Start();
 }
 
-SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& sample,
-                                std::int64_t receive_wall_ns) {
-  // Acquire pairs with the workers' release increment; the notes themselves come through the
-  // retire queues. One relaxed-cost load per sample while nothing expires.
-  if (retire_pending_.load(std::memory_order_acquire) != 0) ReclaimRetired();
+ChannelRegistry::Lookup WorkerPool::Admit(std::string_view channel_id, bool* quota_refused) {
+  *quota_refused = false;
   ChannelRegistry::Lookup l{ChannelRegistry::Outcome::kChannelLimit, ChannelRegistry::kNone};
   std::uint32_t sensor = ChannelRegistry::kNone;
   if (sensors_ != nullptr) {
@@ -715,8 +798,8 @@ SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& 
     l = registry_.Find(channel_id);
     if (l.outcome == ChannelRegistry::Outcome::kChannelLimit) {  // not present
       if (!QuotaAdmits(channel_id, &sensor)) {
-        Bump(ingest_.rejected_sensor_quota);
-        return SubmitResult::kSensorQuota;
+        *quota_refused = true;
+        return l;
       }
       l = registry_.FindOrInsert(channel_id);
       if (l.outcome != ChannelRegistry::Outcome::kInserted && sensor != ChannelRegistry::kNone &&
@@ -727,6 +810,27 @@ SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& 
   } else {
     l = registry_.FindOrInsert(channel_id);
   }
+  if (l.outcome == ChannelRegistry::Outcome::kInserted) {
+    owner_[l.index] = WorkerOf(l.index);
+    if (sensors_ != nullptr) {
+      sensor_of_[l.index] = sensor;  // kNone: an id with an empty sensor part, not counted
+      if (sensor != ChannelRegistry::kNone) ++sensor_slots_[sensor];
+    }
+  }
+  return l;
+}
+
+SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& sample,
+                                std::int64_t receive_wall_ns) {
+  // Acquire pairs with the workers' release increment; the notes themselves come through the
+  // retire queues. One relaxed-cost load per sample while nothing expires.
+  if (retire_pending_.load(std::memory_order_acquire) != 0) ReclaimRetired();
+  bool quota_refused = false;
+  const ChannelRegistry::Lookup l = Admit(channel_id, &quota_refused);
+  if (quota_refused) {
+    Bump(ingest_.rejected_sensor_quota);
+    return SubmitResult::kSensorQuota;
+  }
   switch (l.outcome) {
     case ChannelRegistry::Outcome::kInvalidId:
       Bump(ingest_.rejected_invalid_channel_id);
@@ -735,12 +839,6 @@ SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& 
       Bump(ingest_.rejected_channel_limit);
       return SubmitResult::kChannelLimit;
     case ChannelRegistry::Outcome::kInserted:
-      owner_[l.index] = WorkerOf(l.index);
-      if (sensors_ != nullptr) {
-        sensor_of_[l.index] = sensor;  // kNone: an id with an empty sensor part, not counted
-        if (sensor != ChannelRegistry::kNone) ++sensor_slots_[sensor];
-      }
-      break;
     case ChannelRegistry::Outcome::kFound:
       break;
   }
@@ -833,6 +931,65 @@ bool WorkerPool::QuotaAdmits(std::string_view channel_id, std::uint32_t* sensor)
     if (options_.on_sensor_quota) options_.on_sensor_quota(sensor_id);
   }
   return false;
+}
+
+RestoreReport WorkerPool::Restore(const std::vector<ChannelCheckpoint>& channels) {
+  if (started_) throw std::logic_error("pool: Restore() after Start()");
+  RestoreReport r;
+  const auto refuse = [&r](const ChannelCheckpoint& c, const char* why) {
+    if (r.first_refusal.empty()) r.first_refusal = "channel '" + c.channel_id + "': " + why;
+    ++r.channels_refused;
+  };
+  for (const ChannelCheckpoint& c : channels) {
+    if (c.window.empty()) continue;
+    bool quota_refused = false;
+    const ChannelRegistry::Lookup l = Admit(c.channel_id, &quota_refused);
+    if (quota_refused) {
+      refuse(c, "its sensor holds pool.max_channels_per_sensor channels");
+      continue;
+    }
+    switch (l.outcome) {
+      case ChannelRegistry::Outcome::kInvalidId:
+        refuse(c, "invalid channel id");
+        continue;
+      case ChannelRegistry::Outcome::kChannelLimit:
+        refuse(c, "pool.max_channels reached");
+        continue;
+      case ChannelRegistry::Outcome::kFound:
+        refuse(c, "listed twice");
+        continue;
+      case ChannelRegistry::Outcome::kInserted:
+        break;
+    }
+    workers_[owner_[l.index]]->Seed(l.index, c, &r);
+  }
+  return r;
+}
+
+bool WorkerPool::Snapshot(std::vector<ChannelCheckpoint>* out, std::int64_t timeout_ms) {
+  out->clear();
+  if (!started_ || stopped_) {  // no worker thread runs: the state is ours to read
+    bool ok = true;
+    for (auto& w : workers_) ok = w->TakeSnapshot(out) && ok;
+    if (!ok) out->clear();
+    return ok;
+  }
+  for (auto& w : workers_) w->RequestSnapshot();
+  bool ok = true;
+  const std::int64_t deadline = SteadyNs() + timeout_ms * 1'000'000;
+  for (auto& w : workers_) {
+    while (!w->SnapshotReady()) {
+      if (SteadyNs() >= deadline) {
+        // The copies already made stay with their workers and are replaced at the next request.
+        out->clear();
+        return false;
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    ok = w->MoveSnapshot(out) && ok;
+  }
+  if (!ok) out->clear();
+  return ok;
 }
 
 void WorkerPool::StopAndDrain() {

@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <string>
 #include <string_view>
 #include <thread>
 #include <vector>
@@ -28,6 +29,7 @@
 #include "goniobias/core/sensor_id.h"
 #include "goniobias/core/types.h"
 #include "pool/channel_registry.h"
+#include "pool/checkpoint.h"
 #include "pool/counters.h"
 
 namespace goniobias::service {
@@ -118,6 +120,15 @@ enum class SubmitResult : std::uint8_t {
   kSensorQuota
 };
 
+// What Restore() did with a checkpoint.
+struct RestoreReport {
+  std::uint64_t channels = 0;          // channels whose window was refilled
+  std::uint64_t samples = 0;           // samples put back into windows
+  std::uint64_t channels_refused = 0;  // invalid id, channel limit or sensor quota
+  std::uint64_t samples_refused = 0;   // refused by the estimator's checks (another config)
+  std::string first_refusal;           // the first refused channel and why ("" when none)
+};
+
 class WorkerPool {
  public:
   // Allocates queues, registry and counters. Throws std::invalid_argument on bad options.
@@ -126,7 +137,23 @@ class WorkerPool {
   WorkerPool(const WorkerPool&) = delete;
   WorkerPool& operator=(const WorkerPool&) = delete;
 
+  // Refills the windows of the checkpointed channels (a restarted service), before Start().
+  // Each channel takes its slot as its first sample would (limit and quota apply), its samples go
+  // through the estimator's checks again (a changed config may refuse some), its last seq is
+  // remembered (the outage then counts as seq_gaps) and its estimate falls due at once: the first
+  // estimates after a restart come from full windows. Passes are not checkpointed (a SIGTERM
+  // publishes the open ones at the drain). Counts nothing as received: these samples were
+  // counted by the instance that received them.
+  RestoreReport Restore(const std::vector<ChannelCheckpoint>& channels);
+
   void Start();
+
+  // The windows of every live channel, for a checkpoint. While the workers run, each copies its
+  // own channels between two dequeues when asked (a copy of window_samples samples per channel:
+  // the worker's samples wait meanwhile) and this call waits up to timeout_ms for all of them;
+  // false on timeout (`out` then holds nothing). Before Start() or after StopAndDrain() it
+  // reads the state directly. One caller at a time; not the producer's thread's job (it waits).
+  bool Snapshot(std::vector<ChannelCheckpoint>* out, std::int64_t timeout_ms);
 
   // Single producer. Resolves the channel, counts it, and enqueues without blocking. Every
   // outcome other than kQueued is counted (per channel for a full queue, in ingest_counters()
@@ -181,6 +208,9 @@ class WorkerPool {
     std::uint32_t generation;
     std::uint64_t processed;
   };
+  // Submit's and Restore's admission of a channel id (registry, owner, quota): the lookup, with
+  // kInserted/kFound when the channel has a slot. *quota_refused is set when the quota refused.
+  ChannelRegistry::Lookup Admit(std::string_view channel_id, bool* quota_refused);
   void ReclaimRetired();
   void FreeSlot(std::uint32_t index);
   bool QuotaAdmits(std::string_view channel_id, std::uint32_t* sensor);

@@ -214,5 +214,54 @@ TEST(ChannelEstimator, StaggeredCadenceDelaysTheFirstEstimateBeyondMinSamples) {
   EXPECT_EQ(due_at, (std::vector<int>{10, 20, 30}));
 }
 
+// A checkpoint refills a new estimator (a restarted service) with the window as it was: the
+// estimate from the refilled window is the one the old estimator gives, defaulted sigmas included
+// (some samples here carry no sigma of their own, so the window's sigma source is mixed), and the
+// refilled window is due at once instead of after another recompute_every samples.
+TEST(ChannelEstimator, ARefilledWindowEstimatesAsTheOriginalAndIsDueAtOnce) {
+  ChannelConfig cfg;
+  cfg.window_samples = 200;
+  cfg.recompute_every_samples = 50;
+  ChannelEstimator original(cfg);
+  TrackSpec spec;
+  spec.n_samples = 260;
+  spec.s_beta_rad = 0.1 * kDegToRad;
+  std::mt19937_64 rng(77);
+  auto track = MakeTrack(spec, rng);
+  for (std::size_t i = 0; i < track.size(); ++i) {
+    if (i % 3 == 0) track[i].sigma_beta_rad = track[i].sigma_alpha_rad = 0.0;
+    track[i].alpha_rad += 2.0 * kPi;  // stored normalised: refilling must not turn it again
+    ASSERT_TRUE(original.Add(track[i]).ok());
+  }
+  std::vector<Sample> window;
+  std::vector<std::uint8_t> defaulted;
+  original.CopyWindow(&window, &defaulted);
+  ASSERT_EQ(window.size(), 200u);
+  ASSERT_EQ(defaulted.size(), 200u);
+  int n_defaulted = 0;
+  for (std::uint8_t d : defaulted) n_defaulted += d;
+  EXPECT_GT(n_defaulted, 50);
+  EXPECT_LT(n_defaulted, 150);
+
+  ChannelEstimator refilled(cfg);
+  EXPECT_FALSE(refilled.EstimateDue());
+  for (std::size_t i = 0; i < window.size(); ++i) {
+    ASSERT_TRUE(refilled.Readd(window[i], defaulted[i] != 0).ok());
+  }
+  EXPECT_TRUE(refilled.EstimateDue());
+  EXPECT_EQ(refilled.last_t_ns(), original.last_t_ns());
+  std::vector<Sample> scratch;
+  const BiasEstimate a = original.Estimate(scratch);
+  const BiasEstimate b = refilled.Estimate(scratch);
+  ASSERT_TRUE(HasEstimate(a.status));
+  EXPECT_EQ(b.status, a.status);
+  EXPECT_EQ(b.n_samples, a.n_samples);
+  EXPECT_EQ(b.s_beta_rad, a.s_beta_rad);
+  EXPECT_EQ(b.sigma_s_beta_rad, a.sigma_s_beta_rad);
+  EXPECT_EQ(b.sigma_source, a.sigma_source);
+  // A refilled sample is checked as any: time order still holds.
+  EXPECT_EQ(refilled.Readd(window.front(), false).error().code, ErrorCode::kTimeBackwards);
+}
+
 }  // namespace
 }  // namespace goniobias::core

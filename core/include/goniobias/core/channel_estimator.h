@@ -79,6 +79,15 @@ class ChannelEstimator {
   // the cadence's stagger stay. Never allocates.
   void Restart();
 
+  // Checkpoints (a service that restarts resumes from full windows): the window as stored,
+  // oldest first (alpha normalised, zero sigmas replaced by the defaults), and per sample whether
+  // a sigma took the default. Allocates into the caller's vectors.
+  void CopyWindow(std::vector<Sample>* samples, std::vector<std::uint8_t>* sigma_defaulted) const;
+
+  // Adds one sample of CopyWindow's output, as Add() does (the same checks and errors), keeping
+  // its defaulted-sigma mark. The cadence counts it: a refilled full window is due at once.
+  Status Readd(const Sample& stored, bool sigma_defaulted);
+
   // True when enough samples arrived since the last Estimate() (by count or by time).
   [[nodiscard]] bool EstimateDue() const;
 
