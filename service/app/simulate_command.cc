@@ -44,8 +44,8 @@ struct SimulateFlags {
 };
 
 // The names --faults accepts (checked by CLI11 before RunSimulate).
-const std::vector<std::string> kFaultNames = {"nan",       "dup",     "duplicates",
-                                              "backwards", "dropout", "nonplanar"};
+const std::vector<std::string> kFaultNames = {"nan",     "dup",       "duplicates", "backwards",
+                                              "dropout", "nonplanar", "future",     "absurd"};
 
 FaultKinds ParseFaults(const std::vector<std::string>& names) {
   FaultKinds k;
@@ -55,6 +55,8 @@ FaultKinds ParseFaults(const std::vector<std::string>& names) {
     if (n == "backwards") k.backwards = true;
     if (n == "dropout") k.dropout = true;
     if (n == "nonplanar") k.nonplanar = true;
+    if (n == "future") k.future = true;
+    if (n == "absurd") k.absurd = true;
   }
   return k;
 }
@@ -186,7 +188,10 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
       "alpha swept over the run, degrees (default 90)");
   cmd->add_flag("!--send-sigmas", f->sim.send_sigmas,
                 "send sigma 0 (the service's default sigmas apply)");
-  cmd->add_option("--faults", f->faults, "comma list of nan,dup,backwards,dropout,nonplanar")
+  cmd->add_option(
+         "--faults", f->faults,
+         "comma list of nan,dup,backwards,dropout,nonplanar,future (a sample stamped in 2100), "
+         "absurd (sigma 1e300 or 1e-300, alpha 1e300)")
       ->delimiter(',')
       ->check(CLI::IsMember(kFaultNames));
   cmd->add_option("--fault-channels", f->sim.fault_channels,

@@ -71,15 +71,17 @@ void Simulator::Emit(std::uint32_t k, std::uint64_t tick, std::vector<InputSampl
 
   if (t.faulty && fault_draw < opt_.fault_rate) {
     // Pick one enabled kind uniformly.
-    bool kinds[4] = {opt_.faults.nan, opt_.faults.duplicate, opt_.faults.backwards,
-                     opt_.faults.dropout};
+    // New kinds go at the end: a seed gives the same faults as before for the older kinds.
+    constexpr int kKinds = 6;
+    bool kinds[kKinds] = {opt_.faults.nan,     opt_.faults.duplicate, opt_.faults.backwards,
+                          opt_.faults.dropout, opt_.faults.future,    opt_.faults.absurd};
     int enabled = 0;
     for (bool b : kinds) enabled += b ? 1 : 0;
     if (enabled > 0) {
       int pick = static_cast<int>(kind_draw * enabled);
       if (pick >= enabled) pick = enabled - 1;
       int kind = -1;
-      for (int i = 0; i < 4; ++i) {
+      for (int i = 0; i < kKinds; ++i) {
         if (kinds[i] && pick-- == 0) {
           kind = i;
           break;
@@ -113,6 +115,30 @@ void Simulator::Emit(std::uint32_t k, std::uint64_t tick, std::vector<InputSampl
           ++t.injected_dropout;
           s.last_t_ns = in.sample.t_ns;
           return;
+        case 4: {
+          InputSample wild = in;  // its own seq; the good sample follows with the next one
+          wild.sample.t_ns = 4'102'444'800'000'000'000;  // 2100-01-01T00:00:00Z
+          out->push_back(wild);
+          ++t.sent;
+          ++t.injected_future;
+          in.seq = ++s.seq;
+          break;
+        }
+        case 5: {
+          InputSample wild = in;
+          const std::uint64_t n = t.injected_absurd_sigma + t.injected_absurd_alpha;
+          if (n % 3 == 2) {
+            wild.sample.alpha_rad = 1e300;
+            ++t.injected_absurd_alpha;
+          } else {
+            wild.sample.sigma_beta_rad = n % 3 == 0 ? 1e300 : 1e-300;
+            ++t.injected_absurd_sigma;
+          }
+          out->push_back(wild);
+          ++t.sent;
+          in.seq = ++s.seq;
+          break;
+        }
         default:
           break;
       }
@@ -143,6 +169,9 @@ std::string Simulator::TruthJson() const {
                           {"duplicate", t.injected_duplicate},
                           {"backwards", t.injected_backwards},
                           {"dropout", t.injected_dropout},
+                          {"future", t.injected_future},
+                          {"absurd_sigma", t.injected_absurd_sigma},
+                          {"absurd_alpha", t.injected_absurd_alpha},
                           {"nonplanar_samples", t.nonplanar_samples}}}};
   }
   j["options"] = {{"channels", opt_.channels},

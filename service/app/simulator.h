@@ -20,6 +20,10 @@ struct FaultKinds {
   bool backwards = false;  // an extra sample 1 s older than the previous one
   bool dropout = false;    // a sample not sent (seq still advances)
   bool nonplanar = false;  // the middle third of the run leaves the plane (beta drifts)
+  bool future = false;     // an extra sample stamped in the year 2100 (a publisher clock gone wild)
+  // An extra finite but absurd sample, in turn: sigma 1e300 rad, sigma 1e-300 rad, alpha 1e300
+  // rad (one such sample made every fit of its window fail, or an `ok` estimate 3.7 sigma off).
+  bool absurd = false;
 };
 
 struct SimulatorOptions {
@@ -49,6 +53,7 @@ struct ChannelTruth {
   std::uint64_t sent = 0;  // samples emitted (including injected faults)
   std::uint64_t injected_nan = 0, injected_duplicate = 0, injected_backwards = 0;
   std::uint64_t injected_dropout = 0, nonplanar_samples = 0;
+  std::uint64_t injected_future = 0, injected_absurd_sigma = 0, injected_absurd_alpha = 0;
 };
 
 class Simulator {

@@ -1,0 +1,120 @@
+// The fault scenarios that poisoned a channel before the plausibility checks, live: real serve /
+// simulate / monitor processes on loopback UDP. Samples stamped in the year 2100 (before, one of
+// them made every later sample of its channel `time_backwards` for good, and the estimate froze
+// at 2100) and finite but absurd samples (sigma 1e300 or 1e-300, alpha 1e300: every fit of the
+// window failed, or an `ok` estimate 3.7 sigma off) are refused and counted exactly by reason;
+// the faulty channels refuse nothing else and, like the clean ones, end `ok` within 4 sigma;
+// the accounting identity holds per channel and for the service.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "integration/process_util.h"
+
+namespace goniobias::service {
+namespace {
+
+using nlohmann::json;
+using std::chrono::seconds;
+using testing::Child;
+
+const std::string kExe = GONIOBIAS_EXE;
+
+TEST(FaultsLive, FutureAndAbsurdSamplesAreRefusedByReasonAndPoisonNoChannel) {
+  const int domain = testing::TestDomain(8);
+  const std::string dir = testing::TempDir("faults_live");
+  Child serve({kExe, "serve", "--domain", std::to_string(domain), "--profile",
+               "goniobias_udp_loopback", "--workers", "2", "--max-channels", "64",
+               "--estimate-period-ms", "500", "--status-period-ms", "300", "--log-level", "info"},
+              dir + "/serve.out", dir + "/serve.err");
+  Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
+                 "--until-shutdown", "--duration-s", "120"},
+                dir + "/monitor.out", dir + "/monitor.err");
+  Child sim({kExe,
+             "simulate",
+             "--domain",
+             std::to_string(domain),
+             "--channels",
+             "20",
+             "--rate-hz",
+             "25",
+             "--duration-s",
+             "8",
+             "--seed",
+             "91",
+             "--faults",
+             "future,absurd",
+             "--fault-channels",
+             "6",
+             "--fault-rate",
+             "0.08",
+             "--truth-out",
+             dir + "/truth.json",
+             "--no-truth-stdout"},
+            dir + "/sim.out", dir + "/sim.err");
+  ASSERT_EQ(sim.Wait(seconds(60)).value_or(-1), 0) << sim.Stderr();
+  serve.Signal(SIGINT);
+  ASSERT_EQ(serve.Wait(seconds(20)).value_or(-1), 0) << serve.Stderr();
+  ASSERT_TRUE(monitor.Wait(seconds(30)).has_value());
+
+  const json truth = json::parse(Child::Slurp(dir + "/truth.json"));
+  std::map<std::string, json> status, estimate;
+  json service;
+  for (json& j : testing::ReadJsonLines(monitor.Stdout())) {
+    const std::string type = j.at("type");
+    if (type == "channel_status") status[j.at("channel_id")] = j;
+    if (type == "estimate") estimate[j.at("channel_id")] = j;
+    if (type == "service_status") service = j;
+  }
+  ASSERT_FALSE(service.is_null()) << monitor.Stderr();
+  const auto u64 = [](const json& j, const char* k) { return j.at(k).get<std::uint64_t>(); };
+  EXPECT_EQ(u64(service, "samples_received"),
+            u64(service, "samples_accepted") + u64(service, "samples_rejected"))
+      << service.dump();
+
+  std::uint64_t future = 0, absurd_sigma = 0, absurd_alpha = 0, exact = 0;
+  for (const auto& [id, t] : truth.at("channels").items()) {
+    ASSERT_TRUE(status.count(id)) << id;
+    const json& s = status.at(id);
+    const json& r = s.at("rejected");
+    std::uint64_t rejected = 0;
+    for (const auto& [k, v] : r.items()) rejected += v.get<std::uint64_t>();
+    EXPECT_EQ(u64(s, "samples_received"), u64(s, "samples_accepted") + rejected) << id;
+    const json& inj = t.at("injected");
+    future += u64(inj, "future");
+    absurd_sigma += u64(inj, "absurd_sigma");
+    absurd_alpha += u64(inj, "absurd_alpha");
+    // Nothing else refused: the future samples did not turn the channel's later ones backwards.
+    EXPECT_EQ(u64(r, "time_backwards"), 0u) << id << ": " << s.dump();
+    EXPECT_EQ(rejected, u64(r, "time_in_future") + u64(r, "sigma_out_of_bounds") +
+                            u64(r, "alpha_out_of_range"))
+        << id << ": " << s.dump();
+    if (u64(s, "samples_received") == u64(t, "samples_sent")) {  // no DDS loss: exact counts
+      ++exact;
+      EXPECT_EQ(u64(r, "time_in_future"), u64(inj, "future")) << id;
+      EXPECT_EQ(u64(r, "sigma_out_of_bounds"), u64(inj, "absurd_sigma")) << id;
+      EXPECT_EQ(u64(r, "alpha_out_of_range"), u64(inj, "absurd_alpha")) << id;
+    }
+    ASSERT_TRUE(estimate.count(id)) << id;
+    const json& e = estimate.at(id);
+    EXPECT_EQ(e.at("status"), "ok") << id << " " << e.dump();
+    EXPECT_LT(e.at("t_ns").get<std::int64_t>(), 4'000'000'000'000'000'000) << id;  // not 2100
+    const double z = (e.at("s_beta_rad").get<double>() - t.at("s_beta_rad").get<double>()) /
+                     e.at("sigma_s_beta_rad").get<double>();
+    EXPECT_LT(std::abs(z), 4.0) << id << " " << e.dump();
+  }
+  // The faults happened (the seed's draw), and every channel was compared exactly on a loopback.
+  EXPECT_GT(future, 0u);
+  EXPECT_GT(absurd_sigma, 0u);
+  EXPECT_GT(absurd_alpha, 0u);
+  EXPECT_GE(exact, 18u);
+  std::printf("[ info ] injected: %lu future, %lu absurd sigma, %lu absurd alpha; exact on %lu\n",
+              static_cast<unsigned long>(future), static_cast<unsigned long>(absurd_sigma),
+              static_cast<unsigned long>(absurd_alpha), static_cast<unsigned long>(exact));
+}
+
+}  // namespace
+}  // namespace goniobias::service
