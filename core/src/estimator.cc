@@ -184,7 +184,7 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
   rescaled.assign(samples.begin(), samples.end());
   double scale_beta = 1.0, scale_alpha = 1.0;
   bool per_axis = false;
-  Eigen::Matrix2d noise_cov = Eigen::Matrix2d::Zero();  // relative variance errors (beta, alpha)
+  Eigen::Matrix2d noise_cov = Eigen::Matrix2d::Zero();   // relative variance errors (beta, alpha)
   Eigen::Vector2d axis_split = Eigen::Vector2d::Ones();  // common scale: the split it stands for
   const auto refit_with = [&](double kb, double ka,
                               const PlaneFit& from) -> std::optional<PlaneFit> {
