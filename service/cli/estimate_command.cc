@@ -11,6 +11,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "cli/corrected_writer.h"
 #include "cli/tdm_reader.h"
 #include "cli/tdm_writer.h"
 #include "config/service_config.h"
@@ -387,6 +388,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
     double pass_gap_s = 60.0;
     double sensor_process_noise_rad2_per_s = 0.0;
     std::string sensor_map;
+    std::string corrected_out;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
@@ -475,6 +477,12 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--sensor-map", args->sensor_map,
                   "JSON file {\"CHANNEL_ID\": \"SENSOR_ID\", ...}: channels assigned to sensors "
                   "explicitly; others belong to the part of their id before the first '/'");
+  cmd->add_option("--corrected-out", args->corrected_out,
+                  "also write a CSV of every accepted sample with beta_corrected_rad = beta - "
+                  "S_beta of its sensor (else of its channel when ok; else uncorrected, "
+                  "correction_source none), the sigma widened by the estimate's (root-sum-square) "
+                  "and the estimate applied (docs/service.md, \"Compensated angles\"); if it "
+                  "cannot be written: exit 2, no JSON");
   cmd->callback([args, exit_code, cmd]() {
     std::ifstream file;
     std::istream* in = &std::cin;
@@ -548,7 +556,18 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
                                                                 : core::SigmaSource::kDeclared;
     }
     std::vector<EstimatedChannel> estimated;
-    json out = EstimateChannels(data, settings, args->tdm_out.empty() ? nullptr : &estimated);
+    const bool keep_samples = !args->tdm_out.empty() || !args->corrected_out.empty();
+    json out = EstimateChannels(data, settings, keep_samples ? &estimated : nullptr);
+    if (!args->corrected_out.empty()) {
+      std::ofstream corrected(args->corrected_out);
+      if (corrected) WriteCorrectedCsv(out, estimated, corrected);
+      corrected.close();
+      if (!corrected) {
+        std::fprintf(stderr, "%s: cannot write file\n", args->corrected_out.c_str());
+        *exit_code = 2;
+        return;
+      }
+    }
     if (!args->tdm_out.empty() && !WriteTdmOut(*args, text, data, std::move(estimated))) {
       *exit_code = 2;
       return;
