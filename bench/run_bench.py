@@ -180,11 +180,14 @@ def bench_accuracy(bld, out, quick):
 
 
 def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, pki=None,
-                     rate_hz=0, recompute_every=1000000, seconds=None, passes=None):
+                     rate_hz=0, recompute_every=1000000, seconds=None, passes=None,
+                     compensation=None):
     """rate_hz: total samples/s of the load generator (0 = as fast as write() returns);
     recompute_every: the service's count cadence (the default 1000000 leaves estimation to the
     once-a-second wall clock; 32 is the service's own default, the overload case); passes: force
-    the service's passes and sensors on or off (None: the service's default)."""
+    the service's passes and sensors on or off (None: the service's default); compensation:
+    "on" republishes every accepted sample on CorrectedAngleSamples (one more message per input
+    message; None/"off": the service's default, off)."""
     rows = []
     ks = ks or ([10, 100] if quick else [10, 100, 1000, 10000])
     profiles = profiles or ["goniobias_shm", "goniobias_udp_loopback"]
@@ -207,10 +210,12 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                     with open(map_path, "w") as f:
                         json.dump({f"bench-{c:05d}": f"SENSOR-{c // 8}" for c in range(k)}, f)
                     pass_args += ["--sensor-map", map_path]
+                comp_args = [] if compensation is None else [
+                    "--compensation", "true" if compensation == "on" else "false"]
                 svc = Service(exe, domain, profile, k,
                               extra=["--recompute-every", str(recompute_every),
                                      "--estimate-period-ms", "1000",
-                                     *pass_args, *security_args(pki, "service")])
+                                     *pass_args, *comp_args, *security_args(pki, "service")])
                 try:
                     before = metrics(svc.port)
                     cpu0 = cpu_seconds(svc.proc.pid)
@@ -234,6 +239,16 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                 overflow = after.get('goniobias_samples_rejected_total{reason="queue_overflow"}', 0)
                 row = {"profile": profile, "secure": bool(pki), "batch": batch, "channels": k,
                        "passes": passes or "default",
+                       "compensation": compensation or "default",
+                       # Messages in (the load generator's writes) and out on CorrectedAngleSamples.
+                       "input_messages": pub.get("messages", -(-pub["samples"] // batch)),
+                       "corrected_messages": after.get(
+                           "goniobias_corrected_messages_published_total", 0)
+                       - before.get("goniobias_corrected_messages_published_total", 0),
+                       "corrected_samples": after.get(
+                           "goniobias_corrected_samples_published_total", 0)
+                       - before.get("goniobias_corrected_samples_published_total", 0),
+                       "corrected_failed": after.get("goniobias_corrected_samples_failed_total", 0),
                        "pub_samples": pub["samples"], "pub_seconds": pub["seconds"],
                        "bare_samples": bare["samples"], "service_samples": delivered,
                        "service_queue_overflow": overflow,
@@ -250,7 +265,9 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                 log(f"  bare {row['bare_per_s']:.0f}/s service {row['service_per_s']:.0f}/s "
                     f"ratio {row['ratio'] if row['ratio'] is None else round(row['ratio'], 3)} "
                     f"cpu {row['service_cpu_percent']:.0f}% overflow {overflow} "
-                    f"estimates {row['estimates']} deferred {row['estimates_deferred']}")
+                    f"estimates {row['estimates']} deferred {row['estimates_deferred']}"
+                    f" in_msgs {row['input_messages']} corrected_msgs {row['corrected_messages']}"
+                    f" corrected {row['corrected_samples']} failed {row['corrected_failed']}")
     return rows
 
 
@@ -376,6 +393,9 @@ def main():
     ap.add_argument("--passes", choices=["on", "off"], default=None,
                     help="throughput: force the service's passes and sensors on or off "
                          "(default: the service's default, on)")
+    ap.add_argument("--compensation", choices=["on", "off"], default=None,
+                    help="throughput: republish every accepted sample corrected on "
+                         "CorrectedAngleSamples (default: the service's default, off)")
     args = ap.parse_args()
     globals()["QOS_FILE"] = os.path.abspath(args.qos_file)
     out = args.out or os.path.join(args.build_dir, "bench-results")
@@ -399,7 +419,8 @@ def main():
                                                  rate_hz=args.rate_hz,
                                                  recompute_every=args.recompute_every,
                                                  seconds=args.seconds or None,
-                                                 passes=args.passes)
+                                                 passes=args.passes,
+                                                 compensation=args.compensation)
     if "latency" in only:
         results["latency"] = bench_latency(exe, tb, out, args.quick)
     if "memory" in only:

@@ -42,4 +42,14 @@ void DdsEstimateSink::OnSensor(std::string_view sensor_id, std::uint32_t /*worke
   }
 }
 
+void DdsEstimateSink::OnCorrected(std::string_view channel_id, std::string_view sensor_id,
+                                  std::uint32_t /*worker*/,
+                                  std::span<const CorrectedSample> samples) noexcept {
+  try {
+    publisher_->WriteCorrectedSamples(channel_id, sensor_id, samples);
+  } catch (...) {
+    failures_.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
 }  // namespace goniobias::service

@@ -35,6 +35,10 @@ class DdsEstimateSink final : public EstimateSink {
               const core::PassEstimate& pass) noexcept override;
   void OnSensor(std::string_view sensor_id, std::uint32_t worker, const core::SensorEstimate& e,
                 std::uint64_t sensor_seq) noexcept override;
+  // Compensation: one CorrectedAngleSamples message per call; a refused write is counted by the
+  // publisher (corrected_samples_failed), never retried.
+  void OnCorrected(std::string_view channel_id, std::string_view sensor_id, std::uint32_t worker,
+                   std::span<const CorrectedSample> samples) noexcept override;
 
   std::uint64_t failures() const { return failures_.load(std::memory_order_relaxed); }
   std::uint64_t held() const { return held_.load(std::memory_order_relaxed); }

@@ -94,6 +94,23 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
   os << "goniobias_sensor_updates_total " << sensor_updates << '\n';
   head("goniobias_sensor_estimates_published_total", "counter", "sensor estimates written to DDS");
   os << "goniobias_sensor_estimates_published_total " << out.sensor_estimates_written << '\n';
+  std::uint64_t corrected = 0;
+  for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
+    corrected += pool.worker_counters(w).corrected_samples.load(std::memory_order_relaxed);
+  }
+  head("goniobias_corrected_samples_total", "counter",
+       "accepted samples corrected by the workers (compensation.enabled)");
+  os << "goniobias_corrected_samples_total " << corrected << '\n';
+  head("goniobias_corrected_samples_published_total", "counter",
+       "corrected samples written to CorrectedAngleSamples");
+  os << "goniobias_corrected_samples_published_total " << out.corrected_samples_written << '\n';
+  head("goniobias_corrected_samples_failed_total", "counter",
+       "corrected samples DDS refused to write (lost: best effort, never retried)");
+  os << "goniobias_corrected_samples_failed_total " << out.corrected_samples_failed << '\n';
+  head("goniobias_corrected_messages_published_total", "counter",
+       "CorrectedAngleSamples messages written (one per channel per worker round)");
+  os << "goniobias_corrected_messages_published_total " << out.corrected_messages_written
+     << '\n';
   head("goniobias_estimates_pending", "gauge", "channels due for an estimate, waiting (a worker)");
   per_worker("goniobias_estimates_pending", [&](std::uint32_t w) {
     return pool.worker_counters(w).estimates_pending.load(std::memory_order_relaxed);

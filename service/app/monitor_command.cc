@@ -34,6 +34,7 @@ struct MonitorFlags {
   bool json = false;
   bool status = false;
   bool sensors = false;  // JSON: also the sensor and pass lines
+  bool corrected = false;  // JSON: also one corrected_sample line per corrected sample
   bool until_shutdown = false;
   std::uint32_t shutdowns = 1;  // --until-shutdown: distinct services that must announce it
   std::uint32_t until_channels = 0;
@@ -45,6 +46,7 @@ struct MonitorFlags {
               service_status_topic = "ServiceStatus";
   std::string sensor_estimates_topic = "SensorBiasEstimates",
               pass_estimates_topic = "PassBiasEstimates";
+  std::string corrected_samples_topic = "CorrectedAngleSamples";
   std::string log_level = "warn";
   bool exclusive_ownership = false;
   bool unordered = false;
@@ -119,6 +121,8 @@ int RunMonitor(const MonitorFlags& f) {
   ropt.topics.service_status = f.service_status_topic;
   ropt.topics.sensor_estimates = f.sensor_estimates_topic;
   ropt.topics.pass_estimates = f.pass_estimates_topic;
+  ropt.topics.corrected_samples = f.corrected_samples_topic;
+  ropt.corrected = f.corrected;
   ropt.max_channels = f.max_channels;
   ropt.exclusive_ownership = f.exclusive_ownership;
   ropt.order_estimates = !f.unordered;
@@ -129,6 +133,8 @@ int RunMonitor(const MonitorFlags& f) {
   std::uint64_t received = 0, passes_received = 0;
   double elapsed = 0.0;
   std::uint64_t out_of_order = 0;
+  std::uint64_t corrected_received = 0;
+  std::uint32_t corrected_matched = 0;
   std::set<std::string> shut_down;  // service names that announced shutting_down
   {
     Participant participant(popt);
@@ -154,6 +160,20 @@ int RunMonitor(const MonitorFlags& f) {
         ++passes_received;
         if (f.json && f.sensors) std::printf("%s\n", JsonLine("pass_estimate", r).c_str());
       });
+      if (f.corrected) {
+        // The stream is VOLATILE: a consumer (a test) waits for this line before samples flow.
+        if (const std::uint32_t m = reader.counters().corrected_writers_matched;
+            f.json && m != corrected_matched) {
+          std::printf("%s\n", nlohmann::json{{"type", "corrected_writers_matched"}, {"writers", m}}
+                                  .dump()
+                                  .c_str());
+          corrected_matched = m;
+        }
+        reader.TakeCorrectedSamples([&](const CorrectedSampleRecord& r) {
+          ++corrected_received;
+          if (f.json) std::printf("%s\n", JsonLine("corrected_sample", r).c_str());
+        });
+      }
       if (f.status) {
         reader.TakeChannelStatus([&](const ChannelStatusRecord& r) {
           if (f.json) std::printf("%s\n", JsonLine("channel_status", r).c_str());
@@ -185,7 +205,8 @@ int RunMonitor(const MonitorFlags& f) {
   std::fprintf(stderr, "%s\n",
                nlohmann::json{{"type", "monitor_summary"},
                               {"estimates_delivered", received},
-                              {"estimates_out_of_order_dropped", out_of_order}}
+                              {"estimates_out_of_order_dropped", out_of_order},
+                              {"corrected_samples_received", corrected_received}}
                    .dump()
                    .c_str());
   if (table) PrintTable(latest, received, elapsed, sensors, passes_received);
@@ -228,6 +249,12 @@ void RegisterMonitorCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("--sensors", f->sensors,
                 "also print SensorBiasEstimates and PassBiasEstimates (JSON mode; the table and "
                 "the summary always show the sensors)");
+  cmd->add_flag("--corrected", f->corrected,
+                "also read CorrectedAngleSamples (BEST_EFFORT): JSON mode, one \"type\" "
+                "corrected_sample line per sample, and a corrected_writers_matched line when the "
+                "writer count changes; the count is in the summary on stderr");
+  cmd->add_option("--corrected-samples-topic", f->corrected_samples_topic,
+                  "corrected samples topic name");
   cmd->add_flag("--until-shutdown", f->until_shutdown,
                 "stop when the service announces its shutdown (after its final estimates)");
   cmd->add_option("--until-channels", f->until_channels,

@@ -72,6 +72,9 @@ void AddServeFlags(CLI::App* cmd, ServeFlags* flags) {
   cmd->add_option("--sensor-process-noise-rad2-per-s", flags->sensor_process_noise_rad2_per_s,
                   "random-walk variance rate of a sensor's S_beta across passes; 0 = constant "
                   "(sensors.process_noise_rad2_per_s)");
+  cmd->add_option("--compensation", flags->compensation,
+                  "republish every accepted sample on CorrectedAngleSamples with beta - S_beta of "
+                  "its sensor, else of its channel (compensation.enabled; true/false)");
   AddSecurityFlags(cmd, &flags->security);
 }
 
@@ -99,6 +102,7 @@ ServiceConfig ResolveServeConfig(const ServeFlags& f) {
   if (f.liveliness_lease_ms) cfg.ownership.liveliness_lease_ms = *f.liveliness_lease_ms;
   if (f.warmup_ms) cfg.ownership.warmup_ms = *f.warmup_ms;
   if (f.passes) cfg.passes.enabled = *f.passes;
+  if (f.compensation) cfg.compensation.enabled = *f.compensation;
   if (f.pass_gap_s) cfg.passes.gap_s = *f.pass_gap_s;
   if (f.pass_idle_timeout_ms) cfg.passes.idle_timeout_ms = *f.pass_idle_timeout_ms;
   if (f.sensor_process_noise_rad2_per_s) {
@@ -157,6 +161,8 @@ EstimatePublisherOptions EstimatePublisherOptionsFor(const ServiceConfig& cfg) {
   o.topics.sensor_estimates = cfg.dds.topics.sensor_estimates;
   o.topics.pass_estimates = cfg.dds.topics.pass_estimates;
   o.passes = cfg.passes.enabled;
+  o.topics.corrected_samples = cfg.dds.topics.corrected_samples;
+  o.compensation = cfg.compensation.enabled;
   o.max_channels = cfg.max_channels;
   o.ownership.exclusive = cfg.ownership.exclusive;
   o.ownership.strength = cfg.ownership.strength;

@@ -36,6 +36,7 @@ struct ServeFlags {
   std::optional<double> pass_gap_s, sensor_process_noise_rad2_per_s;
   std::optional<std::int64_t> pass_idle_timeout_ms;
   std::optional<bool> passes;
+  std::optional<bool> compensation;  // compensation.enabled
   std::string sensor_map_file;  // merged over sensors.map (the file's entries win)
 };
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -171,11 +172,12 @@ void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
     errors->push_back("log.fastdds_level: one of error warning info");
   }
   const auto& t = c.dds.topics;
-  const std::string names[] = {t.samples, t.batches, t.estimates, t.channel_status,
-                               t.service_status};
-  for (std::size_t i = 0; i < 5; ++i) {
+  const std::string names[] = {t.samples,        t.batches,       t.estimates,
+                               t.channel_status, t.service_status, t.corrected_samples};
+  constexpr std::size_t kNames = std::size(names);
+  for (std::size_t i = 0; i < kNames; ++i) {
     if (names[i].empty()) errors->push_back("dds.topics: topic names must not be empty");
-    for (std::size_t j = i + 1; j < 5; ++j) {
+    for (std::size_t j = i + 1; j < kNames; ++j) {
       if (names[i] == names[j]) errors->push_back("dds.topics: duplicate topic name " + names[i]);
     }
   }
@@ -274,6 +276,7 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
       t.GetString("service_status", &c->dds.topics.service_status, false);
       t.GetString("sensor_estimates", &c->dds.topics.sensor_estimates, false);
       t.GetString("pass_estimates", &c->dds.topics.pass_estimates, false);
+      t.GetString("corrected_samples", &c->dds.topics.corrected_samples, false);
     });
   });
   root.GetObject("shard", [&](ObjectReader& r) {
@@ -355,6 +358,8 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetInt("max_pass_bins", &c->passes.max_pass_bins, 64, 1 << 20);
     r.GetBool("split_manoeuvres", &c->passes.split_manoeuvres);
   });
+  root.GetObject("compensation",
+                 [&](ObjectReader& r) { r.GetBool("enabled", &c->compensation.enabled); });
   root.GetObject("sensors", [&](ObjectReader& r) {
     r.GetStringMap("map", &c->sensors.map);
     r.GetDouble("process_noise_rad2_per_s", &c->sensors.process_noise_rad2_per_s, 0.0, 1.0, false);
@@ -462,6 +467,7 @@ PoolOptions ToPoolOptions(const ServiceConfig& c) {
   p.passes.sensor.process_noise_rad2_per_s = c.sensors.process_noise_rad2_per_s;
   p.passes.sensor.pass_false_alarm = c.sensors.pass_false_alarm;
   p.passes.sensor.consistency_false_alarm = c.sensors.consistency_false_alarm;
+  p.compensation = c.compensation.enabled;
   return p;
 }
 
@@ -479,7 +485,8 @@ std::string ToJson(const ServiceConfig& c) {
                 {"channel_status", c.dds.topics.channel_status},
                 {"service_status", c.dds.topics.service_status},
                 {"sensor_estimates", c.dds.topics.sensor_estimates},
-                {"pass_estimates", c.dds.topics.pass_estimates}}}};
+                {"pass_estimates", c.dds.topics.pass_estimates},
+                {"corrected_samples", c.dds.topics.corrected_samples}}}};
   j["shard"] = {{"index", c.shard.index}, {"count", c.shard.count}};
   j["ownership"] = {{"exclusive", c.ownership.exclusive},
                     {"strength", c.ownership.strength},
@@ -525,6 +532,7 @@ std::string ToJson(const ServiceConfig& c) {
                   {"process_noise_rad2_per_s", c.sensors.process_noise_rad2_per_s},
                   {"pass_false_alarm", c.sensors.pass_false_alarm},
                   {"consistency_false_alarm", c.sensors.consistency_false_alarm}};
+  j["compensation"] = {{"enabled", c.compensation.enabled}};
   j["status"] = {{"period_ms", c.status_period_ms}, {"stale_after_ms", c.stale_after_ms}};
   j["http"] = {{"port", c.http_port}, {"address", c.http_address}};
   j["log"] = {{"level", c.log_level}, {"fastdds_level", c.fastdds_log_level}};

@@ -21,6 +21,7 @@ struct TopicNames {
   std::string service_status = "ServiceStatus";
   std::string sensor_estimates = "SensorBiasEstimates";
   std::string pass_estimates = "PassBiasEstimates";
+  std::string corrected_samples = "CorrectedAngleSamples";
 };
 
 struct DdsConfig {
@@ -81,6 +82,12 @@ struct SensorsConfig {
   double consistency_false_alarm = 1e-3;
 };
 
+// Compensated angles (docs/service.md): every accepted sample republished on CorrectedAngleSamples
+// with beta - S_beta of its sensor (else of its channel's latest ok estimate).
+struct CompensationConfig {
+  bool enabled = false;
+};
+
 struct ServiceConfig {
   DdsConfig dds;
   ShardConfig shard;
@@ -118,6 +125,7 @@ struct ServiceConfig {
   core::ChannelConfig channel;  // window, cadence, default sigmas, max bias
   PassesConfig passes;
   SensorsConfig sensors;
+  CompensationConfig compensation;
   int http_port = 0;  // 0 = no HTTP endpoint
   std::string http_address = "127.0.0.1";
   std::string log_level = "info";             // trace debug info warn error critical off

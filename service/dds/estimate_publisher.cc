@@ -32,12 +32,18 @@ struct EstimatePublisher::Impl {
   fdds::DataWriter* service_status_writer = nullptr;
   fdds::DataWriter* sensor_writer = nullptr;  // null unless options.passes
   fdds::DataWriter* pass_writer = nullptr;
+  fdds::DataWriter* corrected_writer = nullptr;  // null unless options.compensation
   std::mutex estimate_mutex;
   std::mutex sensor_mutex, pass_mutex;
   std::mutex status_mutex;  // both status writers: the status cadence is one thread anyway
   std::atomic<std::uint64_t> write_failures{0}, estimates_written{0};
   ServiceInstance instance;
   std::atomic<std::uint64_t> sensor_estimates_written{0}, pass_estimates_written{0};
+  // The corrected batch is built under the writer's mutex into one message kept here, so that its
+  // sequence storage is reused instead of allocated per message.
+  std::mutex corrected_mutex;
+  wire::idl::CorrectedAngleSampleBatch corrected_message;
+  std::atomic<std::uint64_t> corrected_written{0}, corrected_failed{0}, corrected_messages{0};
 };
 
 ServiceInstance ServiceInstance::New() {
@@ -78,7 +84,17 @@ EstimatePublisher::EstimatePublisher(Participant& participant,
       d.pass_writer = make(options.topics.pass_estimates, d.e.pass_estimate_type,
                            "goniobias_passes_writer", channels, kPassHistoryDepth);
     }
+    if (options.compensation) {
+      // No ownership: a stream of samples, not a latest value a standby could take over.
+      fdds::DataWriterQos qos = endpoints::WriterQos(d.e, "goniobias_corrected_writer",
+                                                     kCorrectedHistoryDepth, channels);
+      d.corrected_writer =
+          endpoints::MakeWriter(d.e, d.e.Topic(options.topics.corrected_samples, d.e.corrected_type),
+                                qos, &d.qos_mismatch_logger, options.topics.corrected_samples);
+      d.corrected_message.samples().reserve(kMaxCorrectedBatch);
+    }
   } catch (...) {
+    endpoints::DeleteWriter(d.e, d.pass_writer);
     endpoints::DeleteWriter(d.e, d.sensor_writer);
     endpoints::DeleteWriter(d.e, d.service_status_writer);
     endpoints::DeleteWriter(d.e, d.channel_status_writer);
@@ -89,6 +105,7 @@ EstimatePublisher::EstimatePublisher(Participant& participant,
 
 EstimatePublisher::~EstimatePublisher() {
   Impl& d = *impl_;
+  endpoints::DeleteWriter(d.e, d.corrected_writer);
   endpoints::DeleteWriter(d.e, d.pass_writer);
   endpoints::DeleteWriter(d.e, d.sensor_writer);
   endpoints::DeleteWriter(d.e, d.service_status_writer);
@@ -164,6 +181,26 @@ bool EstimatePublisher::WritePassEstimate(std::string_view channel_id, std::stri
   return true;
 }
 
+bool EstimatePublisher::WriteCorrectedSamples(std::string_view channel_id,
+                                              std::string_view sensor_id,
+                                              std::span<const CorrectedSample> samples) {
+  Impl& d = *impl_;
+  if (d.corrected_writer == nullptr || samples.empty()) return false;
+  std::lock_guard<std::mutex> lock(d.corrected_mutex);
+  const std::size_t n = wire::ToWire(channel_id, sensor_id, samples, &d.corrected_message);
+  // Beyond the IDL bound (never, with the pool's kMaxCorrectedBatch): counted as failed.
+  const std::size_t dropped = samples.size() - n;
+  if (!d.corrected_writer->write(&d.corrected_message)) {
+    d.corrected_failed.fetch_add(samples.size(), std::memory_order_relaxed);
+    d.write_failures.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  d.corrected_written.fetch_add(n, std::memory_order_relaxed);
+  if (dropped > 0) d.corrected_failed.fetch_add(dropped, std::memory_order_relaxed);
+  d.corrected_messages.fetch_add(1, std::memory_order_relaxed);
+  return dropped == 0;
+}
+
 void EstimatePublisher::Flush(std::int64_t timeout_ms) {
   Impl& d = *impl_;
   const std::int64_t deadline = SteadyMs() + timeout_ms;
@@ -182,6 +219,9 @@ EstimatePublisher::Counters EstimatePublisher::counters() const {
   c.estimates_written = impl_->estimates_written.load(std::memory_order_relaxed);
   c.sensor_estimates_written = impl_->sensor_estimates_written.load(std::memory_order_relaxed);
   c.pass_estimates_written = impl_->pass_estimates_written.load(std::memory_order_relaxed);
+  c.corrected_samples_written = impl_->corrected_written.load(std::memory_order_relaxed);
+  c.corrected_samples_failed = impl_->corrected_failed.load(std::memory_order_relaxed);
+  c.corrected_messages_written = impl_->corrected_messages.load(std::memory_order_relaxed);
   return c;
 }
 

@@ -11,11 +11,13 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string_view>
 
 #include "dds/participant.h"
 #include "dds/records.h"
 #include "goniobias/core/estimator.h"
+#include "pool/worker_pool.h"
 
 namespace goniobias::service {
 
@@ -34,10 +36,14 @@ struct EstimatePublisherOptions {
   OwnershipOptions ownership;
   ServiceInstance instance;  // id 0: ServiceInstance::New() when the publisher is made
   bool passes = false;       // create the sensor and pass writers
+  bool compensation = false;  // create the CorrectedAngleSamples writer
 };
 
 // Passes of one channel a PassBiasEstimates writer keeps for late joiners.
 inline constexpr std::int32_t kPassHistoryDepth = 8;
+// Corrected batches of one channel the CorrectedAngleSamples writer holds (best effort: a write
+// goes out at once; the history only has to hold what one write() is sending).
+inline constexpr std::int32_t kCorrectedHistoryDepth = 4;
 
 class EstimatePublisher {
  public:
@@ -45,6 +51,10 @@ class EstimatePublisher {
     std::uint64_t write_failures = 0;  // write() returned an error, any of the three writers
     std::uint64_t estimates_written = 0;
     std::uint64_t sensor_estimates_written = 0, pass_estimates_written = 0;
+    // CorrectedAngleSamples, in samples (not messages): written, and refused by write() (those
+    // are lost: the stream is best effort and is never retried).
+    std::uint64_t corrected_samples_written = 0, corrected_samples_failed = 0;
+    std::uint64_t corrected_messages_written = 0;
   };
 
   // `participant` must outlive this object.
@@ -70,6 +80,12 @@ class EstimatePublisher {
                            std::uint64_t estimate_seq, std::int64_t published_t_ns);
   bool WritePassEstimate(std::string_view channel_id, std::string_view sensor_id,
                          const core::PassEstimate& p, std::int64_t published_t_ns);
+
+  // Only with options.compensation (otherwise false, not counted). Called by the workers, one
+  // message per call (at most kBatchMaxSamples samples; the caller passes at most
+  // kMaxCorrectedBatch). BEST_EFFORT: never blocks on a slow reader.
+  bool WriteCorrectedSamples(std::string_view channel_id, std::string_view sensor_id,
+                             std::span<const CorrectedSample> samples);
 
   // Blocks until every writer had its samples acknowledged by every matched reader, or the
   // timeout (milliseconds, shared by the three writers).

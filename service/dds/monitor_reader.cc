@@ -3,6 +3,7 @@
 
 #include <atomic>
 #include <string>
+#include <vector>
 
 #include "common/clock.h"
 #include "dds/endpoints.h"
@@ -32,6 +33,9 @@ struct MonitorReader::Impl {
   EstimateOrder order;  // per channel, what was delivered
   fdds::DataReader* sensor_reader = nullptr;
   fdds::DataReader* pass_reader = nullptr;
+  endpoints::MatchListener corrected_matches;
+  fdds::DataReader* corrected_reader = nullptr;  // null unless options.corrected
+  std::vector<CorrectedSampleRecord> corrected_batch;
   std::atomic<std::uint64_t> out_of_order{0};
 };
 
@@ -59,7 +63,17 @@ MonitorReader::MonitorReader(Participant& participant, const MonitorReaderOption
         make(options.topics.sensor_estimates, d.e.sensor_estimate_type, 4, channels, nullptr);
     d.pass_reader = make(options.topics.pass_estimates, d.e.pass_estimate_type, kPassHistoryDepth,
                          channels, nullptr);
+    if (options.corrected) {
+      // Batches of a channel between two takes (the monitor takes every 20 ms).
+      constexpr std::int32_t kCorrectedDepth = 64;
+      const fdds::DataReaderQos qos =
+          endpoints::ReaderQos(d.e, "goniobias_corrected_reader", kCorrectedDepth, channels);
+      d.corrected_reader = endpoints::MakeReader(
+          d.e, d.e.Topic(options.topics.corrected_samples, d.e.corrected_type), qos,
+          &d.corrected_matches, options.topics.corrected_samples);
+    }
   } catch (...) {
+    endpoints::DeleteReader(d.e, d.pass_reader);
     endpoints::DeleteReader(d.e, d.sensor_reader);
     endpoints::DeleteReader(d.e, d.service_status_reader);
     endpoints::DeleteReader(d.e, d.channel_status_reader);
@@ -70,6 +84,7 @@ MonitorReader::MonitorReader(Participant& participant, const MonitorReaderOption
 
 MonitorReader::~MonitorReader() {
   Impl& d = *impl_;
+  endpoints::DeleteReader(d.e, d.corrected_reader);
   endpoints::DeleteReader(d.e, d.pass_reader);
   endpoints::DeleteReader(d.e, d.sensor_reader);
   endpoints::DeleteReader(d.e, d.service_status_reader);
@@ -137,6 +152,27 @@ std::size_t MonitorReader::TakePassEstimates(
       });
 }
 
+std::size_t MonitorReader::TakeCorrectedSamples(
+    const std::function<void(const CorrectedSampleRecord&)>& sink) {
+  Impl& d = *impl_;
+  if (d.corrected_reader == nullptr) return 0;
+  std::size_t n = 0;
+  endpoints::TakeLoaned<wire::idl::CorrectedAngleSampleBatch>(
+      d.corrected_reader, 256,
+      [&](const wire::idl::CorrectedAngleSampleBatch& w, const fdds::SampleInfo& info) {
+        d.corrected_batch.clear();
+        wire::FromWire(w, &d.corrected_batch);
+        const std::string publisher = endpoints::PublisherOf(info);
+        for (CorrectedSampleRecord& r : d.corrected_batch) {
+          r.publisher = publisher;
+          sink(r);
+          ++n;
+        }
+        return true;
+      });
+  return n;
+}
+
 bool MonitorReader::WaitEstimateWritersMatched(std::uint32_t n, std::int64_t timeout_ms) {
   return impl_->estimate_matches.WaitAtLeast(n, SteadyMs() + timeout_ms);
 }
@@ -145,6 +181,7 @@ MonitorReader::Counters MonitorReader::counters() const {
   Counters c;
   c.estimates_out_of_order = impl_->out_of_order.load(std::memory_order_relaxed);
   c.estimate_writers_matched = impl_->estimate_matches.matched();
+  c.corrected_writers_matched = impl_->corrected_matches.matched();
   return c;
 }
 

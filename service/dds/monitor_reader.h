@@ -27,6 +27,9 @@ struct MonitorReaderOptions {
   std::uint32_t max_channels = 1024;  // instances the per-channel readers hold
   bool exclusive_ownership = false;   // must match the writers' ownership kind
   bool order_estimates = true;
+  // Also read CorrectedAngleSamples (BEST_EFFORT, VOLATILE: only what is published after the
+  // reader matched). Off by default: it is a stream as heavy as the service's input.
+  bool corrected = false;
 };
 
 class MonitorReader {
@@ -34,6 +37,7 @@ class MonitorReader {
   struct Counters {
     std::uint64_t estimates_out_of_order = 0;  // dropped: not newer (see above)
     std::uint32_t estimate_writers_matched = 0;
+    std::uint32_t corrected_writers_matched = 0;  // with options.corrected
   };
 
   // `participant` must outlive this object.
@@ -49,6 +53,8 @@ class MonitorReader {
   std::size_t TakeServiceStatus(const std::function<void(const ServiceStatusRecord&)>& sink);
   std::size_t TakeSensorEstimates(const std::function<void(const SensorEstimateRecord&)>& sink);
   std::size_t TakePassEstimates(const std::function<void(const PassEstimateRecord&)>& sink);
+  // One record per corrected sample (0 without options.corrected).
+  std::size_t TakeCorrectedSamples(const std::function<void(const CorrectedSampleRecord&)>& sink);
 
   // Waits (condition, not sleep) until `n` estimate writers matched, or the timeout.
   bool WaitEstimateWritersMatched(std::uint32_t n, std::int64_t timeout_ms);

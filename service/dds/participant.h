@@ -4,7 +4,7 @@
 // service/dds/.
 //
 // Construction loads the XML profiles (QoS and transports), creates the participant from the
-// named profile, registers the five wire types and creates one publisher and one subscriber.
+// named profile, registers the wire types and creates one publisher and one subscriber.
 // Destruction: delete_contained_entities(), then delete_participant(). Every endpoint role
 // object refers to its Participant and must be destroyed before it.
 // Errors: the constructor throws std::runtime_error naming what failed (edges only).
@@ -47,6 +47,7 @@ struct EstimateTopics {
   std::string service_status = "ServiceStatus";
   std::string sensor_estimates = "SensorBiasEstimates";
   std::string pass_estimates = "PassBiasEstimates";
+  std::string corrected_samples = "CorrectedAngleSamples";
 };
 
 // Ownership of BiasEstimates / ChannelStatus / ServiceStatus, applied to writers and readers

@@ -224,6 +224,27 @@ struct PassEstimateRecord {
   std::string publisher;  // reader side only, as in EstimateRecord
 };
 
+// One corrected sample of CorrectedAngleSamples (a batch item with its batch's ids). `source` is
+// core::ToString(CorrectionSource); estimate_id: the sensor_id, the channel_id or "" by source.
+struct CorrectedSampleRecord {
+  std::string channel_id, sensor_id;
+  std::uint64_t seq = 0;
+  std::int64_t t_ns = 0;
+  double beta_rad = 0, alpha_rad = 0, sigma_beta_rad = 0, sigma_alpha_rad = 0;
+  double beta_corrected_rad = 0, sigma_beta_corrected_rad = 0;
+  std::string source = "none";
+  std::string estimate_id;
+  std::uint64_t estimate_seq = 0;
+  std::int64_t estimate_t_ns = 0;
+  double estimate_s_beta_rad = 0, estimate_sigma_s_beta_rad = 0;
+  std::string publisher;  // reader side only, as in EstimateRecord
+};
+
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(CorrectedSampleRecord, channel_id, sensor_id, seq, t_ns,
+                                   beta_rad, alpha_rad, sigma_beta_rad, sigma_alpha_rad,
+                                   beta_corrected_rad, sigma_beta_corrected_rad, source,
+                                   estimate_id, estimate_seq, estimate_t_ns, estimate_s_beta_rad,
+                                   estimate_sigma_s_beta_rad, publisher)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorEstimateRecord, sensor_id, status, reason, s_beta_rad,
                                    sigma_s_beta_rad, filter_sigma_s_beta_rad, passes_seen,
                                    passes_used, consistency_chi2, consistency_dof,

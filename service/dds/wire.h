@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <span>
 #include <string_view>
+#include <vector>
 
 #include "dds/records.h"
 #include "goniobias.h"
@@ -97,5 +98,19 @@ void ToWire(const SensorEstimateRecord& r, idl::SensorBiasEstimate* w);
 SensorEstimateRecord FromWire(const idl::SensorBiasEstimate& w);  // publisher left empty
 void ToWire(const PassEstimateRecord& r, idl::PassBiasEstimate* w);
 PassEstimateRecord FromWire(const idl::PassBiasEstimate& w);  // publisher left empty
+
+// ---- Compensated angles ---------------------------------------------------------------------
+
+idl::CorrectionSource ToWire(core::CorrectionSource s);
+// A value this build does not know (a newer peer) reads as kNone.
+core::CorrectionSource FromWire(idl::CorrectionSource s);
+
+// At most idl::kBatchMaxSamples samples; the rest is not written (returns how many were). The
+// numbers are finite by construction (accepted samples, usable estimates: core/compensation.h).
+// On the compensation path (once per channel per worker round): reuses *w's sequence storage.
+std::size_t ToWire(std::string_view channel_id, std::string_view sensor_id,
+                   std::span<const CorrectedSample> samples, idl::CorrectedAngleSampleBatch* w);
+// Appends one record per item to *out.
+void FromWire(const idl::CorrectedAngleSampleBatch& w, std::vector<CorrectedSampleRecord>* out);
 
 }  // namespace goniobias::service::wire

@@ -105,6 +105,8 @@ struct alignas(64) WorkerCounters {
   // Passes and sensors (PoolOptions::passes): finished passes estimated, sensor updates made.
   std::atomic<std::uint64_t> passes{0};
   std::atomic<std::uint64_t> sensor_estimates{0};
+  // Compensation (PoolOptions::compensation): corrected samples handed to the sink.
+  std::atomic<std::uint64_t> corrected_samples{0};
 };
 
 // Totals that belong to no known channel; writer: the ingest thread.

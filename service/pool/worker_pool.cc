@@ -76,6 +76,7 @@ class WorkerPool::Worker {
     finished_passes_.reserve(pool->options_.passes.config.max_manoeuvres_per_pass + 2);
     // Capped: a window too large to allocate must fail its channels (Fail), not the pool.
     scratch_.reserve(std::min<std::size_t>(pool->options_.channel.window_samples, 1 << 16));
+    if (pool->options_.compensation) corrected_.reserve(kMaxCorrectedBatch);
   }
 
   // Producer side (the single ingest thread). Never allocates: the blocks were preallocated by
@@ -129,6 +130,8 @@ class WorkerPool::Worker {
     std::string_view sensor_id;  // the key of *sensor in sensors_ (stable: a map node)
     int next_pass_index = 0;     // published pass index of the channel: 0, 1, ... (pass.h)
     std::int64_t last_accept_steady_ns = 0;
+    // The channel's latest estimate with status ok, for compensation while its sensor has none.
+    core::CorrectionEstimate channel_correction;
   };
 
   // One sensor's combination of the passes of all its channels; every one of them is on this
@@ -138,6 +141,7 @@ class WorkerPool::Worker {
     core::SensorCombiner combiner;
     int next_pass_id = 0;  // the combiner's pass label: the sensor's passes in arrival order
     std::uint64_t seq = 0;
+    core::CorrectionEstimate correction;  // the latest estimate, when it has a number
   };
 
   void Run() noexcept {
@@ -180,6 +184,9 @@ class WorkerPool::Worker {
         }
         const std::int64_t t0 = SteadyNs();
         for (std::size_t i = 0; i < n; ++i) Process(buf[i], t0);
+        // Before anything can retire a channel or run an estimate: the batch goes out with the
+        // corrections its samples were given.
+        FlushCorrected();
         std::int64_t t1 = SteadyNs();
         if (period_ns > 0 && t1 - last_sweep_ns >= period_ns) {
           MarkPeriodDue(t1, period_ns);
@@ -304,8 +311,44 @@ class WorkerPool::Worker {
     Bump(cc.accepted);
     cc.last_sample_t_ns.store(m.input.sample.t_ns, std::memory_order_relaxed);
     if (st.passes) TrackPass(m.channel_index, st, m.input.sample, now_ns);
+    // After the pass tracking: a pass this sample closed has updated the sensor's estimate.
+    if (pool_->options_.compensation) AddCorrected(m.channel_index, st, m.input);
     // Not estimated here: the estimate waits in the due FIFO until the queue has room (RunDue).
     if (st.estimator.EstimateDue()) MarkDue(m.channel_index, st, false);
+  }
+
+  // ---- Compensation (PoolOptions::compensation) --------------------------------------------
+
+  // The accepted sample with its correction, into the worker's batch of the channel (a sample
+  // of another channel, or a full batch, sends the batch first). Never allocates (reserved).
+  void AddCorrected(std::uint32_t idx, const ChannelState& st, const InputSample& in) {
+    if (corrected_channel_ != idx || corrected_.size() == kMaxCorrectedBatch) FlushCorrected();
+    corrected_channel_ = idx;
+    const core::ChannelConfig& c = pool_->options_.channel;
+    CorrectedSample out;
+    out.seq = in.seq;
+    out.sample = in.sample;
+    if (out.sample.sigma_beta_rad == 0.0) out.sample.sigma_beta_rad = c.default_sigma_beta_rad;
+    if (out.sample.sigma_alpha_rad == 0.0) out.sample.sigma_alpha_rad = c.default_sigma_alpha_rad;
+    out.applied = core::ChooseCorrection(
+        st.sensor != nullptr ? st.sensor->correction : core::CorrectionEstimate{},
+        st.channel_correction);
+    out.corrected =
+        core::ApplyCorrection(out.sample.beta_rad, out.sample.sigma_beta_rad, out.applied);
+    corrected_.push_back(out);
+  }
+
+  void FlushCorrected() noexcept {
+    if (corrected_.empty()) return;
+    const std::string_view channel = pool_->registry_.id(corrected_channel_);
+    counters.corrected_samples.store(
+        counters.corrected_samples.load(std::memory_order_relaxed) + corrected_.size(),
+        std::memory_order_relaxed);
+    if (pool_->sink_ != nullptr) {
+      pool_->sink_->OnCorrected(channel, core::SensorIdOf(channel, pool_->options_.sensor_map),
+                                index_, corrected_);
+    }
+    corrected_.clear();
   }
 
   // ---- Passes and sensors (PoolOptions::passes) --------------------------------------------
@@ -363,8 +406,11 @@ class WorkerPool::Worker {
       sensor.combiner.Add(p, sensor.next_pass_id++);
       ++sensor.seq;
       Bump(counters.sensor_estimates);
+      const core::SensorEstimate estimate = sensor.combiner.Estimate();
+      sensor.correction = {estimate.status != core::SensorStatus::kNoPasses, estimate.s_beta_rad,
+                           estimate.sigma_s_beta_rad, estimate.t_estimate_ns, sensor.seq};
       if (pool_->sink_ != nullptr) {
-        pool_->sink_->OnSensor(st.sensor_id, index_, sensor.combiner.Estimate(), sensor.seq);
+        pool_->sink_->OnSensor(st.sensor_id, index_, estimate, sensor.seq);
       }
     }
     finished_passes_.clear();
@@ -610,6 +656,10 @@ class WorkerPool::Worker {
     st.dirty = false;
     st.last_estimate_steady_ns = now_ns;
     ++st.estimate_seq;
+    if (e.status == core::EstimateStatus::kOk) {
+      st.channel_correction = {true, e.s_beta_rad, e.sigma_s_beta_rad, e.t_last_ns,
+                               st.estimate_seq};
+    }
     ChannelCounters& cc = pool_->channels_[idx];
     Bump(cc.estimates);
     cc.last_estimate_status.store(static_cast<std::uint8_t>(e.status), std::memory_order_relaxed);
@@ -643,6 +693,9 @@ class WorkerPool::Worker {
   // points at them) and a string_view finds a sensor without allocating.
   std::map<std::string, SensorState, std::less<>> sensors_;
   std::vector<core::PassEstimate> finished_passes_;
+  // Compensation: the corrected samples of one channel (corrected_channel_) not yet handed over.
+  std::vector<CorrectedSample> corrected_;
+  std::uint32_t corrected_channel_ = 0;
   static constexpr std::int64_t kPassCheckNs = 100'000'000;  // idle-pass scan every 100 ms
   std::atomic<bool> stop_{false};
   std::thread thread_;

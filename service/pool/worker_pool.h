@@ -17,11 +17,13 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <span>
 #include <string_view>
 #include <thread>
 #include <vector>
 
 #include "goniobias/core/channel_estimator.h"
+#include "goniobias/core/compensation.h"
 #include "goniobias/core/estimator.h"
 #include "goniobias/core/pass.h"
 #include "goniobias/core/sensor_estimate.h"
@@ -83,7 +85,22 @@ struct PoolOptions {
   // without a lock.
   core::SensorMap sensor_map;
   PassOptions passes;
+  // Compensated angles (docs/service.md): every accepted sample goes to
+  // EstimateSink::OnCorrected with beta - S_beta of its sensor's latest estimate (passes on),
+  // else of its channel's latest ok estimate, else uncorrected (core/compensation.h).
+  bool compensation = false;
 };
+
+// One accepted sample with its correction (PoolOptions::compensation).
+struct CorrectedSample {
+  std::uint64_t seq = 0;
+  core::Sample sample;  // as received; a zero sigma replaced by the channel's default
+  core::CorrectedBeta corrected;
+  core::AppliedCorrection applied;
+};
+
+// Corrected samples of one channel handed over at once: at most this many (the IDL batch bound).
+inline constexpr std::size_t kMaxCorrectedBatch = 1024;
 
 // Receives every estimate. Called on the worker thread that owns the channel; calls for one
 // channel are never concurrent, calls for different channels are. Must not throw.
@@ -101,6 +118,12 @@ class EstimateSink {
   virtual void OnSensor(std::string_view /*sensor_id*/, std::uint32_t /*worker*/,
                         const core::SensorEstimate& /*estimate*/,
                         std::uint64_t /*sensor_seq*/) noexcept {}
+  // Accepted samples of `channel_id` with their corrections (PoolOptions::compensation), in
+  // arrival order, at most kMaxCorrectedBatch: consecutive samples of the channel within one
+  // worker round. Same thread rules as OnEstimate; the span is valid during the call only.
+  virtual void OnCorrected(std::string_view /*channel_id*/, std::string_view /*sensor_id*/,
+                           std::uint32_t /*worker*/,
+                           std::span<const CorrectedSample> /*samples*/) noexcept {}
 };
 
 // One input sample as it crosses the queue: fixed size, trivially copyable.
