@@ -207,6 +207,25 @@ data:
           </times>
         </data_writer>
 
+        <!-- CorrectedAngleSamples (compensation.enabled): a stream like the input, one message per
+             channel per worker round. BEST_EFFORT so that a slow consumer never holds the workers
+             (RELIABLE under a sample stream collapses: docs/fastdds.md §5); a consumer must read
+             BEST_EFFORT too (a RELIABLE reader does not match a BEST_EFFORT writer). Depth and
+             limits are set in code. -->
+        <data_writer profile_name="goniobias_corrected_writer">
+          <qos>
+            <reliability><kind>BEST_EFFORT</kind></reliability>
+            <durability><kind>VOLATILE</kind></durability>
+          </qos>
+        </data_writer>
+
+        <data_reader profile_name="goniobias_corrected_reader">
+          <qos>
+            <reliability><kind>BEST_EFFORT</kind></reliability>
+            <durability><kind>VOLATILE</kind></durability>
+          </qos>
+        </data_reader>
+
         <data_writer profile_name="goniobias_status_writer">
           <qos>
             <reliability>

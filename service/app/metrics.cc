@@ -109,8 +109,7 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
   os << "goniobias_corrected_samples_failed_total " << out.corrected_samples_failed << '\n';
   head("goniobias_corrected_messages_published_total", "counter",
        "CorrectedAngleSamples messages written (one per channel per worker round)");
-  os << "goniobias_corrected_messages_published_total " << out.corrected_messages_written
-     << '\n';
+  os << "goniobias_corrected_messages_published_total " << out.corrected_messages_written << '\n';
   head("goniobias_estimates_pending", "gauge", "channels due for an estimate, waiting (a worker)");
   per_worker("goniobias_estimates_pending", [&](std::uint32_t w) {
     return pool.worker_counters(w).estimates_pending.load(std::memory_order_relaxed);

@@ -33,7 +33,7 @@ struct MonitorFlags {
   std::uint64_t count = 0;
   bool json = false;
   bool status = false;
-  bool sensors = false;  // JSON: also the sensor and pass lines
+  bool sensors = false;    // JSON: also the sensor and pass lines
   bool corrected = false;  // JSON: also one corrected_sample line per corrected sample
   bool until_shutdown = false;
   std::uint32_t shutdowns = 1;  // --until-shutdown: distinct services that must announce it
@@ -164,9 +164,9 @@ int RunMonitor(const MonitorFlags& f) {
         // The stream is VOLATILE: a consumer (a test) waits for this line before samples flow.
         if (const std::uint32_t m = reader.counters().corrected_writers_matched;
             f.json && m != corrected_matched) {
-          std::printf("%s\n", nlohmann::json{{"type", "corrected_writers_matched"}, {"writers", m}}
-                                  .dump()
-                                  .c_str());
+          std::printf(
+              "%s\n",
+              nlohmann::json{{"type", "corrected_writers_matched"}, {"writers", m}}.dump().c_str());
           corrected_matched = m;
         }
         reader.TakeCorrectedSamples([&](const CorrectedSampleRecord& r) {

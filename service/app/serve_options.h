@@ -37,7 +37,7 @@ struct ServeFlags {
   std::optional<std::int64_t> pass_idle_timeout_ms;
   std::optional<bool> passes;
   std::optional<bool> compensation;  // compensation.enabled
-  std::string sensor_map_file;  // merged over sensors.map (the file's entries win)
+  std::string sensor_map_file;       // merged over sensors.map (the file's entries win)
 };
 
 // Declares every flag of `serve` on `cmd`, writing into `*flags` (which must outlive parsing).

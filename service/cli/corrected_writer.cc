@@ -27,7 +27,8 @@ double NumberOr(const json& j, const char* key, double fallback) {
 std::string Seconds(std::int64_t t_ns) {
   char buf[32];
   const bool neg = t_ns < 0;
-  const std::uint64_t a = neg ? 0 - static_cast<std::uint64_t>(t_ns) : static_cast<std::uint64_t>(t_ns);
+  const std::uint64_t a =
+      neg ? 0 - static_cast<std::uint64_t>(t_ns) : static_cast<std::uint64_t>(t_ns);
   std::snprintf(buf, sizeof buf, "%s%llu.%09llu", neg ? "-" : "",
                 static_cast<unsigned long long>(a / 1'000'000'000ULL),
                 static_cast<unsigned long long>(a % 1'000'000'000ULL));
@@ -65,10 +66,10 @@ void WriteCorrectedCsv(const json& report, const std::vector<EstimatedChannel>& 
     const auto sensor = sensors.find(sensor_id);
     const core::AppliedCorrection applied = core::ChooseCorrection(
         sensor != sensors.end() ? sensor->second : core::CorrectionEstimate{}, channel);
-    const std::string& estimate_id =
-        applied.source == core::CorrectionSource::kSensor    ? sensor_id
-        : applied.source == core::CorrectionSource::kChannel ? ch.channel_id
-                                                             : std::string();
+    const std::string& estimate_id = applied.source == core::CorrectionSource::kSensor ? sensor_id
+                                     : applied.source == core::CorrectionSource::kChannel
+                                         ? ch.channel_id
+                                         : std::string();
     for (const core::Sample& s : ch.samples) {
       const core::CorrectedBeta b = core::ApplyCorrection(s.beta_rad, s.sigma_beta_rad, applied);
       std::snprintf(row, sizeof row, ",%s,%.17g,%.17g,%.17g,%.17g,%.17g,%s,",

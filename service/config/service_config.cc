@@ -172,7 +172,7 @@ void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
     errors->push_back("log.fastdds_level: one of error warning info");
   }
   const auto& t = c.dds.topics;
-  const std::string names[] = {t.samples,        t.batches,       t.estimates,
+  const std::string names[] = {t.samples,        t.batches,        t.estimates,
                                t.channel_status, t.service_status, t.corrected_samples};
   constexpr std::size_t kNames = std::size(names);
   for (std::size_t i = 0; i < kNames; ++i) {

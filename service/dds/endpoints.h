@@ -88,8 +88,8 @@ struct Participant::Entities {
   fdds::Publisher* publisher = nullptr;
   fdds::Subscriber* subscriber = nullptr;
   fdds::TypeSupport sample_type, batch_type, estimate_type, channel_status_type,
-      service_status_type, sensor_estimate_type,
-      pass_estimate_type, corrected_type;  // registered by the Participant constructor
+      service_status_type, sensor_estimate_type, pass_estimate_type,
+      corrected_type;  // registered by the Participant constructor
 
   // The topic `name` of `type`, created on first use (two roles of one participant may share a
   // topic). Throws when it cannot be created or exists with another type.

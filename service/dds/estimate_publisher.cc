@@ -86,11 +86,11 @@ EstimatePublisher::EstimatePublisher(Participant& participant,
     }
     if (options.compensation) {
       // No ownership: a stream of samples, not a latest value a standby could take over.
-      fdds::DataWriterQos qos = endpoints::WriterQos(d.e, "goniobias_corrected_writer",
-                                                     kCorrectedHistoryDepth, channels);
-      d.corrected_writer =
-          endpoints::MakeWriter(d.e, d.e.Topic(options.topics.corrected_samples, d.e.corrected_type),
-                                qos, &d.qos_mismatch_logger, options.topics.corrected_samples);
+      fdds::DataWriterQos qos =
+          endpoints::WriterQos(d.e, "goniobias_corrected_writer", kCorrectedHistoryDepth, channels);
+      d.corrected_writer = endpoints::MakeWriter(
+          d.e, d.e.Topic(options.topics.corrected_samples, d.e.corrected_type), qos,
+          &d.qos_mismatch_logger, options.topics.corrected_samples);
       d.corrected_message.samples().reserve(kMaxCorrectedBatch);
     }
   } catch (...) {

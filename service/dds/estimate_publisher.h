@@ -34,8 +34,8 @@ struct EstimatePublisherOptions {
   EstimateTopics topics;
   std::uint32_t max_channels = 1024;  // instances of the per-channel writers
   OwnershipOptions ownership;
-  ServiceInstance instance;  // id 0: ServiceInstance::New() when the publisher is made
-  bool passes = false;       // create the sensor and pass writers
+  ServiceInstance instance;   // id 0: ServiceInstance::New() when the publisher is made
+  bool passes = false;        // create the sensor and pass writers
   bool compensation = false;  // create the CorrectedAngleSamples writer
 };
 

@@ -102,10 +102,10 @@ Participant::Participant(const ParticipantOptions& options)
     e.sensor_estimate_type = fdds::TypeSupport(new goniobias::SensorBiasEstimatePubSubType());
     e.pass_estimate_type = fdds::TypeSupport(new goniobias::PassBiasEstimatePubSubType());
     e.corrected_type = fdds::TypeSupport(new goniobias::CorrectedAngleSampleBatchPubSubType());
-    for (fdds::TypeSupport* t : {&e.sample_type, &e.batch_type, &e.estimate_type,
-                                 &e.channel_status_type, &e.service_status_type,
-                                 &e.sensor_estimate_type, &e.pass_estimate_type,
-                                 &e.corrected_type}) {
+    for (fdds::TypeSupport* t :
+         {&e.sample_type, &e.batch_type, &e.estimate_type, &e.channel_status_type,
+          &e.service_status_type, &e.sensor_estimate_type, &e.pass_estimate_type,
+          &e.corrected_type}) {
       if (t->register_type(e.participant) != ReturnCode_t::RETCODE_OK) {
         Fail(std::string("dds: cannot register type ") + t->get_type_name());
       }

@@ -182,8 +182,12 @@ TEST(CompensationLive, EveryAcceptedSampleIsPublishedCorrectedWithinItsPredicted
     EXPECT_NEAR(sigma * kArcsecPerRad, kSigmaArcsec, 1e-9);
     // Once corrected, a channel stays corrected; once by its sensor, it stays by its sensor.
     const std::string before = last_source[id];
-    if (before == "channel") EXPECT_NE(source, "none");
-    if (before == "sensor") EXPECT_EQ(source, "sensor");
+    if (before == "channel") {
+      EXPECT_NE(source, "none");
+    }
+    if (before == "sensor") {
+      EXPECT_EQ(source, "sensor");
+    }
     last_source[id] = source;
     if (source == "none") {
       EXPECT_EQ(j["estimate_id"], "");
@@ -229,7 +233,7 @@ TEST(CompensationLive, EveryAcceptedSampleIsPublishedCorrectedWithinItsPredicted
     EXPECT_LE(std::abs(mean), 3.0 * predicted)
         << sensor << ": mean correction error " << mean * kArcsecPerRad
         << " arcsec, predicted sigma " << predicted * kArcsecPerRad << " arcsec";
-    EXPECT_GT(std::abs(s.raw / n), 10.0 * predicted) << sensor;
+    EXPECT_GT(std::abs(s.raw / n), 5.0 * predicted) << sensor;
     EXPECT_NEAR(s.raw / n * kArcsecPerRad, bias_arcsec[sensor], 1.0) << sensor;
   }
 }

@@ -42,8 +42,8 @@ struct CorrectionEstimate {
   bool valid = false;
   double s_beta_rad = 0.0;
   double sigma_s_beta_rad = 0.0;
-  std::int64_t t_ns = 0;   // epoch of the estimate (its newest sample or pass)
-  std::uint64_t seq = 0;   // the estimate's sequence number (estimate_seq; 0 offline)
+  std::int64_t t_ns = 0;  // epoch of the estimate (its newest sample or pass)
+  std::uint64_t seq = 0;  // the estimate's sequence number (estimate_seq; 0 offline)
 };
 
 // True when `e` may be applied: marked valid, finite, sigma finite and >= 0.
