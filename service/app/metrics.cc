@@ -80,10 +80,11 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
     deferred += pool.worker_counters(w).estimates_deferred.load(std::memory_order_relaxed);
   }
   os << "goniobias_estimates_deferred_total " << deferred << '\n';
-  std::uint64_t passes = 0, sensor_updates = 0;
+  std::uint64_t passes = 0, sensor_updates = 0, corrected = 0;
   for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
     passes += pool.worker_counters(w).passes.load(std::memory_order_relaxed);
     sensor_updates += pool.worker_counters(w).sensor_estimates.load(std::memory_order_relaxed);
+    corrected += pool.worker_counters(w).corrected_samples.load(std::memory_order_relaxed);
   }
   head("goniobias_passes_total", "counter", "finished passes estimated (docs/sensors.md)");
   os << "goniobias_passes_total " << passes << '\n';
@@ -94,10 +95,6 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
   os << "goniobias_sensor_updates_total " << sensor_updates << '\n';
   head("goniobias_sensor_estimates_published_total", "counter", "sensor estimates written to DDS");
   os << "goniobias_sensor_estimates_published_total " << out.sensor_estimates_written << '\n';
-  std::uint64_t corrected = 0;
-  for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
-    corrected += pool.worker_counters(w).corrected_samples.load(std::memory_order_relaxed);
-  }
   head("goniobias_corrected_samples_total", "counter",
        "accepted samples corrected by the workers (compensation.enabled)");
   os << "goniobias_corrected_samples_total " << corrected << '\n';

@@ -12,11 +12,11 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <random>
 #include <string>
 #include <vector>
 
 #include "integration/process_util.h"
+#include "integration/station_util.h"
 
 namespace goniobias::service {
 namespace {
@@ -28,57 +28,13 @@ using testing::ReadJsonLines;
 
 const std::string kExe = GONIOBIAS_EXE;
 constexpr double kArcsecPerRad = 206264.80624709636;
-constexpr double kPi = 3.14159265358979323846;
 
-json ParseOrEmpty(const std::string& text) {
-  json j = json::parse(text, nullptr, false);
-  return j.is_discarded() ? json::object() : j;
-}
+using Channel = testing::StationChannel;
+using testing::ParseOrEmpty;
 
-struct Channel {
-  std::string id, sensor;
-  double truth_arcsec;
-};
-
-// Rows of a CSV: per channel, per pass, 240 samples 0.5 s apart on a plane of random inclination
-// and node; passes 3600 s apart; declared sigmas of 5 arcsec, Gaussian noise of that sigma. Rows
-// in time order (as a station records them).
+// Two passes per channel (seed fixed): the station of station_util.h.
 std::string WriteNight(const std::string& path, const std::vector<Channel>& channels) {
-  std::mt19937_64 rng(20261215);
-  std::normal_distribution<double> noise(0.0, 1.0);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  constexpr double kSigmaArcsec = 5.0;
-  struct Row {
-    double t_s;
-    std::string line;
-  };
-  std::vector<Row> rows;
-  for (std::size_t c = 0; c < channels.size(); ++c) {
-    for (int pass = 0; pass < 2; ++pass) {
-      const double incl = (45.0 + 20.0 * u(rng)) * kPi / 180.0;
-      const double node = kPi * u(rng);
-      const double alpha0 = -node - 0.5 + 0.2 * u(rng);
-      const double t0 = 1000.0 + 3600.0 * pass + 7.0 * static_cast<double>(c);
-      for (int i = 0; i < 240; ++i) {
-        const double alpha = alpha0 + 0.01 * i;
-        const double beta = std::atan(std::tan(incl) * std::sin(alpha + node));
-        const double b =
-            beta + (channels[c].truth_arcsec + kSigmaArcsec * noise(rng)) / kArcsecPerRad;
-        const double a = alpha + kSigmaArcsec * noise(rng) / kArcsecPerRad;
-        char line[256];
-        const double t = t0 + 0.5 * i;
-        std::snprintf(line, sizeof line, "%s,%.3f,%.12f,%.12f,%.1f,%.1f\n", channels[c].id.c_str(),
-                      t, b * 180.0 / kPi, a * 180.0 / kPi, kSigmaArcsec, kSigmaArcsec);
-        rows.push_back({t, line});
-      }
-    }
-  }
-  std::stable_sort(rows.begin(), rows.end(),
-                   [](const Row& x, const Row& y) { return x.t_s < y.t_s; });
-  std::ofstream o(path);
-  o << "channel_id,t_s,beta_deg,alpha_deg,sigma_beta_arcsec,sigma_alpha_arcsec\n";
-  for (const Row& r : rows) o << r.line;
-  return path;
+  return testing::WriteStation(path, channels, 2, 20261215);
 }
 
 TEST(SensorsLive, PassesAndSensorsArePublishedWithTheOfflineNumbers) {

@@ -105,7 +105,9 @@ TEST(WorkerPoolCompensation, EveryAcceptedSampleIsCorrectedOnceByTheChannelsOkEs
     InputSample s = c.At(i, rng);
     if (i == 5) s.sample.sigma_beta_rad = 0.0;  // the channel's default sigma
     ASSERT_EQ(sut.Submit("T/1", s, 1), SubmitResult::kQueued);
-    if (i == 7) ASSERT_EQ(sut.Submit("T/1", s, 1), SubmitResult::kQueued);  // duplicate: refused
+    if (i == 7) {  // again: the worker refuses it duplicate_seq, so it is not corrected
+      ASSERT_EQ(sut.Submit("T/1", s, 1), SubmitResult::kQueued);
+    }
   }
   sut.Start();
   sut.StopAndDrain();
