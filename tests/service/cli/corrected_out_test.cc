@@ -169,7 +169,8 @@ TEST(CorrectedOut, MeanCorrectionErrorPerSensorIsWithinItsPredictedSigma) {
   std::size_t uncorrected = 0;
   while (std::getline(rows, line)) {
     const std::vector<std::string> f = Split(line);
-    const std::string channel = f[col("channel_id")], sensor = f[col("sensor_id")];
+    const std::string& channel = f[col("channel_id")];
+    const std::string& sensor = f[col("sensor_id")];
     const double beta = std::stod(f[col("beta_rad")]);
     const double corrected = std::stod(f[col("beta_corrected_rad")]);
     const auto t_ns =
