@@ -106,6 +106,8 @@ struct alignas(64) WorkerCounters {
   std::atomic<std::uint64_t> passes{0};
   std::atomic<std::uint64_t> sensor_estimates{0};
   std::atomic<std::uint64_t> snapshot_errors{0};  // checkpoint copies that failed (no memory)
+  // Compensation (PoolOptions::compensation): corrected samples handed to the sink.
+  std::atomic<std::uint64_t> corrected_samples{0};
 };
 
 // Totals that belong to no known channel; writer: the ingest thread.
