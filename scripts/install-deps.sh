@@ -15,11 +15,12 @@ build_pkgs=(
   libeigen3-dev libboost-math-dev
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
   libspdlog-dev libfmt-dev nlohmann-json3-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libsqlite3-dev
   libconcurrentqueue-dev libcpp-httplib-dev libcli11-dev libtinyxml2-dev
   yamllint libxml2-utils iproute2 procps python3 gnuplot-nox openssl
 )
-runtime_pkgs=(libfastrtps2.9 libspdlog1.10 libcpp-httplib0.11 libtinyxml2-9 fastdds-tools
+runtime_pkgs=(libfastrtps2.9 libspdlog1.10 libcpp-httplib0.11 libtinyxml2-9 libsqlite3-0
+  fastdds-tools
   ca-certificates)
 # The checks of scripts/lint.sh and scripts/fuzz.sh, and Cyclone DDS for the cross-vendor test (not
 # needed to build goniobias, so not in the image).

@@ -10,6 +10,7 @@
 
 #include "app/commands.h"
 #include "cli/estimate_command.h"
+#include "cli/history_command.h"
 #include "cli/plan_command.h"
 
 namespace {
@@ -31,6 +32,7 @@ int Run(int argc, char** argv) {
   goniobias::service::RegisterReplayCommand(app, &exit_code);
   goniobias::cli::RegisterExampleCommand(app, &exit_code);
   goniobias::cli::RegisterPlanCommand(app, &exit_code);
+  goniobias::cli::RegisterHistoryCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

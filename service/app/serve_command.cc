@@ -28,6 +28,7 @@
 #include "app/serve_options.h"
 #include "app/status_publisher.h"
 #include "app/stop_signals.h"
+#include "app/store_sink.h"
 #include "common/clock.h"
 #include "dds/estimate_publisher.h"
 #include "dds/fastdds_log.h"
@@ -231,7 +232,23 @@ int RunServe(const ServeFlags& flags) {
   Participant participant(ParticipantOptionsFor(cfg));
   EstimatePublisher publisher(participant, EstimatePublisherOptionsFor(cfg));
   DdsEstimateSink sink(&publisher, cfg.channel.window_samples, cfg.ownership.warmup_ms);
-  WorkerPool pool(pool_options, &sink);
+  // The sensor store (store.dir): loaded and every sensor's latest estimate republished before
+  // the pool and ingest start, so before any new sample; then every pass is stored before its
+  // sensor estimate is published (app/store_sink.h).
+  std::unique_ptr<SensorStore> store;
+  std::optional<StoringSink> storing;
+  if (!cfg.store.dir.empty() && cfg.passes.enabled) {
+    SensorStore::OpenReport report;
+    store = SensorStore::Open(cfg.store.dir, &report);
+    RestoreFromStore(report, &pool_options.passes);
+    spdlog::info("serve: store {}: republished {} sensor estimates", report.path,
+                 RepublishStoredSensors(report, publisher));
+    storing.emplace(&sink, store.get(), pool_options.workers);
+  } else if (!cfg.store.dir.empty()) {
+    spdlog::warn("serve: store.dir {} is set but passes.enabled is false: nothing to store",
+                 cfg.store.dir);
+  }
+  WorkerPool pool(pool_options, storing ? static_cast<EstimateSink*>(&*storing) : &sink);
   pool.Start();
   // Shards follow sensors with the same map the workers use (pool_options.sensor_map).
   ShardFilter shard(cfg.shard.index, cfg.shard.count, &pool_options.sensor_map);

@@ -72,6 +72,9 @@ void AddServeFlags(CLI::App* cmd, ServeFlags* flags) {
   cmd->add_option("--sensor-process-noise-rad2-per-s", flags->sensor_process_noise_rad2_per_s,
                   "random-walk variance rate of a sensor's S_beta across passes; 0 = constant "
                   "(sensors.process_noise_rad2_per_s)");
+  cmd->add_option("--store-dir", flags->store_dir,
+                  "keep passes and sensor states in DIR/goniobias.sqlite3 and republish them at "
+                  "start (store.dir; \"\" = off)");
   AddSecurityFlags(cmd, &flags->security);
 }
 
@@ -104,6 +107,7 @@ ServiceConfig ResolveServeConfig(const ServeFlags& f) {
   if (f.sensor_process_noise_rad2_per_s) {
     cfg.sensors.process_noise_rad2_per_s = *f.sensor_process_noise_rad2_per_s;
   }
+  if (f.store_dir) cfg.store.dir = *f.store_dir;
   if (!f.sensor_map_file.empty()) {
     std::ifstream in(f.sensor_map_file);
     std::stringstream text;

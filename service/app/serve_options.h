@@ -36,7 +36,8 @@ struct ServeFlags {
   std::optional<double> pass_gap_s, sensor_process_noise_rad2_per_s;
   std::optional<std::int64_t> pass_idle_timeout_ms;
   std::optional<bool> passes;
-  std::string sensor_map_file;  // merged over sensors.map (the file's entries win)
+  std::string sensor_map_file;           // merged over sensors.map (the file's entries win)
+  std::optional<std::string> store_dir;  // store.dir
 };
 
 // Declares every flag of `serve` on `cmd`, writing into `*flags` (which must outlive parsing).

@@ -361,6 +361,7 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetDouble("pass_false_alarm", &c->sensors.pass_false_alarm, 0.0, 0.5, true);
     r.GetDouble("consistency_false_alarm", &c->sensors.consistency_false_alarm, 0.0, 0.5, true);
   });
+  root.GetObject("store", [&](ObjectReader& r) { r.GetString("dir", &c->store.dir, true); });
   root.GetObject("log", [&](ObjectReader& r) {
     r.GetString("level", &c->log_level, false);
     r.GetString("fastdds_level", &c->fastdds_log_level, false);
@@ -525,6 +526,7 @@ std::string ToJson(const ServiceConfig& c) {
                   {"process_noise_rad2_per_s", c.sensors.process_noise_rad2_per_s},
                   {"pass_false_alarm", c.sensors.pass_false_alarm},
                   {"consistency_false_alarm", c.sensors.consistency_false_alarm}};
+  j["store"] = {{"dir", c.store.dir}};
   j["status"] = {{"period_ms", c.status_period_ms}, {"stale_after_ms", c.stale_after_ms}};
   j["http"] = {{"port", c.http_port}, {"address", c.http_address}};
   j["log"] = {{"level", c.log_level}, {"fastdds_level", c.fastdds_log_level}};

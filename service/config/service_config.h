@@ -81,6 +81,13 @@ struct SensorsConfig {
   double consistency_false_alarm = 1e-3;
 };
 
+// The sensor store (service/store, docs/sensors.md "Store"): passes and sensor states in
+// <dir>/goniobias.sqlite3, reloaded and republished at start. "" = off (nothing persists: a test
+// or a throw-away run needs no writable directory); a station sets it to a persistent volume.
+struct StoreConfig {
+  std::string dir;
+};
+
 struct ServiceConfig {
   DdsConfig dds;
   ShardConfig shard;
@@ -118,6 +125,7 @@ struct ServiceConfig {
   core::ChannelConfig channel;  // window, cadence, default sigmas, max bias
   PassesConfig passes;
   SensorsConfig sensors;
+  StoreConfig store;
   int http_port = 0;  // 0 = no HTTP endpoint
   std::string http_address = "127.0.0.1";
   std::string log_level = "info";             // trace debug info warn error critical off

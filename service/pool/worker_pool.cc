@@ -318,9 +318,20 @@ class WorkerPool::Worker {
     auto it = sensors_.find(sensor);
     if (it == sensors_.end()) {
       it = sensors_.try_emplace(std::string(sensor), o.passes.sensor).first;
+      // Restored from the store: the state before the restart, and its labels go on counting.
+      if (const auto r = o.passes.restored_sensors.find(sensor);
+          r != o.passes.restored_sensors.end()) {
+        it->second.combiner = r->second.combiner;
+        it->second.next_pass_id = r->second.next_pass_id;
+        it->second.seq = r->second.seq;
+      }
     }
     st.sensor = &it->second;
     st.sensor_id = it->first;
+    if (const auto r = o.passes.restored_next_pass_index.find(pool_->registry_.id(idx));
+        r != o.passes.restored_next_pass_index.end()) {
+      st.next_pass_index = std::max(st.next_pass_index, r->second);
+    }
   }
 
   // An accepted sample, resolved as `goniobias estimate` resolves it (zero sigmas take the

@@ -16,7 +16,9 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
+#include <string>
 #include <string_view>
 #include <thread>
 #include <vector>
@@ -43,6 +45,16 @@ struct PassOptions {
   // published without waiting for the next pass's first sample. 0 = config.gap_ns.
   std::int64_t idle_timeout_ms = 0;
   core::SensorCombinerConfig sensor;
+  // A restart (the sensor store, service/store): sensors whose combiners start from a state
+  // rebuilt from their stored passes instead of empty, each placed on the worker that owns it.
+  struct RestoredSensor {
+    core::SensorCombiner combiner;
+    int next_pass_id = 0;   // the combiner's next pass label
+    std::uint64_t seq = 0;  // the last sensor_seq published: the next is seq + 1
+  };
+  std::map<std::string, RestoredSensor, std::less<>> restored_sensors;
+  // channel -> its next pass index (PassBiasEstimates keep counting across the restart).
+  std::map<std::string, int, std::less<>> restored_next_pass_index;
 };
 
 struct PoolOptions {

@@ -21,6 +21,10 @@ if(NOT GONIOBIAS_SANITIZE)  # this binary replaces operator new; sanitizers do t
                      LABELS pool)
 endif()
 
+# The sensor store (SQLite, no DDS).
+file(GLOB STORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/store/*_test.cc)
+goniobias_add_test(store_tests SOURCES ${STORE_TEST_SOURCES} LIBS goniobias::store LABELS pool)
+
 # The Fast DDS adapter: real participants on loopback, test-only domains.
 file(GLOB DDS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dds/*_test.cc)
 # goniobias::idl: wire_test.cc converts to and from the generated types.

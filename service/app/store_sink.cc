@@ -1,0 +1,109 @@
+// The sensor store's sink in `serve` (see store_sink.h).
+#include "app/store_sink.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/clock.h"
+
+namespace goniobias::service {
+
+void StoringSink::OnPass(std::string_view channel_id, std::string_view sensor_id,
+                         std::uint32_t worker, const core::PassEstimate& pass) noexcept {
+  if (worker < pending_.size()) {
+    try {
+      Pending& p = pending_[worker];
+      p.channel_id.assign(channel_id);
+      p.pass = pass;
+      p.pass.estimate.reason = {};  // not stored; it may point into the worker's scratch
+      p.has = true;
+    } catch (...) {
+      pending_[worker].has = false;  // out of memory: this pass is not stored (counted below)
+    }
+  }
+  next_->OnPass(channel_id, sensor_id, worker, pass);
+}
+
+void StoringSink::OnSensor(std::string_view sensor_id, std::uint32_t worker,
+                           const core::SensorEstimate& e, std::uint64_t sensor_seq) noexcept {
+  bool stored = false;
+  if (worker < pending_.size() && pending_[worker].has) {
+    Pending& p = pending_[worker];
+    stored = store_->Record(sensor_id, sensor_seq, p.channel_id, p.pass, e, WallNs());
+    p.has = false;
+  }
+  if (stored) {
+    writes_.fetch_add(1, std::memory_order_relaxed);
+  } else {
+    // Logged at the 1st, 2nd, 4th, 8th ... failure: a store that keeps failing (disk full) does
+    // not flood the log, and the count is in /metrics.
+    const std::uint64_t n = failures_.fetch_add(1, std::memory_order_relaxed) + 1;
+    if ((n & (n - 1)) == 0) {
+      try {
+        spdlog::error(
+            "serve: store {}: sensor '{}' estimate {} not stored ({}); it is still published ({} "
+            "store write failures so far)",
+            store_->path(), sensor_id, sensor_seq, store_->last_error(), n);
+      } catch (...) {
+      }
+    }
+  }
+  next_->OnSensor(sensor_id, worker, e, sensor_seq);
+}
+
+void RestoreFromStore(const SensorStore::OpenReport& report, PassOptions* options) {
+  if (report.rebuilt) {
+    spdlog::error(
+        "serve: store {} was unreadable ({}): moved aside to {} and a new empty store created; "
+        "sensors start with no passes",
+        report.path, report.problem, report.moved_to);
+  } else if (report.created) {
+    spdlog::info("serve: store {} created (no earlier store)", report.path);
+  }
+  std::size_t passes = 0;
+  for (const auto& [sensor_id, loaded] : report.sensors) {
+    if (!loaded.has_latest) continue;  // passes without a sensor row: not from this service
+    PassOptions::RestoredSensor r{ReplayCombiner(loaded.passes, options->sensor), 0,
+                                  loaded.latest.estimate_seq};
+    r.next_pass_id = static_cast<int>(loaded.latest.estimate_seq);
+    // Replayed with this run's sensors.* config; a changed config gives another state, which is
+    // said here (the stored estimate is still what is republished).
+    const core::SensorEstimate replayed = r.combiner.Estimate();
+    const core::SensorEstimate& stored = loaded.latest.estimate;
+    const auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
+    if (!same(replayed.s_beta_rad, stored.s_beta_rad) ||
+        !same(replayed.sigma_s_beta_rad, stored.sigma_s_beta_rad)) {
+      spdlog::warn(
+          "serve: store {}: sensor '{}' replayed from its {} passes gives S_beta {} rad sigma {} "
+          "rad, stored {} rad sigma {} rad (sensors.* config changed?): the stored estimate is "
+          "republished, new passes combine from the replayed state",
+          report.path, sensor_id, loaded.passes.size(), replayed.s_beta_rad,
+          replayed.sigma_s_beta_rad, stored.s_beta_rad, stored.sigma_s_beta_rad);
+    }
+    options->restored_sensors.insert_or_assign(sensor_id, std::move(r));
+    for (const StoredPass& p : loaded.passes) {
+      int& next = options->restored_next_pass_index[p.channel_id];
+      next = std::max(next, p.pass_index + 1);
+    }
+    passes += loaded.passes.size();
+  }
+  spdlog::info("serve: store {}: {} sensors with {} passes loaded", report.path,
+               options->restored_sensors.size(), passes);
+}
+
+std::size_t RepublishStoredSensors(const SensorStore::OpenReport& report,
+                                   EstimatePublisher& publisher) {
+  std::size_t n = 0;
+  for (const auto& [sensor_id, loaded] : report.sensors) {
+    if (!loaded.has_latest) continue;
+    if (publisher.WriteSensorEstimate(sensor_id, loaded.latest.estimate, loaded.latest.estimate_seq,
+                                      WallNs())) {
+      ++n;
+    }
+  }
+  return n;
+}
+
+}  // namespace goniobias::service

@@ -1,0 +1,68 @@
+// The sensor store in `serve` (docs/sensors.md "Store"): an EstimateSink in front of the DDS one
+// that records every finished pass and the sensor estimate it led to, then forwards both.
+//
+// Where the write happens, and why: on the worker that owns the sensor, synchronously, in one
+// transaction per pass (pass row + sensor row), BEFORE the sensor estimate is published. So every
+// sensor estimate a reader saw is in the store when a kill -9 comes, and the restart republishes
+// exactly it. The ingest thread never waits for the store: samples keep queueing while a worker
+// commits (tens of microseconds per pass in WAL mode, docs/performance.md), and a pass is rare
+// next to samples (one per channel every few minutes). A failed write is counted and logged (the
+// estimate is still published): the store must not stop the service.
+//
+// Threads: OnPass/OnSensor for one worker are sequential (the worker's thread), so the pass that
+// OnSensor records is the one its worker's last OnPass stashed: no lock of our own.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "dds/estimate_publisher.h"
+#include "pool/worker_pool.h"
+#include "store/sensor_store.h"
+
+namespace goniobias::service {
+
+class StoringSink final : public EstimateSink {
+ public:
+  // `next` and `store` must outlive every call (declare the pool after them).
+  StoringSink(EstimateSink* next, SensorStore* store, std::uint32_t workers)
+      : next_(next), store_(store), pending_(workers) {}
+
+  void OnEstimate(std::string_view channel_id, std::uint32_t worker, const core::BiasEstimate& e,
+                  std::uint64_t estimate_seq, bool final_estimate) noexcept override {
+    next_->OnEstimate(channel_id, worker, e, estimate_seq, final_estimate);
+  }
+  void OnPass(std::string_view channel_id, std::string_view sensor_id, std::uint32_t worker,
+              const core::PassEstimate& pass) noexcept override;
+  void OnSensor(std::string_view sensor_id, std::uint32_t worker, const core::SensorEstimate& e,
+                std::uint64_t sensor_seq) noexcept override;
+
+  std::uint64_t writes() const { return writes_.load(std::memory_order_relaxed); }
+  std::uint64_t write_failures() const { return failures_.load(std::memory_order_relaxed); }
+
+ private:
+  struct Pending {
+    bool has = false;
+    std::string channel_id;
+    core::PassEstimate pass;
+  };
+  EstimateSink* const next_;
+  SensorStore* const store_;
+  std::vector<Pending> pending_;  // per worker
+  std::atomic<std::uint64_t> writes_{0}, failures_{0};
+};
+
+// At start, before the pool exists: logs what opening the store found (created, rebuilt from an
+// unreadable file: path and what SQLite said, loaded), and fills options->restored_* so that each
+// sensor's combiner starts from its stored passes replayed with the current sensors.* config.
+void RestoreFromStore(const SensorStore::OpenReport& report, PassOptions* options);
+
+// Publishes every stored sensor's latest estimate as it was published before the restart (same
+// numbers, same estimate_seq; published_t_ns is now). Before ingest starts, so before any new
+// sample. Returns how many were written.
+std::size_t RepublishStoredSensors(const SensorStore::OpenReport& report,
+                                   EstimatePublisher& publisher);
+
+}  // namespace goniobias::service
