@@ -10,6 +10,7 @@
 #include <ctime>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
@@ -124,7 +125,7 @@ std::string PlotScript(const std::string& sensor, const std::string& png,
   s << "set terminal pngcairo size 1100,520 font 'Sans,10' noenhanced\n"
     << "set output '" << png << "'\n"
     << "set title 'goniobias history: sensor " << sensor << " (" << passes.size() << " passes)'\n"
-    << "set xdata time\nset timefmt '%s'\nset format x '%m-%d\\n%H:%M'\n"
+    << "set xdata time\nset timefmt '%s'\nset format x \"%m-%d\\n%H:%M\"\n"
     << "set xlabel 'sample time (UTC)'\nset ylabel 'S_beta [arcsec]'\nset grid\n"
     << "set key outside right top\n";
   // Blocks: 0 passes used, 1 passes not used (ok but gated, or before a step), 2 the sensor's
@@ -132,6 +133,7 @@ std::string PlotScript(const std::string& sensor, const std::string& png,
   const auto mid_s = [](std::int64_t a, std::int64_t b) {
     return static_cast<double>(a + (b - a) / 2) * 1e-9;
   };
+  std::size_t n_block[2] = {0, 0};
   for (int block = 0; block < 2; ++block) {
     s << "$passes" << block << " << EOD\n";
     for (std::size_t i = 0; i < passes.size(); ++i) {
@@ -139,33 +141,64 @@ std::string PlotScript(const std::string& sensor, const std::string& png,
       if (!p.ok() || used[i] != (block == 0)) continue;
       s << mid_s(p.t_first_ns, p.t_last_ns) << " " << p.s_beta_rad * kRadToArcsec << " "
         << p.sigma_s_beta_rad * kRadToArcsec << "\n";
+      ++n_block[block];
     }
-    s << "-1e18 0 0\nEOD\n";  // a point off the axes: gnuplot refuses an empty block
+    s << "EOD\n";
   }
-  s << "$sensor << EOD\n";
-  for (const StoredSensorState& st : states) {
-    const core::SensorEstimate& e = st.estimate;
-    if (!std::isfinite(e.s_beta_rad) || !std::isfinite(e.sigma_s_beta_rad)) continue;
-    // At the end of the pass that produced it: the estimate holds from then on.
-    const double t = static_cast<double>(std::max(e.t_estimate_ns, e.t_last_ns)) * 1e-9;
-    s << t << " " << e.s_beta_rad * kRadToArcsec << " " << e.sigma_s_beta_rad * kRadToArcsec
-      << "\n";
-  }
-  s << "EOD\n";
   double x0 = 1e300, x1 = -1e300;
+  std::map<int, double> pass_end_s;  // pass_id -> its last sample, s
   for (const StoredPass& p : passes) {
     x0 = std::min(x0, static_cast<double>(p.t_first_ns) * 1e-9);
     x1 = std::max(x1, static_cast<double>(p.t_last_ns) * 1e-9);
+    pass_end_s[p.pass_id] = static_cast<double>(p.t_last_ns) * 1e-9;
   }
   const double pad = std::max(60.0, 0.03 * (x1 - x0));
-  s << "set xrange [" << x0 - pad << ":" << x1 + pad << "]\n"
-    << "plot $sensor using 1:($2-$3):($2+$3) with filledcurves fs transparent solid 0.25 "
-       "lc rgb '#1b9e77' title 'sensor estimate +-1 sigma', \\\n"
-    << "     $sensor using 1:2 with steps lw 2 lc rgb '#1b9e77' title 'sensor S_beta', \\\n"
-    << "     $passes0 using 1:2:3 with yerrorbars pt 7 ps 0.8 lc rgb '#d95f02' "
-       "title 'pass S_beta +-1 sigma (used)', \\\n"
-    << "     $passes1 using 1:2:3 with yerrorbars pt 6 ps 0.8 lc rgb '#7570b3' "
-       "title 'pass (not used)'\n";
+  // The sensor's estimate holds from the end of the pass that produced it to the end of the
+  // next one: a piecewise-constant band (two points per estimate).
+  struct Step {
+    double t_s, s_arcsec, sigma_arcsec;
+  };
+  std::vector<Step> steps;
+  for (const StoredSensorState& st : states) {
+    const core::SensorEstimate& e = st.estimate;
+    if (!std::isfinite(e.s_beta_rad) || !std::isfinite(e.sigma_s_beta_rad)) continue;
+    const auto it = pass_end_s.find(static_cast<int>(st.estimate_seq) - 1);
+    const double t = it != pass_end_s.end() ? it->second : static_cast<double>(e.t_last_ns) * 1e-9;
+    steps.push_back({t, e.s_beta_rad * kRadToArcsec, e.sigma_s_beta_rad * kRadToArcsec});
+  }
+  s << "$sensor << EOD\n";
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    const double until = i + 1 < steps.size() ? steps[i + 1].t_s : x1 + pad / 2;
+    for (const double t : {steps[i].t_s, until}) {
+      s << t << " " << steps[i].s_arcsec << " " << steps[i].sigma_arcsec << "\n";
+    }
+  }
+  s << "EOD\n";
+  const std::size_t n_sensor = steps.size();
+  s << "set xrange [" << x0 - pad << ":" << x1 + pad << "]\n";
+  // Only blocks with points (gnuplot refuses an empty one); a sensor with no number at all is
+  // drawn as an empty frame.
+  std::vector<std::string> items;
+  if (n_sensor > 0) {
+    items.push_back(
+        "$sensor using 1:($2-$3):($2+$3) with filledcurves fs transparent solid 0.25 "
+        "lc rgb '#1b9e77' title 'sensor estimate +-1 sigma'");
+    items.push_back("$sensor using 1:2 with lines lw 2 lc rgb '#1b9e77' title 'sensor S_beta'");
+  }
+  if (n_block[0] > 0) {
+    items.push_back(
+        "$passes0 using 1:2:3 with yerrorbars pt 7 ps 0.8 lc rgb '#d95f02' "
+        "title 'pass S_beta +-1 sigma (used)'");
+  }
+  if (n_block[1] > 0) {
+    items.push_back(
+        "$passes1 using 1:2:3 with yerrorbars pt 6 ps 0.8 lc rgb '#7570b3' "
+        "title 'pass (not used)'");
+  }
+  if (items.empty()) items.push_back("NaN notitle");
+  s << "plot ";
+  for (std::size_t i = 0; i < items.size(); ++i) s << (i == 0 ? "" : ", \\\n     ") << items[i];
+  s << "\n";
   return s.str();
 }
 

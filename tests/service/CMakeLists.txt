@@ -1,6 +1,7 @@
 # Tests of service/, one folder per source folder.
 file(GLOB CLI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.cc)
-goniobias_add_test(cli_tests SOURCES ${CLI_TEST_SOURCES} LIBS goniobias::cli LABELS cli)
+goniobias_add_test(cli_tests SOURCES ${CLI_TEST_SOURCES} LIBS goniobias::cli goniobias::store
+                   LABELS cli)
 add_dependencies(cli_tests goniobias)
 target_compile_definitions(cli_tests PRIVATE GONIOBIAS_EXE="$<TARGET_FILE:goniobias>")
 
