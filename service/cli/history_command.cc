@@ -110,7 +110,9 @@ std::string FindOnPath(const std::string& name) {
   std::string d;
   while (std::getline(dirs, d, ':')) {
     if (d.empty()) continue;
-    const std::string candidate = d + "/" + name;
+    std::string candidate = d;
+    candidate += '/';
+    candidate += name;
     if (::access(candidate.c_str(), X_OK) == 0) return candidate;
   }
   return "";
@@ -131,7 +133,7 @@ std::string PlotScript(const std::string& sensor, const std::string& png,
   // Blocks: 0 passes used, 1 passes not used (ok but gated, or before a step), 2 the sensor's
   // estimate after each pass (its +-1 sigma band).
   const auto mid_s = [](std::int64_t a, std::int64_t b) {
-    return static_cast<double>(a + (b - a) / 2) * 1e-9;
+    return 0.5 * (static_cast<double>(a) + static_cast<double>(b)) * 1e-9;
   };
   std::size_t n_block[2] = {0, 0};
   for (int block = 0; block < 2; ++block) {
@@ -180,22 +182,22 @@ std::string PlotScript(const std::string& sensor, const std::string& png,
   // drawn as an empty frame.
   std::vector<std::string> items;
   if (n_sensor > 0) {
-    items.push_back(
+    items.emplace_back(
         "$sensor using 1:($2-$3):($2+$3) with filledcurves fs transparent solid 0.25 "
         "lc rgb '#1b9e77' title 'sensor estimate +-1 sigma'");
-    items.push_back("$sensor using 1:2 with lines lw 2 lc rgb '#1b9e77' title 'sensor S_beta'");
+    items.emplace_back("$sensor using 1:2 with lines lw 2 lc rgb '#1b9e77' title 'sensor S_beta'");
   }
   if (n_block[0] > 0) {
-    items.push_back(
+    items.emplace_back(
         "$passes0 using 1:2:3 with yerrorbars pt 7 ps 0.8 lc rgb '#d95f02' "
         "title 'pass S_beta +-1 sigma (used)'");
   }
   if (n_block[1] > 0) {
-    items.push_back(
+    items.emplace_back(
         "$passes1 using 1:2:3 with yerrorbars pt 6 ps 0.8 lc rgb '#7570b3' "
         "title 'pass (not used)'");
   }
-  if (items.empty()) items.push_back("NaN notitle");
+  if (items.empty()) items.emplace_back("NaN notitle");
   s << "plot ";
   for (std::size_t i = 0; i < items.size(); ++i) s << (i == 0 ? "" : ", \\\n     ") << items[i];
   s << "\n";

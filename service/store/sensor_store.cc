@@ -263,9 +263,9 @@ sqlite3* OpenCheckLoad(const std::string& path,
                      " FROM sensor_states s WHERE estimate_seq = (SELECT MAX(estimate_seq) FROM "
                      "sensor_states WHERE sensor_id = s.sensor_id)");
       while (q.Step()) {
-        StoredSensorState st = ReadState(q.get());
+        const StoredSensorState st = ReadState(q.get());
         LoadedSensor& l = (*sensors)[st.sensor_id];
-        l.latest = std::move(st);
+        l.latest = st;  // the copy re-points estimate.reason at l.latest.reason
         l.has_latest = true;
       }
     }

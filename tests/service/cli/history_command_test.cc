@@ -38,7 +38,7 @@ core::PassEstimate Pass(int index, std::int64_t t0_s, double s_arcsec, double si
 
 // A store with sensor THEO-1: four passes of two channels, one failed, one outlier (gated, named).
 std::string MakeStore(const std::string& name) {
-  const std::string dir = testing::TempPath(name);
+  std::string dir = testing::TempPath(name);
   fs::remove_all(dir);
   service::SensorStore::OpenReport r;
   auto store = service::SensorStore::Open(dir, &r);

@@ -234,3 +234,51 @@ TEST(WorkerPoolSensors, AnIdleChannelFinishesItsPassWithoutANextSample) {
 
 }  // namespace
 }  // namespace goniobias::service
+
+namespace goniobias::service {
+namespace {
+
+// A restart (the sensor store): a sensor restored with three earlier passes goes on from that
+// state on its own worker: its next estimate is the restored combiner plus the new pass, its
+// sequence and its channel's pass index keep counting.
+TEST(WorkerPoolSensors, ARestoredSensorGoesOnFromItsState) {
+  PoolOptions o = SensorOptions(3);
+  core::SensorCombiner restored(o.passes.sensor);
+  for (int k = 0; k < 3; ++k) {
+    core::PassObservation obs;
+    obs.id = k;
+    obs.t_first_ns = 1'000'000'000LL * (k + 1);
+    obs.t_last_ns = obs.t_first_ns + 100'000'000'000LL;
+    obs.s_beta_rad = (38.0 + k) * core::kArcsecToRad;
+    obs.sigma_s_beta_rad = 4.0 * core::kArcsecToRad;
+    restored.Add(obs);
+  }
+  o.passes.restored_sensors.insert_or_assign("A", PassOptions::RestoredSensor{restored, 3, 3});
+  o.passes.restored_next_pass_index["A/1"] = 5;
+  SensorSink sink;
+  WorkerPool sut(o, &sink);
+  sut.Start();
+  std::mt19937_64 rng(23);
+  PlanarChannel c = MakeChannel(rng);
+  c.s_beta_rad = 40.0 * core::kArcsecToRad;
+  for (std::uint64_t i = 0; i < 200; ++i) {
+    ASSERT_EQ(sut.Submit("A/1", PassSample(c, 30, i, rng), 1), SubmitResult::kQueued);
+  }
+  sut.StopAndDrain();
+  const auto passes = sink.passes();
+  ASSERT_EQ(passes.size(), 1u);
+  EXPECT_EQ(passes[0].pass.index, 5) << "the channel's pass index goes on";
+  core::SensorCombiner want = restored;
+  want.Add(passes[0].pass, 3);
+  const auto sensors = sink.sensors();
+  ASSERT_EQ(sensors.count("A"), 1u);
+  const SensorSink::Sensor& s = sensors.at("A");
+  EXPECT_EQ(s.seq, 4u) << "the sensor's sequence goes on";
+  EXPECT_EQ(s.last.passes_seen, 4);
+  EXPECT_EQ(s.last.passes_used, want.Estimate().passes_used);
+  EXPECT_EQ(s.last.s_beta_rad, want.Estimate().s_beta_rad);
+  EXPECT_EQ(s.last.sigma_s_beta_rad, want.Estimate().sigma_s_beta_rad);
+}
+
+}  // namespace
+}  // namespace goniobias::service

@@ -255,6 +255,7 @@ TEST(SensorStore, ConcurrentWritersAllLand) {
     SensorStore::OpenReport r;
     auto store = SensorStore::Open(dir, &r);
     std::vector<std::thread> threads;
+    threads.reserve(kThreads);
     for (int t = 0; t < kThreads; ++t) {
       threads.emplace_back([&store, t] {
         core::SensorCombiner c;
