@@ -178,10 +178,17 @@ TEST(StoreRestart, KilledServiceRepublishesItsSensorsFromTheStoreAndGoesOn) {
     }
     EXPECT_NE(serve.Stderr().find("republished 3 sensor estimates"), std::string::npos)
         << serve.Stderr();
-    // No sample reached it yet: the republished estimates came from the store alone.
-    EXPECT_EQ(testing::MetricValue(testing::HttpGet(http_port, "/metrics"),
-                                   "goniobias_samples_accepted_total"),
-              0);
+    // No sample reached it yet: the republished estimates came from the store alone. (The
+    // HTTP endpoint starts after the republish: wait for it to answer.)
+    double accepted = -1;
+    ASSERT_TRUE(testing::WaitUntil(
+        [&] {
+          accepted = testing::MetricValue(testing::HttpGet(http_port, "/metrics"),
+                                          "goniobias_samples_accepted_total");
+          return accepted >= 0;
+        },
+        seconds(20)));
+    EXPECT_EQ(accepted, 0);
 
     // 3. The second night: each sensor goes on from its restored state.
     Child replay = Replay(dir + "/night2.csv", domain, dir, "2");
