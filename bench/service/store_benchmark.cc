@@ -67,8 +67,8 @@ void BM_OpenAndLoad(benchmark::State& state) {
     goniobias::core::SensorCombiner c;
     for (std::int64_t i = 0; i < n; ++i) {
       const std::string sensor = "THEO-" + std::to_string(i % 100);
-      (void)store->Record(sensor, static_cast<std::uint64_t>(i / 100 + 1), sensor + "/F1",
-                          Pass(i), c.Estimate(), i);
+      (void)store->Record(sensor, static_cast<std::uint64_t>(i / 100 + 1), sensor + "/F1", Pass(i),
+                          c.Estimate(), i);
     }
   }
   for (auto _ : state) {

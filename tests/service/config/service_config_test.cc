@@ -151,6 +151,25 @@ TEST(ServiceConfig, ShardAndOwnershipKeysAreValidatedTogether) {
   EXPECT_NE(errors.find("shard.count"), std::string::npos) << errors;
 }
 
+// The sensor store is off unless a directory is named; the key round-trips through ToJson.
+TEST(ServiceConfig, StoreDirIsOffByDefaultAndParsed) {
+  ServiceConfig c;
+  std::string errors;
+  ASSERT_TRUE(ParseServiceConfig("{}", &c, &errors)) << errors;
+  EXPECT_TRUE(c.store.dir.empty());
+  ASSERT_TRUE(ParseServiceConfig(R"({"store": {"dir": "/var/lib/goniobias"}})", &c, &errors))
+      << errors;
+  EXPECT_EQ(c.store.dir, "/var/lib/goniobias");
+  ServiceConfig again;
+  ASSERT_TRUE(ParseServiceConfig(ToJson(c), &again, &errors)) << errors;
+  EXPECT_EQ(again.store.dir, "/var/lib/goniobias");
+  ServiceConfig bad;
+  errors.clear();
+  ASSERT_FALSE(ParseServiceConfig(R"({"store": {"dir": 3, "path": "x"}})", &bad, &errors));
+  EXPECT_NE(errors.find("store.dir"), std::string::npos) << errors;
+  EXPECT_NE(errors.find("store.path"), std::string::npos) << errors;
+}
+
 TEST(ServiceConfig, PoolOptionsResolveZeroWorkersToTheCoreCount) {
   ServiceConfig c;
   c.workers = 0;
