@@ -141,6 +141,14 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
     os << "goniobias_dds_participants_unauthorized_total "
        << m.participant->participants_unauthorized() << '\n';
   }
+  if (m.store != nullptr) {
+    head("goniobias_store_writes_total", "counter",
+         "finished passes recorded in the sensor store with their sensor estimate");
+    os << "goniobias_store_writes_total " << m.store->writes() << '\n';
+    head("goniobias_store_write_failures_total", "counter",
+         "sensor estimates published but not stored (SQLite refused the write; logged)");
+    os << "goniobias_store_write_failures_total " << m.store->write_failures() << '\n';
+  }
   head("goniobias_dds_sample_writers_matched", "gauge", "sample publishers matched");
   os << "goniobias_dds_sample_writers_matched " << in.sample_writers_matched << '\n';
   return os.str();

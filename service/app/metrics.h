@@ -7,6 +7,7 @@
 #include <string>
 
 #include "app/estimate_sink.h"
+#include "app/store_sink.h"
 #include "dds/estimate_publisher.h"
 #include "dds/sample_ingest.h"
 #include "pool/worker_pool.h"
@@ -23,6 +24,7 @@ struct MetricsSources {
   const ShardFilter& shard;
   std::uint32_t ownership_strength = 0;
   const Participant* participant = nullptr;  // for the security refusals; null: not shown
+  const StoringSink* store = nullptr;        // the sensor store (store.dir); null: not shown
 };
 
 // The whole exposition. Any thread; allocates the text.

@@ -266,8 +266,9 @@ int RunServe(const ServeFlags& flags) {
   std::atomic<bool> shutting_down{false};
   std::optional<HttpEndpoint> http;
   if (cfg.http_port > 0) {
-    const MetricsSources sources{
-        pool, ingest, publisher, sink, shard, cfg.ownership.strength, &participant};
+    MetricsSources sources{pool,        ingest, publisher, sink, shard, cfg.ownership.strength,
+                           &participant};
+    if (storing) sources.store = &*storing;
     const std::int64_t t_start_ms = SteadyMs();
     http.emplace(
         cfg.http_address, cfg.http_port,

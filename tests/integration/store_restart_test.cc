@@ -199,6 +199,12 @@ TEST(StoreRestart, KilledServiceRepublishesItsSensorsFromTheStoreAndGoesOn) {
                                    seconds(30)))
         << serve.Stderr();
     after = LatestSensors(monitor.Stdout());
+    // Both nights' passes were recorded by the two runs; this run recorded the second night's.
+    const std::string metrics = testing::HttpGet(http_port, "/metrics");
+    EXPECT_EQ(testing::MetricValue(metrics, "goniobias_store_writes_total"),
+              static_cast<double>(channels.size()))
+        << metrics;
+    EXPECT_EQ(testing::MetricValue(metrics, "goniobias_store_write_failures_total"), 0);
     serve.Signal(SIGTERM);
     ASSERT_EQ(serve.Wait(seconds(20)), 0) << serve.Stderr();
     monitor.Signal(SIGINT);
