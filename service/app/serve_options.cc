@@ -79,6 +79,9 @@ void AddServeFlags(CLI::App* cmd, ServeFlags* flags) {
   cmd->add_option("--compensation", flags->compensation,
                   "republish every accepted sample on CorrectedAngleSamples with beta - S_beta of "
                   "its sensor, else of its channel (compensation.enabled; true/false)");
+  cmd->add_option("--store-dir", flags->store_dir,
+                  "keep passes and sensor states in DIR/goniobias.sqlite3 and republish them at "
+                  "start (store.dir; \"\" = off)");
   AddSecurityFlags(cmd, &flags->security);
 }
 
@@ -113,6 +116,7 @@ ServiceConfig ResolveServeConfig(const ServeFlags& f) {
   if (f.sensor_process_noise_rad2_per_s) {
     cfg.sensors.process_noise_rad2_per_s = *f.sensor_process_noise_rad2_per_s;
   }
+  if (f.store_dir) cfg.store.dir = *f.store_dir;
   if (!f.sensor_map_file.empty()) {
     std::ifstream in(f.sensor_map_file);
     std::stringstream text;

@@ -370,6 +370,7 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetString("dir", &c->checkpoint.dir, true);
     r.GetInt("interval_s", &c->checkpoint.interval_s, 0, kMaxMs / 1000);
   });
+  root.GetObject("store", [&](ObjectReader& r) { r.GetString("dir", &c->store.dir, true); });
   root.GetObject("log", [&](ObjectReader& r) {
     r.GetString("level", &c->log_level, false);
     r.GetString("fastdds_level", &c->fastdds_log_level, false);
@@ -540,6 +541,7 @@ std::string ToJson(const ServiceConfig& c) {
                   {"pass_false_alarm", c.sensors.pass_false_alarm},
                   {"consistency_false_alarm", c.sensors.consistency_false_alarm}};
   j["compensation"] = {{"enabled", c.compensation.enabled}};
+  j["store"] = {{"dir", c.store.dir}};
   j["status"] = {{"period_ms", c.status_period_ms}, {"stale_after_ms", c.stale_after_ms}};
   j["http"] = {{"port", c.http_port}, {"address", c.http_address}};
   j["checkpoint"] = {{"dir", c.checkpoint.dir}, {"interval_s", c.checkpoint.interval_s}};

@@ -96,6 +96,13 @@ struct CompensationConfig {
   bool enabled = false;
 };
 
+// The sensor store (service/store, docs/sensors.md "Store"): passes and sensor states in
+// <dir>/goniobias.sqlite3, reloaded and republished at start. "" = off (nothing persists: a test
+// or a throw-away run needs no writable directory); a station sets it to a persistent volume.
+struct StoreConfig {
+  std::string dir;
+};
+
 struct ServiceConfig {
   DdsConfig dds;
   ShardConfig shard;
@@ -135,6 +142,7 @@ struct ServiceConfig {
   SensorsConfig sensors;
   CheckpointConfig checkpoint;
   CompensationConfig compensation;
+  StoreConfig store;
   int http_port = 0;  // 0 = no HTTP endpoint
   std::string http_address = "127.0.0.1";
   std::string log_level = "info";             // trace debug info warn error critical off

@@ -1,6 +1,7 @@
 # Tests of service/, one folder per source folder.
 file(GLOB CLI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.cc)
-goniobias_add_test(cli_tests SOURCES ${CLI_TEST_SOURCES} LIBS goniobias::cli LABELS cli)
+goniobias_add_test(cli_tests SOURCES ${CLI_TEST_SOURCES} LIBS goniobias::cli goniobias::store
+                   LABELS cli)
 add_dependencies(cli_tests goniobias)
 target_compile_definitions(cli_tests PRIVATE GONIOBIAS_EXE="$<TARGET_FILE:goniobias>")
 
@@ -20,6 +21,10 @@ if(NOT GONIOBIAS_SANITIZE)  # this binary replaces operator new; sanitizers do t
   goniobias_add_test(pool_alloc_tests SOURCES pool/worker_pool_alloc_test.cc LIBS goniobias::pool
                      LABELS pool)
 endif()
+
+# The sensor store (SQLite, no DDS).
+file(GLOB STORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/store/*_test.cc)
+goniobias_add_test(store_tests SOURCES ${STORE_TEST_SOURCES} LIBS goniobias::store LABELS pool)
 
 # The Fast DDS adapter: real participants on loopback, test-only domains.
 file(GLOB DDS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dds/*_test.cc)
