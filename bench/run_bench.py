@@ -181,13 +181,15 @@ def bench_accuracy(bld, out, quick):
 
 def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, pki=None,
                      rate_hz=0, recompute_every=1000000, seconds=None, passes=None,
-                     compensation=None):
+                     compensation=None, state=None):
     """rate_hz: total samples/s of the load generator (0 = as fast as write() returns);
     recompute_every: the service's count cadence (the default 1000000 leaves estimation to the
     once-a-second wall clock; 32 is the service's own default, the overload case); passes: force
     the service's passes and sensors on or off (None: the service's default); compensation:
     "on" republishes every accepted sample on CorrectedAngleSamples (one more message per input
-    message; None/"off": the service's default, off)."""
+    message; None/"off": the service's default, off); state: "on" gives the service a sensor
+    store (store.dir) and a window checkpoint (checkpoint.dir, every 2 s instead of 60 so that
+    a run includes writes) in a fresh directory under `out`."""
     rows = []
     ks = ks or ([10, 100] if quick else [10, 100, 1000, 10000])
     profiles = profiles or ["goniobias_shm", "goniobias_udp_loopback"]
@@ -212,10 +214,20 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                     pass_args += ["--sensor-map", map_path]
                 comp_args = [] if compensation is None else [
                     "--compensation", "true" if compensation == "on" else "false"]
+                state_args = []
+                if state == "on":
+                    state_dir = os.path.join(out, f"state_{profile}_{batch}_{k}_{domain}")
+                    os.makedirs(state_dir, exist_ok=True)
+                    cfg_path = os.path.join(state_dir, "config.json")
+                    with open(cfg_path, "w") as f:
+                        json.dump({"checkpoint": {"dir": state_dir, "interval_s": 2},
+                                   "store": {"dir": state_dir}}, f)
+                    state_args = ["--config", cfg_path]
                 svc = Service(exe, domain, profile, k,
                               extra=["--recompute-every", str(recompute_every),
                                      "--estimate-period-ms", "1000",
-                                     *pass_args, *comp_args, *security_args(pki, "service")])
+                                     *pass_args, *comp_args, *state_args,
+                                     *security_args(pki, "service")])
                 try:
                     before = metrics(svc.port)
                     cpu0 = cpu_seconds(svc.proc.pid)
@@ -240,6 +252,8 @@ def bench_throughput(exe, tb, out, quick, ks=None, profiles=None, batches=None, 
                 row = {"profile": profile, "secure": bool(pki), "batch": batch, "channels": k,
                        "passes": passes or "default",
                        "compensation": compensation or "default",
+                       "state": state or "off",
+                       "store_writes": after.get("goniobias_store_writes_total", 0),
                        # Messages in (the load generator's writes) and out on CorrectedAngleSamples.
                        "input_messages": pub.get("messages", -(-pub["samples"] // batch)),
                        "corrected_messages": after.get(
@@ -396,6 +410,9 @@ def main():
     ap.add_argument("--compensation", choices=["on", "off"], default=None,
                     help="throughput: republish every accepted sample corrected on "
                          "CorrectedAngleSamples (default: the service's default, off)")
+    ap.add_argument("--state", choices=["on", "off"], default=None,
+                    help="throughput: give the service a sensor store and a window checkpoint "
+                         "(every 2 s) in a fresh directory (default: off, the service's default)")
     args = ap.parse_args()
     globals()["QOS_FILE"] = os.path.abspath(args.qos_file)
     out = args.out or os.path.join(args.build_dir, "bench-results")
@@ -420,7 +437,8 @@ def main():
                                                  recompute_every=args.recompute_every,
                                                  seconds=args.seconds or None,
                                                  passes=args.passes,
-                                                 compensation=args.compensation)
+                                                 compensation=args.compensation,
+                                                 state=args.state)
     if "latency" in only:
         results["latency"] = bench_latency(exe, tb, out, args.quick)
     if "memory" in only:

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -386,6 +387,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
     std::string tdm_angle_type = "AZEL";
     std::string tdm_t0 = "1970-01-01T00:00:00";
     double pass_gap_s = 60.0;
+    std::size_t max_pass_bins = core::PassConfig{}.max_pass_bins;
     double sensor_process_noise_rad2_per_s = 0.0;
     std::string sensor_map;
     std::string corrected_out;
@@ -469,6 +471,15 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
                   "(docs/sensors.md)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-pass-bins", args->max_pass_bins,
+                  "memory bound of one pass: at most this many bins of merged samples (even, >= "
+                  "64; the service's passes.max_pass_bins is 512 by default: give 512 for its "
+                  "numbers)")
+      ->capture_default_str()
+      ->check([](const std::string& v) -> std::string {
+        const long n = std::strtol(v.c_str(), nullptr, 10);
+        return n >= 64 && n % 2 == 0 ? "" : "must be even and >= 64";
+      });
   cmd->add_option("--sensor-process-noise-rad2-per-s", args->sensor_process_noise_rad2_per_s,
                   "random-walk variance rate of a sensor's S_beta across passes; 0 = constant "
                   "bias (inverse-variance mean). (10 arcsec)^2 per day = 2.7e-14")
@@ -542,6 +553,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
     }
     EstimateSettings settings;
     settings.passes.gap_ns = static_cast<std::int64_t>(std::llround(args->pass_gap_s * 1e9));
+    settings.passes.max_pass_bins = args->max_pass_bins;
     settings.sensor.process_noise_rad2_per_s = args->sensor_process_noise_rad2_per_s;
     settings.sensor_map = std::move(sensor_map);
     settings.default_sigma_beta_rad = args->sigma_beta_arcsec * core::kArcsecToRad;

@@ -169,8 +169,45 @@ TEST(GoniobiasEstimate, SensorMapAndPassGapFlags) {
     EXPECT_TRUE(r.out.empty());
     EXPECT_NE(r.err.find(bad_map + ": channel \"THEO-2/SAT-A\""), std::string::npos) << r.err;
   }
+  {
+    // The service keeps 512 bins per pass by default (offline 2048): with the same bound the
+    // offline passes are the service's. 64 bins hold a 241-sample pass in merged bins of 4.
+    const auto r = RunCommand(exe + " --max-pass-bins 64");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json out = json::parse(r.out);
+    const auto station = Station(6);
+    core::PassConfig config;
+    config.max_pass_bins = 64;
+    for (const json& ch : out["channels"]) {
+      std::vector<core::Sample> samples = station.at(ch["channel_id"].get<std::string>());
+      // As read back from the CSV (whole milliseconds are exact; alpha normalised).
+      CsvData data;
+      CsvError err;
+      std::istringstream in(ToCsv({{ch["channel_id"].get<std::string>(), samples}}));
+      ASSERT_TRUE(ReadCsv(in, &data, &err)) << err.message;
+      samples.clear();
+      for (const CsvRow& row : data.rows) {
+        core::Sample x = row.sample;
+        x.alpha_rad = core::NormalizeAlphaRad(x.alpha_rad);
+        samples.push_back(x);
+      }
+      const std::vector<core::PassEstimate> want = core::EstimatePasses(samples, config);
+      ASSERT_EQ(ch["passes"].size(), want.size());
+      for (std::size_t k = 0; k < want.size(); ++k) {
+        EXPECT_EQ(ch["passes"][k]["n_bins"], want[k].n_bins);
+        EXPECT_LE(ch["passes"][k]["n_bins"].get<int>(), 64);
+        EXPECT_EQ(ch["passes"][k]["s_beta_rad"].get<double>(), want[k].estimate.s_beta_rad);
+      }
+    }
+    for (const char* bad : {"63", "65", "32"}) {
+      const auto refused = RunCommand(exe + " --max-pass-bins " + bad);
+      EXPECT_EQ(refused.exit_code, 2) << bad;
+      EXPECT_NE(refused.err.find("even and >= 64"), std::string::npos) << refused.err;
+    }
+  }
   const auto help = RunCommand(std::string(GONIOBIAS_EXE) + " estimate --help");
-  for (const char* flag : {"--pass-gap-s", "--sensor-process-noise-rad2-per-s", "--sensor-map"}) {
+  for (const char* flag :
+       {"--pass-gap-s", "--sensor-process-noise-rad2-per-s", "--sensor-map", "--max-pass-bins"}) {
     EXPECT_NE(help.out.find(flag), std::string::npos) << flag;
   }
   std::filesystem::remove(csv);
