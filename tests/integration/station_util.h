@@ -33,22 +33,21 @@ inline nlohmann::json ParseOrEmpty(const std::string& text) {
   return j.is_discarded() ? nlohmann::json::object() : j;
 }
 
-// Writes the station to `path` and returns it; `truth` (optional) receives every true beta.
-inline std::string WriteStation(const std::string& path,
-                                const std::vector<StationChannel>& channels, int passes,
-                                std::uint64_t seed, StationTruth* truth = nullptr) {
+// (t_s, CSV line) of a station's samples, in the order they were made.
+using StationRows = std::vector<std::pair<double, std::string>>;
+
+// Appends passes `first` .. `first + passes - 1` of every channel to `rows`, drawing from `rng`
+// (a test that records a station night by night passes the same rng on); `truth` (optional)
+// receives every true beta.
+inline void AddStationPasses(const std::vector<StationChannel>& channels, int first, int passes,
+                             std::mt19937_64& rng, StationRows* rows,
+                             StationTruth* truth = nullptr) {
   constexpr double kArcsecPerRad = 206264.80624709636;
   constexpr double kPi = 3.14159265358979323846;
-  std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, 1.0);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  struct Row {
-    double t_s;
-    std::string line;
-  };
-  std::vector<Row> rows;
   for (std::size_t c = 0; c < channels.size(); ++c) {
-    for (int pass = 0; pass < passes; ++pass) {
+    for (int pass = first; pass < first + passes; ++pass) {
       const double incl = (45.0 + 20.0 * u(rng)) * kPi / 180.0;
       const double node = kPi * u(rng);
       const double alpha0 = -node - 0.5 + 0.2 * u(rng);
@@ -66,16 +65,30 @@ inline std::string WriteStation(const std::string& path,
         std::snprintf(line, sizeof line, "%s,%.3f,%.12f,%.12f,%.1f,%.1f\n", channels[c].id.c_str(),
                       t, b * 180.0 / kPi, a * 180.0 / kPi, kStationSigmaArcsec,
                       kStationSigmaArcsec);
-        rows.push_back({t, line});
+        rows->emplace_back(t, line);
       }
     }
   }
+}
+
+// Writes `rows` to `path` in time order (as a station records them) and returns the path.
+inline std::string WriteStationRows(const std::string& path, StationRows rows) {
   std::stable_sort(rows.begin(), rows.end(),
-                   [](const Row& x, const Row& y) { return x.t_s < y.t_s; });
+                   [](const auto& x, const auto& y) { return x.first < y.first; });
   std::ofstream o(path);
   o << "channel_id,t_s,beta_deg,alpha_deg,sigma_beta_arcsec,sigma_alpha_arcsec\n";
-  for (const Row& r : rows) o << r.line;
+  for (const auto& r : rows) o << r.second;
   return path;
+}
+
+// Writes the station to `path` and returns it; `truth` (optional) receives every true beta.
+inline std::string WriteStation(const std::string& path,
+                                const std::vector<StationChannel>& channels, int passes,
+                                std::uint64_t seed, StationTruth* truth = nullptr) {
+  std::mt19937_64 rng(seed);
+  StationRows rows;
+  AddStationPasses(channels, 0, passes, rng, &rows, truth);
+  return WriteStationRows(path, std::move(rows));
 }
 
 }  // namespace goniobias::service::testing

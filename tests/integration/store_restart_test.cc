@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "integration/process_util.h"
+#include "integration/station_util.h"
 
 namespace goniobias::service {
 namespace {
@@ -29,51 +30,6 @@ using testing::Child;
 using testing::ReadJsonLines;
 
 const std::string kExe = GONIOBIAS_EXE;
-constexpr double kArcsecPerRad = 206264.80624709636;
-constexpr double kPi = 3.14159265358979323846;
-
-struct Channel {
-  std::string id;
-  double truth_arcsec;
-};
-
-// Per channel, `passes` passes from pass `first` on: 240 samples 0.5 s apart on a plane of random
-// inclination and node, 3600 s apart, 5 arcsec noise. Rows in time order. Appends to `rows`.
-void AddPasses(const std::vector<Channel>& channels, int first, int passes, std::mt19937_64& rng,
-               std::vector<std::pair<double, std::string>>* rows) {
-  std::normal_distribution<double> noise(0.0, 1.0);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  constexpr double kSigmaArcsec = 5.0;
-  for (std::size_t c = 0; c < channels.size(); ++c) {
-    for (int pass = first; pass < first + passes; ++pass) {
-      const double incl = (45.0 + 20.0 * u(rng)) * kPi / 180.0;
-      const double node = kPi * u(rng);
-      const double alpha0 = -node - 0.5 + 0.2 * u(rng);
-      const double t0 = 1000.0 + 3600.0 * pass + 7.0 * static_cast<double>(c);
-      for (int i = 0; i < 240; ++i) {
-        const double alpha = alpha0 + 0.01 * i;
-        const double beta = std::atan(std::tan(incl) * std::sin(alpha + node));
-        const double b =
-            beta + (channels[c].truth_arcsec + kSigmaArcsec * noise(rng)) / kArcsecPerRad;
-        const double a = alpha + kSigmaArcsec * noise(rng) / kArcsecPerRad;
-        char line[256];
-        const double t = t0 + 0.5 * i;
-        std::snprintf(line, sizeof line, "%s,%.3f,%.12f,%.12f,%.1f,%.1f\n", channels[c].id.c_str(),
-                      t, b * 180.0 / kPi, a * 180.0 / kPi, kSigmaArcsec, kSigmaArcsec);
-        rows->emplace_back(t, line);
-      }
-    }
-  }
-}
-
-void WriteCsv(const std::string& path, std::vector<std::pair<double, std::string>> rows) {
-  std::stable_sort(rows.begin(), rows.end(),
-                   [](const auto& x, const auto& y) { return x.first < y.first; });
-  std::ofstream o(path);
-  o << "channel_id,t_s,beta_deg,alpha_deg,sigma_beta_arcsec,sigma_alpha_arcsec\n";
-  for (const auto& r : rows) o << r.second;
-}
-
 // The latest sensor_estimate per sensor in a monitor's output.
 std::map<std::string, json> LatestSensors(const std::string& monitor_out) {
   std::map<std::string, json> out;
@@ -109,19 +65,22 @@ Child Monitor(int domain, const std::string& dir, const std::string& tag) {
 TEST(StoreRestart, KilledServiceRepublishesItsSensorsFromTheStoreAndGoesOn) {
   const int domain = testing::TestDomain(8);
   const std::string dir = testing::TempDir("store_restart");
-  const std::vector<Channel> channels = {
-      {"THEO-1/F1", 30.0}, {"THEO-1/F2", 30.0}, {"THEO-2/F1", -50.0}, {"RADAR-3", 80.0}};
+  // Each night one pass per channel, drawn on from one generator (station_util.h).
+  const std::vector<testing::StationChannel> channels = {{"THEO-1/F1", "THEO-1", 30.0},
+                                                         {"THEO-1/F2", "THEO-1", 30.0},
+                                                         {"THEO-2/F1", "THEO-2", -50.0},
+                                                         {"RADAR-3", "RADAR-3", 80.0}};
   const std::map<std::string, int> channels_per_sensor = {
       {"THEO-1", 2}, {"THEO-2", 1}, {"RADAR-3", 1}};
   std::mt19937_64 rng(20261215);
-  std::vector<std::pair<double, std::string>> night1, night2;
-  AddPasses(channels, 0, 1, rng, &night1);
-  AddPasses(channels, 1, 1, rng, &night2);
-  WriteCsv(dir + "/night1.csv", night1);
-  WriteCsv(dir + "/night2.csv", night2);
-  std::vector<std::pair<double, std::string>> both = night1;
+  testing::StationRows night1, night2;
+  testing::AddStationPasses(channels, 0, 1, rng, &night1);
+  testing::AddStationPasses(channels, 1, 1, rng, &night2);
+  testing::WriteStationRows(dir + "/night1.csv", night1);
+  testing::WriteStationRows(dir + "/night2.csv", night2);
+  testing::StationRows both = night1;
   both.insert(both.end(), night2.begin(), night2.end());
-  WriteCsv(dir + "/both.csv", both);
+  testing::WriteStationRows(dir + "/both.csv", both);
   // A pass ends 1.5 s (wall clock) after its channel's last sample: the end of a replay finishes
   // every open pass, without waiting for the next night or the drain.
   {
