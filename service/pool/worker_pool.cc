@@ -105,13 +105,7 @@ class WorkerPool::Worker {
   // Before Start() only (no worker thread yet; std::thread's start publishes what is written
   // here): the channel's state as its first sample would create it, refilled from `c`.
   void Seed(std::uint32_t idx, const ChannelCheckpoint& c, RestoreReport* r) {
-    std::unique_ptr<ChannelState>& slot = states_[idx];
-    const std::uint64_t h = Fnv1a64(pool_->registry_.id(idx));
-    slot = std::make_unique<ChannelState>(pool_->options_.channel,
-                                          static_cast<std::uint32_t>(h >> 40));
-    Bump(counters.channels);
-    if (pool_->options_.passes.enabled) StartPasses(idx, *slot);
-    ChannelState& st = *slot;
+    ChannelState& st = CreateState(idx);
     for (std::size_t i = 0; i < c.window.size(); ++i) {
       const bool defaulted = i < c.sigma_defaulted.size() && c.sigma_defaulted[i] != 0;
       if (st.estimator.Readd(c.window[i], defaulted)) {
@@ -329,17 +323,23 @@ class WorkerPool::Worker {
     Bump(counters.channel_errors);
   }
 
+  // The state of a channel as its first sample (or its checkpoint) creates it: the window, the
+  // pass tracker and its sensor when passes are on. Allocates.
+  ChannelState& CreateState(std::uint32_t idx) {
+    // The cadence offset uses hash bits that neither the worker nor the shard choice uses.
+    const std::uint64_t h = Fnv1a64(pool_->registry_.id(idx));
+    std::unique_ptr<ChannelState>& slot = states_[idx];
+    slot = std::make_unique<ChannelState>(pool_->options_.channel,
+                                          static_cast<std::uint32_t>(h >> 40));
+    Bump(counters.channels);
+    if (pool_->options_.passes.enabled) StartPasses(idx, *slot);
+    return *slot;
+  }
+
   void ProcessSample(const Message& m, std::int64_t now_ns) {
     ChannelCounters& cc = pool_->channels_[m.channel_index];
     std::unique_ptr<ChannelState>& slot = states_[m.channel_index];
-    if (!slot) {  // first sample of the channel: the one allocation per channel
-      // The cadence offset uses hash bits that neither the worker nor the shard choice uses.
-      const std::uint64_t h = Fnv1a64(pool_->registry_.id(m.channel_index));
-      slot = std::make_unique<ChannelState>(pool_->options_.channel,
-                                            static_cast<std::uint32_t>(h >> 40));
-      Bump(counters.channels);
-      if (pool_->options_.passes.enabled) StartPasses(m.channel_index, *slot);
-    }
+    if (!slot) CreateState(m.channel_index);  // first sample: the one allocation per channel
     ChannelState& st = *slot;
     const std::uint64_t seq = m.input.seq;
     const std::int64_t t_ns = m.input.sample.t_ns;
