@@ -13,6 +13,7 @@
 #include <unordered_map>
 
 #include "cli/corrected_writer.h"
+#include "cli/joint_tracks.h"
 #include "cli/tdm_reader.h"
 #include "cli/tdm_writer.h"
 #include "config/service_config.h"
@@ -232,6 +233,9 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
   std::unordered_map<std::string, std::vector<std::size_t>> sensor_channels;
   std::vector<core::Sample> samples;
   std::vector<core::Sample> samples_as_read;  // alpha not normalized: what --tdm-out writes
+  // With a station file: every channel's samples and single-sensor estimate, for the joint fits.
+  std::vector<std::vector<core::Sample>> kept_samples;
+  std::vector<JointTrackInput> joint_inputs;
   for (std::size_t c = 0; c < order.size(); ++c) {
     std::vector<std::size_t>& idx = by_channel[order[c]];
     std::stable_sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) {
@@ -276,6 +280,11 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
         placeholder_sigma ? core::SigmaSource::kResiduals : core::SigmaSource::kDeclared);
     const core::BiasEstimate e = core::EstimateBias(samples, options);
     if (estimated != nullptr) estimated->push_back({order[c], samples_as_read, e, n_refused});
+    if (settings.station) {
+      kept_samples.push_back(samples);
+      joint_inputs.push_back(
+          {order[c], {}, e, options.sigma_source == core::SigmaSource::kDeclared});
+    }
     json j = {{"channel_id", order[c]}};
     j.update(ReportToJson(e));
     json rej = {{"count", n_refused}, {"by_reason", json::object()}};
@@ -315,6 +324,11 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
     sensors.push_back(SensorToJson(sensor, ids, std::move(passes), settings.sensor));
   }
   json out = {{"channels", channels}, {"sensors", sensors}};
+  if (settings.station) {
+    // The spans are taken only now: kept_samples no longer reallocates.
+    for (std::size_t c = 0; c < joint_inputs.size(); ++c) joint_inputs[c].samples = kept_samples[c];
+    AddJointTracks(joint_inputs, settings.sensor_map, *settings.station, settings.two_sensor, &out);
+  }
   if (data.format == "tdm") {
     out["input_format"] = "tdm";
     out["time_scale"] = kTdmTimeScale;
@@ -391,6 +405,9 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
     double sensor_process_noise_rad2_per_s = 0.0;
     std::string sensor_map;
     std::string corrected_out;
+    std::string station;
+    std::string joint_model = "constant_velocity";
+    bool estimate_clock_offset = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
@@ -409,7 +426,12 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       "(split at --pass-gap-s and at manoeuvres), per sensor their combination. A channel that\n"
       "cannot be estimated gets a non-ok status and a reason; rows with unusable values are\n"
       "counted under \"rejected\" with their line numbers. A malformed file exits 2 with\n"
-      "FILE:LINE:COL: message and prints no JSON.");
+      "FILE:LINE:COL: message and prints no JSON.\n"
+      "With --station: channels of two sensors of the file that name the same target\n"
+      "(A/TGT-1, B/TGT-1) and overlap in time are fitted jointly: \"joint_tracks\" lists each\n"
+      "fit (four biases, chi2, geometry), \"not_joint_tracked\" the other channels and why, and\n"
+      "each sensor gains s_alpha_rad (and S_beta from the joint fit when it is better,\n"
+      "\"method\": \"two_sensor\"); docs/two_sensor.md.");
   cmd->add_option("--input,-i", args->input, "CSV or TDM file to read ('-' for standard input)")
       ->required();
   cmd->add_option("--format", args->format,
@@ -494,6 +516,21 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
                   "correction_source none), the sigma widened by the estimate's (root-sum-square) "
                   "and the estimate applied (docs/service.md, \"Compensated angles\"); if it "
                   "cannot be written: exit 2, no JSON");
+  CLI::Option* station = cmd->add_option(
+      "--station", args->station,
+      "station JSON {\"sensors\": {ID: {\"lat_deg\", \"lon_deg\", \"height_m\"}}} (WGS-84): "
+      "joint two-sensor fits of the channels that share a target (docs/two_sensor.md); a "
+      "malformed file: exit 2, no JSON");
+  cmd->add_option("--joint-model", args->joint_model,
+                  "with --station: trajectory of a joint track, constant_velocity (a straight "
+                  "leg) or quadratic (constant acceleration: a short curved span)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"constant_velocity", "quadratic"}))
+      ->needs(station);
+  cmd->add_flag("--estimate-clock-offset", args->estimate_clock_offset,
+                "with --station: also estimate the clock offset of the second sensor of each "
+                "joint track (else it is 0 and a score test checks it)")
+      ->needs(station);
   cmd->callback([args, exit_code, cmd]() {
     std::ifstream file;
     std::istream* in = &std::cin;
@@ -552,6 +589,21 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       }
     }
     EstimateSettings settings;
+    if (!args->station.empty()) {
+      StationSensors station_sensors;
+      std::string error;
+      if (!LoadStationFile(args->station, &station_sensors, &error)) {
+        std::fprintf(stderr, "%s\n", error.c_str());
+        *exit_code = 2;
+        return;
+      }
+      settings.station = std::move(station_sensors);
+      settings.two_sensor.model = args->joint_model == "quadratic"
+                                      ? core::TrajectoryModel::kQuadratic
+                                      : core::TrajectoryModel::kConstantVelocity;
+      settings.two_sensor.estimate_clock_offset = args->estimate_clock_offset;
+      settings.two_sensor.max_abs_bias_rad = args->max_bias_deg * core::kDegToRad;
+    }
     settings.passes.gap_ns = static_cast<std::int64_t>(std::llround(args->pass_gap_s * 1e9));
     settings.passes.max_pass_bins = args->max_pass_bins;
     settings.sensor.process_noise_rad2_per_s = args->sensor_process_noise_rad2_per_s;
@@ -626,6 +678,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       if (ch.contains("reason"))
         std::printf("  reason: %s\n", ch["reason"].get<std::string>().c_str());
     }
+    std::fputs(JointTracksTable(out).c_str(), stdout);
   });
 }
 

@@ -9,10 +9,12 @@
 #include <vector>
 
 #include "cli/csv_reader.h"
+#include "cli/station_file.h"
 #include "goniobias/core/estimator.h"
 #include "goniobias/core/pass.h"
 #include "goniobias/core/sensor_estimate.h"
 #include "goniobias/core/sensor_id.h"
+#include "goniobias/core/two_sensor.h"
 
 namespace goniobias::cli {
 
@@ -30,6 +32,10 @@ struct EstimateSettings {
   core::PassConfig passes;
   core::SensorCombinerConfig sensor;
   core::SensorMap sensor_map;  // explicit channel -> sensor; others by the '/' prefix rule
+  // Set (--station): the channels are associated into joint tracks and fitted two by two
+  // (joint_tracks.h); the report gains "joint_tracks", "not_joint_tracked" and per sensor S_alpha.
+  std::optional<StationSensors> station;
+  core::TwoSensorOptions two_sensor;
 };
 
 // Estimates every channel of parsed CSV or TDM data. Channels appear in order of first appearance;
@@ -44,6 +50,8 @@ struct EstimateSettings {
 // pass (core/pass.h); and the report has "sensors": per sensor (core/sensor_id.h) the combination
 // of its channels' ok passes (core/sensor_estimate.h), fed in order of pass end time, as the
 // service sees them close.
+//
+// With settings.station: the joint tracks of the two-sensor estimate (joint_tracks.h).
 //
 // *estimated (when given) receives, per channel in the same order, the samples the estimator was
 // given and its estimate: what `--tdm-out` writes.
