@@ -75,7 +75,7 @@ bool ParseStationFile(std::string_view json_text, StationSensors* sensors, std::
   }
   const json& all = doc["sensors"];
   if (!all.is_object() || all.empty()) {
-    errors.push_back("\"sensors\" must be an object with at least one sensor");
+    errors.emplace_back("\"sensors\" must be an object with at least one sensor");
     *error = Join(errors);
     return false;
   }
@@ -83,7 +83,7 @@ bool ParseStationFile(std::string_view json_text, StationSensors* sensors, std::
   for (auto it = all.begin(); it != all.end(); ++it) {
     const std::string& id = it.key();
     if (id.empty()) {
-      errors.push_back("a sensor id must not be empty");
+      errors.emplace_back("a sensor id must not be empty");
       continue;
     }
     if (!it->is_object()) {
