@@ -4,6 +4,7 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
 
 #include "goniobias/core/geodesy.h"
@@ -46,6 +47,14 @@ std::string_view TwoSensorErrorText(core::ErrorCode code) {
 
 Eigen::Vector3d Vec3(const std::vector<double>& v) {
   return v.size() == 3 ? Eigen::Vector3d(v[0], v[1], v[2]) : Eigen::Vector3d::Zero();
+}
+
+// "E, N, U" with the digits the user typed (the plan's text is at 4 significant digits, which
+// would print a start of -30000 m as -3e+04).
+std::string Vec3Text(const Eigen::Vector3d& v) {
+  std::ostringstream s;
+  s << std::setprecision(10) << v.x() << ", " << v.y() << ", " << v.z();
+  return s.str();
 }
 
 nlohmann::json Vec3Json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
@@ -154,8 +163,8 @@ int RunTwoSensorPlan(const PlanArgs& a, const StationSensors& station, std::ostr
   out << std::setprecision(4);
   out << "two sensors: " << a.sensors[0] << " and " << a.sensors[1] << ", baseline "
       << BaselineM(in) << " m\n";
-  out << "leg (ENU of " << a.sensors[0] << "): start (" << in.leg.start_enu_m.transpose()
-      << ") m, velocity (" << in.leg.velocity_enu_mps.transpose() << ") m/s, " << in.leg.duration_s
+  out << "leg (ENU of " << a.sensors[0] << "): start (" << Vec3Text(in.leg.start_enu_m)
+      << ") m, velocity (" << Vec3Text(in.leg.velocity_enu_mps) << ") m/s, " << in.leg.duration_s
       << " s, " << a.model << "; " << r->n_samples_per_sensor << " samples per sensor at "
       << in.rate_hz << " Hz\n";
   out << "sensor noise: sigma_beta " << in.sigma_beta_rad * kRadToArcsec << " arcsec, sigma_alpha "
