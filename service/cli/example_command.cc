@@ -5,17 +5,70 @@
 #include <fstream>
 #include <memory>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "cli/estimate_command.h"
 #include "goniobias/core/synthetic.h"
+#include "goniobias/core/synthetic_two_sensor.h"
 
 namespace goniobias::cli {
 
 using core::kRadToArcsec;
 using core::kRadToDeg;
 using nlohmann::json;
+
+namespace {
+
+bool WriteText(const std::string& path, const std::string& text) {
+  std::ofstream f(path);
+  f << text;
+  f.close();
+  if (!f) std::fprintf(stderr, "%s: cannot write file\n", path.c_str());
+  return static_cast<bool>(f);
+}
+
+// Two sensors 8 km apart watch one aircraft leg (300 s at 200 m/s, 10 Hz each, 5 arcsec noise,
+// the second sensor's epochs 37 ms after the first's): the case of docs/two_sensor.md, written
+// as channels A/TGT-1 and B/TGT-1 plus the station file that places A and B. Both biases of both
+// sensors are known, so `estimate --station` can be checked against the truth.
+int WriteTwoSensorExample(const std::string& csv_path, const std::string& station_path,
+                          const std::string& truth_path, unsigned seed) {
+  core::TwoSensorScenario sc;
+  sc.s_beta_rad = {20.0 * core::kArcsecToRad, -35.0 * core::kArcsecToRad};
+  sc.s_alpha_rad = {60.0 * core::kArcsecToRad, -45.0 * core::kArcsecToRad};
+  std::mt19937_64 rng(seed);
+  const core::TwoSensorTracks tracks = core::MakeTwoSensorTracks(sc, rng);
+  const char* ids[2] = {"A", "B"};
+  std::ostringstream csv;
+  csv << "# goniobias example: two sensors, one target leg, seed " << seed << "\n";
+  csv << "channel_id,t_s,beta_deg,alpha_deg,sigma_beta_arcsec,sigma_alpha_arcsec\n";
+  csv.precision(15);
+  for (int k = 0; k < 2; ++k) {
+    for (const core::Sample& s : tracks.samples[k]) {
+      csv << ids[k] << "/TGT-1," << static_cast<double>(s.t_ns) * 1e-9 << ','
+          << s.beta_rad * kRadToDeg << ',' << s.alpha_rad * kRadToDeg << ','
+          << s.sigma_beta_rad * kRadToArcsec << ',' << s.sigma_alpha_rad * kRadToArcsec << '\n';
+    }
+  }
+  json station = {{"sensors", json::object()}};
+  json truth = {{"sensors", json::object()}};
+  for (int k = 0; k < 2; ++k) {
+    station["sensors"][ids[k]] = {{"lat_deg", sc.sensors[k].lat_deg},
+                                  {"lon_deg", sc.sensors[k].lon_deg},
+                                  {"height_m", sc.sensors[k].height_m}};
+    truth["sensors"][ids[k]] = {{"s_beta_rad", sc.s_beta_rad[k]},
+                                {"s_alpha_rad", sc.s_alpha_rad[k]}};
+  }
+  if (!WriteText(csv_path, csv.str()) || !WriteText(station_path, station.dump(2) + "\n")) return 2;
+  if (!truth_path.empty() && !WriteText(truth_path, truth.dump(2) + "\n")) return 2;
+  std::fprintf(stderr, "example: wrote 2 sensors x %zu samples to %s, the station to %s\n",
+               tracks.samples[0].size(), csv_path.c_str(), station_path.c_str());
+  return 0;
+}
+
+}  // namespace
 
 void RegisterExampleCommand(CLI::App& app, int* exit_code) {
   struct Args {
@@ -24,6 +77,7 @@ void RegisterExampleCommand(CLI::App& app, int* exit_code) {
     int channels = 6;
     int samples = 300;
     unsigned seed = 1;
+    std::string station_out;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
@@ -40,7 +94,16 @@ void RegisterExampleCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str()
       ->check(CLI::Range(3, 1000000));
   cmd->add_option("--seed", args->seed, "random seed")->capture_default_str();
+  cmd->add_option("--station-out", args->station_out,
+                  "instead: write a two-sensor case (channels A/TGT-1 and B/TGT-1, 8 km apart,\n"
+                  "one 300 s leg, known S_beta and S_alpha of both) and its station file here,\n"
+                  "for `estimate --input FILE --station STATION`");
   cmd->callback([args, exit_code]() {
+    if (!args->station_out.empty()) {
+      *exit_code =
+          WriteTwoSensorExample(args->output, args->station_out, args->truth_out, args->seed);
+      return;
+    }
     std::ofstream out(args->output);
     if (!out) {
       std::fprintf(stderr, "%s: cannot write file\n", args->output.c_str());

@@ -443,5 +443,39 @@ TEST(PlanTwoSensorCommand, ProcessPrintsTextAndJsonAndRefusesBadArguments) {
   std::filesystem::remove(st);
 }
 
+// The built-in two-sensor example, as a user runs it from the README: both biases of both sensors
+// come back within 4 sigma of the truth the example wrote, from the joint fit.
+TEST(ExampleTwoSensor, EstimateWithItsStationRecoversTheFourBiases) {
+  const std::string dir = TempPath("example_two_sensor");
+  std::filesystem::create_directories(dir);
+  const auto ex = RunGoniobias("example -o " + dir + "/two.csv --station-out " + dir +
+                               "/station.json --truth-out " + dir + "/truth.json --seed 3");
+  ASSERT_EQ(ex.exit_code, 0) << ex.err;
+  const auto r =
+      RunGoniobias("estimate --input " + dir + "/two.csv --station " + dir + "/station.json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json out = json::parse(r.out);
+  json truth;
+  std::ifstream(dir + "/truth.json") >> truth;
+  std::filesystem::remove_all(dir);
+  ASSERT_EQ(out["joint_tracks"].size(), 1u);
+  EXPECT_EQ(out["joint_tracks"][0]["status"], "ok");
+  ASSERT_EQ(out["sensors"].size(), 2u);
+  for (const json& s : out["sensors"]) {
+    const std::string id = s["sensor_id"];
+    SCOPED_TRACE(id);
+    EXPECT_EQ(s["method"], "two_sensor");
+    const json& t = truth["sensors"][id];
+    for (const char* bias : {"s_beta", "s_alpha"}) {
+      const double err =
+          s[std::string(bias) + "_rad"].get<double>() - t[std::string(bias) + "_rad"].get<double>();
+      const double sigma = s["sigma_" + std::string(bias) + "_rad"].get<double>();
+      EXPECT_GT(sigma, 0.0) << bias;
+      EXPECT_LT(sigma, 2.0 * core::kArcsecToRad) << bias;  // the plan's ~0.4-0.9 arcsec
+      EXPECT_LT(std::abs(err), 4.0 * sigma) << bias;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace goniobias::cli
