@@ -44,8 +44,8 @@ struct SimulateFlags {
 };
 
 // The names --faults accepts (checked by CLI11 before RunSimulate).
-const std::vector<std::string> kFaultNames = {"nan",     "dup",       "duplicates", "backwards",
-                                              "dropout", "nonplanar", "future",     "absurd"};
+const std::vector<std::string> kFaultNames = {
+    "nan", "dup", "duplicates", "backwards", "dropout", "nonplanar", "future", "absurd", "reorder"};
 
 FaultKinds ParseFaults(const std::vector<std::string>& names) {
   FaultKinds k;
@@ -57,6 +57,7 @@ FaultKinds ParseFaults(const std::vector<std::string>& names) {
     if (n == "nonplanar") k.nonplanar = true;
     if (n == "future") k.future = true;
     if (n == "absurd") k.absurd = true;
+    if (n == "reorder") k.reorder = true;
   }
   return k;
 }
@@ -191,7 +192,7 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option(
          "--faults", f->faults,
          "comma list of nan,dup,backwards,dropout,nonplanar,future (a sample stamped in 2100), "
-         "absurd (sigma 1e300 or 1e-300, alpha 1e300)")
+         "absurd (sigma 1e300 or 1e-300, alpha 1e300), reorder (a sample sent after the next one)")
       ->delimiter(',')
       ->check(CLI::IsMember(kFaultNames));
   cmd->add_option("--fault-channels", f->sim.fault_channels,

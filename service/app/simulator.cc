@@ -40,7 +40,28 @@ Simulator::Simulator(const SimulatorOptions& o)
   }
 }
 
+// The reorder fault's held sample goes out right after a later one: counted when it is sent, so a
+// sample still held when the run ends is neither sent nor injected.
+void Simulator::SendHeld(State& s, ChannelTruth& t, std::vector<InputSample>* out) {
+  if (!s.has_held) return;
+  out->push_back(s.held);
+  s.has_held = false;
+  ++t.sent;
+  ++t.injected_reordered;
+}
+
 void Simulator::Emit(std::uint32_t k, std::uint64_t tick, std::vector<InputSample>* out) {
+  const std::size_t before = out->size();
+  EmitOne(k, tick, out);
+  State& s = state_[k];
+  if (out->size() > before) {  // a later sample went out: the dropouts before it are gaps
+    truth_[k].injected_dropout_detectable += s.pending_dropouts;
+    s.pending_dropouts = 0;
+    s.has_sent = true;
+  }
+}
+
+void Simulator::EmitOne(std::uint32_t k, std::uint64_t tick, std::vector<InputSample>* out) {
   ChannelTruth& t = truth_[k];
   State& s = state_[k];
   std::normal_distribution<double> noise(0.0, 1.0);
@@ -72,9 +93,10 @@ void Simulator::Emit(std::uint32_t k, std::uint64_t tick, std::vector<InputSampl
   if (t.faulty && fault_draw < opt_.fault_rate) {
     // Pick one enabled kind uniformly.
     // New kinds go at the end: a seed gives the same faults as before for the older kinds.
-    constexpr int kKinds = 6;
+    constexpr int kKinds = 7;
     bool kinds[kKinds] = {opt_.faults.nan,     opt_.faults.duplicate, opt_.faults.backwards,
-                          opt_.faults.dropout, opt_.faults.future,    opt_.faults.absurd};
+                          opt_.faults.dropout, opt_.faults.future,    opt_.faults.absurd,
+                          opt_.faults.reorder};
     int enabled = 0;
     for (bool b : kinds) enabled += b ? 1 : 0;
     if (enabled > 0) {
@@ -93,6 +115,7 @@ void Simulator::Emit(std::uint32_t k, std::uint64_t tick, std::vector<InputSampl
           ++t.injected_nan;
           out->push_back(in);
           ++t.sent;
+          SendHeld(s, t, out);
           return;  // not stored as "last": the next duplicate repeats a good sample
         case 1:
           if (s.has_last) {
@@ -113,6 +136,7 @@ void Simulator::Emit(std::uint32_t k, std::uint64_t tick, std::vector<InputSampl
           break;
         case 3:
           ++t.injected_dropout;
+          if (s.has_sent) ++s.pending_dropouts;
           s.last_t_ns = in.sample.t_ns;
           return;
         case 4: {
@@ -139,6 +163,14 @@ void Simulator::Emit(std::uint32_t k, std::uint64_t tick, std::vector<InputSampl
           in.seq = ++s.seq;
           break;
         }
+        case 6:
+          if (!s.has_held) {  // one swap at a time: held until the next sample goes out
+            s.held = in;
+            s.has_held = true;
+            s.last_t_ns = in.sample.t_ns;
+            return;
+          }
+          break;
         default:
           break;
       }
@@ -146,6 +178,7 @@ void Simulator::Emit(std::uint32_t k, std::uint64_t tick, std::vector<InputSampl
   }
   out->push_back(in);
   ++t.sent;
+  SendHeld(s, t, out);
   s.last = in;
   s.has_last = true;
   s.last_t_ns = in.sample.t_ns;
@@ -172,6 +205,8 @@ std::string Simulator::TruthJson() const {
                           {"future", t.injected_future},
                           {"absurd_sigma", t.injected_absurd_sigma},
                           {"absurd_alpha", t.injected_absurd_alpha},
+                          {"reordered", t.injected_reordered},
+                          {"dropout_detectable", t.injected_dropout_detectable},
                           {"nonplanar_samples", t.nonplanar_samples}}}};
   }
   j["options"] = {{"channels", opt_.channels},

@@ -24,6 +24,9 @@ struct FaultKinds {
   // An extra finite but absurd sample, in turn: sigma 1e300 rad, sigma 1e-300 rad, alpha 1e300
   // rad (one such sample made every fit of its window fail, or an `ok` estimate 3.7 sigma off).
   bool absurd = false;
+  // A sample held back and sent right after the next one sent (a swapped pair: the service
+  // counts it seq_reordered and, older than what it already accepted, refuses it out_of_order).
+  bool reorder = false;
 };
 
 struct SimulatorOptions {
@@ -54,6 +57,10 @@ struct ChannelTruth {
   std::uint64_t injected_nan = 0, injected_duplicate = 0, injected_backwards = 0;
   std::uint64_t injected_dropout = 0, nonplanar_samples = 0;
   std::uint64_t injected_future = 0, injected_absurd_sigma = 0, injected_absurd_alpha = 0;
+  std::uint64_t injected_reordered = 0;
+  // Dropouts with a sample sent before and after them: the seq gaps a receiver can see (one
+  // before the first sample sent, or after the last, leaves no trace).
+  std::uint64_t injected_dropout_detectable = 0;
 };
 
 class Simulator {
@@ -75,7 +82,13 @@ class Simulator {
     std::int64_t last_t_ns = 0;
     InputSample last;
     bool has_last = false;
+    InputSample held;  // the reorder fault's sample, sent after the next one
+    bool has_held = false;
+    bool has_sent = false;
+    std::uint64_t pending_dropouts = 0;  // since the last sample sent (after the first)
   };
+  void EmitOne(std::uint32_t k, std::uint64_t tick, std::vector<InputSample>* out);
+  static void SendHeld(State& s, ChannelTruth& t, std::vector<InputSample>* out);
   SimulatorOptions opt_;
   std::uint64_t ticks_;
   std::vector<ChannelTruth> truth_;

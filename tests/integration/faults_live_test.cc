@@ -116,5 +116,98 @@ TEST(FaultsLive, FutureAndAbsurdSamplesAreRefusedByReasonAndPoisonNoChannel) {
               static_cast<unsigned long>(absurd_alpha), static_cast<unsigned long>(exact));
 }
 
+// Reordering, duplicates and loss upstream, live: each counted by its own counter. A swapped
+// pair's late sample is seq_reordered (not a gap: it arrived) and refused out_of_order (older
+// than what the window holds); a duplicate is duplicate_seq; a seq never sent is a seq gap. The
+// identity received = accepted + rejected holds, and every channel ends ok within 4 sigma.
+TEST(FaultsLive, ReorderedDuplicatedAndLostSamplesEachHaveTheirOwnCounter) {
+  const int domain = testing::TestDomain(8);
+  const std::string dir = testing::TempDir("faults_reorder");
+  Child serve({kExe, "serve", "--domain", std::to_string(domain), "--profile",
+               "goniobias_udp_loopback", "--workers", "2", "--max-channels", "64",
+               "--estimate-period-ms", "500", "--status-period-ms", "300", "--log-level", "info"},
+              dir + "/serve.out", dir + "/serve.err");
+  Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
+                 "--until-shutdown", "--duration-s", "120"},
+                dir + "/monitor.out", dir + "/monitor.err");
+  Child sim({kExe,
+             "simulate",
+             "--domain",
+             std::to_string(domain),
+             "--channels",
+             "20",
+             "--rate-hz",
+             "25",
+             "--duration-s",
+             "8",
+             "--seed",
+             "92",
+             "--faults",
+             "reorder,dup,dropout",
+             "--fault-channels",
+             "6",
+             "--fault-rate",
+             "0.08",
+             "--truth-out",
+             dir + "/truth.json",
+             "--no-truth-stdout"},
+            dir + "/sim.out", dir + "/sim.err");
+  ASSERT_EQ(sim.Wait(seconds(60)).value_or(-1), 0) << sim.Stderr();
+  serve.Signal(SIGINT);
+  ASSERT_EQ(serve.Wait(seconds(20)).value_or(-1), 0) << serve.Stderr();
+  ASSERT_TRUE(monitor.Wait(seconds(30)).has_value());
+
+  const json truth = json::parse(Child::Slurp(dir + "/truth.json"));
+  std::map<std::string, json> status, estimate;
+  json service;
+  for (json& j : testing::ReadJsonLines(monitor.Stdout())) {
+    const std::string type = j.at("type");
+    if (type == "channel_status") status[j.at("channel_id")] = j;
+    if (type == "estimate") estimate[j.at("channel_id")] = j;
+    if (type == "service_status") service = j;
+  }
+  ASSERT_FALSE(service.is_null()) << monitor.Stderr();
+  const auto u64 = [](const json& j, const char* k) { return j.at(k).get<std::uint64_t>(); };
+  EXPECT_EQ(u64(service, "samples_received"),
+            u64(service, "samples_accepted") + u64(service, "samples_rejected"))
+      << service.dump();
+
+  std::uint64_t reordered = 0, duplicates = 0, dropouts = 0, exact = 0;
+  for (const auto& [id, t] : truth.at("channels").items()) {
+    ASSERT_TRUE(status.count(id)) << id;
+    const json& s = status.at(id);
+    const json& r = s.at("rejected");
+    std::uint64_t rejected = 0;
+    for (const auto& [k, v] : r.items()) rejected += v.get<std::uint64_t>();
+    EXPECT_EQ(u64(s, "samples_received"), u64(s, "samples_accepted") + rejected) << id;
+    const json& inj = t.at("injected");
+    reordered += u64(inj, "reordered");
+    duplicates += u64(inj, "duplicate");
+    dropouts += u64(inj, "dropout");
+    EXPECT_EQ(u64(r, "time_backwards"), 0u) << id << ": " << s.dump();
+    EXPECT_EQ(rejected, u64(r, "out_of_order") + u64(r, "duplicate_seq")) << id << ": " << s.dump();
+    if (u64(s, "samples_received") == u64(t, "samples_sent")) {  // no DDS loss: exact counts
+      ++exact;
+      EXPECT_EQ(u64(s, "seq_reordered"), u64(inj, "reordered")) << id << ": " << s.dump();
+      EXPECT_EQ(u64(r, "out_of_order"), u64(inj, "reordered")) << id;
+      EXPECT_EQ(u64(r, "duplicate_seq"), u64(inj, "duplicate")) << id;
+      EXPECT_EQ(u64(s, "seq_gaps"), u64(inj, "dropout_detectable")) << id << ": " << s.dump();
+    }
+    ASSERT_TRUE(estimate.count(id)) << id;
+    const json& e = estimate.at(id);
+    EXPECT_EQ(e.at("status"), "ok") << id << " " << e.dump();
+    const double z = (e.at("s_beta_rad").get<double>() - t.at("s_beta_rad").get<double>()) /
+                     e.at("sigma_s_beta_rad").get<double>();
+    EXPECT_LT(std::abs(z), 4.0) << id << " " << e.dump();
+  }
+  EXPECT_GT(reordered, 0u);
+  EXPECT_GT(duplicates, 0u);
+  EXPECT_GT(dropouts, 0u);
+  EXPECT_GE(exact, 18u);
+  std::printf("[ info ] injected: %lu reordered, %lu duplicates, %lu dropouts; exact on %lu\n",
+              static_cast<unsigned long>(reordered), static_cast<unsigned long>(duplicates),
+              static_cast<unsigned long>(dropouts), static_cast<unsigned long>(exact));
+}
+
 }  // namespace
 }  // namespace goniobias::service
