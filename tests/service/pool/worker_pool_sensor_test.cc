@@ -206,15 +206,19 @@ TEST(WorkerPoolSensors, PassesAndSensorsAreWhatCoreGivesForTheSameSamples) {
 
 TEST(WorkerPoolSensors, AnIdleChannelFinishesItsPassWithoutANextSample) {
   PoolOptions o = SensorOptions(2);
-  o.passes.idle_timeout_ms = 50;
+  // Far above the time the worker needs for 100 samples even under ThreadSanitizer on a loaded
+  // host: with 50 ms, a worker preempted in the middle of the pass (or a producer preempted
+  // between two samples, when the pool ran while they were submitted) closed it after 32 of them.
+  o.passes.idle_timeout_ms = 1000;
   SensorSink sink;
   WorkerPool sut(o, &sink);
-  sut.Start();
   std::mt19937_64 rng(5);
   const PlanarChannel c = MakeChannel(rng);
+  // Queued before the workers start: the whole pass is there at once, whatever the scheduling.
   for (std::uint64_t i = 0; i < 100; ++i) {
     ASSERT_EQ(sut.Submit("THEO-1/F1", PassSample(c, 0, i, rng), 1), SubmitResult::kQueued);
   }
+  sut.Start();
   // Published while the pool still runs: the idle timeout closed it, not the drain.
   ASSERT_TRUE(WaitFor([&] { return sink.passes().size() == 1; }));
   EXPECT_EQ(sink.passes()[0].pass.end, core::PassEnd::kGap);

@@ -201,10 +201,13 @@ TEST(WorkerPool, WallClockCadenceEstimatesChannelsThatStoppedSending) {
   o.estimate_period_ms = 20;
   RecordingSink sink;
   WorkerPool sut(o, &sink);
-  sut.Start();
   std::mt19937_64 rng(11);
   const PlanarChannel c = MakeChannel(rng);
+  // Queued before the worker starts, so it takes all 40 in one bulk: a producer preempted
+  // between two samples for more than the period would otherwise let an estimate run in the
+  // middle, and the drain would add a final one.
   for (std::uint64_t i = 0; i < 40; ++i) sut.Submit("slow", c.At(i, rng), 1);
+  sut.Start();
   EXPECT_TRUE(testing::WaitFor([&] { return sink.snapshot().count("slow") == 1; }));
   EXPECT_FALSE(sink.snapshot().at("slow").final_seen);
   sut.StopAndDrain();
