@@ -4,6 +4,7 @@
 #include <concurrentqueue/blockingconcurrentqueue.h>  // LightweightSemaphore (needs its macros)
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
 #include <map>
 #include <sstream>
@@ -49,9 +50,12 @@ struct SampleIngest::Impl final : endpoints::QosMismatchLogger {
     // Wake WaitForData at most once per burst: the flag collapses repeated signals.
     if (!data_pending.exchange(true, std::memory_order_acq_rel)) data_sem.signal();
   }
-  void on_subscription_matched(fdds::DataReader*,
+  // Per reader: both readers share this listener, and one count for both let the second
+  // reader's match report overwrite the first's.
+  void on_subscription_matched(fdds::DataReader* r,
                                const fdds::SubscriptionMatchedStatus& s) override {
-    writers_matched.store(static_cast<std::uint32_t>(s.current_count), std::memory_order_relaxed);
+    writers_matched[ReaderSlot(r)].store(static_cast<std::uint32_t>(s.current_count),
+                                         std::memory_order_relaxed);
   }
   // total_count is per reader and both readers share this listener: one total per reader (a
   // single stored total let each reader's report overwrite the other's).
@@ -84,7 +88,7 @@ struct SampleIngest::Impl final : endpoints::QosMismatchLogger {
   };
   std::map<eprosima::fastrtps::rtps::GUID_t, WriterEntry> writer_cache;
   std::uint64_t writer_cache_generation = ~std::uint64_t{0};
-  std::atomic<std::uint32_t> writers_matched{0};
+  std::atomic<std::uint32_t> writers_matched[2] = {0, 0};  // AngleSamples, AngleSampleBatches
 
   moodycamel::LightweightSemaphore data_sem;
   std::atomic<bool> data_pending{false};
@@ -296,7 +300,9 @@ SampleIngest::Counters SampleIngest::counters() const {
   }
   c.samples_lost = std::max(c.samples_lost, polled_lost);
   c.samples_rejected = std::max(c.samples_rejected, polled_rejected);
-  c.sample_writers_matched = d.writers_matched.load(std::memory_order_relaxed);
+  c.single_writers_matched = d.writers_matched[0].load(std::memory_order_relaxed);
+  c.batch_writers_matched = d.writers_matched[1].load(std::memory_order_relaxed);
+  c.sample_writers_matched = std::max(c.single_writers_matched, c.batch_writers_matched);
   c.listener_errors = d.listener_errors.load(std::memory_order_relaxed);
   c.samples_sensor_not_permitted = d.sensor_not_permitted.load(std::memory_order_relaxed);
   return c;

@@ -37,10 +37,12 @@ class SampleIngest {
   using SampleCallback = std::function<void(std::string_view channel_id, const InputSample&)>;
 
   struct Counters {
-    std::uint64_t samples_lost = 0;            // DDS-level loss reported by the readers
-    std::uint64_t samples_rejected = 0;        // refused by the readers' resource limits
-    std::uint32_t sample_writers_matched = 0;  // current publications matched
-    std::uint64_t listener_errors = 0;         // exceptions caught around the callback
+    std::uint64_t samples_lost = 0;      // DDS-level loss reported by the readers
+    std::uint64_t samples_rejected = 0;  // refused by the readers' resource limits
+    // Current publications matched: on either input topic (the larger count), and per topic.
+    std::uint32_t sample_writers_matched = 0;
+    std::uint32_t single_writers_matched = 0, batch_writers_matched = 0;
+    std::uint64_t listener_errors = 0;  // exceptions caught around the callback
     // check_sensor: samples whose channel belongs to a sensor their writer is not permitted for
     // (reason sensor_not_permitted in /metrics); each offending writer is also logged once.
     std::uint64_t samples_sensor_not_permitted = 0;

@@ -62,6 +62,14 @@ TEST(SampleIngest, TakesFiftyChannelsPastTheDefaultTenInstanceLimit) {
   wo.max_channels = 50;
   SampleWriter writer(station, wo);
   ASSERT_TRUE(writer.WaitReadersMatched(1, 20000));
+  // Both sides: discovery is per side, and a best-effort reader drops what a writer it has not
+  // matched yet sends (0 of 53 received once in CI when only the writer side had matched).
+  ASSERT_TRUE(testing::WaitUntil(
+      [&] {
+        const SampleIngest::Counters c = sut.counters();
+        return c.single_writers_matched >= 1 && c.batch_writers_matched >= 1;
+      },
+      std::chrono::seconds(20)));
   for (int k = 0; k < 50; ++k) {
     ASSERT_TRUE(writer.WriteSample("c" + std::to_string(k), Sample(1, 0.1 * k / 50.0)));
   }
