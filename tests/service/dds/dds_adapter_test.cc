@@ -43,6 +43,19 @@ void PollUntil(Take&& take, Done&& done) {
   }
 }
 
+// Discovery is per side, and a best-effort reader drops what a writer it has not matched yet
+// sends (0 of 53 samples arrived once in CI when only the writer side had matched): both input
+// topics, both sides.
+bool BothSidesMatched(SampleWriter& writer, const SampleIngest& ingest) {
+  return writer.WaitReadersMatched(1, 20000) &&
+         testing::WaitUntil(
+             [&] {
+               const SampleIngest::Counters c = ingest.counters();
+               return c.single_writers_matched >= 1 && c.batch_writers_matched >= 1;
+             },
+             std::chrono::seconds(20));
+}
+
 InputSample Sample(std::uint64_t seq, double beta_rad) {
   InputSample s;
   s.seq = seq;
@@ -61,15 +74,7 @@ TEST(SampleIngest, TakesFiftyChannelsPastTheDefaultTenInstanceLimit) {
   SampleWriterOptions wo;
   wo.max_channels = 50;
   SampleWriter writer(station, wo);
-  ASSERT_TRUE(writer.WaitReadersMatched(1, 20000));
-  // Both sides: discovery is per side, and a best-effort reader drops what a writer it has not
-  // matched yet sends (0 of 53 received once in CI when only the writer side had matched).
-  ASSERT_TRUE(testing::WaitUntil(
-      [&] {
-        const SampleIngest::Counters c = sut.counters();
-        return c.single_writers_matched >= 1 && c.batch_writers_matched >= 1;
-      },
-      std::chrono::seconds(20)));
+  ASSERT_TRUE(BothSidesMatched(writer, sut));
   for (int k = 0; k < 50; ++k) {
     ASSERT_TRUE(writer.WriteSample("c" + std::to_string(k), Sample(1, 0.1 * k / 50.0)));
   }
@@ -106,7 +111,7 @@ TEST(SampleIngest, SamplesBeyondTheInstanceLimitOfBothReadersAreAllCounted) {
   SampleWriterOptions wo;
   wo.max_channels = 1000;
   SampleWriter writer(station, wo);
-  ASSERT_TRUE(writer.WaitReadersMatched(1, 20000));
+  ASSERT_TRUE(BothSidesMatched(writer, sut));
   constexpr int kIds = 350;
   for (int k = 0; k < kIds; ++k) {
     ASSERT_TRUE(writer.WriteSample("s" + std::to_string(k), Sample(1, 0.0)));
@@ -155,7 +160,7 @@ TEST(SampleIngest, StartedItDeliversOnTheReceiveThreadsAndStopEndsDelivery) {
   SampleIngest sut(service, SampleIngestOptions{});
   Participant station(Options(domain));
   SampleWriter writer(station, SampleWriterOptions{});
-  ASSERT_TRUE(writer.WaitReadersMatched(1, 20000));
+  ASSERT_TRUE(BothSidesMatched(writer, sut));
   std::atomic<std::size_t> delivered{0};
   std::atomic<int> concurrent{0}, max_concurrent{0};
   sut.Start([&](std::string_view, const InputSample&) {
