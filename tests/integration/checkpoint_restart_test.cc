@@ -10,6 +10,7 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
 #include <thread>
 
@@ -96,6 +97,19 @@ TEST(CheckpointRestart, AKilledServiceRestartsFromFullWindowsBeforeAnyNewSample)
   std::printf("[ info ] %d estimates %.2f s after the restarted process started\n", kChannels,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   EXPECT_EQ(Metric(port, "goniobias_samples_received_total"), 0);
+  // The monitor must have matched the restarted service before it stops: a service that lives
+  // 0.1 s can end before the monitor's discovery, and then the monitor never sees its shutdown
+  // status (a fast CI host did so once).
+  ASSERT_TRUE(testing::WaitUntil(
+      [&] {
+        std::set<std::string> ids;
+        for (const json& j : testing::ReadJsonLines(monitor.Stdout())) {
+          if (j.value("type", "") == "estimate") ids.insert(j.value("channel_id", ""));
+        }
+        return ids.size() == static_cast<std::size_t>(kChannels);
+      },
+      seconds(20)))
+      << monitor.Stderr();
   second.Signal(SIGTERM);
   ASSERT_EQ(second.Wait(seconds(20)).value_or(-1), 0) << second.Stderr();
   ASSERT_TRUE(monitor.Wait(seconds(30)).has_value());
