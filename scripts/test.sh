@@ -8,7 +8,7 @@
 # README's test command and what CI runs (.ci/run). A line per phase says how long it took.
 # Usage: scripts/test.sh [ctest args for the main build...]
 # env: BUILD_DIR; GONIOBIAS_SKIP_{TSAN,ASAN,LINT,FUZZ,CONTAINERS}=1; GONIOBIAS_FUZZ_SECONDS (30);
-#      GONIOBIAS_ASAN_LABELS (core|cli|pool|dds)
+#      GONIOBIAS_ASAN_LABELS (core|cli|pool|dds); GONIOBIAS_ASAN_EXCLUDE (ctest -E; "" = none)
 set -euo pipefail
 if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -44,9 +44,12 @@ if ! skip GONIOBIAS_SKIP_ASAN; then
   [[ $asan_labels == *dds* ]] && asan_targets+=(dds_tests app_tests)
   phase "tests labelled $asan_labels under ASan + UBSan (build-asan)"
   sanitizer_build "${ASAN_BUILD_DIR:-$root/build-asan}" address "${asan_targets[@]}"
+  # The statistical Monte Carlo checks (13 tests, ~6.5 min under ASan, the same code paths as the
+  # exact tests) run in the main build only.
+  asan_exclude=${GONIOBIAS_ASAN_EXCLUDE-MonteCarlo|^Noise\.|PassBinning\.WholePass|FalseAlarmRate}
   ASAN_OPTIONS=new_delete_type_mismatch=0:detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest --test-dir "${ASAN_BUILD_DIR:-$root/build-asan}" -L "$asan_labels" \
-    --output-on-failure --timeout 900
+    ${asan_exclude:+-E "$asan_exclude"} --output-on-failure --timeout 900
 fi
 if ! skip GONIOBIAS_SKIP_LINT; then
   phase "clang-format and clang-tidy (scripts/lint.sh)"
