@@ -23,9 +23,18 @@ using testing::Child;
 
 const std::string kExe = GONIOBIAS_EXE;
 
-TEST(FaultsLive, FutureAndAbsurdSamplesAreRefusedByReasonAndPoisonNoChannel) {
+// serve + monitor + simulate on loopback: 20 channels at 25 Hz for 8 s, the first 6 with the
+// given faults at 8 %; what the monitor saw of the channels and the service, and the truth. Ends
+// with the service's accounting identity.
+struct FaultRun {
+  json truth, service;
+  std::map<std::string, json> status, estimate;
+};
+
+void RunFaults(const std::string& name, const std::string& seed, const std::string& faults,
+               FaultRun* out) {
   const int domain = testing::TestDomain(8);
-  const std::string dir = testing::TempDir("faults_live");
+  const std::string dir = testing::TempDir(name);
   Child serve({kExe, "serve", "--domain", std::to_string(domain), "--profile",
                "goniobias_udp_loopback", "--workers", "2", "--max-channels", "64",
                "--estimate-period-ms", "500", "--status-period-ms", "300", "--log-level", "info"},
@@ -44,9 +53,9 @@ TEST(FaultsLive, FutureAndAbsurdSamplesAreRefusedByReasonAndPoisonNoChannel) {
              "--duration-s",
              "8",
              "--seed",
-             "91",
+             seed,
              "--faults",
-             "future,absurd",
+             faults,
              "--fault-channels",
              "6",
              "--fault-rate",
@@ -59,21 +68,29 @@ TEST(FaultsLive, FutureAndAbsurdSamplesAreRefusedByReasonAndPoisonNoChannel) {
   serve.Signal(SIGINT);
   ASSERT_EQ(serve.Wait(seconds(20)).value_or(-1), 0) << serve.Stderr();
   ASSERT_TRUE(monitor.Wait(seconds(30)).has_value());
-
-  const json truth = json::parse(Child::Slurp(dir + "/truth.json"));
-  std::map<std::string, json> status, estimate;
-  json service;
+  out->truth = json::parse(Child::Slurp(dir + "/truth.json"));
   for (json& j : testing::ReadJsonLines(monitor.Stdout())) {
     const std::string type = j.at("type");
-    if (type == "channel_status") status[j.at("channel_id")] = j;
-    if (type == "estimate") estimate[j.at("channel_id")] = j;
-    if (type == "service_status") service = j;
+    if (type == "channel_status") out->status[j.at("channel_id")] = j;
+    if (type == "estimate") out->estimate[j.at("channel_id")] = j;
+    if (type == "service_status") out->service = j;
   }
-  ASSERT_FALSE(service.is_null()) << monitor.Stderr();
+  ASSERT_FALSE(out->service.is_null()) << monitor.Stderr();
+  const json& service = out->service;
   const auto u64 = [](const json& j, const char* k) { return j.at(k).get<std::uint64_t>(); };
   EXPECT_EQ(u64(service, "samples_received"),
             u64(service, "samples_accepted") + u64(service, "samples_rejected"))
       << service.dump();
+}
+
+TEST(FaultsLive, FutureAndAbsurdSamplesAreRefusedByReasonAndPoisonNoChannel) {
+  FaultRun run;
+  RunFaults("faults_live", "91", "future,absurd", &run);
+  if (HasFatalFailure()) return;
+  const json& truth = run.truth;
+  const std::map<std::string, json>& status = run.status;
+  const std::map<std::string, json>& estimate = run.estimate;
+  const auto u64 = [](const json& j, const char* k) { return j.at(k).get<std::uint64_t>(); };
 
   std::uint64_t future = 0, absurd_sigma = 0, absurd_alpha = 0, exact = 0;
   for (const auto& [id, t] : truth.at("channels").items()) {
@@ -121,56 +138,13 @@ TEST(FaultsLive, FutureAndAbsurdSamplesAreRefusedByReasonAndPoisonNoChannel) {
 // than what the window holds); a duplicate is duplicate_seq; a seq never sent is a seq gap. The
 // identity received = accepted + rejected holds, and every channel ends ok within 4 sigma.
 TEST(FaultsLive, ReorderedDuplicatedAndLostSamplesEachHaveTheirOwnCounter) {
-  const int domain = testing::TestDomain(8);
-  const std::string dir = testing::TempDir("faults_reorder");
-  Child serve({kExe, "serve", "--domain", std::to_string(domain), "--profile",
-               "goniobias_udp_loopback", "--workers", "2", "--max-channels", "64",
-               "--estimate-period-ms", "500", "--status-period-ms", "300", "--log-level", "info"},
-              dir + "/serve.out", dir + "/serve.err");
-  Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
-                 "--until-shutdown", "--duration-s", "120"},
-                dir + "/monitor.out", dir + "/monitor.err");
-  Child sim({kExe,
-             "simulate",
-             "--domain",
-             std::to_string(domain),
-             "--channels",
-             "20",
-             "--rate-hz",
-             "25",
-             "--duration-s",
-             "8",
-             "--seed",
-             "92",
-             "--faults",
-             "reorder,dup,dropout",
-             "--fault-channels",
-             "6",
-             "--fault-rate",
-             "0.08",
-             "--truth-out",
-             dir + "/truth.json",
-             "--no-truth-stdout"},
-            dir + "/sim.out", dir + "/sim.err");
-  ASSERT_EQ(sim.Wait(seconds(60)).value_or(-1), 0) << sim.Stderr();
-  serve.Signal(SIGINT);
-  ASSERT_EQ(serve.Wait(seconds(20)).value_or(-1), 0) << serve.Stderr();
-  ASSERT_TRUE(monitor.Wait(seconds(30)).has_value());
-
-  const json truth = json::parse(Child::Slurp(dir + "/truth.json"));
-  std::map<std::string, json> status, estimate;
-  json service;
-  for (json& j : testing::ReadJsonLines(monitor.Stdout())) {
-    const std::string type = j.at("type");
-    if (type == "channel_status") status[j.at("channel_id")] = j;
-    if (type == "estimate") estimate[j.at("channel_id")] = j;
-    if (type == "service_status") service = j;
-  }
-  ASSERT_FALSE(service.is_null()) << monitor.Stderr();
+  FaultRun run;
+  RunFaults("faults_reorder", "92", "reorder,dup,dropout", &run);
+  if (HasFatalFailure()) return;
+  const json& truth = run.truth;
+  const std::map<std::string, json>& status = run.status;
+  const std::map<std::string, json>& estimate = run.estimate;
   const auto u64 = [](const json& j, const char* k) { return j.at(k).get<std::uint64_t>(); };
-  EXPECT_EQ(u64(service, "samples_received"),
-            u64(service, "samples_accepted") + u64(service, "samples_rejected"))
-      << service.dump();
 
   std::uint64_t reordered = 0, duplicates = 0, dropouts = 0, exact = 0;
   for (const auto& [id, t] : truth.at("channels").items()) {
