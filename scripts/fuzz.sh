@@ -14,8 +14,9 @@ targets=("$@")
 build_dir=${FUZZ_BUILD_DIR:-$root/build-fuzz}
 "$root/scripts/install-deps.sh" >/dev/null
 "$root/scripts/install-deps.sh" --dev >/dev/null
+# -O1 -g1 as the sanitizer builds of scripts/test.sh: half the compile time, file:line kept.
 CC=clang CXX=clang++ cmake -S "$root" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DGONIOBIAS_FUZZ=ON -DGONIOBIAS_BUILD_TESTS=OFF -DGONIOBIAS_BUILD_BENCH=OFF >/dev/null
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DGONIOBIAS_FUZZ=ON -DGONIOBIAS_BUILD_TESTS=OFF -DGONIOBIAS_BUILD_BENCH=OFF >/dev/null
 cmake --build "$build_dir" -j"$(nproc)" --target "${targets[@]}"
 mkdir -p "$build_dir/findings"
 for t in "${targets[@]}"; do

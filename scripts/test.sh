@@ -25,7 +25,11 @@ phase "build and ctest ($build_dir)"
 sanitizer_build() {  # dir, sanitizer, targets...
   local dir=$1 sanitizer=$2
   shift 2
+  # -O1 -g1 (line tables: reports keep file:line): about half the compile time of -O2 -g per
+  # file under ASan (46 s against 25 s for the heaviest), the sanitizer builds being the long pole
+  # of a cold CI run; -O1 is what the sanitizers' own documentation suggests.
   cmake -S "$root" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
     -DGONIOBIAS_SANITIZE="$sanitizer" -DGONIOBIAS_BUILD_SERVICE=ON -DGONIOBIAS_BUILD_BENCH=OFF >/dev/null
   cmake --build "$dir" -j"$(nproc)" --target "$@"
 }
