@@ -22,6 +22,7 @@
 #include "app/commands.h"
 #include "app/discovery_wait.h"
 #include "app/estimate_sink.h"
+#include "app/fault_injection.h"
 #include "app/http_endpoint.h"
 #include "app/logging.h"
 #include "app/metrics.h"
@@ -277,6 +278,11 @@ int RunServe(const ServeFlags& flags) {
   SetupLogging(cfg.log_level);
   const FastDdsLogToSpdlog fastdds_log(cfg.fastdds_log_level);  // outlives every DDS entity
   PoolOptions pool_options = ToPoolOptions(cfg);
+  if (const char* failpoint = std::getenv(kFailpointVariable); failpoint != nullptr) {
+    pool_options.fault_hook = ParseFailpoint(failpoint, pool_options.workers);
+    if (pool_options.fault_hook)
+      spdlog::warn("serve: {}={} set (fault injection for tests)", kFailpointVariable, failpoint);
+  }
   // Once per sensor (again only after it held no slot): called on the ingest thread.
   pool_options.on_sensor_quota = [quota = cfg.max_channels_per_sensor](std::string_view sensor) {
     spdlog::warn(
@@ -409,6 +415,11 @@ int RunServe(const ServeFlags& flags) {
       SteadyMs() - t_stop, t.channels_live, t.channels_expired, t.received, t.accepted,
       t.rejected_all, t.estimates, shard.other_shard_samples(), sink.held(),
       ingest.counters().samples_sensor_not_permitted, participant.participants_unauthorized());
+  if (AnyWorkerStopped(pool)) {
+    // A restart policy (compose, Kubernetes) sees the failure in the exit status as well.
+    spdlog::error("serve: exit status 1: a worker had stopped (logged above)");
+    return 1;
+  }
   return 0;
 }  // ingest (readers), pool, sink, publisher (writers), participant, then Fast DDS's log
 

@@ -68,6 +68,7 @@ void StatusPublisher::PublishChannels(bool force) {
     r.rejected.alpha_out_of_range = rejected(RejectReason::kAlphaOutOfRange);
     r.rejected.channel_error = rejected(RejectReason::kChannelError);
     r.rejected.out_of_order = rejected(RejectReason::kOutOfOrder);
+    r.rejected.worker_stopped = rejected(RejectReason::kWorkerStopped);
     r.seq_reordered = c.seq_reordered.load(std::memory_order_relaxed);
     r.timeline_resets = c.timeline_resets.load(std::memory_order_relaxed);
     r.estimates_deferred = c.estimates_deferred.load(std::memory_order_relaxed);

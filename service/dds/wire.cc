@@ -278,6 +278,7 @@ void ToWire(const ChannelStatusRecord& r, idl::ChannelStatus* w) {
   w->rejected_out_of_order(r.rejected.out_of_order);
   w->seq_reordered(r.seq_reordered);
   w->estimates_deferred(r.estimates_deferred);
+  w->rejected_worker_stopped(r.rejected.worker_stopped);
 }
 
 ChannelStatusRecord FromWire(const idl::ChannelStatus& w) {
@@ -308,6 +309,7 @@ ChannelStatusRecord FromWire(const idl::ChannelStatus& w) {
   r.rejected.out_of_order = w.rejected_out_of_order();
   r.seq_reordered = w.seq_reordered();
   r.estimates_deferred = w.estimates_deferred();
+  r.rejected.worker_stopped = w.rejected_worker_stopped();
   return r;
 }
 

@@ -23,6 +23,7 @@ enum class RejectReason : std::uint8_t {
   kAlphaOutOfRange,   // |alpha| beyond the configured number of turns
   kChannelError,      // the channel failed (an exception in its processing): see its status
   kOutOfOrder,        // arrived after a later seq and is older than the window's newest sample
+  kWorkerStopped,     // the owning worker thread stopped (a bug): it only counts what it gets
   kOther,             // a refusal code the core added later; counted, never lost
   kCount
 };
@@ -52,6 +53,8 @@ constexpr std::string_view ToString(RejectReason r) {
       return "channel_error";
     case RejectReason::kOutOfOrder:
       return "out_of_order";
+    case RejectReason::kWorkerStopped:
+      return "worker_stopped";
     case RejectReason::kOther:
       return "other";
     case RejectReason::kCount:
@@ -98,7 +101,9 @@ struct alignas(64) WorkerCounters {
   std::atomic<std::uint64_t> busy_ns{0};    // time spent processing (excludes parked time)
   std::atomic<std::uint64_t> estimates{0};
   std::atomic<std::uint64_t> channels{0};
-  std::atomic<std::uint64_t> errors{0};  // exceptions caught at the thread entry: worker stopped
+  // Exceptions caught at the thread entry: the worker stopped estimating (it then only refuses
+  // what its queue gets, counted rejected{worker_stopped}, so that nothing is lost uncounted).
+  std::atomic<std::uint64_t> errors{0};
   std::atomic<std::uint64_t> channel_errors{0};  // channels failed by an exception (worker lives)
   std::atomic<std::uint64_t> estimates_deferred{0};  // sum of its channels' estimates_deferred
   std::atomic<std::uint64_t> estimates_pending{0};   // gauge: channels due, waiting for an estimate

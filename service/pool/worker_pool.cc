@@ -284,6 +284,9 @@ class WorkerPool::Worker {
         if (n > 0) {
           counters.processed.store(counters.processed.load(std::memory_order_relaxed) + n,
                                    std::memory_order_relaxed);
+          if (pool_->options_.fault_hook) {
+            pool_->options_.fault_hook(index_, counters.processed.load(std::memory_order_relaxed));
+          }
         }
         counters.busy_ns.store(
             counters.busy_ns.load(std::memory_order_relaxed) + static_cast<std::uint64_t>(t1 - t0),
@@ -294,6 +297,38 @@ class WorkerPool::Worker {
       CloseAllPasses();
     } catch (...) {
       Bump(counters.errors);  // a bug: counted and visible in /metrics, never a crash
+      RefuseUntilStopped();
+    }
+  }
+
+  // A stopped worker's channels are no longer estimated, but the producer goes on queueing their
+  // samples (it cannot know without a check per sample). So the thread stays to take every
+  // message and count it refused worker_stopped: received = accepted + rejected still holds, and
+  // the queue never fills up into queue_overflow. Checkpoint requests are answered as failed (its
+  // windows may be half-updated): the previous checkpoint file stays. Nothing here can throw.
+  void RefuseUntilStopped() noexcept {
+    Message buf[kBulk];
+    for (;;) {
+      const bool stopping = stop_.load(std::memory_order_acquire);
+      const std::size_t n = queue_.try_dequeue_bulk(buf, kBulk);
+      for (std::size_t i = 0; i < n; ++i) {
+        Bump(pool_->channels_[buf[i].channel_index]
+                 .rejected[static_cast<std::size_t>(RejectReason::kWorkerStopped)]);
+      }
+      if (n > 0) {
+        counters.processed.store(counters.processed.load(std::memory_order_relaxed) + n,
+                                 std::memory_order_relaxed);
+      }
+      if (const std::uint64_t r = snapshot_requested_.load(std::memory_order_acquire);
+          r != snapshot_done_.load(std::memory_order_relaxed)) {
+        snapshot_.clear();
+        snapshot_ok_ = false;
+        snapshot_done_.store(r, std::memory_order_release);  // pairs with SnapshotReady
+      }
+      if (n == 0) {
+        if (stopping) return;
+        std::this_thread::sleep_for(std::chrono::microseconds(pool_->options_.idle_wait_us));
+      }
     }
   }
 

@@ -102,6 +102,11 @@ struct PoolOptions {
   // EstimateSink::OnCorrected with beta - S_beta of its sensor's latest estimate (passes on),
   // else of its channel's latest ok estimate, else uncorrected (core/compensation.h).
   bool compensation = false;
+  // Fault injection (tests of the failure path, docs/service.md): called on each worker thread
+  // after every round that took messages, with the worker's index and its messages taken so far,
+  // outside every per-channel guard. An exception it throws stops the worker as a bug would.
+  // Empty in production.
+  std::function<void(std::uint32_t worker, std::uint64_t processed)> fault_hook;
 };
 
 // One accepted sample with its correction (PoolOptions::compensation).

@@ -183,5 +183,90 @@ TEST(FaultsLive, ReorderedDuplicatedAndLostSamplesEachHaveTheirOwnCounter) {
               static_cast<unsigned long>(dropouts), static_cast<unsigned long>(exact));
 }
 
+// A worker thread that stops anyway, live. No input can stop one any more (every exception of a
+// channel's processing fails that channel alone), so GONIOBIAS_FAILPOINT stands in for a bug in
+// the worker loop. Measured before, when a config's windows could not be allocated: both workers
+// stopped with /healthz 200, no log line and exit 0, and the samples queued to them were counted
+// nowhere. Now: logged at error level, /healthz and /readyz 503 naming the worker, its channels'
+// samples refused worker_stopped (the identity holds), the other worker's channels ok within
+// 4 sigma, exit status 1.
+TEST(FaultsLive, AStoppedWorkerFailsHealthIsLoggedAndCountsWhatItIsSent) {
+  const int domain = testing::TestDomain(8);
+  const int port = 25000 + static_cast<int>(::getpid() % 20000);
+  const std::string dir = testing::TempDir("faults_worker_stop");
+  ::setenv("GONIOBIAS_FAILPOINT", "worker_stop:0:100", 1);
+  Child serve(
+      {kExe, "serve", "--domain", std::to_string(domain), "--profile", "goniobias_udp_loopback",
+       "--workers", "2", "--max-channels", "64", "--estimate-period-ms", "500",
+       "--status-period-ms", "300", "--http-port", std::to_string(port), "--log-level", "info"},
+      dir + "/serve.out", dir + "/serve.err");
+  ::unsetenv("GONIOBIAS_FAILPOINT");
+  Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
+                 "--until-shutdown", "--duration-s", "120"},
+                dir + "/monitor.out", dir + "/monitor.err");
+  Child sim({kExe, "simulate", "--domain", std::to_string(domain), "--channels", "20", "--rate-hz",
+             "25", "--duration-s", "8", "--seed", "93", "--truth-out", dir + "/truth.json",
+             "--no-truth-stdout"},
+            dir + "/sim.out", dir + "/sim.err");
+  const auto status_line = [&](const std::string& path) {
+    const std::string r = testing::HttpGet(port, path);
+    return r.substr(0, r.find('\r'));
+  };
+  EXPECT_TRUE(testing::WaitUntil(
+      [&] { return status_line("/healthz").find("503") != std::string::npos; }, seconds(60)))
+      << status_line("/healthz");
+  const std::string ready = testing::HttpGet(port, "/readyz");
+  EXPECT_NE(ready.find("503"), std::string::npos) << ready;
+  EXPECT_NE(ready.find("worker 0 stopped"), std::string::npos) << ready;
+  ASSERT_EQ(sim.Wait(seconds(60)).value_or(-1), 0) << sim.Stderr();
+  serve.Signal(SIGINT);
+  EXPECT_EQ(serve.Wait(seconds(20)).value_or(-1), 1) << serve.Stderr();
+  ASSERT_TRUE(monitor.Wait(seconds(30)).has_value());
+  const std::string log = serve.Stderr() + Child::Slurp(dir + "/serve.out");
+  EXPECT_NE(log.find("worker 0 stopped by an exception"), std::string::npos) << log;
+
+  const json truth = json::parse(Child::Slurp(dir + "/truth.json"));
+  std::map<std::string, json> status, estimate;
+  json service;
+  for (json& j : testing::ReadJsonLines(monitor.Stdout())) {
+    const std::string type = j.at("type");
+    if (type == "channel_status") status[j.at("channel_id")] = j;
+    if (type == "estimate") estimate[j.at("channel_id")] = j;
+    if (type == "service_status") service = j;
+  }
+  ASSERT_FALSE(service.is_null()) << monitor.Stderr();
+  const auto u64 = [](const json& j, const char* k) { return j.at(k).get<std::uint64_t>(); };
+  EXPECT_EQ(u64(service, "samples_received"),
+            u64(service, "samples_accepted") + u64(service, "samples_rejected"))
+      << service.dump();
+  int on_dead = 0, on_live = 0;
+  for (const auto& [id, t] : truth.at("channels").items()) {
+    ASSERT_TRUE(status.count(id)) << id;
+    const json& s = status.at(id);
+    const json& r = s.at("rejected");
+    std::uint64_t rejected = 0;
+    for (const auto& [k, v] : r.items()) rejected += v.get<std::uint64_t>();
+    EXPECT_EQ(u64(s, "samples_received"), u64(s, "samples_accepted") + rejected) << id;
+    EXPECT_EQ(rejected, u64(r, "worker_stopped")) << id << ": " << s.dump();
+    if (u64(s, "worker") == 0) {
+      ++on_dead;
+      EXPECT_GT(u64(r, "worker_stopped"), 0u) << id << ": " << s.dump();
+      continue;
+    }
+    ++on_live;
+    EXPECT_EQ(u64(r, "worker_stopped"), 0u) << id;
+    ASSERT_TRUE(estimate.count(id)) << id;
+    const json& e = estimate.at(id);
+    EXPECT_EQ(e.at("status"), "ok") << id << " " << e.dump();
+    const double z = (e.at("s_beta_rad").get<double>() - t.at("s_beta_rad").get<double>()) /
+                     e.at("sigma_s_beta_rad").get<double>();
+    EXPECT_LT(std::abs(z), 4.0) << id << " " << e.dump();
+  }
+  // Both workers had channels (the seed's ids hash to both).
+  EXPECT_GT(on_dead, 0);
+  EXPECT_GT(on_live, 0);
+  std::printf("[ info ] channels on the stopped worker %d, on the live one %d\n", on_dead, on_live);
+}
+
 }  // namespace
 }  // namespace goniobias::service

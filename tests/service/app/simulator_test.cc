@@ -71,7 +71,9 @@ TEST(SimulatorFaults, TruthCountsWhatAReceiverCanSee) {
     EXPECT_LE(t.injected_dropout_detectable, t.injected_dropout);
     edge_dropouts += t.injected_dropout - t.injected_dropout_detectable;
     reordered += t.injected_reordered;
-    if (k >= kFaulty) EXPECT_EQ(t.sent, sim.total_ticks()) << "a clean channel";
+    if (k >= kFaulty) {
+      EXPECT_EQ(t.sent, sim.total_ticks()) << "a clean channel";
+    }
   }
   EXPECT_GT(reordered, 0u);
   EXPECT_EQ(edge_dropouts, 2u) << "seed 92 drops ch00005's first and last sample";

@@ -5,10 +5,14 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <random>
+#include <stdexcept>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "pool_test_util.h"
 
@@ -400,6 +404,63 @@ TEST(WorkerPool, AnExceptionFailsTheChannelNotTheWorker) {
     EXPECT_EQ(cc.received.load(), 50u);
   }
   EXPECT_TRUE(sink.snapshot().empty());
+}
+
+// A worker thread that stops anyway (only a bug can: every per-channel exception is caught; the
+// fault hook stands in for it) is counted, answers checkpoint requests as failed, and refuses
+// every sample it is given as worker_stopped: nothing sits uncounted in its queue, and the other
+// worker's channels go on. Before, the stopped worker's queued samples were counted nowhere.
+TEST(WorkerPool, AStoppedWorkerRefusesItsSamplesCountedAndTheOtherWorkerGoesOn) {
+  PoolOptions o = SmallOptions(2);
+  WorkerPool probe(o, nullptr);
+  // One channel on each worker: the worker follows a hash of the id (its own sensor).
+  std::string dead_id, live_id;
+  for (int i = 0; dead_id.empty() || live_id.empty(); ++i) {
+    const std::string id = "ch" + std::to_string(i);
+    (probe.WorkerOfSensor(id) == 0 ? dead_id : live_id) = id;
+  }
+  o.fault_hook = [](std::uint32_t worker, std::uint64_t) {
+    if (worker == 0) throw std::runtime_error("injected");
+  };
+  RecordingSink sink;
+  WorkerPool sut(o, &sink);
+  std::mt19937_64 rng(17);
+  const PlanarChannel c = MakeChannel(rng);
+  std::uint64_t seq = 0;
+  auto submit = [&](int n) {
+    for (int i = 0; i < n; ++i, ++seq) {
+      for (const std::string& id : {dead_id, live_id}) {
+        ASSERT_EQ(sut.Submit(id, c.At(seq, rng), 1), SubmitResult::kQueued);
+      }
+    }
+  };
+  submit(200);  // queued before the workers start: worker 0's first round takes some, then stops
+  sut.Start();
+  for (int i = 0; i < 30000 && sut.worker_counters(0).errors.load() == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_EQ(sut.worker_counters(0).errors.load(), 1u);
+  std::vector<ChannelCheckpoint> copy;
+  EXPECT_FALSE(sut.Snapshot(&copy, 30000));  // the stopped worker's windows are not trusted
+  submit(100);                               // after it stopped
+  sut.StopAndDrain();
+
+  const ChannelCounters& dead = CountersOf(sut, dead_id);
+  EXPECT_EQ(dead.received.load(), 300u);
+  EXPECT_GT(dead.accepted.load(), 0u);  // its first round went in
+  EXPECT_LE(dead.accepted.load(), 200u);
+  EXPECT_EQ(Rejected(dead, RejectReason::kWorkerStopped), 300u - dead.accepted.load());
+  EXPECT_EQ(Rejected(dead, RejectReason::kQueueOverflow), 0u);
+  ExpectAccounted(dead);
+  const ChannelCounters& live = CountersOf(sut, live_id);
+  EXPECT_EQ(live.accepted.load(), 300u);
+  ExpectAccounted(live);
+  EXPECT_EQ(sut.worker_counters(1).errors.load(), 0u);
+  const auto snap = sink.snapshot();
+  ASSERT_TRUE(snap.count(live_id));
+  EXPECT_EQ(snap.at(live_id).last.status, core::EstimateStatus::kOk);
+  EXPECT_EQ(sut.worker_counters(0).processed.load() + sut.worker_counters(1).processed.load(),
+            600u);
 }
 
 // One absurd sigma or alpha is refused by reason (it would poison every fit of its window).
