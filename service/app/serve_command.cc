@@ -7,6 +7,7 @@
 // is destroyed before them); the shutdown sequence is explicit below: stop ingest (after a last
 // take), drain the pool (final estimates), publish final status, wait for acknowledgments
 // (bounded), then the destructors delete the entities and the participant.
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -326,17 +327,25 @@ int RunServe(const ServeFlags& flags) {
   }
 
   // A predecessor killed with -9 left its shared-memory files; a participant that reuses its
-  // ports waits for Fast DDS's zombie detection before data flows. Harmless without SHM.
+  // ports waits for Fast DDS's zombie detection, or for its peers' port health checks, before
+  // data flows: the files are removed and the participant takes other ports. Harmless without SHM.
+  ParticipantOptions participant_options = ParticipantOptionsFor(cfg);
   if (const ShmCleanup shm = CleanStaleShm();
       shm.segments_removed + shm.ports_removed > 0 || !shm.errors.empty()) {
+    participant_options.participant_id =
+        ParticipantIdAvoiding(cfg.dds.domain_id, shm.removed_ports, shm.live_ports);
     spdlog::info(
         "serve: removed stale shared-memory files of dead processes from /dev/shm: {} segments, "
-        "{} ports ({} in use by live processes){}{}",
-        shm.segments_removed, shm.ports_removed, shm.in_use,
+        "{} ports {} ({} in use by live processes){}{}{}",
+        shm.segments_removed, shm.ports_removed, fmt::join(shm.removed_ports, ","), shm.in_use,
+        participant_options.participant_id >= 0
+            ? fmt::format("; participant id {}, away from the dead ports",
+                          participant_options.participant_id)
+            : std::string(),
         shm.errors.empty() ? "" : "; could not check or remove: ",
         shm.errors.empty() ? "" : shm.errors.front());
   }
-  Participant participant(ParticipantOptionsFor(cfg));
+  Participant participant(participant_options);
   EstimatePublisher publisher(participant, EstimatePublisherOptionsFor(cfg));
   DdsEstimateSink sink(&publisher, cfg.channel.window_samples, cfg.ownership.warmup_ms);
   // The sensor store (store.dir): loaded and every sensor's latest estimate republished before

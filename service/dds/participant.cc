@@ -83,8 +83,20 @@ Participant::Participant(const ParticipantOptions& options)
     ApplySecurity(options.security, &pqos);
     secure_ = true;
   }
-  e.participant = factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id),
-                                              pqos, &e.peer_counter, fdds::StatusMask::none());
+  if (options.participant_id >= 0) {
+    pqos.wire_protocol().participant_id = options.participant_id;
+    e.participant = factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id),
+                                                pqos, &e.peer_counter, fdds::StatusMask::none());
+    if (e.participant == nullptr) {
+      spdlog::warn("dds: no participant with id {} on domain {}; letting Fast DDS choose",
+                   options.participant_id, options.domain_id);
+    }
+  }
+  if (e.participant == nullptr) {
+    pqos.wire_protocol().participant_id = -1;
+    e.participant = factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id),
+                                                pqos, &e.peer_counter, fdds::StatusMask::none());
+  }
   if (e.participant == nullptr) {
     Fail("dds: cannot create participant on domain " + std::to_string(options.domain_id) +
          " with profile " + options.participant_profile +

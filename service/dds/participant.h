@@ -28,6 +28,10 @@ struct ParticipantOptions {
   // writer liveliness lease, is what hands a dead owner's instances to the next strongest writer
   // (docs/fastdds.md).
   std::int64_t participant_lease_ms = 0;
+  // >= 0: the RTPS participant id (its unicast ports), e.g. one that avoids a dead predecessor's
+  // shared-memory ports (dds/shm_cleanup.h). -1: Fast DDS chooses. When Fast DDS cannot create
+  // the participant with this id (a port taken over UDP), it is created with -1.
+  int participant_id = -1;
   // enabled(): the secure profile, applied as the standard dds.sec.* properties (docs/security.md).
   SecurityOptions security;
   // PARTITION of the participant's one publisher and one subscriber (empty: the default

@@ -5,10 +5,13 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <regex>
 #include <utility>
 
@@ -50,7 +53,36 @@ std::int64_t AgeMs(const std::string& path) {
   return now_ms - mtime_ms;
 }
 
+// "fastrtps_port<N>" -> N (the lock's name matched kPortLock: 1 to 5 digits).
+int PortNumber(const std::string& object) {
+  constexpr std::size_t kPrefix = sizeof("fastrtps_port") - 1;
+  return std::atoi(object.c_str() + kPrefix);
+}
+
 }  // namespace
+
+int ParticipantIdAvoiding(int domain_id, const std::vector<int>& avoid,
+                          const std::vector<int>& live) {
+  constexpr int kPortBase = 7400, kDomainGain = 250, kParticipantGain = 2;
+  constexpr int kMetaUnicast = 10, kUserUnicast = 11, kMaxIds = 120;
+  const int base = kPortBase + kDomainGain * domain_id;
+  const auto unicast = [&](int port) {
+    const int off = port - base - kMetaUnicast;
+    return off >= 0 && off < kParticipantGain * kMaxIds + 1;
+  };
+  if (std::none_of(avoid.begin(), avoid.end(), unicast)) return -1;
+  const auto taken = [&](int port) {
+    return std::find(avoid.begin(), avoid.end(), port) != avoid.end() ||
+           std::find(live.begin(), live.end(), port) != live.end();
+  };
+  for (int p = 0; p < kMaxIds; ++p) {
+    if (!taken(base + kMetaUnicast + kParticipantGain * p) &&
+        !taken(base + kUserUnicast + kParticipantGain * p)) {
+      return p;
+    }
+  }
+  return -1;
+}
 
 ShmCleanup CleanStaleShm(const std::string& dir, std::int64_t min_age_ms) {
   ShmCleanup out;
@@ -88,34 +120,59 @@ ShmCleanup CleanStaleShm(const std::string& dir, std::int64_t min_age_ms) {
     std::filesystem::remove(path, rec);  // absent already: not an error
     if (rec) note(path, rec.message());
   };
-  for (const std::string& lock : locks) {
-    const std::string path = in_dir(lock);
-    std::string error;
-    switch (ProbeLock(path, &error)) {
-      case LockState::kHeld:
-        ++out.in_use;
-        continue;
-      case LockState::kError:
-        note(path, error);
-        continue;
-      case LockState::kFree:
-        break;
+  // A multicast port (the domain's discovery port: lock `_sl`) is shared by every participant of
+  // the domain on the host, but only its first opener holds the lock: when that process died, the
+  // lock is free while live participants still listen on the port. Removing it cut them off from
+  // the restarted service's announcements (1.9 s to resume instead of 0.2 s), so multicast ports
+  // are left to Fast DDS, which checks an existing port's health when it opens it.
+  std::map<std::string, std::vector<std::string>> objects;  // object -> its lock files
+  for (const std::string& lock : locks) objects[lock.substr(0, lock.size() - 3)].push_back(lock);
+  for (const auto& [object, object_locks] : objects) {
+    const bool port = object.rfind("fastrtps_port", 0) == 0;
+    if (std::any_of(object_locks.begin(), object_locks.end(),
+                    [](const std::string& l) { return l.ends_with("_sl"); })) {
+      ++out.multicast_kept;
+      continue;
     }
-    if (AgeMs(path) < min_age_ms) {
+    bool held = false, failed = false, recent = false;
+    for (const std::string& lock : object_locks) {
+      const std::string path = in_dir(lock);
+      std::string error;
+      switch (ProbeLock(path, &error)) {
+        case LockState::kHeld:
+          held = true;
+          break;
+        case LockState::kError:
+          note(path, error);
+          failed = true;
+          break;
+        case LockState::kFree:
+          recent = recent || AgeMs(path) < min_age_ms;
+          break;
+      }
+    }
+    if (held) {
+      ++out.in_use;
+      if (port) out.live_ports.push_back(PortNumber(object));
+      continue;
+    }
+    if (failed) continue;
+    if (recent) {
       ++out.too_recent;
       continue;
     }
-    const std::string object = lock.substr(0, lock.size() - 3);  // without _el / _sl
-    const bool port = lock.rfind("fastrtps_port", 0) == 0;
     remove(object);
-    remove(lock);
+    for (const std::string& lock : object_locks) remove(lock);
     if (port) {
       remove("sem." + object + "_mutex");
       ++out.ports_removed;
+      out.removed_ports.push_back(PortNumber(object));
     } else {
       ++out.segments_removed;
     }
   }
+  std::sort(out.removed_ports.begin(), out.removed_ports.end());
+  std::sort(out.live_ports.begin(), out.live_ports.end());
   return out;
 }
 

@@ -64,7 +64,9 @@ TEST(ShmRestart, KilledServiceResumesOverShmAndAFreshStartRemovesTheDeadFiles) {
                                "20", "--rate-hz", "50", "--duration-s", "60", "--profile",
                                "goniobias_shm", "--no-truth-stdout"},
       dir + "/sim.out", dir + "/sim.err");
-  ASSERT_TRUE(testing::WaitUntil([&] { return Accepted(port) > 100; }, seconds(30)))
+  // About 2 s of the first life: files younger than 1 s could belong to a process creating them
+  // right now, and the cleanup leaves them (dds/shm_cleanup.h).
+  ASSERT_TRUE(testing::WaitUntil([&] { return Accepted(port) > 2000; }, seconds(30)))
       << first->Stderr();
   ::kill(first->pid(), SIGKILL);
   ASSERT_TRUE(first->Wait(seconds(10)).has_value());
@@ -81,11 +83,17 @@ TEST(ShmRestart, KilledServiceResumesOverShmAndAFreshStartRemovesTheDeadFiles) {
       << second->Stderr();
   const double resume_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  // Measured (docs/fastdds.md): 3.1-3.3 s with Fast DDS's default port health check (1 s) and
-  // announcement period (3 s), 1.5-2.4 s with the goniobias_shm profile's 250 ms for both; the
-  // bound only says that the restarted service receives at all.
+  // Measured (docs/service.md, Faults): 3.1-3.3 s with Fast DDS's default port health check (1 s)
+  // and announcement period (3 s), 1.5-2.4 s with the goniobias_shm profile's 250 ms for both;
+  // with the dead ports removed and new ones taken, 0.15-0.21 s when the publisher had opened
+  // the domain's discovery port first, 1.9 s when the dead service had (Fast DDS resets that port
+  // and the publisher's listener is cut off until its own health check). The bound only says that
+  // the restarted service receives at all; the mechanism is asserted below.
   std::printf("[ info ] samples accepted %.2f s after the restarted process started\n", resume_s);
   EXPECT_LT(resume_s, 10.0);
+  // It took ports of its own: the dead one's stay mapped by the publisher (dds/shm_cleanup.h).
+  EXPECT_NE(second->Stderr().find("away from the dead ports"), std::string::npos)
+      << second->Stderr();
 
   // 2. Everything dies with -9: nobody holds the files any more. The next start removes them.
   ::kill(second->pid(), SIGKILL);

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 namespace goniobias::service {
 namespace {
@@ -26,7 +27,7 @@ class ShmCleanupTest : public ::testing::Test {
     dir_ = tmpl;
   }
   void TearDown() override {
-    if (held_fd_ >= 0) ::close(held_fd_);
+    for (const int fd : held_fds_) ::close(fd);
     fs::remove_all(dir_);
   }
   // Creates the file, with its modification time age_s seconds in the past.
@@ -36,17 +37,19 @@ class ShmCleanupTest : public ::testing::Test {
     const struct timespec t[2] = {{time(nullptr) - age_s, 0}, {time(nullptr) - age_s, 0}};
     ASSERT_EQ(::utimensat(AT_FDCWD, path.c_str(), t, 0), 0);
   }
-  // Holds an exclusive flock on the file, as its live owner would (another open file
-  // description: flock conflicts across them even within one process).
-  void Hold(const std::string& name) {
-    held_fd_ = ::open((dir_ + "/" + name).c_str(), O_WRONLY | O_APPEND);
-    ASSERT_GE(held_fd_, 0);
-    ASSERT_EQ(::flock(held_fd_, LOCK_EX | LOCK_NB), 0);
+  // Holds a flock on the file, as its live owner (exclusive) or a live listener of a multicast
+  // port (shared) would (another open file description: flock conflicts across them even within
+  // one process).
+  void Hold(const std::string& name, bool shared = false) {
+    const int fd = ::open((dir_ + "/" + name).c_str(), O_WRONLY | O_APPEND);
+    ASSERT_GE(fd, 0);
+    held_fds_.push_back(fd);
+    ASSERT_EQ(::flock(fd, (shared ? LOCK_SH : LOCK_EX) | LOCK_NB), 0);
   }
   bool Exists(const std::string& name) const { return fs::exists(dir_ + "/" + name); }
 
   std::string dir_;
-  int held_fd_ = -1;
+  std::vector<int> held_fds_;
 };
 
 TEST_F(ShmCleanupTest, RemovesOnlyWhatNoLiveProcessHolds) {
@@ -78,6 +81,8 @@ TEST_F(ShmCleanupTest, RemovesOnlyWhatNoLiveProcessHolds) {
   EXPECT_EQ(r.in_use, 1);
   EXPECT_EQ(r.too_recent, 1);
   EXPECT_TRUE(r.errors.empty()) << r.errors.front();
+  EXPECT_EQ(r.removed_ports, (std::vector<int>{26650, 26660}));
+  EXPECT_TRUE(r.live_ports.empty());
 
   for (const char* gone :
        {"fastrtps_0f82c07a57fe3eb4", "fastrtps_0f82c07a57fe3eb4_el", "fastrtps_port26660",
@@ -90,6 +95,52 @@ TEST_F(ShmCleanupTest, RemovesOnlyWhatNoLiveProcessHolds) {
         "fastrtps_aaaabbbbccccdddd_el", "libpod_lock", "fastrtps_short_el"}) {
     EXPECT_TRUE(Exists(kept)) << kept;
   }
+}
+
+// The discovery (multicast) port of a dead service that opened it first: its `_el` is free, but a
+// live publisher listens on it (`_sl` held shared). Before, it was removed, and the publisher and
+// the restarted service no longer heard each other's announcements (1.9 s to resume, not 0.2 s).
+TEST_F(ShmCleanupTest, AMulticastPortALiveListenerHoldsIsKeptThoughItsOpenerDied) {
+  Make("fastrtps_port26650");
+  Make("fastrtps_port26650_el");
+  Make("fastrtps_port26650_sl");
+  Make("sem.fastrtps_port26650_mutex");
+  Hold("fastrtps_port26650_sl", /*shared=*/true);
+  Make("fastrtps_port26660");
+  Make("fastrtps_port26660_el");
+  const ShmCleanup r = CleanStaleShm(dir_, 30000);
+  EXPECT_EQ(r.in_use, 1);
+  EXPECT_EQ(r.live_ports, std::vector<int>{26650});
+  EXPECT_EQ(r.removed_ports, std::vector<int>{26660});
+  for (const char* kept : {"fastrtps_port26650", "fastrtps_port26650_el", "fastrtps_port26650_sl",
+                           "sem.fastrtps_port26650_mutex"}) {
+    EXPECT_TRUE(Exists(kept)) << kept;
+  }
+  EXPECT_FALSE(Exists("fastrtps_port26660"));
+}
+
+TEST_F(ShmCleanupTest, ReportsTheNumbersOfLivePorts) {
+  Make("fastrtps_port7412");
+  Make("fastrtps_port7412_el");
+  Hold("fastrtps_port7412_el");
+  const ShmCleanup r = CleanStaleShm(dir_, 30000);
+  EXPECT_EQ(r.live_ports, std::vector<int>{7412});
+  EXPECT_TRUE(r.removed_ports.empty());
+}
+
+// Domain 77: ports from 7400 + 250 * 77 = 26650 (the shared multicast discovery port);
+// participant p listens on 26660 + 2p (metatraffic) and 26661 + 2p (user data).
+TEST(ParticipantIdAvoiding, TakesTheLowestIdWhosePortsAreNeitherDeadNorLive) {
+  // Nothing dead on this domain (another domain's ports, the multicast port): Fast DDS chooses.
+  EXPECT_EQ(ParticipantIdAvoiding(77, {}, {26660}), -1);
+  EXPECT_EQ(ParticipantIdAvoiding(77, {26650}, {}), -1);
+  EXPECT_EQ(ParticipantIdAvoiding(77, {7410, 7411}, {}), -1);
+  // The dead service was participant 0; the publisher that outlived it is participant 1.
+  EXPECT_EQ(ParticipantIdAvoiding(77, {26660, 26661, 26650}, {26662, 26663}), 2);
+  // Only its user-data port was left: id 0 is still avoided.
+  EXPECT_EQ(ParticipantIdAvoiding(77, {26661}, {}), 1);
+  // A dead participant 3 with 0..2 free: 0.
+  EXPECT_EQ(ParticipantIdAvoiding(77, {26666, 26667}, {}), 0);
 }
 
 TEST_F(ShmCleanupTest, AMissingDirectoryIsAnErrorNotACrash) {
