@@ -41,7 +41,9 @@ add_library(goniobias_pool STATIC
   pool/channel_registry.cc
   pool/worker_pool.cc
   pool/checkpoint.cc
+  pool/joint_track_stage.cc
   config/service_config.cc
+  config/station.cc
   config/strict_json.cc)
 add_library(goniobias::pool ALIAS goniobias_pool)
 target_include_directories(goniobias_pool PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

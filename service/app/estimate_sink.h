@@ -18,9 +18,17 @@
 #include <string_view>
 
 #include "dds/estimate_publisher.h"
+#include "dds/records.h"
+#include "pool/joint_track_stage.h"
 #include "pool/worker_pool.h"
 
 namespace goniobias::service {
+
+// A sensor's estimate record with its joint-track state (docs/two_sensor.md "Live"): S_alpha and
+// the joint fields from `joint`; S_beta taken from the latest ok joint fit when its sigma is below
+// the pass combination's (then method "two_sensor"), as `goniobias estimate --station` does.
+// A sensor whose latest fit was refused keeps the numbers of its last ok fit (or none).
+void ApplyJointState(const JointState& joint, SensorEstimateRecord* r);
 
 class DdsEstimateSink final : public EstimateSink {
  public:
@@ -40,6 +48,16 @@ class DdsEstimateSink final : public EstimateSink {
   void OnCorrected(std::string_view channel_id, std::string_view sensor_id, std::uint32_t worker,
                    std::span<const CorrectedSample> samples) noexcept override;
 
+  // Joint tracks: closed passes of station channels go to `stage` (which must outlive the
+  // pool's workers), and every sensor estimate carries the sensor's joint state. Before Start.
+  void SetJointStage(JointTrackStage* stage) { joint_ = stage; }
+  void OnPassSamples(std::string_view channel_id, std::string_view sensor_id,
+                     const core::PassEstimate& pass, std::span<const core::Sample> samples,
+                     bool truncated) noexcept override;
+  // The stage's Publish: both sensors' records, republished with the fit's outcome.
+  void PublishJoint(const JointFit& fit, const std::array<JointState, 2>& joint,
+                    const std::array<SingleSensorState, 2>& single) noexcept;
+
   std::uint64_t failures() const { return failures_.load(std::memory_order_relaxed); }
   std::uint64_t held() const { return held_.load(std::memory_order_relaxed); }
 
@@ -47,6 +65,7 @@ class DdsEstimateSink final : public EstimateSink {
   EstimatePublisher* const publisher_;
   const std::size_t window_samples_;
   const std::int64_t warmup_ns_;
+  JointTrackStage* joint_ = nullptr;
   std::atomic<std::uint64_t> failures_{0};  // exceptions while publishing, counted in /metrics
   std::atomic<std::uint64_t> held_{0};
 };

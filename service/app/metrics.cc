@@ -154,6 +154,29 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
     os << "goniobias_dds_participants_unauthorized_total "
        << m.participant->participants_unauthorized() << '\n';
   }
+  if (m.joint != nullptr) {
+    const JointTrackCounters& j = m.joint->counters();
+    const auto load = [](const std::atomic<std::uint64_t>& a) {
+      return a.load(std::memory_order_relaxed);
+    };
+    head("goniobias_joint_passes_received_total", "counter",
+         "closed passes of station channels handed to the joint-track stage");
+    os << "goniobias_joint_passes_received_total " << load(j.passes_received) << '\n';
+    head("goniobias_joint_passes_dropped_total", "counter",
+         "closed passes the joint-track stage refused (inbox full or stopped)");
+    os << "goniobias_joint_passes_dropped_total " << load(j.passes_dropped) << '\n';
+    head("goniobias_joint_passes_truncated_total", "counter",
+         "closed passes longer than station.max_pass_samples: not joint-fitted");
+    os << "goniobias_joint_passes_truncated_total " << load(j.passes_truncated) << '\n';
+    head("goniobias_joint_fits_run_total", "counter",
+         "two-sensor fits of overlapping passes of one target, any outcome");
+    os << "goniobias_joint_fits_run_total " << load(j.fits_run) << '\n';
+    head("goniobias_joint_fits_ok_total", "counter", "two-sensor fits with status ok");
+    os << "goniobias_joint_fits_ok_total " << load(j.fits_ok) << '\n';
+    head("goniobias_joint_fits_refused_total", "counter",
+         "two-sensor fits not ok (chi-square, geometry, fit error): published, never used");
+    os << "goniobias_joint_fits_refused_total " << load(j.fits_refused) << '\n';
+  }
   if (m.store != nullptr) {
     head("goniobias_store_writes_total", "counter",
          "finished passes recorded in the sensor store with their sensor estimate");

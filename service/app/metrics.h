@@ -10,6 +10,7 @@
 #include "app/store_sink.h"
 #include "dds/estimate_publisher.h"
 #include "dds/sample_ingest.h"
+#include "pool/joint_track_stage.h"
 #include "pool/worker_pool.h"
 #include "shard/shard_filter.h"
 
@@ -25,6 +26,7 @@ struct MetricsSources {
   std::uint32_t ownership_strength = 0;
   const Participant* participant = nullptr;  // for the security refusals; null: not shown
   const StoringSink* store = nullptr;        // the sensor store (store.dir); null: not shown
+  const JointTrackStage* joint = nullptr;    // joint tracks (station.sensors); null: not shown
 };
 
 // The whole exposition. Any thread; allocates the text.

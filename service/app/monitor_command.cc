@@ -68,13 +68,19 @@ void PrintSensors(const std::map<std::string, SensorEstimateRecord>& sensors,
                   std::uint64_t passes_received) {
   std::printf("\nsensors %zu  passes received %llu\n", sensors.size(),
               static_cast<unsigned long long>(passes_received));
-  std::printf("%-24s %-14s %14s %12s %6s %6s %12s\n", "sensor", "status", "S_beta arcsec",
-              "sigma arcsec", "used", "seen", "chi2/thresh");
+  std::printf("%-24s %-14s %14s %12s %6s %6s %12s %14s %12s %6s\n", "sensor", "status",
+              "S_beta arcsec", "sigma arcsec", "used", "seen", "chi2/thresh", "S_alpha arcsec",
+              "sigma arcsec", "joint");
   for (const auto& [id, r] : sensors) {
-    std::printf("%-24s %-14s %14.3f %12.3f %6u %6u %5.1f/%-6.1f\n", id.c_str(),
+    // S_alpha only from an ok joint fit (docs/two_sensor.md "Live"); "-" without one.
+    const bool alpha = r.joint_fits_ok > 0;
+    std::printf("%-24s %-14s %14.3f %12.3f %6u %6u %5.1f/%-6.1f %14s %12s %2u/%-3u\n", id.c_str(),
                 std::string(core::ToString(r.status)).c_str(), r.s_beta_rad * kRadToArcsec,
                 r.sigma_s_beta_rad * kRadToArcsec, r.passes_used, r.passes_seen, r.consistency_chi2,
-                r.consistency_threshold);
+                r.consistency_threshold,
+                alpha ? std::to_string(r.s_alpha_rad * kRadToArcsec).c_str() : "-",
+                alpha ? std::to_string(r.sigma_s_alpha_rad * kRadToArcsec).c_str() : "-",
+                r.joint_fits_ok, r.joint_fits);
   }
 }
 
@@ -220,9 +226,12 @@ int RunMonitor(const MonitorFlags& f) {
     for (const auto& [id, r] : sensors) {
       std::printf(
           "sensor %s %s s_beta_arcsec=%.3f sigma_arcsec=%.3f passes_used=%u "
-          "passes_seen=%u\n",
+          "passes_seen=%u method=%s s_alpha_arcsec=%.3f sigma_s_alpha_arcsec=%.3f "
+          "joint_fits=%u joint_fits_ok=%u\n",
           id.c_str(), std::string(core::ToString(r.status)).c_str(), r.s_beta_rad * kRadToArcsec,
-          r.sigma_s_beta_rad * kRadToArcsec, r.passes_used, r.passes_seen);
+          r.sigma_s_beta_rad * kRadToArcsec, r.passes_used, r.passes_seen, r.method.c_str(),
+          r.s_alpha_rad * kRadToArcsec, r.sigma_s_alpha_rad * kRadToArcsec, r.joint_fits,
+          r.joint_fits_ok);
     }
   }
   std::fflush(stdout);

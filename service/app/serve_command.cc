@@ -36,6 +36,7 @@
 #include "dds/participant.h"
 #include "dds/sample_ingest.h"
 #include "dds/shm_cleanup.h"
+#include "pool/joint_track_stage.h"
 #include "pool/worker_pool.h"
 #include "shard/shard_filter.h"
 
@@ -349,6 +350,27 @@ int RunServe(const ServeFlags& flags) {
     spdlog::warn("serve: store.dir {} is set but passes.enabled is false: nothing to store",
                  cfg.store.dir);
   }
+  // Joint tracks (station.sensors): the stage outlives the pool (the workers hand it passes) and
+  // publishes through the sink on its own thread (pool/joint_track_stage.h).
+  std::optional<JointTrackStage> joint;
+  if (!pool_options.passes.joint_sensors.empty()) {
+    JointTrackOptions jo;
+    jo.station = cfg.station.sensors;
+    jo.fit.model = cfg.station.joint_model;
+    jo.fit.estimate_clock_offset = cfg.station.estimate_clock_offset;
+    jo.fit.max_abs_bias_rad = cfg.channel.estimator.window.max_abs_bias_rad;
+    joint.emplace(std::move(jo), [&sink](const JointFit& fit, const std::array<JointState, 2>& j,
+                                         const std::array<SingleSensorState, 2>& single) {
+      sink.PublishJoint(fit, j, single);
+    });
+    sink.SetJointStage(&*joint);
+    joint->Start();
+    spdlog::info("serve: joint tracks on for {} station sensors ({} model{})",
+                 cfg.station.sensors.size(),
+                 cfg.station.joint_model == core::TrajectoryModel::kQuadratic ? "quadratic"
+                                                                              : "constant_velocity",
+                 cfg.station.estimate_clock_offset ? ", clock offset estimated" : "");
+  }
   WorkerPool pool(pool_options, storing ? static_cast<EstimateSink*>(&*storing) : &sink);
   WindowCheckpoint checkpoint(cfg.checkpoint);
   checkpoint.Restore(pool);  // before Start: the refilled windows' estimates are due at once
@@ -372,6 +394,7 @@ int RunServe(const ServeFlags& flags) {
     MetricsSources sources{pool,        ingest, publisher, sink, shard, cfg.ownership.strength,
                            &participant};
     if (storing) sources.store = &*storing;
+    if (joint) sources.joint = &*joint;
     const std::int64_t t_start_ms = SteadyMs();
     http.emplace(
         cfg.http_address, cfg.http_port,
@@ -390,8 +413,9 @@ int RunServe(const ServeFlags& flags) {
 
   const std::int64_t t_stop = SteadyMs();
   shutting_down.store(true);
-  ingest.Stop();        // nothing feeds the pool after this
-  pool.StopAndDrain();  // final estimates are written by the workers here
+  ingest.Stop();             // nothing feeds the pool after this
+  pool.StopAndDrain();       // final estimates are written by the workers here
+  if (joint) joint->Stop();  // fits the passes the drain closed, then publishes them
   checkpoint.MaybeWrite(pool, SteadyMs(), true);
   failures.Check();  // what failed since the last status period
   // Every channel's final status, then (once estimates and statuses are acknowledged, bounded)

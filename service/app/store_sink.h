@@ -43,6 +43,11 @@ class StoringSink final : public EstimateSink {
                    std::span<const CorrectedSample> samples) noexcept override {
     next_->OnCorrected(channel_id, sensor_id, worker, samples);
   }
+  void OnPassSamples(std::string_view channel_id, std::string_view sensor_id,
+                     const core::PassEstimate& pass, std::span<const core::Sample> samples,
+                     bool truncated) noexcept override {
+    next_->OnPassSamples(channel_id, sensor_id, pass, samples, truncated);
+  }
 
   std::uint64_t writes() const { return writes_.load(std::memory_order_relaxed); }
   std::uint64_t write_failures() const { return failures_.load(std::memory_order_relaxed); }

@@ -51,12 +51,8 @@ struct Association {
   std::vector<NotJointTracked> not_joint;  // in channel order
 };
 
-// The target part of a channel id (after the first '/'), or "" when the id has none. The view
-// aliases `channel_id`. Never allocates.
-constexpr std::string_view TargetIdOf(std::string_view channel_id) {
-  const std::size_t slash = channel_id.find('/');
-  return slash == std::string_view::npos ? std::string_view{} : channel_id.substr(slash + 1);
-}
+// The target part of a channel id: core::TargetIdOf (shared with the live joint-track stage).
+using core::TargetIdOf;
 
 // Forms the joint tracks of `channels` (see the rule above). Every channel is either in at least
 // one pair or listed once in not_joint. Deterministic; allocates the result.

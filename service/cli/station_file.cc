@@ -1,10 +1,10 @@
 #include "cli/station_file.h"
 
-#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <vector>
 
+#include "config/station.h"
 #include "config/strict_json.h"
 
 namespace goniobias::cli {
@@ -21,43 +21,6 @@ std::string Join(const std::vector<std::string>& parts) {
   return out;
 }
 
-// A number as written in an error message (shortest round-trip form, as the file would show it).
-std::string NumberText(const json& v) { return v.dump(); }
-
-// One field of a sensor: a finite number within [lo, hi) (hi_inclusive: [lo, hi]); appends the
-// problem to *errors and returns false when it is not.
-bool ReadField(const std::string& sensor_id, const json& sensor, const char* key, double lo,
-               double hi, bool hi_inclusive, double* value, std::vector<std::string>* errors) {
-  const std::string where = "sensor \"" + sensor_id + "\": ";
-  const auto it = sensor.find(key);
-  if (it == sensor.end()) {
-    errors->push_back(where + "missing \"" + key + "\"");
-    return false;
-  }
-  if (!it->is_number()) {
-    errors->push_back(where + "\"" + key + "\" must be a number, not " + it->dump());
-    return false;
-  }
-  const double v = it->get<double>();
-  if (!std::isfinite(v)) {
-    errors->push_back(where + "\"" + key + "\" is not finite");
-    return false;
-  }
-  const bool above = hi_inclusive ? v > hi : v >= hi;
-  if (v < lo || above) {
-    std::ostringstream range;
-    range << "[" << lo << ", " << hi << (hi_inclusive ? "]" : ")");
-    errors->push_back(where + "\"" + key + "\" " + NumberText(*it) + " outside " + range.str());
-    return false;
-  }
-  *value = v;
-  return true;
-}
-
-// Heights are not range-checked beyond finiteness: a sensor on a mountain, in a mine or on a
-// balloon is legitimate, and core/geodesy.h is exact for all of them.
-constexpr double kUnboundedM = HUGE_VAL;
-
 }  // namespace
 
 bool ParseStationFile(std::string_view json_text, StationSensors* sensors, std::string* error) {
@@ -73,38 +36,8 @@ bool ParseStationFile(std::string_view json_text, StationSensors* sensors, std::
   for (auto it = doc.begin(); it != doc.end(); ++it) {
     if (it.key() != "sensors") errors.push_back("unknown top-level key \"" + it.key() + "\"");
   }
-  const json& all = doc["sensors"];
-  if (!all.is_object() || all.empty()) {
-    errors.emplace_back("\"sensors\" must be an object with at least one sensor");
-    *error = Join(errors);
-    return false;
-  }
   StationSensors parsed;
-  for (auto it = all.begin(); it != all.end(); ++it) {
-    const std::string& id = it.key();
-    if (id.empty()) {
-      errors.emplace_back("a sensor id must not be empty");
-      continue;
-    }
-    if (!it->is_object()) {
-      errors.push_back("sensor \"" + id + R"(": must be an object {"lat_deg", "lon_deg", )" +
-                       R"("height_m"})");
-      continue;
-    }
-    for (auto f = it->begin(); f != it->end(); ++f) {
-      if (f.key() != "lat_deg" && f.key() != "lon_deg" && f.key() != "height_m") {
-        errors.push_back("sensor \"" + id + "\": unknown key \"" + f.key() +
-                         "\" (expected lat_deg, lon_deg, height_m)");
-      }
-    }
-    core::GeodeticPosition p;
-    bool ok = ReadField(id, *it, "lat_deg", -90.0, 90.0, true, &p.lat_deg, &errors);
-    ok = ReadField(id, *it, "lon_deg", -180.0, 360.0, false, &p.lon_deg, &errors) && ok;
-    ok =
-        ReadField(id, *it, "height_m", -kUnboundedM, kUnboundedM, true, &p.height_m, &errors) && ok;
-    if (ok) parsed.emplace(id, p);
-  }
-  if (!errors.empty()) {
+  if (!service::ParseStationSensors(doc["sensors"], "", &parsed, &errors) || !errors.empty()) {
     *error = Join(errors);
     return false;
   }

@@ -11,12 +11,12 @@
 #include <string>
 #include <string_view>
 
-#include "goniobias/core/geodesy.h"
+#include "config/station.h"
 
 namespace goniobias::cli {
 
-// sensor_id -> surveyed position. std::less<> so that a string_view looks up without allocating.
-using StationSensors = std::map<std::string, core::GeodeticPosition, std::less<>>;
+// sensor_id -> surveyed position (the service config reads the same, config/station.h).
+using StationSensors = service::StationSensors;
 
 // Parses the text of a station file. On success returns true and fills *sensors (cleared first).
 // On failure returns false and sets *error to the problems, "; "-separated, e.g.

@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "config/station.h"
 #include "config/strict_json.h"
 
 namespace goniobias::service {
@@ -101,6 +102,12 @@ class ObjectReader {
     }
   }
 
+  // The raw value of `key`, for a parser of its own (f gets the value and this object's path).
+  void GetRaw(const char* key, const std::function<void(const json&, const std::string&)>& f) {
+    const json* v = Take(key);
+    if (v != nullptr) f(*v, path_ + key + ": ");
+  }
+
   void GetObject(const char* key, const std::function<void(ObjectReader&)>& f) {
     const json* v = Take(key);
     if (v == nullptr) return;
@@ -147,6 +154,10 @@ bool IsLogLevel(const std::string& s) {
 // The config's spelling of ChannelConfig::sigma_source (unset: "auto").
 std::string SigmaSourceName(const std::optional<core::SigmaSource>& s) {
   return s ? std::string(core::ToString(*s)) : std::string("auto");
+}
+
+std::string JointModelName(core::TrajectoryModel m) {
+  return m == core::TrajectoryModel::kQuadratic ? "quadratic" : "constant_velocity";
 }
 
 std::string Join(const std::vector<std::string>& v) {
@@ -208,6 +219,21 @@ void Validate(const ServiceConfig& c, std::vector<std::string>* errors) {
     errors->push_back("pool.max_channels_per_sensor: " + std::to_string(c.max_channels_per_sensor) +
                       " exceeds pool.max_channels (" + std::to_string(c.max_channels) +
                       "); 0 = no quota");
+  }
+  for (const auto& [sensor, position] : c.station.sensors) {
+    if (sensor.size() > kMaxChannelIdLength) {
+      errors->push_back("station.sensors." + sensor + ": a sensor id has at most " +
+                        std::to_string(kMaxChannelIdLength) + " bytes");
+    }
+  }
+  if (c.station.sensors.size() == 1) {
+    errors->push_back("station.sensors: one sensor (\"" + c.station.sensors.begin()->first +
+                      "\") cannot form a joint track; name at least two, or none to turn the "
+                      "joint fit off");
+  }
+  if (!c.station.sensors.empty() && !c.passes.enabled) {
+    errors->push_back(
+        "station.sensors: the joint fit works on closed passes: needs passes.enabled = true");
   }
   if (c.dds.service_name.size() > 64) errors->push_back("dds.service_name: at most 64 characters");
   if (c.passes.max_pass_bins < 64 || c.passes.max_pass_bins % 2 != 0) {
@@ -371,6 +397,28 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetInt("interval_s", &c->checkpoint.interval_s, 0, kMaxMs / 1000);
   });
   root.GetObject("store", [&](ObjectReader& r) { r.GetString("dir", &c->store.dir, true); });
+  root.GetObject("station", [&](ObjectReader& r) {
+    r.GetRaw("sensors", [&](const json& v, const std::string& where) {
+      // {} = no station (the deploy config lists the key without sensors): the stage is off.
+      if (v.is_object() && v.empty()) {
+        c->station.sensors.clear();
+        return;
+      }
+      ParseStationSensors(v, where, &c->station.sensors, &errs);
+    });
+    std::string model = JointModelName(c->station.joint_model);
+    r.GetString("joint_model", &model, false);
+    if (model == "constant_velocity") {
+      c->station.joint_model = core::TrajectoryModel::kConstantVelocity;
+    } else if (model == "quadratic") {
+      c->station.joint_model = core::TrajectoryModel::kQuadratic;
+    } else {
+      errs.push_back("station.joint_model: one of constant_velocity quadratic, got \"" + model +
+                     "\"");
+    }
+    r.GetBool("estimate_clock_offset", &c->station.estimate_clock_offset);
+    r.GetInt("max_pass_samples", &c->station.max_pass_samples, 16, 1 << 22);
+  });
   root.GetObject("log", [&](ObjectReader& r) {
     r.GetString("level", &c->log_level, false);
     r.GetString("fastdds_level", &c->fastdds_log_level, false);
@@ -447,6 +495,13 @@ std::uint64_t EstimatedMemoryBytes(const ServiceConfig& c) {
          (c.passes.enabled
               ? std::uint64_t{c.max_channels} * c.passes.max_pass_bins * kPassBytesPerBin
               : 0) +
+         // Joint tracks: every station channel's open pass keeps up to max_pass_samples raw
+         // samples, and the stage holds copies of recent closed passes (as many again, bounded
+         // by JointTrackStage's per-target limit): counted twice, for all channel slots.
+         (c.passes.enabled && !c.station.sensors.empty()
+              ? 2 * std::uint64_t{c.max_channels} * c.station.max_pass_samples *
+                    sizeof(core::Sample)
+              : 0) +
          // A checkpoint holds a copy of every window and its encoded file at once (41 B per
          // sample each) while it is written.
          (c.checkpoint.dir.empty() ? 0 : 2 * c.max_channels * window * (kRingBytesPerSample + 1));
@@ -476,6 +531,10 @@ PoolOptions ToPoolOptions(const ServiceConfig& c) {
   p.passes.sensor.pass_false_alarm = c.sensors.pass_false_alarm;
   p.passes.sensor.consistency_false_alarm = c.sensors.consistency_false_alarm;
   p.compensation = c.compensation.enabled;
+  if (c.passes.enabled) {
+    for (const auto& [sensor, position] : c.station.sensors) p.passes.joint_sensors.insert(sensor);
+  }
+  p.passes.max_pass_samples = c.station.max_pass_samples;
   return p;
 }
 
@@ -542,6 +601,15 @@ std::string ToJson(const ServiceConfig& c) {
                   {"consistency_false_alarm", c.sensors.consistency_false_alarm}};
   j["compensation"] = {{"enabled", c.compensation.enabled}};
   j["store"] = {{"dir", c.store.dir}};
+  json station_sensors = json::object();
+  for (const auto& [sensor, p] : c.station.sensors) {
+    station_sensors[sensor] = {
+        {"lat_deg", p.lat_deg}, {"lon_deg", p.lon_deg}, {"height_m", p.height_m}};
+  }
+  j["station"] = {{"sensors", station_sensors},
+                  {"joint_model", JointModelName(c.station.joint_model)},
+                  {"estimate_clock_offset", c.station.estimate_clock_offset},
+                  {"max_pass_samples", c.station.max_pass_samples}};
   j["status"] = {{"period_ms", c.status_period_ms}, {"stale_after_ms", c.stale_after_ms}};
   j["http"] = {{"port", c.http_port}, {"address", c.http_address}};
   j["checkpoint"] = {{"dir", c.checkpoint.dir}, {"interval_s", c.checkpoint.interval_s}};

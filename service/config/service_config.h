@@ -7,8 +7,10 @@
 #include <cstdint>
 #include <string>
 
+#include "config/station.h"
 #include "dds/security.h"
 #include "goniobias/core/channel_estimator.h"
+#include "goniobias/core/two_sensor.h"
 #include "pool/worker_pool.h"
 
 namespace goniobias::service {
@@ -103,6 +105,19 @@ struct StoreConfig {
   std::string dir;
 };
 
+// The station (docs/two_sensor.md "Live"): with passes on and at least one sensor here, the
+// closed passes of channels of these sensors go to the joint-track stage, which fits two
+// sensors' overlapping passes of one target (core::EstimateTwoSensor) and publishes both biases
+// of both sensors. No sensors = off.
+struct StationConfig {
+  StationSensors sensors;  // the same keys as the station file (config/station.h)
+  core::TrajectoryModel joint_model = core::TrajectoryModel::kConstantVelocity;
+  bool estimate_clock_offset = false;
+  // Raw samples kept per open pass of a station channel for the joint fit (16 B... see
+  // EstimatedMemoryBytes); beyond this the pass stops recording and is not joint-fitted.
+  std::uint32_t max_pass_samples = 8192;
+};
+
 struct ServiceConfig {
   DdsConfig dds;
   ShardConfig shard;
@@ -143,6 +158,7 @@ struct ServiceConfig {
   CheckpointConfig checkpoint;
   CompensationConfig compensation;
   StoreConfig store;
+  StationConfig station;
   int http_port = 0;  // 0 = no HTTP endpoint
   std::string http_address = "127.0.0.1";
   std::string log_level = "info";             // trace debug info warn error critical off

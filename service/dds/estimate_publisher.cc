@@ -160,10 +160,14 @@ bool EstimatePublisher::WriteSensorEstimate(std::string_view sensor_id,
                                             const core::SensorEstimate& e,
                                             std::uint64_t estimate_seq,
                                             std::int64_t published_t_ns) {
+  return WriteSensorEstimate(wire::ToRecord(sensor_id, e, estimate_seq, published_t_ns));
+}
+
+bool EstimatePublisher::WriteSensorEstimate(const SensorEstimateRecord& r) {
   Impl& d = *impl_;
   if (d.sensor_writer == nullptr) return false;
   wire::idl::SensorBiasEstimate w;
-  wire::ToWire(wire::ToRecord(sensor_id, e, estimate_seq, published_t_ns), &w);
+  wire::ToWire(r, &w);
   if (!d.Write(d.sensor_writer, d.sensor_mutex, &w)) return false;
   d.sensor_estimates_written.fetch_add(1, std::memory_order_relaxed);
   return true;

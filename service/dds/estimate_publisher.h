@@ -78,6 +78,8 @@ class EstimatePublisher {
   // Only with options.passes (otherwise false, not counted).
   bool WriteSensorEstimate(std::string_view sensor_id, const core::SensorEstimate& e,
                            std::uint64_t estimate_seq, std::int64_t published_t_ns);
+  // The same for a record built by the caller (the two-sensor fields set).
+  bool WriteSensorEstimate(const SensorEstimateRecord& r);
   bool WritePassEstimate(std::string_view channel_id, std::string_view sensor_id,
                          const core::PassEstimate& p, std::int64_t published_t_ns);
 

@@ -202,6 +202,19 @@ struct SensorEstimateRecord {
   std::int64_t step_t_ns = 0, t_first_ns = 0, t_last_ns = 0, t_ns = 0;
   std::uint64_t estimate_seq = 0;
   std::int64_t published_t_ns = 0;
+  // Two sensors (docs/two_sensor.md "Live"): S_alpha from the sensor's latest ok joint fit (0
+  // while joint_fits_ok = 0: one sensor cannot observe it); method "two_sensor" when S_beta
+  // above is that fit's (its sigma below the pass combination's), else "pass_combination".
+  double s_alpha_rad = 0, sigma_s_alpha_rad = 0;
+  std::string method = "pass_combination";
+  // The latest joint fit of this sensor, any status (meaningful when joint_fits > 0).
+  core::EstimateStatus joint_status = core::EstimateStatus::kTooFewSamples;
+  std::string joint_reason, joint_partner_sensor_id;
+  double joint_chi2 = 0;
+  std::uint32_t joint_dof = 0;
+  double joint_chi2_threshold = 0;
+  double joint_s_beta_rad = 0, joint_sigma_s_beta_rad = 0;  // of the latest ok joint fit
+  std::uint32_t joint_fits = 0, joint_fits_ok = 0;
   std::string publisher;  // reader side only, as in EstimateRecord
 };
 
@@ -250,7 +263,10 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorEstimateRecord, sensor_id, status, reas
                                    passes_used, consistency_chi2, consistency_dof,
                                    consistency_threshold, n_disagreeing_passes, steps_detected,
                                    step_t_ns, t_first_ns, t_last_ns, t_ns, estimate_seq,
-                                   published_t_ns, publisher)
+                                   published_t_ns, s_alpha_rad, sigma_s_alpha_rad, method,
+                                   joint_status, joint_reason, joint_partner_sensor_id, joint_chi2,
+                                   joint_dof, joint_chi2_threshold, joint_s_beta_rad,
+                                   joint_sigma_s_beta_rad, joint_fits, joint_fits_ok, publisher)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(PassEstimateRecord, channel_id, pass_index, sensor_id,
                                    t_first_ns, t_last_ns, n_raw_samples, n_bins, bin_size, end,
                                    status, method, s_beta_rad, sigma_s_beta_rad,

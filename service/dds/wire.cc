@@ -488,6 +488,23 @@ void ToWire(const SensorEstimateRecord& r, idl::SensorBiasEstimate* w) {
   w->t_ns(r.t_ns);
   w->estimate_seq(r.estimate_seq);
   w->published_t_ns(r.published_t_ns);
+  const bool alpha =
+      r.joint_fits_ok > 0 && std::isfinite(r.s_alpha_rad) && std::isfinite(r.sigma_s_alpha_rad);
+  w->s_alpha_rad(alpha ? r.s_alpha_rad : 0.0);
+  w->sigma_s_alpha_rad(alpha ? r.sigma_s_alpha_rad : 0.0);
+  Assign(w->method(), r.method);
+  w->joint_status(ToWire(r.joint_status));
+  Assign(w->joint_reason(), r.joint_reason);
+  Assign(w->joint_partner_sensor_id(), r.joint_partner_sensor_id);
+  w->joint_chi2(Finite(r.joint_chi2));
+  w->joint_dof(r.joint_dof);
+  w->joint_chi2_threshold(Finite(r.joint_chi2_threshold));
+  const bool joint_beta = r.joint_fits_ok > 0 && std::isfinite(r.joint_s_beta_rad) &&
+                          std::isfinite(r.joint_sigma_s_beta_rad);
+  w->joint_s_beta_rad(joint_beta ? r.joint_s_beta_rad : 0.0);
+  w->joint_sigma_s_beta_rad(joint_beta ? r.joint_sigma_s_beta_rad : 0.0);
+  w->joint_fits(r.joint_fits);
+  w->joint_fits_ok(r.joint_fits_ok);
 }
 
 SensorEstimateRecord FromWire(const idl::SensorBiasEstimate& w) {
@@ -511,6 +528,19 @@ SensorEstimateRecord FromWire(const idl::SensorBiasEstimate& w) {
   r.t_ns = w.t_ns();
   r.estimate_seq = w.estimate_seq();
   r.published_t_ns = w.published_t_ns();
+  r.s_alpha_rad = w.s_alpha_rad();
+  r.sigma_s_alpha_rad = w.sigma_s_alpha_rad();
+  r.method = std::string(View(w.method()));
+  r.joint_status = FromWire(w.joint_status());
+  r.joint_reason = std::string(View(w.joint_reason()));
+  r.joint_partner_sensor_id = std::string(View(w.joint_partner_sensor_id()));
+  r.joint_chi2 = w.joint_chi2();
+  r.joint_dof = w.joint_dof();
+  r.joint_chi2_threshold = w.joint_chi2_threshold();
+  r.joint_s_beta_rad = w.joint_s_beta_rad();
+  r.joint_sigma_s_beta_rad = w.joint_sigma_s_beta_rad();
+  r.joint_fits = w.joint_fits();
+  r.joint_fits_ok = w.joint_fits_ok();
   return r;
 }
 

@@ -196,6 +196,11 @@ class WorkerPool::Worker {
     SensorState* sensor = nullptr;
     std::string_view sensor_id;  // the key of *sensor in sensors_ (stable: a map node)
     int next_pass_index = 0;     // published pass index of the channel: 0, 1, ... (pass.h)
+    // Joint tracks (PassOptions::joint_sensors): the raw samples of the open pass, handed to
+    // OnPassSamples when it closes. Grows per sample (amortised; capped at max_pass_samples).
+    bool joint = false;
+    bool joint_truncated = false;  // max_pass_samples reached: later samples not recorded
+    std::vector<core::Sample> joint_samples;
     std::int64_t last_accept_steady_ns = 0;
     // The channel's latest estimate with status ok, for compensation while its sensor has none.
     core::CorrectionEstimate channel_correction;
@@ -452,6 +457,7 @@ class WorkerPool::Worker {
     }
     st.sensor = &it->second;
     st.sensor_id = it->first;
+    st.joint = o.passes.joint_sensors.contains(st.sensor_id);
     if (const auto r = o.passes.restored_next_pass_index.find(pool_->registry_.id(idx));
         r != o.passes.restored_next_pass_index.end()) {
       st.next_pass_index = std::max(st.next_pass_index, r->second);
@@ -467,7 +473,15 @@ class WorkerPool::Worker {
     s.alpha_rad = core::NormalizeAlphaRad(s.alpha_rad);
     st.last_accept_steady_ns = now_ns;
     finished_passes_.clear();
+    // A gap closes the open pass before `s` opens the next: hand the closed one over first.
     if (st.passes->Add(s, &finished_passes_)) PublishPasses(idx, st);
+    if (st.joint) {
+      if (st.joint_samples.size() < pool_->options_.passes.max_pass_samples) {
+        st.joint_samples.push_back(s);
+      } else {
+        st.joint_truncated = true;
+      }
+    }
   }
 
   // Closes the channel's open pass (if any) and publishes it. `end`: kGap for the idle timeout,
@@ -503,9 +517,35 @@ class WorkerPool::Worker {
                            estimate.sigma_s_beta_rad, estimate.t_estimate_ns, sensor.seq};
       if (pool_->sink_ != nullptr) {
         pool_->sink_->OnSensor(st.sensor_id, index_, estimate, sensor.seq);
+        if (st.joint) HandOverJointSamples(channel, st, p);
       }
     }
     finished_passes_.clear();
+    if (st.joint) {
+      st.joint_samples.clear();  // keeps its capacity for the next pass
+      st.joint_truncated = false;
+    }
+  }
+
+  // The recorded samples of one closed pass (a manoeuvre split makes several passes of one
+  // recording: each gets the samples of its own span) to the sink, off the per-sample path.
+  void HandOverJointSamples(std::string_view channel, const ChannelState& st,
+                            const core::PassEstimate& p) {
+    if (finished_passes_.size() == 1) {
+      // The whole recording: a binned pass's span may start at its first bin's mean time.
+      pool_->sink_->OnPassSamples(channel, st.sensor_id, p, st.joint_samples, st.joint_truncated);
+      return;
+    }
+    const auto by_time = [](const core::Sample& a, std::int64_t t) { return a.t_ns < t; };
+    const auto first =
+        std::lower_bound(st.joint_samples.begin(), st.joint_samples.end(), p.t_first_ns, by_time);
+    const auto last = std::lower_bound(first, st.joint_samples.end(), p.t_last_ns + 1, by_time);
+    const std::span<const core::Sample> all(st.joint_samples);
+    pool_->sink_->OnPassSamples(
+        channel, st.sensor_id, p,
+        all.subspan(static_cast<std::size_t>(first - st.joint_samples.begin()),
+                    static_cast<std::size_t>(last - first)),
+        st.joint_truncated);
   }
 
   // The pass timeout: a channel idle (wall clock) longer than the timeout has finished its pass.

@@ -18,6 +18,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <set>
 #include <span>
 #include <string>
 #include <string_view>
@@ -58,6 +59,11 @@ struct PassOptions {
   std::map<std::string, RestoredSensor, std::less<>> restored_sensors;
   // channel -> its next pass index (PassBiasEstimates keep counting across the restart).
   std::map<std::string, int, std::less<>> restored_next_pass_index;
+  // Joint tracks (docs/two_sensor.md "Live"): channels of these sensors keep the raw samples of
+  // their open pass, at most max_pass_samples (beyond: recording stops, the pass is marked
+  // truncated), and hand them to EstimateSink::OnPassSamples when the pass closes.
+  std::set<std::string, std::less<>> joint_sensors;
+  std::uint32_t max_pass_samples = 8192;
 };
 
 struct PoolOptions {
@@ -131,6 +137,15 @@ class EstimateSink {
   virtual void OnSensor(std::string_view /*sensor_id*/, std::uint32_t /*worker*/,
                         const core::SensorEstimate& /*estimate*/,
                         std::uint64_t /*sensor_seq*/) noexcept {}
+  // A closed pass of a channel of a station sensor (PassOptions::joint_sensors) with the raw
+  // samples it holds (valid, sigmas resolved, alpha normalised, time order) and whether recording
+  // stopped at max_pass_samples. Called after the OnPass and OnSensor of the same pass; same thread
+  // rules.
+  // The span is valid during the call only (copy what is kept).
+  virtual void OnPassSamples(std::string_view /*channel_id*/, std::string_view /*sensor_id*/,
+                             const core::PassEstimate& /*pass*/,
+                             std::span<const core::Sample> /*samples*/,
+                             bool /*truncated*/) noexcept {}
   // Accepted samples of `channel_id` with their corrections (PoolOptions::compensation), in
   // arrival order, at most kMaxCorrectedBatch: consecutive samples of the channel within one
   // worker round. Same thread rules as OnEstimate; the span is valid during the call only.

@@ -33,6 +33,19 @@ SensorEstimateRecord DistinctSensor() {
   r.t_ns = 1004;
   r.estimate_seq = 77;
   r.published_t_ns = 1005;
+  r.s_alpha_rad = -2.5e-4;
+  r.sigma_s_alpha_rad = 4.5e-6;
+  r.method = "two_sensor";
+  r.joint_status = core::EstimateStatus::kWeakGeometry;
+  r.joint_reason = "small parallax";
+  r.joint_partner_sensor_id = "THEO-7";
+  r.joint_chi2 = 12001.5;
+  r.joint_dof = 11990;
+  r.joint_chi2_threshold = 12500.25;
+  r.joint_s_beta_rad = 1.25e-4;
+  r.joint_sigma_s_beta_rad = 1.75e-6;
+  r.joint_fits = 3;
+  r.joint_fits_ok = 2;
   return r;
 }
 
@@ -97,6 +110,20 @@ TEST(WireSensor, NoNumberGoesOutAsNoPassesWithZeros) {
   EXPECT_EQ(FromWire(w).status, core::SensorStatus::kNoPasses);
   EXPECT_EQ(w.consistency_chi2(), 0.0);
   EXPECT_EQ(w.consistency_threshold(), 0.0);
+}
+
+TEST(WireSensor, NoJointOkFitSendsNoAlphaAndNaNChi2AsZero) {
+  SensorEstimateRecord r = DistinctSensor();
+  r.joint_fits_ok = 0;  // no ok fit: one sensor cannot observe S_alpha
+  r.joint_chi2 = kNaN;  // the fit could not run
+  idl::SensorBiasEstimate w;
+  ToWire(r, &w);
+  EXPECT_EQ(w.s_alpha_rad(), 0.0);
+  EXPECT_EQ(w.sigma_s_alpha_rad(), 0.0);
+  EXPECT_EQ(w.joint_s_beta_rad(), 0.0);
+  EXPECT_EQ(w.joint_chi2(), 0.0);
+  EXPECT_EQ(FromWire(w).joint_status, core::EstimateStatus::kWeakGeometry);
+  EXPECT_EQ(FromWire(w).joint_partner_sensor_id, "THEO-7");
 }
 
 TEST(WirePass, RoundTripKeepsEveryFieldAndEnd) {

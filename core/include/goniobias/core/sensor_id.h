@@ -32,4 +32,13 @@ inline std::string_view SensorIdOf(std::string_view channel_id, const SensorMap&
   return DefaultSensorId(channel_id);
 }
 
+// The target part of a channel id (after the first '/'), or "" when the id has none
+// ("A/TGT-1" -> "TGT-1"): channels of different sensors naming one target saw it from two places
+// (the two-sensor association, docs/two_sensor.md). The view aliases `channel_id`. Never
+// allocates.
+constexpr std::string_view TargetIdOf(std::string_view channel_id) {
+  const std::size_t slash = channel_id.find('/');
+  return slash == std::string_view::npos ? std::string_view{} : channel_id.substr(slash + 1);
+}
+
 }  // namespace goniobias::core
