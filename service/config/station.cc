@@ -57,7 +57,8 @@ bool ParseStationSensors(const json& all, const std::string& where, StationSenso
       errors->push_back(where + "a sensor id must not be empty");
       continue;
     }
-    const std::string sensor_where = where + "sensor \"" + id + "\": ";
+    std::string sensor_where = where;
+    sensor_where.append("sensor \"").append(id).append("\": ");
     if (!it->is_object()) {
       errors->push_back(sensor_where + R"(must be an object {"lat_deg", "lon_deg", "height_m"})");
       continue;
