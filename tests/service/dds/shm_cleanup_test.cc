@@ -60,7 +60,8 @@ TEST_F(ShmCleanupTest, RemovesOnlyWhatNoLiveProcessHolds) {
   Make("fastrtps_1111222233334444");
   Make("fastrtps_1111222233334444_el");
   Hold("fastrtps_1111222233334444_el");
-  // A dead unicast port and a dead multicast port, each with its semaphore file.
+  // A dead unicast port, and a multicast port whose opener died (kept: see below), each with its
+  // semaphore file.
   Make("fastrtps_port26660");
   Make("fastrtps_port26660_el");
   Make("sem.fastrtps_port26660_mutex");
@@ -77,43 +78,43 @@ TEST_F(ShmCleanupTest, RemovesOnlyWhatNoLiveProcessHolds) {
 
   const ShmCleanup r = CleanStaleShm(dir_, 30000);
   EXPECT_EQ(r.segments_removed, 1);
-  EXPECT_EQ(r.ports_removed, 2);
+  EXPECT_EQ(r.ports_removed, 1);
+  EXPECT_EQ(r.multicast_kept, 1);
   EXPECT_EQ(r.in_use, 1);
   EXPECT_EQ(r.too_recent, 1);
   EXPECT_TRUE(r.errors.empty()) << r.errors.front();
-  EXPECT_EQ(r.removed_ports, (std::vector<int>{26650, 26660}));
+  EXPECT_EQ(r.removed_ports, std::vector<int>{26660});
   EXPECT_TRUE(r.live_ports.empty());
 
   for (const char* gone :
        {"fastrtps_0f82c07a57fe3eb4", "fastrtps_0f82c07a57fe3eb4_el", "fastrtps_port26660",
-        "fastrtps_port26660_el", "sem.fastrtps_port26660_mutex", "fastrtps_port26650",
-        "fastrtps_port26650_sl", "sem.fastrtps_port26650_mutex"}) {
+        "fastrtps_port26660_el", "sem.fastrtps_port26660_mutex"}) {
     EXPECT_FALSE(Exists(gone)) << gone;
   }
   for (const char* kept :
        {"fastrtps_1111222233334444", "fastrtps_1111222233334444_el", "fastrtps_aaaabbbbccccdddd",
-        "fastrtps_aaaabbbbccccdddd_el", "libpod_lock", "fastrtps_short_el"}) {
+        "fastrtps_aaaabbbbccccdddd_el", "libpod_lock", "fastrtps_short_el", "fastrtps_port26650",
+        "fastrtps_port26650_sl", "sem.fastrtps_port26650_mutex"}) {
     EXPECT_TRUE(Exists(kept)) << kept;
   }
 }
 
-// The discovery (multicast) port of a dead service that opened it first: its `_el` is free, but a
-// live publisher listens on it (`_sl` held shared). Before, it was removed, and the publisher and
-// the restarted service no longer heard each other's announcements (1.9 s to resume, not 0.2 s).
-TEST_F(ShmCleanupTest, AMulticastPortALiveListenerHoldsIsKeptThoughItsOpenerDied) {
+// The discovery (multicast) port: only its first opener holds its `_sl` lock, so a free lock does
+// not mean that nobody listens (a live publisher that opened it later holds no lock on it).
+// Before, the port of a dead first opener was removed, and the publisher and the restarted service
+// no longer heard each other's announcements. It is never removed now, held or not.
+TEST_F(ShmCleanupTest, AMulticastPortIsNeverRemovedWhateverItsLock) {
   Make("fastrtps_port26650");
-  Make("fastrtps_port26650_el");
   Make("fastrtps_port26650_sl");
   Make("sem.fastrtps_port26650_mutex");
-  Hold("fastrtps_port26650_sl", /*shared=*/true);
   Make("fastrtps_port26660");
   Make("fastrtps_port26660_el");
   const ShmCleanup r = CleanStaleShm(dir_, 30000);
-  EXPECT_EQ(r.in_use, 1);
-  EXPECT_EQ(r.live_ports, std::vector<int>{26650});
+  EXPECT_EQ(r.multicast_kept, 1);
+  EXPECT_EQ(r.in_use, 0);
   EXPECT_EQ(r.removed_ports, std::vector<int>{26660});
-  for (const char* kept : {"fastrtps_port26650", "fastrtps_port26650_el", "fastrtps_port26650_sl",
-                           "sem.fastrtps_port26650_mutex"}) {
+  for (const char* kept :
+       {"fastrtps_port26650", "fastrtps_port26650_sl", "sem.fastrtps_port26650_mutex"}) {
     EXPECT_TRUE(Exists(kept)) << kept;
   }
   EXPECT_FALSE(Exists("fastrtps_port26660"));
