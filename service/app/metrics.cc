@@ -156,26 +156,25 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
   }
   if (m.joint != nullptr) {
     const JointTrackCounters& j = m.joint->counters();
-    const auto load = [](const std::atomic<std::uint64_t>& a) {
-      return a.load(std::memory_order_relaxed);
+    const auto counter = [&](const char* name, const char* help,
+                             const std::atomic<std::uint64_t>& a) {
+      head(name, "counter", help);
+      os << name << ' ' << a.load(std::memory_order_relaxed) << '\n';
     };
-    head("goniobias_joint_passes_received_total", "counter",
-         "closed passes of station channels handed to the joint-track stage");
-    os << "goniobias_joint_passes_received_total " << load(j.passes_received) << '\n';
-    head("goniobias_joint_passes_dropped_total", "counter",
-         "closed passes the joint-track stage refused (inbox full or stopped)");
-    os << "goniobias_joint_passes_dropped_total " << load(j.passes_dropped) << '\n';
-    head("goniobias_joint_passes_truncated_total", "counter",
-         "closed passes longer than station.max_pass_samples: not joint-fitted");
-    os << "goniobias_joint_passes_truncated_total " << load(j.passes_truncated) << '\n';
-    head("goniobias_joint_fits_run_total", "counter",
-         "two-sensor fits of overlapping passes of one target, any outcome");
-    os << "goniobias_joint_fits_run_total " << load(j.fits_run) << '\n';
-    head("goniobias_joint_fits_ok_total", "counter", "two-sensor fits with status ok");
-    os << "goniobias_joint_fits_ok_total " << load(j.fits_ok) << '\n';
-    head("goniobias_joint_fits_refused_total", "counter",
-         "two-sensor fits not ok (chi-square, geometry, fit error): published, never used");
-    os << "goniobias_joint_fits_refused_total " << load(j.fits_refused) << '\n';
+    counter("goniobias_joint_passes_received_total",
+            "closed passes of station channels handed to the joint-track stage", j.passes_received);
+    counter("goniobias_joint_passes_dropped_total",
+            "closed passes the joint-track stage refused (inbox full or stopped)",
+            j.passes_dropped);
+    counter("goniobias_joint_passes_truncated_total",
+            "closed passes longer than station.max_pass_samples: not joint-fitted",
+            j.passes_truncated);
+    counter("goniobias_joint_fits_run_total",
+            "two-sensor fits of overlapping passes of one target, any outcome", j.fits_run);
+    counter("goniobias_joint_fits_ok_total", "two-sensor fits with status ok", j.fits_ok);
+    counter("goniobias_joint_fits_refused_total",
+            "two-sensor fits not ok (chi-square, geometry, fit error): published, never used",
+            j.fits_refused);
   }
   if (m.store != nullptr) {
     head("goniobias_store_writes_total", "counter",

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "goniobias/core/geodesy.h"
+#include "pool/joint_track_stage.h"
 
 namespace goniobias::cli {
 namespace {
@@ -17,26 +18,6 @@ using nlohmann::json;
 json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 // Why the fit could not run, for people (the code itself goes to "status").
-std::string ErrorReason(const core::Error& e, std::size_t n0) {
-  std::string where;
-  if (e.sample_index >= 0) {
-    const auto i = static_cast<std::size_t>(e.sample_index);
-    where = i < n0 ? " (sample " + std::to_string(i) + " of the first channel)"
-                   : " (sample " + std::to_string(i - n0) + " of the second channel)";
-  }
-  switch (e.code) {
-    case core::ErrorCode::kTooFewSamples:
-      return "fewer than 3 samples, or no common instants where the rays could be triangulated" +
-             where;
-    case core::ErrorCode::kFitDiverged:
-      return "the joint fit did not converge (or a bias left the bound, or the trajectory "
-             "passes through a station)" +
-             where;
-    default:
-      return std::string(core::ToString(e.code)) + where;
-  }
-}
-
 json BiasesToJson(const std::string& channel_id, const std::string& sensor_id,
                   const core::SensorBiases& b, double s_beta_start_rad) {
   return {{"channel_id", channel_id},
@@ -77,7 +58,7 @@ json FitToJson(const JointTrackPair& pair, const std::vector<JointTrackInput>& c
   j["overlap_s"] = static_cast<double>(pair.overlap_ns) * 1e-9;
   if (!r) {
     j["status"] = std::string(core::ToString(r.error().code));
-    j["reason"] = ErrorReason(r.error(), c0.samples.size());
+    j["reason"] = service::TwoSensorErrorReason(r.error(), c0.samples.size());
     core::SensorBiases none;
     none.n_samples = static_cast<int>(c0.samples.size());
     j["biases"] =

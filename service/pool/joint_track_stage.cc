@@ -22,19 +22,27 @@ core::EstimateStatus StatusOfError(core::ErrorCode code) {
   }
 }
 
-std::string ReasonOfError(core::ErrorCode code) {
-  switch (code) {
+}  // namespace
+
+std::string TwoSensorErrorReason(const core::Error& e, std::size_t n_first) {
+  std::string where;
+  if (e.sample_index >= 0) {
+    const auto i = static_cast<std::size_t>(e.sample_index);
+    where = i < n_first ? " (sample " + std::to_string(i) + " of the first channel)"
+                        : " (sample " + std::to_string(i - n_first) + " of the second channel)";
+  }
+  switch (e.code) {
     case core::ErrorCode::kTooFewSamples:
-      return "fewer than 3 samples, or no common instants where the rays could be triangulated";
+      return "fewer than 3 samples, or no common instants where the rays could be triangulated" +
+             where;
     case core::ErrorCode::kFitDiverged:
       return "the joint fit did not converge (or a bias left the bound, or the trajectory "
-             "passes through a station)";
+             "passes through a station)" +
+             where;
     default:
-      return "the joint fit refused the data: " + std::string(core::ToString(code));
+      return std::string(core::ToString(e.code)) + where;
   }
 }
-
-}  // namespace
 
 JointTrackStage::JointTrackStage(JointTrackOptions options, Publish publish)
     : options_(std::move(options)), publish_(std::move(publish)) {
@@ -165,7 +173,7 @@ JointFit JointTrackStage::Fit(const ClosedPass& first, const ClosedPass& second,
   const core::Result<core::TwoSensorEstimate> r = core::EstimateTwoSensor(t0, t1, options_.fit);
   if (!r) {
     out.status = StatusOfError(r.error().code);
-    out.reason = ReasonOfError(r.error().code);
+    out.reason = TwoSensorErrorReason(r.error(), first.samples.size());
     return out;
   }
   out.fit_ran = true;
@@ -183,8 +191,8 @@ void JointTrackStage::Start() {
     for (;;) {
       bool stop = false;
       {
-        std::unique_lock<std::mutex> lock(mutex_);
-        wake_.wait_for(lock, std::chrono::milliseconds(options_.idle_wait_ms),
+        std::unique_lock<std::mutex> wait_lock(mutex_);
+        wake_.wait_for(wait_lock, std::chrono::milliseconds(options_.idle_wait_ms),
                        [this] { return stopping_ || !inbox_.empty(); });
         stop = stopping_;
       }

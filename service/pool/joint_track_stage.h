@@ -102,6 +102,10 @@ struct JointTrackCounters {
   std::atomic<std::uint64_t> fits_refused{0};  // not ok: chi-square, geometry or a fit error
 };
 
+// Why core::EstimateTwoSensor refused two tracks, for a person: the error and, when it names a
+// sample, which of the two inputs (the first has n_first samples) and where. Offline and live.
+std::string TwoSensorErrorReason(const core::Error& e, std::size_t n_first);
+
 class JointTrackStage {
  public:
   // Called on the stage thread (or ProcessPending's caller) after each fit, with the fit and the

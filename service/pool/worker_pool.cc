@@ -197,7 +197,7 @@ class WorkerPool::Worker {
     std::string_view sensor_id;  // the key of *sensor in sensors_ (stable: a map node)
     int next_pass_index = 0;     // published pass index of the channel: 0, 1, ... (pass.h)
     // Joint tracks (PassOptions::joint_sensors): the raw samples of the open pass, handed to
-    // OnPassSamples when it closes. Grows per sample (amortised; capped at max_pass_samples).
+    // OnPassSamples when it closes; reserved to max_pass_samples when the channel is created.
     bool joint = false;
     bool joint_truncated = false;  // max_pass_samples reached: later samples not recorded
     std::vector<core::Sample> joint_samples;
@@ -493,6 +493,8 @@ class WorkerPool::Worker {
     st.sensor = &it->second;
     st.sensor_id = it->first;
     st.joint = o.passes.joint_sensors.contains(st.sensor_id);
+    // Reserved whole here (the memory budget counts it), so recording never allocates per sample.
+    if (st.joint) st.joint_samples.reserve(o.passes.max_pass_samples);
     if (const auto r = o.passes.restored_next_pass_index.find(pool_->registry_.id(idx));
         r != o.passes.restored_next_pass_index.end()) {
       st.next_pass_index = std::max(st.next_pass_index, r->second);

@@ -10,8 +10,8 @@
 // (PoolOptions::passes), a channel's first sample also reserves its pass bins (and the first
 // channel of a sensor its combiner); a pass is estimated when it closes (a gap, the idle timeout,
 // the drain), which allocates as an estimate does. A channel of a station sensor (joint tracks,
-// PassOptions::joint_sensors) also records its open pass's samples: its vector grows while its
-// first pass fills (amortised, capped at max_pass_samples) and keeps its capacity after.
+// PassOptions::joint_sensors) also reserves, at its first sample, room for max_pass_samples samples
+// of its open pass (the recording for joint tracks): no allocation per sample after that.
 // This header does not include Fast DDS: the pool is tested (and TSan-tested) without DDS.
 #pragma once
 
