@@ -3,11 +3,11 @@
 # tests, the deploy lint tests, the DDS adapter and the live integration tests on loopback); then
 # the worker pool under ThreadSanitizer (build-tsan/); the unit, pool, CLI and DDS adapter tests
 # under AddressSanitizer + UBSan (build-asan/); clang-format and clang-tidy (scripts/lint.sh); each
-# libFuzzer target for a bounded time (scripts/fuzz.sh); and the container image built and run
+# libFuzzer target for a fixed number of executions, the same on every run (scripts/fuzz.sh); and the container image built and run
 # (scripts/container-test.sh, skipped only where no container engine can run). This is the
 # README's test command and what CI runs (.ci/run). A line per phase says how long it took.
 # Usage: scripts/test.sh [ctest args for the main build...]
-# env: BUILD_DIR; GONIOBIAS_SKIP_{TSAN,ASAN,LINT,FUZZ,CONTAINERS}=1; GONIOBIAS_FUZZ_SECONDS (30);
+# env: BUILD_DIR; GONIOBIAS_SKIP_{TSAN,ASAN,LINT,FUZZ,CONTAINERS}=1;
 #      GONIOBIAS_ASAN_LABELS (core|cli|pool|dds); GONIOBIAS_ASAN_EXCLUDE (ctest -E; "" = none)
 set -euo pipefail
 if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
@@ -60,8 +60,8 @@ if ! skip GONIOBIAS_SKIP_LINT; then
   BUILD_DIR=$build_dir "$root/scripts/lint.sh"
 fi
 if ! skip GONIOBIAS_SKIP_FUZZ; then
-  phase "fuzz targets, ${GONIOBIAS_FUZZ_SECONDS:-30} s each (scripts/fuzz.sh)"
-  "$root/scripts/fuzz.sh" --seconds "${GONIOBIAS_FUZZ_SECONDS:-30}"
+  phase "fuzz targets, a fixed number of executions each (scripts/fuzz.sh)"
+  "$root/scripts/fuzz.sh"
 fi
 if ! skip GONIOBIAS_SKIP_CONTAINERS; then
   # Image build and the live system in containers (podman); exit 77 = skipped, no engine runs here.

@@ -13,10 +13,12 @@ Result<void, ConfigProblems> Validate(const ChannelConfig& c) {
   };
   const EstimatorOptions& e = c.estimator;
   check(c.window_samples >= 3, "window_samples", "must be >= 3");
-  check(c.window_ns >= 0, "window_ns", "must be >= 0 (0 = no time bound)");
+  check(c.window_ns >= 0 && c.window_ns <= kMaxAbsTimeNs, "window_ns",
+        "must be in [0, 2^62] (0 = no time bound)");
   check(c.min_samples >= 3 && c.min_samples <= c.window_samples, "min_samples",
         "must be in [3, window_samples]");
-  check(c.recompute_every_ns >= 0, "recompute_every_ns", "must be >= 0 (0 = off)");
+  check(c.recompute_every_ns >= 0 && c.recompute_every_ns <= kMaxAbsTimeNs, "recompute_every_ns",
+        "must be in [0, 2^62] (0 = off)");
   check(c.recompute_every_samples > 0 || c.recompute_every_ns != 0, "recompute_every",
         "recompute_every_samples and recompute_every_ns must not both be 0");
   check(c.default_sigma_beta_rad > 0.0 && std::isfinite(c.default_sigma_beta_rad),

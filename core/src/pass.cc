@@ -208,7 +208,7 @@ std::vector<SampleRange> SplitAtManoeuvres(std::span<const Sample> samples,
 
 PassTracker::PassTracker(const PassConfig& config) : config_(config) {
   GONIOBIAS_EXPECTS(config.max_pass_bins >= 64 && config.max_pass_bins % 2 == 0);
-  GONIOBIAS_EXPECTS(config.gap_ns > 0);
+  GONIOBIAS_EXPECTS(config.gap_ns > 0 && config.gap_ns <= kMaxAbsTimeNs);
   bins_.reserve(config_.max_pass_bins);
   counts_.reserve(config_.max_pass_bins);
 }
@@ -259,6 +259,7 @@ void PassTracker::MergePairs() {
 }
 
 bool PassTracker::Add(const Sample& sample, std::vector<PassEstimate>* finished) {
+  GONIOBIAS_EXPECTS(CheckTime(sample.t_ns).ok());  // so that the differences below fit in int64
   bool closed = false;
   if (has_last_ && sample.t_ns - last_t_ns_ > config_.gap_ns) {
     Close(PassEnd::kGap, finished);

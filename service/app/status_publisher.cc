@@ -69,6 +69,7 @@ void StatusPublisher::PublishChannels(bool force) {
     r.rejected.channel_error = rejected(RejectReason::kChannelError);
     r.rejected.out_of_order = rejected(RejectReason::kOutOfOrder);
     r.rejected.worker_stopped = rejected(RejectReason::kWorkerStopped);
+    r.rejected.time_out_of_range = rejected(RejectReason::kTimeOutOfRange);
     r.seq_reordered = c.seq_reordered.load(std::memory_order_relaxed);
     r.timeline_resets = c.timeline_resets.load(std::memory_order_relaxed);
     r.estimates_deferred = c.estimates_deferred.load(std::memory_order_relaxed);

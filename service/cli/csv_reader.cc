@@ -2,6 +2,8 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string_view>
@@ -207,7 +209,13 @@ bool ReadCsv(std::istream& in, CsvData* data, CsvError* error) {
       return false;
     if (sigma_beta.col >= 0 && !number(sigma_beta.col, "sigma_beta", true, &sb)) return false;
     if (sigma_alpha.col >= 0 && !number(sigma_alpha.col, "sigma_alpha", true, &sa)) return false;
-    row.sample.t_ns = std::llround(t_s * 1e9);
+    // Beyond int64 nanoseconds llround has no defined result: such a time becomes the nearest
+    // int64, which core refuses as time_out_of_range on this row (a value, not a malformed file).
+    const double t_ns = t_s * 1e9;
+    constexpr double kInt64Limit = 9.2e18;  // below 2^63, above core::kMaxAbsTimeNs
+    row.sample.t_ns = std::abs(t_ns) < kInt64Limit ? std::llround(t_ns)
+                      : t_ns < 0.0                 ? std::numeric_limits<std::int64_t>::min()
+                                                   : std::numeric_limits<std::int64_t>::max();
     row.sample.beta_rad = b * beta.to_rad;
     row.sample.alpha_rad = a * alpha.to_rad;
     row.sample.sigma_beta_rad = sb * sigma_beta.to_rad;

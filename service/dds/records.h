@@ -154,6 +154,7 @@ struct ChannelRejections {
   std::uint64_t time_in_future = 0, sigma_out_of_bounds = 0, alpha_out_of_range = 0;
   std::uint64_t channel_error = 0, out_of_order = 0;
   std::uint64_t worker_stopped = 0;
+  std::uint64_t time_out_of_range = 0;
 };
 
 struct ChannelStatusRecord {
@@ -285,7 +286,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(EstimateRecord, channel_id, status, method, r
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelRejections, non_finite, beta_out_of_range, invalid_sigma,
                                    time_backwards, duplicate_seq, queue_overflow, time_in_future,
                                    sigma_out_of_bounds, alpha_out_of_range, channel_error,
-                                   out_of_order, worker_stopped)
+                                   out_of_order, worker_stopped, time_out_of_range)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelStatusRecord, channel_id, published_t_ns,
                                    samples_received, samples_accepted, rejected,
                                    estimates_published, last_sample_t_ns, last_receive_t_ns, stale,

@@ -279,6 +279,7 @@ void ToWire(const ChannelStatusRecord& r, idl::ChannelStatus* w) {
   w->seq_reordered(r.seq_reordered);
   w->estimates_deferred(r.estimates_deferred);
   w->rejected_worker_stopped(r.rejected.worker_stopped);
+  w->rejected_time_out_of_range(r.rejected.time_out_of_range);
 }
 
 ChannelStatusRecord FromWire(const idl::ChannelStatus& w) {
@@ -310,6 +311,7 @@ ChannelStatusRecord FromWire(const idl::ChannelStatus& w) {
   r.seq_reordered = w.seq_reordered();
   r.estimates_deferred = w.estimates_deferred();
   r.rejected.worker_stopped = w.rejected_worker_stopped();
+  r.rejected.time_out_of_range = w.rejected_time_out_of_range();
   return r;
 }
 

@@ -24,6 +24,7 @@ enum class RejectReason : std::uint8_t {
   kChannelError,      // the channel failed (an exception in its processing): see its status
   kOutOfOrder,        // arrived after a later seq and is older than the window's newest sample
   kWorkerStopped,     // the owning worker thread stopped (a bug): it only counts what it gets
+  kTimeOutOfRange,    // |t_ns| beyond 2^62 ns (core::kMaxAbsTimeNs): differences would overflow
   kOther,             // a refusal code the core added later; counted, never lost
   kCount
 };
@@ -55,6 +56,8 @@ constexpr std::string_view ToString(RejectReason r) {
       return "out_of_order";
     case RejectReason::kWorkerStopped:
       return "worker_stopped";
+    case RejectReason::kTimeOutOfRange:
+      return "time_out_of_range";
     case RejectReason::kOther:
       return "other";
     case RejectReason::kCount:

@@ -42,6 +42,8 @@ RejectReason FromCore(core::ErrorCode code) {
       return RejectReason::kSigmaOutOfBounds;
     case core::ErrorCode::kAlphaOutOfRange:
       return RejectReason::kAlphaOutOfRange;
+    case core::ErrorCode::kTimeOutOfRange:
+      return RejectReason::kTimeOutOfRange;
     default:
       return RejectReason::kOther;
   }
@@ -383,6 +385,12 @@ class WorkerPool::Worker {
     ChannelState& st = *slot;
     const std::uint64_t seq = m.input.seq;
     const std::int64_t t_ns = m.input.sample.t_ns;
+    // Before the seq logic: a run of such stamps under old seqs would otherwise count as the
+    // evidence of a new timeline and restart the window for samples the estimator then refuses.
+    if (!core::CheckTime(t_ns)) {
+      Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kTimeOutOfRange)]);
+      return;
+    }
     // seq 0: the publisher does not number its samples (before, every sample of such a publisher
     // but its first was refused duplicate_seq): no duplicate or gap logic then.
     if (seq != 0) {

@@ -26,6 +26,32 @@ TEST(ChannelEstimator, RefusesBadSamplesWithTheirReasonAndKeepsTheWindow) {
   EXPECT_EQ(sut.accepted(), 1u);
 }
 
+// Stamps beyond 2^62 ns are refused, so that no time difference core takes can overflow: a
+// sample at INT64_MIN followed by one at 0 was accepted, and the pass tracker's gap test then
+// computed 0 - INT64_MIN (undefined behaviour, found by the CSV fuzzer).
+TEST(ChannelEstimator, RefusesTimesWhoseDifferencesWouldOverflow) {
+  constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
+  constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+  EXPECT_TRUE(CheckTime(kMaxAbsTimeNs).ok());
+  EXPECT_TRUE(CheckTime(-kMaxAbsTimeNs).ok());
+  EXPECT_EQ(CheckTime(kMaxAbsTimeNs + 1).error().code, ErrorCode::kTimeOutOfRange);
+  EXPECT_EQ(CheckTime(-kMaxAbsTimeNs - 1).error().code, ErrorCode::kTimeOutOfRange);
+  EXPECT_EQ(ToString(ErrorCode::kTimeOutOfRange), "time_out_of_range");
+
+  ChannelEstimator sut(ChannelConfig{});
+  EXPECT_EQ(sut.Add({kMin, 0.1, 0.2, 0, 0}).error().code, ErrorCode::kTimeOutOfRange);
+  ASSERT_TRUE(sut.Add({-kMaxAbsTimeNs, 0.1, 0.2, 0, 0}).ok());
+  ASSERT_TRUE(sut.Add({0, 0.1, 0.2, 0, 0}).ok());
+  ASSERT_TRUE(sut.Add({kMaxAbsTimeNs, 0.1, 0.2, 0, 0}).ok());
+  EXPECT_EQ(sut.Add({kMax, 0.1, 0.2, 0, 0}).error().code, ErrorCode::kTimeOutOfRange);
+  EXPECT_EQ(sut.accepted(), 3u);
+  EXPECT_EQ(sut.last_t_ns(), kMaxAbsTimeNs);
+
+  ChannelConfig too_long;
+  too_long.window_ns = kMaxAbsTimeNs + 1;
+  EXPECT_FALSE(Validate(too_long).ok());
+}
+
 TEST(ChannelEstimator, SlidesByCountAndByTime) {
   ChannelConfig cfg;
   cfg.window_samples = 10;

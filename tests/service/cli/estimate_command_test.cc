@@ -32,9 +32,26 @@ std::string Fmt(double v) {
   return s.str();
 }
 
+// A noise-free point of a planar track (30 deg inclination, node at -20 deg): beta for alpha.
+double PlanarBetaDeg(double alpha_deg) {
+  return std::atan(std::tan(30 * core::kDegToRad) * std::sin((alpha_deg + 20) * core::kDegToRad)) *
+         core::kRadToDeg;
+}
+
 bool Parse(const std::string& text, CsvData* data, CsvError* err) {
   std::istringstream in(text);
   return ReadCsv(in, data, err);
+}
+
+// Reads `text` (which must parse) and estimates it with the default settings.
+json EstimateText(const std::string& text) {
+  CsvData data;
+  CsvError err;
+  if (!Parse(text, &data, &err)) {
+    ADD_FAILURE() << "line " << err.line << ": " << err.message;
+    return {{"channels", json::array()}};
+  }
+  return EstimateChannels(data, {});
 }
 
 TEST(CsvReader, ReadsDegreesAndRadiansInAnyColumnOrder) {
@@ -90,19 +107,14 @@ TEST(EstimateChannels, CountsUnusableRowsPerChannelAndKeepsTheOthers) {
   // Channel "good": a noise-free planar track; channel "bad" has the same track plus bad rows.
   for (int i = 0; i < 60; ++i) {
     const double alpha = -40.0 + 2.0 * i;
-    const double beta =
-        std::atan(std::tan(30 * core::kDegToRad) * std::sin((alpha + 20) * core::kDegToRad)) *
-        core::kRadToDeg;
+    const double beta = PlanarBetaDeg(alpha);
     csv << "good," << i << ',' << beta + 0.1 << ',' << alpha << "\n";
     csv << "bad," << i << ',' << (i == 7 ? std::string("nan") : Fmt(beta + 0.1)) << ',' << alpha
         << "\n";
   }
   csv << "bad,100,95,10\n";
   csv << "bad,101,10,1e300\n";  // finite but no digits left below a turn: the service's bounds
-  CsvData data;
-  CsvError err;
-  ASSERT_TRUE(Parse(csv.str(), &data, &err)) << err.message;
-  const json sut = EstimateChannels(data, {});
+  const json sut = EstimateText(csv.str());
   ASSERT_EQ(sut["channels"].size(), 2u);
   const json& good = sut["channels"][0];
   EXPECT_EQ(good["channel_id"], "good");
@@ -116,6 +128,32 @@ TEST(EstimateChannels, CountsUnusableRowsPerChannelAndKeepsTheOthers) {
   EXPECT_EQ(bad["rejected"]["by_reason"]["alpha_out_of_range"]["lines"][0], 2 + 2 * 60 + 1);
   EXPECT_EQ(bad["rejected"]["by_reason"]["non_finite"]["lines"][0], 2 + 2 * 7 + 1);
   EXPECT_EQ(bad["rejected"]["by_reason"]["beta_out_of_range"]["count"], 1);
+}
+
+// A t_s beyond int64 nanoseconds (the CSV fuzzer's -1e300) is a value, not a malformed file: its
+// row is refused time_out_of_range with its line, and the rest of the channel is estimated. Before,
+// llround made it INT64_MIN, the row was accepted and the next time difference overflowed.
+TEST(EstimateChannels, ATimeBeyondInt64NanosecondsIsRefusedOnItsLine) {
+  std::ostringstream csv;
+  csv.precision(17);
+  csv << "channel_id,t_s,beta_deg,alpha_deg\n";
+  csv << "c,-1e300,10,20\n";
+  for (int i = 0; i < 40; ++i) {
+    const double alpha = -40.0 + 2.0 * i;
+    const double beta = PlanarBetaDeg(alpha);
+    csv << "c," << i << ',' << beta + 0.1 << ',' << alpha << "\n";
+  }
+  csv << "c,4.7e9,10,20\n";  // representable in int64 ns, but beyond 2^62 ns
+  csv << "c,1e300,10,20\n";
+  const json sut = EstimateText(csv.str());
+  ASSERT_EQ(sut["channels"].size(), 1u);
+  const json& c = sut["channels"][0];
+  EXPECT_EQ(c["status"], "ok") << c.dump();
+  EXPECT_EQ(c["n_samples"], 40);
+  EXPECT_NEAR(c["s_beta_rad"].get<double>(), 0.1 * core::kDegToRad, 1e-9);
+  const json& r = c["rejected"]["by_reason"]["time_out_of_range"];
+  EXPECT_EQ(r["count"], 3) << c.dump();
+  EXPECT_EQ(r["lines"], json({2, 43, 44}));
 }
 
 TEST(EstimateChannels, AnUnobservableChannelGetsAStatusAReasonAndNoNumbers) {

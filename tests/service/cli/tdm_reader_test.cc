@@ -322,6 +322,24 @@ TEST(TdmReader, NonFiniteAngleIsKeptForTheEstimatorToRefuse) {
   EXPECT_TRUE(std::isnan(sut.rows[0].sample.alpha_rad));
 }
 
+// A TAI count since 1958 beyond 2^62 ns (an epoch after 2104-02) is a value the estimate refuses on
+// its line, as a CSV time beyond int64 is; the epochs before it are used.
+TEST(EstimateChannels, ATdmEpochAfter2104IsRefusedTimeOutOfRangeOnItsLine) {
+  RecordedData data;
+  ReadError err;
+  ASSERT_TRUE(ReadText(Kvn(kMeta,
+                           "ANGLE_1 = 2024-01-01T00:00:00 10\nANGLE_2 = 2024-01-01T00:00:00 20\n"
+                           "ANGLE_1 = 2104-01-01T00:00:00 11\nANGLE_2 = 2104-01-01T00:00:00 21\n"
+                           "ANGLE_1 = 2150-01-01T00:00:00 12\nANGLE_2 = 2150-01-01T00:00:00 22\n"),
+                       &data, &err))
+      << Where(err);
+  ASSERT_EQ(data.rows.size(), 3u);
+  const json sut = EstimateChannels(data, {});
+  const json& ch = sut["channels"][0];
+  EXPECT_EQ(ch["rejected"]["count"], 1) << ch.dump();
+  EXPECT_EQ(ch["rejected"]["by_reason"]["time_out_of_range"]["count"], 1) << ch.dump();
+}
+
 // ---- malformed files: FILE:LINE:COL, nothing estimated -----------------------------------------
 
 TEST(TdmReader, UnknownAngleTypeIsAFileErrorAtItsValue) {

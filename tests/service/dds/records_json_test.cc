@@ -68,7 +68,8 @@ nlohmann::json OldChannelStatusJson(const ChannelStatusRecord& r) {
             {"alpha_out_of_range", r.rejected.alpha_out_of_range},
             {"channel_error", r.rejected.channel_error},
             {"out_of_order", r.rejected.out_of_order},
-            {"worker_stopped", r.rejected.worker_stopped}}},
+            {"worker_stopped", r.rejected.worker_stopped},
+            {"time_out_of_range", r.rejected.time_out_of_range}}},
           {"estimates_published", r.estimates_published},
           {"last_sample_t_ns", r.last_sample_t_ns},
           {"last_receive_t_ns", r.last_receive_t_ns},
@@ -141,6 +142,7 @@ TEST(RecordJson, ChannelStatusNestsRejectionsAndShowsNoStatusAsEmpty) {
   r.timeline_resets = 1;
   r.estimates_deferred = 5;
   r.rejected.worker_stopped = 3;
+  r.rejected.time_out_of_range = 4;
   r.error = "cannot allocate";
   r.stale = true;
   EXPECT_EQ(WithType("channel_status", r).dump(), OldChannelStatusJson(r).dump());

@@ -484,6 +484,33 @@ TEST(WorkerPool, RefusesImplausibleSigmasAndAlphasByReason) {
   ExpectAccounted(cc);
 }
 
+// A stamp beyond 2^62 ns (a hostile or broken publisher's INT64_MIN) is refused by its reason, also
+// under old seqs: a run of them is no evidence of a new timeline, so the window survives it.
+TEST(WorkerPool, RefusesTimesBeyondTheRangeWithoutRestartingTheTimeline) {
+  WorkerPool sut(SmallOptions(1), nullptr);
+  sut.Start();
+  std::mt19937_64 rng(16);
+  const PlanarChannel c = MakeChannel(rng);
+  constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
+  for (std::uint64_t i = 0; i < 40; ++i) {
+    InputSample s = c.At(i, rng);
+    if (i == 10) s.sample.t_ns = kMin;
+    sut.Submit("c", s, 1);
+  }
+  for (std::uint64_t i = 0; i < 20; ++i) {  // seqs of the past, stamps near INT64_MIN
+    InputSample s = c.At(i, rng);
+    s.sample.t_ns = kMin + static_cast<std::int64_t>(i);
+    sut.Submit("c", s, 1);
+  }
+  sut.StopAndDrain();
+  const ChannelCounters& cc = sut.channel_counters(0);
+  EXPECT_EQ(Rejected(cc, RejectReason::kTimeOutOfRange), 21u);
+  EXPECT_EQ(cc.accepted.load(), 39u);
+  EXPECT_EQ(cc.timeline_resets.load(), 0u);
+  EXPECT_EQ(ToString(RejectReason::kTimeOutOfRange), "time_out_of_range");
+  ExpectAccounted(cc);
+}
+
 // Counters with one meaning each (measured before: swapped rows counted duplicate_seq and also
 // left a seq gap; seq = 0 from a publisher that does not number its samples lost all but the
 // first; a seq of 2^64 - 1 made the gap count wrap).

@@ -86,13 +86,14 @@ std::vector<SampleRange> SplitAtManoeuvres(std::span<const Sample> samples,
 // The passes of one channel, fed sample by sample (live) or all at once (EstimatePasses).
 class PassTracker {
  public:
-  // Precondition: max_pass_bins even and >= 64, gap_ns > 0. Reserves the bin buffer.
+  // Precondition: max_pass_bins even and >= 64, gap_ns in (0, kMaxAbsTimeNs]. Reserves the bin
+  // buffer.
   explicit PassTracker(const PassConfig& config);
 
-  // Adds one valid sample with resolved sigmas, in time order (the caller's check, as for
-  // EstimateBias). A sample more than gap_ns after the previous one first closes the open pass;
-  // the closed pass's estimates (more than one when it held a manoeuvre) are appended to
-  // `finished`. Returns true when it closed a pass.
+  // Adds one valid sample (CheckSample, which also bounds t_ns) with resolved sigmas, in time
+  // order (the caller's check, as for EstimateBias). A sample more than gap_ns after the previous
+  // one first closes the open pass; the closed pass's estimates (more than one when it held a
+  // manoeuvre) are appended to `finished`. Returns true when it closed a pass.
   bool Add(const Sample& sample, std::vector<PassEstimate>* finished);
 
   // Closes the open pass (end of data, or the service's pass timeout) and appends its estimates.

@@ -34,6 +34,7 @@ enum class ErrorCode : std::uint8_t {
   // Appended (values are stable): plausibility bounds of a sample (SampleBounds, types.h).
   kSigmaOutOfBounds,  // a non-zero sigma outside [min_sigma_rad, max_sigma_rad]
   kAlphaOutOfRange,   // |alpha| beyond max_abs_alpha_rad before it is wrapped
+  kTimeOutOfRange,    // |t_ns| beyond kMaxAbsTimeNs (types.h): differences would overflow
 };
 
 // Stable, machine-readable names (used in JSON and on the DDS status topic).
@@ -59,6 +60,8 @@ constexpr std::string_view ToString(ErrorCode code) {
       return "sigma_out_of_bounds";
     case ErrorCode::kAlphaOutOfRange:
       return "alpha_out_of_range";
+    case ErrorCode::kTimeOutOfRange:
+      return "time_out_of_range";
   }
   return "unknown";
 }

@@ -33,6 +33,12 @@ struct Sample {
   double sigma_alpha_rad = 0.0;
 };
 
+// The largest |t_ns| a sample may carry: 2^62 ns, 146 years either side of whatever epoch the
+// channel counts from. Every time difference core takes (gaps, windows, bin centres) is then
+// representable: two raw int64 stamps can be 2^64 apart, and one sample stamped near INT64_MIN
+// (a recorded t_s of -1e300 rounds there) made the next difference undefined behaviour.
+inline constexpr std::int64_t kMaxAbsTimeNs = std::int64_t{1} << 62;
+
 // Wraps alpha into (-pi, pi]. Any number of 360-degree turns is accepted.
 inline double NormalizeAlphaRad(double alpha_rad) {
   double a = std::remainder(alpha_rad, 2.0 * kPi);  // in [-pi, pi]
@@ -40,9 +46,16 @@ inline double NormalizeAlphaRad(double alpha_rad) {
   return a;
 }
 
+// Checks a time stamp against kMaxAbsTimeNs. Error: kTimeOutOfRange.
+inline Status CheckTime(std::int64_t t_ns) {
+  if (t_ns < -kMaxAbsTimeNs || t_ns > kMaxAbsTimeNs) return Error{ErrorCode::kTimeOutOfRange};
+  return {};
+}
+
 // Checks one sample: finite angles and sigmas, beta within [-pi/2, pi/2], sigmas >= 0 (0 = "the
-// channel's default", see Sample). Errors: kNonFinite, kBetaOutOfRange, kInvalidSigma (with
-// sample_index -1: the caller knows which sample it checked). Thread-safe, never allocates.
+// channel's default", see Sample), |t_ns| <= kMaxAbsTimeNs. Errors: kNonFinite, kBetaOutOfRange,
+// kInvalidSigma, kTimeOutOfRange (with sample_index -1: the caller knows which sample it checked).
+// Thread-safe, never allocates.
 inline Status CheckSample(const Sample& s) {
   if (!std::isfinite(s.beta_rad) || !std::isfinite(s.alpha_rad) ||
       !std::isfinite(s.sigma_beta_rad) || !std::isfinite(s.sigma_alpha_rad)) {
@@ -50,7 +63,7 @@ inline Status CheckSample(const Sample& s) {
   }
   if (std::abs(s.beta_rad) > kPi / 2.0) return Error{ErrorCode::kBetaOutOfRange};
   if (s.sigma_beta_rad < 0.0 || s.sigma_alpha_rad < 0.0) return Error{ErrorCode::kInvalidSigma};
-  return {};
+  return CheckTime(s.t_ns);
 }
 
 // What a plausible sample looks like beyond CheckSample's hard rules. A finite but absurd value
