@@ -138,6 +138,31 @@ data:
           </qos>
         </data_writer>
 
+        <!-- Input that survives a service restart (dds.refill_history_depth > 0): the reader asks for
+             RELIABLE + TRANSIENT_LOCAL, so a publisher that keeps its last N samples per channel
+             delivers them to the restarted service and the outage gap is refilled. Only such
+             publishers match this reader (a BEST_EFFORT or VOLATILE writer offers less: it is logged as
+             an incompatible QoS). History KEEP_ALL is set in code: a full reader history then makes
+             the writer resend instead of losing samples. -->
+        <data_reader profile_name="goniobias_samples_reader_refill">
+          <qos>
+            <reliability><kind>RELIABLE</kind></reliability>
+            <durability><kind>TRANSIENT_LOCAL</kind></durability>
+          </qos>
+        </data_reader>
+
+        <!-- A publisher that keeps history for the refill (the simulator's writer-history option).
+             Heartbeat 50 ms: the 3 s default stalls reliable delivery (docs/fastdds.md). -->
+        <data_writer profile_name="goniobias_samples_writer_history">
+          <qos>
+            <reliability><kind>RELIABLE</kind></reliability>
+            <durability><kind>TRANSIENT_LOCAL</kind></durability>
+          </qos>
+          <times>
+            <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+          </times>
+        </data_writer>
+
         <!-- Estimates: RELIABLE + TRANSIENT_LOCAL, KEEP_LAST 1 per channel (set in code), heartbeat
              50 ms (the 3 s default stalls reliable delivery: docs/fastdds.md §5). A late-joining reader
              gets the latest estimate of every channel.

@@ -158,6 +158,7 @@ SampleIngestOptions SampleIngestOptionsFor(const ServiceConfig& cfg) {
   o.topics.batches = cfg.dds.topics.batches;
   o.max_channels = cfg.max_channels;
   o.sample_history_depth = cfg.dds.sample_history_depth;
+  o.refill = cfg.dds.refill_history_depth > 0;
   o.check_sensor = cfg.security.enabled();
   return o;
 }

@@ -30,6 +30,7 @@ struct SimulateFlags {
   std::string truth_out;
   std::vector<std::string> faults;  // nan, dup (or duplicates), backwards, dropout, nonplanar
   std::uint32_t batch = 1;
+  std::uint32_t writer_history = 0;  // SampleWriterOptions::history_depth
   std::string profile = "goniobias_udp_loopback";
   std::string qos_file;
   std::string samples_topic = "AngleSamples", batches_topic = "AngleSampleBatches";
@@ -89,6 +90,7 @@ int RunSimulate(SimulateFlags f) {
   wopt.topics.samples = f.samples_topic;
   wopt.topics.batches = f.batches_topic;
   wopt.max_channels = f.sim.channels;
+  wopt.history_depth = f.writer_history;
   std::uint64_t sent = 0, messages = 0, failures = 0;
   bool interrupted = false;
   {
@@ -202,6 +204,11 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--qos-file", f->qos_file, "XML profiles file");
   cmd->add_option("--samples-topic", f->samples_topic, "topic of single samples");
   cmd->add_option("--batches-topic", f->batches_topic, "topic of sample batches");
+  cmd->add_option("--writer-history", f->writer_history,
+                  "keep the last N samples per channel, RELIABLE + TRANSIENT_LOCAL, so that a "
+                  "restarted service with dds.refill_history_depth >= N takes them again (default "
+                  "0: best effort, no history)")
+      ->check(CLI::Range(0u, 100000u));
   cmd->add_option("--wait-match-s", f->wait_match_s, "wait this long for a subscriber");
   cmd->add_option("--wait-readers", f->wait_readers,
                   "subscribers (service instances) to wait for before sending (default 1)");

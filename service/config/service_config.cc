@@ -294,6 +294,7 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetString("participant_profile", &c->dds.participant_profile, false);
     r.GetString("service_name", &c->dds.service_name, true);
     r.GetInt("sample_history_depth", &c->dds.sample_history_depth, 1, 100000);
+    r.GetInt("refill_history_depth", &c->dds.refill_history_depth, 0, 100000);
     r.GetObject("topics", [&](ObjectReader& t) {
       t.GetString("samples", &c->dds.topics.samples, false);
       t.GetString("batches", &c->dds.topics.batches, false);
@@ -535,6 +536,7 @@ PoolOptions ToPoolOptions(const ServiceConfig& c) {
     for (const auto& [sensor, position] : c.station.sensors) p.passes.joint_sensors.insert(sensor);
   }
   p.passes.max_pass_samples = c.station.max_pass_samples;
+  p.refill_samples = c.dds.refill_history_depth;
   return p;
 }
 
@@ -545,6 +547,7 @@ std::string ToJson(const ServiceConfig& c) {
               {"participant_profile", c.dds.participant_profile},
               {"service_name", c.dds.service_name},
               {"sample_history_depth", c.dds.sample_history_depth},
+              {"refill_history_depth", c.dds.refill_history_depth},
               {"topics",
                {{"samples", c.dds.topics.samples},
                 {"batches", c.dds.topics.batches},

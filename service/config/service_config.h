@@ -34,6 +34,10 @@ struct DdsConfig {
   // "goniobias-<k>-of-<n>" when sharded (resolved by ResolveServiceName).
   std::string service_name;
   std::uint32_t sample_history_depth = 64;  // reader KEEP_LAST depth per channel
+  // 0: the input reader is BEST_EFFORT + VOLATILE (any publisher matches; an outage loses what
+  // was sent meanwhile). N > 0: RELIABLE + TRANSIENT_LOCAL, so that publishers keeping their last
+  // N samples per channel (or fewer) refill the outage of a restart; only such publishers match.
+  std::uint32_t refill_history_depth = 0;
   TopicNames topics;
 };
 

@@ -201,17 +201,23 @@ SampleIngest::SampleIngest(Participant& participant, const SampleIngestOptions& 
   Impl& d = *impl_;
   const auto depth = static_cast<std::int32_t>(options.sample_history_depth);
   const std::int32_t instances = endpoints::Instances(options.max_channels, true);
+  const char* profile =
+      options.refill ? "goniobias_samples_reader_refill" : "goniobias_samples_reader";
+  const auto qos = [&](std::int32_t d_depth) {
+    fdds::DataReaderQos q = endpoints::ReaderQos(d.e, profile, d_depth, instances);
+    // KEEP_ALL within the same limits: a reliable reader whose history is full refuses the
+    // sample and the writer sends it again; under KEEP_LAST the oldest unread one would be lost.
+    if (options.refill) q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+    return q;
+  };
   try {
-    d.sample_reader = endpoints::MakeReader(
-        d.e, d.e.Topic(options.topics.samples, d.e.sample_type),
-        endpoints::ReaderQos(d.e, "goniobias_samples_reader", depth, instances), &d,
-        options.topics.samples);
+    d.sample_reader = endpoints::MakeReader(d.e, d.e.Topic(options.topics.samples, d.e.sample_type),
+                                            qos(depth), &d, options.topics.samples);
     // A batch carries up to 1024 samples: a shallower history per channel suffices. Its payload
     // is up to 49 KiB, so preallocating every slot at that size costs ~0.8 MB of memory per
     // channel: slots start small, grow to the largest batch seen (PREALLOCATED_WITH_REALLOC) and
     // are reused, and few are preallocated.
-    fdds::DataReaderQos batch_qos = endpoints::ReaderQos(
-        d.e, "goniobias_samples_reader", std::max<std::int32_t>(2, depth / 8), instances);
+    fdds::DataReaderQos batch_qos = qos(std::max<std::int32_t>(2, depth / 8));
     batch_qos.endpoint().history_memory_policy =
         eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
     constexpr std::int32_t kBatchSlotsPreallocated = 64;

@@ -25,6 +25,10 @@ struct SampleIngestOptions {
   SampleTopics topics;
   std::uint32_t max_channels = 1024;        // sizes the readers (with headroom: endpoints.h)
   std::uint32_t sample_history_depth = 64;  // per channel, single samples; batches: depth / 8
+  // RELIABLE + TRANSIENT_LOCAL readers with KEEP_ALL history (goniobias_samples_reader_refill):
+  // publishers that keep history deliver it again after a restart, and a full reader history
+  // makes them resend rather than lose samples. Only such publishers match.
+  bool refill = false;
   // Secure profile: deliver a sample only if its channel's sensor (SensorOfChannel) is one its
   // writer is permitted for (the writer's sensor.<ID> partitions, dds/endpoints.h WriterSensors);
   // the others are refused and counted as samples_sensor_not_permitted. Off: no check (without

@@ -36,15 +36,16 @@ SampleWriter::SampleWriter(Participant& participant, const SampleWriterOptions& 
     : impl_(std::make_unique<Impl>(participant)) {
   Impl& d = *impl_;
   const std::int32_t channels = endpoints::Instances(options.max_channels, false);
+  const bool history = options.history_depth > 0;
+  const char* profile = history ? "goniobias_samples_writer_history" : "goniobias_samples_writer";
+  const auto depth = static_cast<std::int32_t>(history ? options.history_depth : 1);
   try {
-    d.sample_writer =
-        endpoints::MakeWriter(d.e, d.e.Topic(options.topics.samples, d.e.sample_type),
-                              endpoints::WriterQos(d.e, "goniobias_samples_writer", 1, channels),
-                              &d.sample_matches, options.topics.samples);
-    d.batch_writer =
-        endpoints::MakeWriter(d.e, d.e.Topic(options.topics.batches, d.e.batch_type),
-                              endpoints::WriterQos(d.e, "goniobias_samples_writer", 1, channels),
-                              &d.batch_matches, options.topics.batches);
+    d.sample_writer = endpoints::MakeWriter(d.e, d.e.Topic(options.topics.samples, d.e.sample_type),
+                                            endpoints::WriterQos(d.e, profile, depth, channels),
+                                            &d.sample_matches, options.topics.samples);
+    d.batch_writer = endpoints::MakeWriter(d.e, d.e.Topic(options.topics.batches, d.e.batch_type),
+                                           endpoints::WriterQos(d.e, profile, depth, channels),
+                                           &d.batch_matches, options.topics.batches);
   } catch (...) {
     endpoints::DeleteWriter(d.e, d.sample_writer);
     throw;

@@ -19,6 +19,10 @@ namespace goniobias::service {
 struct SampleWriterOptions {
   SampleTopics topics;
   std::uint32_t max_channels = 1024;  // instances of each writer
+  // 0: best effort, no history (the goniobias_samples_writer profile). N > 0: RELIABLE +
+  // TRANSIENT_LOCAL keeping the last N samples per channel (goniobias_samples_writer_history),
+  // which a service with dds.refill_history_depth >= N takes again after its restart.
+  std::uint32_t history_depth = 0;
 };
 
 class SampleWriter {

@@ -121,7 +121,10 @@ class WorkerPool::Worker {
       st.has_seq = true;
       st.max_seen_seq = c.last_seq;
       st.has_seen_seq = true;
-      st.seen_mask = 1;
+      // Everything up to the checkpointed seq was received (by the instance before): a seq
+      // below it that comes again is a duplicate, not a late arrival that fills a gap.
+      st.seen_mask = ~std::uint64_t{0};
+      st.refill_left = pool_->options_.refill_samples;
     }
     if (st.estimator.size() > 0) {
       pool_->channels_[idx].last_sample_t_ns.store(st.estimator.last_t_ns(),
@@ -190,6 +193,9 @@ class WorkerPool::Worker {
     // The current run of `time_backwards` refusals (evidence of a new timeline).
     std::uint32_t backwards_run = 0;
     std::int64_t backwards_last_t_ns = 0;
+    // Restored channels: samples of the checkpointed past a publisher may still send (its kept
+    // history), taken as duplicates rather than as a new timeline (PoolOptions::refill_samples).
+    std::uint32_t refill_left = 0;
     bool due_queued = false;      // in the worker's FIFO of due channels
     bool due_by_period = false;   // queued by the wall-clock cadence, not the estimator's own
     std::uint64_t due_round = 0;  // the worker round in which it fell due
@@ -396,6 +402,7 @@ class WorkerPool::Worker {
     if (seq != 0) {
       switch (ClassifySeq(st, cc, seq)) {
         case SeqClass::kNew:
+          st.refill_left = 0;  // a publisher's history comes in seq order: the refill is done
           break;
         case SeqClass::kDuplicate:  // received before: a true duplicate, never a new timeline
           Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);
@@ -412,6 +419,11 @@ class WorkerPool::Worker {
           // Judged against the last accepted seq, as far back as that goes: a refused sample
           // with an absurd seq must not make its successors duplicates.
           if (st.has_seq && seq <= st.last_seq && t_ns <= st.estimator.last_t_ns()) {
+            if (st.refill_left > 0) {  // the checkpointed past again, from a writer's history
+              --st.refill_left;
+              Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);
+              return;
+            }
             if (t_ns < st.estimator.last_t_ns() && NewTimeline(st, t_ns)) {
               RestartPasses(m.channel_index, st);
               StartTimeline(st, cc, seq);

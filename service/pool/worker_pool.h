@@ -83,6 +83,12 @@ struct PoolOptions {
   // themselves, are a new timeline (the publisher's clock was reset, a replay started over): the
   // window restarts there (counted timeline_resets). 0 = never.
   std::uint32_t timeline_reset_after = 16;
+  // > 0: a channel restored from a checkpoint takes up to this many samples with a seq at or
+  // below its checkpointed one as history its publisher sends again (a RELIABLE +
+  // TRANSIENT_LOCAL writer refilling the outage), counted duplicate_seq, not as evidence of a new
+  // timeline; this ends at the first newer seq. 0 = such samples count as any old seq does
+  // (dds.refill_history_depth).
+  std::uint32_t refill_samples = 0;
   // Overload sheds estimates, not samples. A due estimate (by count, sample time or wall clock)
   // waits in its worker's FIFO of due channels while the worker's queue holds at least this many
   // messages: the worker drains samples first, and the channel's cadence stretches (counted

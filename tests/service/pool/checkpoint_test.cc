@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -189,29 +190,71 @@ TEST(PoolCheckpoint, ARefilledPoolEstimatesFromFullWindowsWithTheOldNumbers) {
   }
 }
 
+// A channel fed seq 1..200 and checkpointed, restored into a new pool with `options`, which then
+// receives the channel's samples [first, end) (seq first+1 .. end) and is drained.
+struct Restarted {
+  std::unique_ptr<RecordingSink> sink = std::make_unique<RecordingSink>();
+  std::unique_ptr<WorkerPool> pool;
+  [[nodiscard]] const ChannelCounters& counters() const { return pool->channel_counters(0); }
+};
+Restarted RestoreThenSend(std::uint64_t seed, const PoolOptions& options, int first, int end) {
+  std::mt19937_64 rng(seed);
+  const std::vector<PlanarChannel> channels{MakeChannel(rng)};
+  RecordingSink before;
+  const std::vector<ChannelCheckpoint> ckpt = FeedAndSnapshot(channels, 200, &before);
+  EXPECT_EQ(ckpt.size(), 1u);
+  Restarted r;
+  r.pool = std::make_unique<WorkerPool>(options, r.sink.get());
+  r.pool->Restore(ckpt);
+  r.pool->Start();
+  for (int i = first; i < end; ++i) {
+    EXPECT_EQ(r.pool->Submit("S0/T", channels[0].At(i, rng), 0), SubmitResult::kQueued);
+  }
+  r.pool->StopAndDrain();
+  return r;
+}
+
 // The samples sent while the service was down were never received by it: after a restore they
 // show as seq_gaps of their channel (before the restore, the first new sample would have
 // started the channel's seq afresh and the outage would be counted nowhere).
 TEST(PoolCheckpoint, TheOutageShowsAsSeqGaps) {
-  std::mt19937_64 rng(12);
-  const std::vector<PlanarChannel> channels{MakeChannel(rng)};
-  RecordingSink before;
-  const std::vector<ChannelCheckpoint> ckpt = FeedAndSnapshot(channels, 200, &before);
-  ASSERT_EQ(ckpt.size(), 1u);
-  RecordingSink after;
-  WorkerPool pool(CheckpointPoolOptions(), &after);
-  pool.Restore(ckpt);
-  pool.Start();
   // seq 201..250 were sent during the outage; the publisher goes on at 251.
-  for (int i = 250; i < 260; ++i) {
-    EXPECT_EQ(pool.Submit("S0/T", channels[0].At(i, rng), 0), SubmitResult::kQueued);
-  }
-  pool.StopAndDrain();
-  const ChannelCounters& cc = pool.channel_counters(0);
+  const Restarted r = RestoreThenSend(12, CheckpointPoolOptions(), 250, 260);
+  const ChannelCounters& cc = r.counters();
   EXPECT_EQ(cc.seq_gaps.load(), 50u);
   EXPECT_EQ(cc.accepted.load(), 10u);
   EXPECT_EQ(cc.received.load(), 10u);
-  EXPECT_EQ(after.snapshot().at("S0/T").last.n_samples, 128);
+  EXPECT_EQ(r.sink->snapshot().at("S0/T").last.n_samples, 128);
+}
+
+// A publisher that keeps its last 150 samples (RELIABLE + TRANSIENT_LOCAL) sends them all to the
+// restarted service: seq 101..200 it had before the checkpoint, 201..250 from the outage. With
+// refill_samples the old ones are duplicates and the outage is filled (no seq gap). Without it,
+// those more than 64 seqs back looked like a publisher starting over: after 16 of them the
+// window was restarted (timeline_resets 1) and the checkpointed window was lost.
+TEST(PoolCheckpoint, AWritersHistoryRefillsTheOutageWithoutANewTimeline) {
+  for (const std::uint32_t refill : {150u, 0u}) {
+    SCOPED_TRACE(refill);
+    PoolOptions o = CheckpointPoolOptions();
+    o.refill_samples = refill;
+    o.timeline_reset_after = 16;  // the service's default
+    const Restarted r = RestoreThenSend(13, o, 100, 250);
+    const ChannelCounters& cc = r.counters();
+    EXPECT_EQ(cc.received.load(), 150u);
+    EXPECT_EQ(cc.received.load(),
+              cc.accepted.load() +
+                  cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)].load() +
+                  cc.rejected[static_cast<std::size_t>(RejectReason::kTimeBackwards)].load());
+    if (refill > 0) {
+      EXPECT_EQ(cc.timeline_resets.load(), 0u);
+      EXPECT_EQ(cc.accepted.load(), 50u);  // the outage, refilled
+      EXPECT_EQ(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)].load(), 100u);
+      EXPECT_EQ(cc.seq_gaps.load(), 0u);
+      EXPECT_EQ(r.sink->snapshot().at("S0/T").last.n_samples, 128);
+    } else {
+      EXPECT_EQ(cc.timeline_resets.load(), 1u);  // the failure refill_samples prevents
+    }
+  }
 }
 
 TEST(PoolCheckpoint, ChannelsBeyondTheLimitAndRefusedSamplesAreReportedNotRestored) {
