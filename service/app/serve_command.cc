@@ -38,6 +38,7 @@
 #include "dds/participant.h"
 #include "dds/sample_ingest.h"
 #include "dds/shm_cleanup.h"
+#include "dds/shm_peers.h"
 #include "pool/joint_track_stage.h"
 #include "pool/worker_pool.h"
 #include "shard/shard_filter.h"
@@ -335,6 +336,9 @@ int RunServe(const ServeFlags& flags) {
       shm.segments_removed + shm.ports_removed > 0 || !shm.errors.empty()) {
     participant_options.participant_id =
         ParticipantIdAvoiding(cfg.dds.domain_id, shm.removed_ports, shm.live_ports);
+    // A dead process may have created the domain's discovery port; the live ones are told
+    // directly (dds/shm_peers.h).
+    participant_options.shm_peer_ports = LiveMetatrafficPorts(cfg.dds.domain_id, shm.live_ports);
     spdlog::info(
         "serve: removed stale shared-memory files of dead processes from /dev/shm: {} segments, "
         "{} ports {} ({} in use by live processes){}{}{}",

@@ -1,13 +1,16 @@
 // The DomainParticipant owner (see participant.h).
 #include "dds/participant.h"
 
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <filesystem>
 
 #include "dds/endpoints.h"
+#include "dds/shm_peers.h"
 #include "goniobiasPubSubTypes.h"
 
 namespace goniobias::service {
@@ -47,6 +50,31 @@ void Destroy(fdds::DomainParticipant* participant) noexcept {
   }
 }
 
+// Shared memory is the only transport: no builtin transports, every user transport SHM.
+bool ShmOnly(const fdds::DomainParticipantQos& pqos) {
+  if (pqos.transport().use_builtin_transports || pqos.transport().user_transports.empty()) {
+    return false;
+  }
+  return std::all_of(
+      pqos.transport().user_transports.begin(), pqos.transport().user_transports.end(),
+      [](const auto& t) {
+        return dynamic_cast<const eprosima::fastdds::rtps::SharedMemTransportDescriptor*>(
+                   t.get()) != nullptr;
+      });
+}
+
+// ParticipantOptions::shm_peer_ports as initial peers, with the domain's discovery port (which
+// an empty list means by default). Returns how many participants were added.
+std::size_t AddShmPeers(const ParticipantOptions& o, fdds::DomainParticipantQos* pqos) {
+  auto& peers = pqos->wire_protocol().builtin.initialPeersList;
+  if (o.shm_peer_ports.empty() || !peers.empty() || !ShmOnly(*pqos)) return 0;
+  peers.push_back(ShmLocator(static_cast<std::uint32_t>(7400 + 250 * o.domain_id), true));
+  for (const int port : o.shm_peer_ports) {
+    peers.push_back(ShmLocator(static_cast<std::uint32_t>(port), false));
+  }
+  return o.shm_peer_ports.size();
+}
+
 void ApplySecurity(const SecurityOptions& s, fdds::DomainParticipantQos* pqos) {
   auto& props = pqos->properties().properties();
   for (auto& [name, value] : SecurityProperties(s)) props.emplace_back(name, value);
@@ -78,6 +106,12 @@ Participant::Participant(const ParticipantOptions& options)
     dc.leaseDuration = DurationMs(options.participant_lease_ms);
     dc.leaseDuration_announcementperiod =
         DurationMs(std::max<std::int64_t>(1, options.participant_lease_ms / 4));
+  }
+  if (const std::size_t peers = AddShmPeers(options, &pqos); peers > 0) {
+    spdlog::info(
+        "dds: announcing over shared memory to {} live participant(s) directly, besides "
+        "the discovery port",
+        peers);
   }
   if (options.security.enabled()) {
     ApplySecurity(options.security, &pqos);

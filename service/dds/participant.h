@@ -32,6 +32,11 @@ struct ParticipantOptions {
   // shared-memory ports (dds/shm_cleanup.h). -1: Fast DDS chooses. When Fast DDS cannot create
   // the participant with this id (a port taken over UDP), it is created with -1.
   int participant_id = -1;
+  // Metatraffic unicast ports of live participants found in /dev/shm (dds/shm_peers.h). With a
+  // shared-memory-only profile that sets no initial peers of its own, they become the initial
+  // peers, beside the domain's SHM discovery port: after a predecessor's kill -9 the first
+  // announcements reach them even when the discovery port was reset. Empty: the profile's.
+  std::vector<int> shm_peer_ports;
   // enabled(): the secure profile, applied as the standard dds.sec.* properties (docs/security.md).
   SecurityOptions security;
   // PARTITION of the participant's one publisher and one subscriber (empty: the default

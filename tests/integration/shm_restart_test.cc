@@ -56,9 +56,15 @@ TEST(ShmRestart, KilledServiceResumesOverShmAndAFreshStartRemovesTheDeadFiles) {
   const int port = 20000 + static_cast<int>((::getpid() + 7919) % 20000);
   const std::string dir = testing::TempDir("shm_restart");
   const auto before = testing::ShmFiles();
-  // 20 channels at 50 Hz, long enough to cover both lives of the service.
+  // 20 channels at 50 Hz, long enough to cover both lives of the service. The service starts
+  // first, so that it creates the domain's discovery port: the case where its death cut the live
+  // publisher off from the next service's announcements (dds/shm_peers.h).
   auto first =
       std::make_unique<Child>(ShmServe(domain, port), dir + "/serve1.out", dir + "/serve1.err");
+  ASSERT_TRUE(testing::WaitUntil(
+      [&] { return testing::MetricValue(testing::HttpGet(port, "/metrics"), "goniobias_up") == 1; },
+      seconds(20)))
+      << first->Stderr();
   auto sim = std::make_unique<Child>(
       std::vector<std::string>{kExe, "simulate", "--domain", std::to_string(domain), "--channels",
                                "20", "--rate-hz", "50", "--duration-s", "60", "--profile",
@@ -87,12 +93,17 @@ TEST(ShmRestart, KilledServiceResumesOverShmAndAFreshStartRemovesTheDeadFiles) {
   // and announcement period (3 s), 1.5-2.4 s with the goniobias_shm profile's 250 ms for both;
   // with the dead ports removed and new ones taken, 0.15-0.21 s when the publisher had opened
   // the domain's discovery port first, 1.9 s when the dead service had (Fast DDS resets that port
-  // and the publisher's listener is cut off until its own health check). The bound only says that
-  // the restarted service receives at all; the mechanism is asserted below.
+  // and the publisher's listener is cut off until its own health check); with the live
+  // publisher's port as an initial peer, as fast in both cases. The bound only says that the
+  // restarted service receives at all; the mechanisms are asserted below.
   std::printf("[ info ] samples accepted %.2f s after the restarted process started\n", resume_s);
   EXPECT_LT(resume_s, 10.0);
   // It took ports of its own: the dead one's stay mapped by the publisher (dds/shm_cleanup.h).
   EXPECT_NE(second->Stderr().find("away from the dead ports"), std::string::npos)
+      << second->Stderr();
+  // It announced to the live publisher's own port, not only to the discovery port.
+  EXPECT_NE(second->Stderr().find("announcing over shared memory to 1 live participant(s)"),
+            std::string::npos)
       << second->Stderr();
 
   // 2. Everything dies with -9: nobody holds the files any more. The next start removes them.
