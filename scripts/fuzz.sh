@@ -29,7 +29,11 @@ mkdir -p "$build_dir/findings"
 # Comparisons libFuzzer traces include addresses: with ASLR on, the same seed mutates differently
 # from run to run (measured: 15,028 vs 14,872 features after the same 8,000 executions).
 norandom=()
-if setarch "$(uname -m)" -R true 2>/dev/null; then norandom=(setarch "$(uname -m)" -R); fi
+if setarch "$(uname -m)" -R true 2>/dev/null; then
+  norandom=(setarch "$(uname -m)" -R)
+else
+  echo "fuzz: setarch -R is not permitted here: address randomisation stays on, so a run need not repeat" >&2
+fi
 for t in "${targets[@]}"; do
   corpus_name=${t#fuzz_}
   scratch=$(mktemp -d)

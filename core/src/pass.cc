@@ -217,7 +217,7 @@ void PassTracker::FlushBin() {
   if (pending_ == 0) return;
   const double k = pending_;
   Sample b;
-  b.t_ns = pending_t0_ns_ + pending_dt_sum_ns_ / pending_;
+  b.t_ns = pending_t0_ns_ + static_cast<std::int64_t>(pending_dt_sum_ns_ / k);
   b.beta_rad = sum_beta_ / k;
   b.alpha_rad = NormalizeAlphaRad(pending_alpha0_rad_ + sum_dalpha_ / k);
   b.sigma_beta_rad = std::sqrt(sum_var_beta_) / k;
@@ -225,7 +225,7 @@ void PassTracker::FlushBin() {
   bins_.push_back(b);
   counts_.push_back(pending_);
   pending_ = 0;
-  pending_dt_sum_ns_ = 0;
+  pending_dt_sum_ns_ = 0.0;
   sum_beta_ = sum_dalpha_ = sum_var_beta_ = sum_var_alpha_ = 0.0;
   if (bins_.size() >= config_.max_pass_bins) MergePairs();
 }
@@ -271,7 +271,7 @@ bool PassTracker::Add(const Sample& sample, std::vector<PassEstimate>* finished)
     pending_alpha0_rad_ = sample.alpha_rad;
   }
   ++pending_;
-  pending_dt_sum_ns_ += sample.t_ns - pending_t0_ns_;
+  pending_dt_sum_ns_ += static_cast<double>(sample.t_ns - pending_t0_ns_);
   sum_beta_ += sample.beta_rad;
   sum_dalpha_ += std::remainder(sample.alpha_rad - pending_alpha0_rad_, 2.0 * kPi);
   sum_var_beta_ += sample.sigma_beta_rad * sample.sigma_beta_rad;

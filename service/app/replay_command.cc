@@ -33,6 +33,7 @@
 #include "dds/participant.h"
 #include "dds/sample_writer.h"
 #include "dds/security.h"
+#include "goniobias/core/types.h"
 
 namespace goniobias::service {
 
@@ -142,6 +143,19 @@ int RunReplay(const ReplayFlags& f) {
       r.sample.t_ns = *posix_ns;
     }
   }
+  // A time beyond 2^62 ns from the epoch (core::CheckTime) cannot be paced against the others
+  // (the difference overflows) and the service would refuse it time_out_of_range: not sent,
+  // counted in the summary, the first one named.
+  const std::size_t samples_in_file = rows.size();
+  std::size_t out_of_range = 0;
+  std::erase_if(rows, [&](const cli::RecordedRow& r) {
+    if (core::CheckTime(r.sample.t_ns)) return false;
+    if (out_of_range++ == 0) {
+      spdlog::warn("replay: {}:{}: channel {}: time beyond 2^62 ns from the epoch, not sent",
+                   f.input, r.line, r.channel_id);
+    }
+    return true;
+  });
   // Time order across channels; stable, so equal epochs keep the file's order.
   std::vector<std::size_t> order(rows.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
@@ -269,8 +283,9 @@ int RunReplay(const ReplayFlags& f) {
       {"type", "replay_summary"},
       {"input", f.input},
       {"input_format", data.format},
-      {"samples_in_file", rows.size()},
+      {"samples_in_file", samples_in_file},
       {"samples_refused_by_reader", data.refused.size()},
+      {"samples_time_out_of_range", out_of_range},
       {"samples_sent", sent},
       {"messages", messages},
       {"write_failures", failures},

@@ -191,7 +191,15 @@ bool WriteTdmKvn(const RecordedData& data, const std::vector<TdmOutChannel>& cha
       if (!std::isfinite(s.alpha_rad) || !std::isfinite(s.beta_rad)) continue;
       std::optional<std::string> epoch;
       if (csv) {
-        epoch = TaiNsToEpoch(csv_t0_ns + s.t_ns, "TAI", &reason);  // the calendar: POSIX
+        // --tdm-t0 near 2199 plus a t_s of a century: beyond int64, so beyond any epoch.
+        std::int64_t t_ns = 0;
+        if (__builtin_add_overflow(csv_t0_ns, s.t_ns, &t_ns)) {
+          *error = "channel '" + ch.channel_id +
+                   "': t_s = " + Format("%.9f", static_cast<double>(s.t_ns) * 1e-9) +
+                   " after --tdm-t0 is beyond any epoch a TDM can carry";
+          return false;
+        }
+        epoch = TaiNsToEpoch(t_ns, "TAI", &reason);  // the calendar: POSIX
         if (epoch && !EpochToTaiNs(*epoch, "UTC", &reason)) {
           *error = "channel '" + ch.channel_id +
                    "': t_s = " + Format("%.9f", static_cast<double>(s.t_ns) * 1e-9) + " is " +

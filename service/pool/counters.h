@@ -24,7 +24,7 @@ enum class RejectReason : std::uint8_t {
   kChannelError,      // the channel failed (an exception in its processing): see its status
   kOutOfOrder,        // arrived after a later seq and is older than the window's newest sample
   kWorkerStopped,     // the owning worker thread stopped (a bug): it only counts what it gets
-  kTimeOutOfRange,    // |t_ns| beyond 2^62 ns (core::kMaxAbsTimeNs): differences would overflow
+  kTimeOutOfRange,    // |t_ns| >= 2^62 ns (core::kMaxAbsTimeNs): differences would overflow
   kOther,             // a refusal code the core added later; counted, never lost
   kCount
 };

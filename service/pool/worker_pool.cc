@@ -194,8 +194,12 @@ class WorkerPool::Worker {
     std::uint32_t backwards_run = 0;
     std::int64_t backwards_last_t_ns = 0;
     // Restored channels: samples of the checkpointed past a publisher may still send (its kept
-    // history), taken as duplicates rather than as a new timeline (PoolOptions::refill_samples).
+    // history), taken as duplicates rather than as a new timeline (PoolOptions::refill_samples,
+    // TakeAsRefill).
     std::uint32_t refill_left = 0;
+    std::uint32_t refill_taken = 0;
+    std::uint64_t refill_last_seq = 0;
+    std::int64_t refill_last_t_ns = 0;
     bool due_queued = false;      // in the worker's FIFO of due channels
     bool due_by_period = false;   // queued by the wall-clock cadence, not the estimator's own
     std::uint64_t due_round = 0;  // the worker round in which it fell due
@@ -391,16 +395,19 @@ class WorkerPool::Worker {
     ChannelState& st = *slot;
     const std::uint64_t seq = m.input.seq;
     const std::int64_t t_ns = m.input.sample.t_ns;
-    // Before the seq logic: a run of such stamps under old seqs would otherwise count as the
-    // evidence of a new timeline and restart the window for samples the estimator then refuses.
+    // seq 0: the publisher does not number its samples (before, every sample of such a publisher
+    // but its first was refused duplicate_seq): no duplicate or gap logic then.
+    const SeqClass seq_class = seq != 0 ? ClassifySeq(st, cc, seq) : SeqClass::kNew;
+    // After the seq is marked received (it is no gap), before the seq logic acts on it: a run of
+    // such stamps under old seqs would otherwise count as the evidence of a new timeline and
+    // restart the window for samples the estimator then refuses.
     if (!core::CheckTime(t_ns)) {
       Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kTimeOutOfRange)]);
       return;
     }
-    // seq 0: the publisher does not number its samples (before, every sample of such a publisher
-    // but its first was refused duplicate_seq): no duplicate or gap logic then.
+    bool new_seq_run = false;  // an old seq accepted: its successors are new, not duplicates
     if (seq != 0) {
-      switch (ClassifySeq(st, cc, seq)) {
+      switch (seq_class) {
         case SeqClass::kNew:
           st.refill_left = 0;  // a publisher's history comes in seq order: the refill is done
           break;
@@ -419,8 +426,7 @@ class WorkerPool::Worker {
           // Judged against the last accepted seq, as far back as that goes: a refused sample
           // with an absurd seq must not make its successors duplicates.
           if (st.has_seq && seq <= st.last_seq && t_ns <= st.estimator.last_t_ns()) {
-            if (st.refill_left > 0) {  // the checkpointed past again, from a writer's history
-              --st.refill_left;
+            if (TakeAsRefill(st, seq, t_ns)) {
               Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);
               return;
             }
@@ -431,6 +437,8 @@ class WorkerPool::Worker {
               Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)]);
               return;
             }
+          } else {
+            new_seq_run = true;
           }
           break;
       }
@@ -448,6 +456,13 @@ class WorkerPool::Worker {
     st.backwards_run = 0;
     st.last_seq = seq;
     st.has_seq = true;
+    if (new_seq_run) {
+      // Before, the seen-window stayed on the old run, and the next 64 seqs of this one (below
+      // the old run's highest) were refused duplicate_seq.
+      st.max_seen_seq = seq;
+      st.seen_mask = 1;
+      st.refill_left = 0;
+    }
     st.dirty = true;
     Bump(cc.accepted);
     cc.last_sample_t_ns.store(m.input.sample.t_ns, std::memory_order_relaxed);
@@ -647,6 +662,27 @@ class WorkerPool::Worker {
     st.backwards_last_t_ns = t_ns;
     if (st.backwards_run < need) return false;
     st.backwards_run = 0;
+    return true;
+  }
+
+  // A sample of a restored channel's checkpointed past (seq <= the checkpointed one) from a
+  // writer's history: within refill_samples of that seq (a history of that depth that reaches the
+  // checkpoint goes no further back) and after the refill's previous sample in seq and time. At
+  // most refill_samples of them; anything else ends the refill, and the usual new-timeline rule
+  // applies again.
+  bool TakeAsRefill(ChannelState& st, std::uint64_t seq, std::int64_t t_ns) const {
+    if (st.refill_left == 0) return false;
+    const bool in_reach = st.last_seq - seq < pool_->options_.refill_samples;
+    const bool in_order =
+        st.refill_taken == 0 || (seq > st.refill_last_seq && t_ns >= st.refill_last_t_ns);
+    if (!in_reach || !in_order) {
+      st.refill_left = 0;
+      return false;
+    }
+    --st.refill_left;
+    ++st.refill_taken;
+    st.refill_last_seq = seq;
+    st.refill_last_t_ns = t_ns;
     return true;
   }
 

@@ -84,9 +84,10 @@ struct PoolOptions {
   // window restarts there (counted timeline_resets). 0 = never.
   std::uint32_t timeline_reset_after = 16;
   // > 0: a channel restored from a checkpoint takes up to this many samples with a seq at or
-  // below its checkpointed one as history its publisher sends again (a RELIABLE +
-  // TRANSIENT_LOCAL writer refilling the outage), counted duplicate_seq, not as evidence of a new
-  // timeline; this ends at the first newer seq. 0 = such samples count as any old seq does
+  // below its checkpointed one, and less than this many below it, in increasing seq and time, as
+  // history its publisher sends again (a RELIABLE + TRANSIENT_LOCAL writer refilling the outage):
+  // counted duplicate_seq, not as evidence of a new timeline. The first sample that is none of
+  // these, or a newer seq, ends it. 0 = such samples count as any old seq does
   // (dds.refill_history_depth).
   std::uint32_t refill_samples = 0;
   // Overload sheds estimates, not samples. A due estimate (by count, sample time or wall clock)

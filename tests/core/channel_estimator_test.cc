@@ -32,20 +32,22 @@ TEST(ChannelEstimator, RefusesBadSamplesWithTheirReasonAndKeepsTheWindow) {
 TEST(ChannelEstimator, RefusesTimesWhoseDifferencesWouldOverflow) {
   constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
   constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
-  EXPECT_TRUE(CheckTime(kMaxAbsTimeNs).ok());
-  EXPECT_TRUE(CheckTime(-kMaxAbsTimeNs).ok());
-  EXPECT_EQ(CheckTime(kMaxAbsTimeNs + 1).error().code, ErrorCode::kTimeOutOfRange);
-  EXPECT_EQ(CheckTime(-kMaxAbsTimeNs - 1).error().code, ErrorCode::kTimeOutOfRange);
+  constexpr std::int64_t kLast = kMaxAbsTimeNs - 1;  // the extreme stamps still accepted
+  EXPECT_TRUE(CheckTime(kLast).ok());
+  EXPECT_TRUE(CheckTime(-kLast).ok());
+  EXPECT_EQ(CheckTime(kMaxAbsTimeNs).error().code, ErrorCode::kTimeOutOfRange);
+  EXPECT_EQ(CheckTime(-kMaxAbsTimeNs).error().code, ErrorCode::kTimeOutOfRange);
   EXPECT_EQ(ToString(ErrorCode::kTimeOutOfRange), "time_out_of_range");
 
   ChannelEstimator sut(ChannelConfig{});
   EXPECT_EQ(sut.Add({kMin, 0.1, 0.2, 0, 0}).error().code, ErrorCode::kTimeOutOfRange);
-  ASSERT_TRUE(sut.Add({-kMaxAbsTimeNs, 0.1, 0.2, 0, 0}).ok());
+  ASSERT_TRUE(sut.Add({-kLast, 0.1, 0.2, 0, 0}).ok());
   ASSERT_TRUE(sut.Add({0, 0.1, 0.2, 0, 0}).ok());
-  ASSERT_TRUE(sut.Add({kMaxAbsTimeNs, 0.1, 0.2, 0, 0}).ok());
+  ASSERT_TRUE(sut.Add({kLast, 0.1, 0.2, 0, 0}).ok());
+  EXPECT_EQ(sut.Add({kMaxAbsTimeNs, 0.1, 0.2, 0, 0}).error().code, ErrorCode::kTimeOutOfRange);
   EXPECT_EQ(sut.Add({kMax, 0.1, 0.2, 0, 0}).error().code, ErrorCode::kTimeOutOfRange);
   EXPECT_EQ(sut.accepted(), 3u);
-  EXPECT_EQ(sut.last_t_ns(), kMaxAbsTimeNs);
+  EXPECT_EQ(sut.last_t_ns(), kLast);
 
   ChannelConfig too_long;
   too_long.window_ns = kMaxAbsTimeNs + 1;

@@ -173,6 +173,19 @@ TEST(PassSplit, PlanarPassesAreNotSplit) {
 
 // A 10 min pass at 50 Hz (30,000 samples) held in 2048 bins: the estimate from the bins is at the
 // CRLB of all the raw samples, on planar cells of the accuracy grid's kind.
+// The extreme stamps CheckTime accepts, 2^63 - 2 ns apart: the gap test takes their difference
+// without overflow (undefined behaviour under UBSan if it did) and closes the first pass.
+TEST(PassTracker, TheExtremeAcceptedStampsCloseAPassWithoutOverflow) {
+  constexpr std::int64_t kLast = kMaxAbsTimeNs - 1;
+  PassTracker sut(PassConfig{});
+  std::vector<PassEstimate> finished;
+  EXPECT_FALSE(sut.Add({-kLast, 0.1, 0.2, 1e-5, 1e-5}, &finished));
+  EXPECT_TRUE(sut.Add({kLast, 0.1, 0.3, 1e-5, 1e-5}, &finished));
+  ASSERT_EQ(finished.size(), 1u);
+  EXPECT_EQ(finished[0].t_first_ns, -kLast);
+  EXPECT_EQ(finished[0].end, PassEnd::kGap);
+}
+
 TEST(PassBinning, WholePassEstimateFromBoundedBinsIsWithinTheRawCrlb) {
   struct Cell {
     double inclination_deg, arc_deg;

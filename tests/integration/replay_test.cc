@@ -132,7 +132,10 @@ TEST(Replay, NumbersEachChannelInTimeOrderAndPacesBySpeed) {
     std::ofstream o(csv);
     o << "channel_id,t_s,beta_deg,alpha_deg\n"
          "b,10.6,20,31\nb,10.2,20,30\na,10.0,10,1\na,10.4,10,2\nb,10.8,20,32\na,10.2,10,3\n"
-         "a,11.0,10,4\n";
+         "a,11.0,10,4\n"
+         // Beyond 2^62 ns: not sent, counted, the first named (before, t_s = -1e300 became
+         // INT64_MIN and the pacing's time difference overflowed).
+         "a,-1e300,10,5\nb,1e300,20,33\n";
   }
   Child replay({kExe, "replay", "--input", csv, "--domain", std::to_string(domain), "--speed", "4",
                 "--wait-match-s", "0", "--settle-ms", "0", "--linger-ms", "0"},
@@ -151,6 +154,10 @@ TEST(Replay, NumbersEachChannelInTimeOrderAndPacesBySpeed) {
   EXPECT_EQ(s["channels"]["b"]["last_t_ns"], 10'800'000'000LL);
   EXPECT_NEAR(s["file_span_s"].get<double>(), 1.0, 1e-9);
   EXPECT_GE(s["elapsed_s"].get<double>(), 0.25);
+  EXPECT_EQ(s["samples_in_file"], 9);
+  EXPECT_EQ(s["samples_time_out_of_range"], 2);
+  EXPECT_NE(replay.Stderr().find("mixed.csv:9: channel a: time beyond 2^62 ns"), std::string::npos)
+      << replay.Stderr();
 }
 
 // A TDM's epochs (TAI since 1958 in the reader) go out as the wire's POSIX ns of UTC: a TDM

@@ -452,5 +452,18 @@ TEST(GoniobiasTdmOut, CsvTimesBefore1972NeedTheT0Flag) {
   std::filesystem::remove(out);
 }
 
+// A t_s of 4.5e9 s (accepted: below 2^62 ns) after a --tdm-t0 in 2199 is past int64 nanoseconds:
+// refused with the channel named (before, the sum overflowed, undefined behaviour).
+TEST(GoniobiasTdmOut, ACsvTimeBeyondAnyEpochAfterTheT0IsRefused) {
+  const std::string csv = WriteCsv("late.csv", 4.5e9, false);
+  const std::string out = csv + ".tdm";
+  const testing::CommandResult r = RunGoniobias("estimate --input " + csv + " --tdm-out " + out +
+                                                " --tdm-t0 2199-01-01T00:00:00");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("beyond any epoch"), std::string::npos) << r.err;
+  std::filesystem::remove(csv);
+  std::filesystem::remove(out);
+}
+
 }  // namespace
 }  // namespace goniobias::cli

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <random>
 #include <string>
@@ -191,13 +192,15 @@ TEST(PoolCheckpoint, ARefilledPoolEstimatesFromFullWindowsWithTheOldNumbers) {
 }
 
 // A channel fed seq 1..200 and checkpointed, restored into a new pool with `options`, which then
-// receives the channel's samples [first, end) (seq first+1 .. end) and is drained.
+// receives the channel's samples [first, end) (seq first+1 .. end; `edit` may change each) and is
+// drained.
 struct Restarted {
   std::unique_ptr<RecordingSink> sink = std::make_unique<RecordingSink>();
   std::unique_ptr<WorkerPool> pool;
   [[nodiscard]] const ChannelCounters& counters() const { return pool->channel_counters(0); }
 };
-Restarted RestoreThenSend(std::uint64_t seed, const PoolOptions& options, int first, int end) {
+Restarted RestoreThenSend(std::uint64_t seed, const PoolOptions& options, int first, int end,
+                          const std::function<void(int, InputSample*)>& edit = {}) {
   std::mt19937_64 rng(seed);
   const std::vector<PlanarChannel> channels{MakeChannel(rng)};
   RecordingSink before;
@@ -208,7 +211,9 @@ Restarted RestoreThenSend(std::uint64_t seed, const PoolOptions& options, int fi
   r.pool->Restore(ckpt);
   r.pool->Start();
   for (int i = first; i < end; ++i) {
-    EXPECT_EQ(r.pool->Submit("S0/T", channels[0].At(i, rng), 0), SubmitResult::kQueued);
+    InputSample s = channels[0].At(i, rng);
+    if (edit) edit(i, &s);
+    EXPECT_EQ(r.pool->Submit("S0/T", s, 0), SubmitResult::kQueued);
   }
   r.pool->StopAndDrain();
   return r;
@@ -255,6 +260,35 @@ TEST(PoolCheckpoint, AWritersHistoryRefillsTheOutageWithoutANewTimeline) {
       EXPECT_EQ(cc.timeline_resets.load(), 1u);  // the failure refill_samples prevents
     }
   }
+}
+
+// The refill rule does not hide a publisher that starts over: seq 1.. with its clock set back is
+// out of reach of a 150-sample history that ends at the checkpointed seq 200, so the usual rule
+// restarts the window after 16 such samples.
+TEST(PoolCheckpoint, APublisherThatStartsOverIsNotTakenForARefill) {
+  PoolOptions o = CheckpointPoolOptions();
+  o.refill_samples = 150;
+  o.timeline_reset_after = 16;
+  const Restarted r = RestoreThenSend(14, o, 0, 60, [](int i, InputSample* s) {
+    s->sample.t_ns -= 1'000'000'000'000LL;  // 1,000 s earlier than the checkpointed run
+    (void)i;
+  });
+  const ChannelCounters& cc = r.counters();
+  EXPECT_EQ(cc.timeline_resets.load(), 1u);
+  EXPECT_EQ(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)].load(), 15u);
+  EXPECT_EQ(cc.accepted.load(), 45u);
+}
+
+// A publisher that restarts its seq with its clock going on: every sample is new. Before, the
+// seen-window stayed on the checkpointed run and seq 137..200 of the new one were refused
+// duplicate_seq (64 good samples lost).
+TEST(PoolCheckpoint, ARestartedSeqWithTimeGoingOnLosesNothing) {
+  const Restarted r = RestoreThenSend(15, CheckpointPoolOptions(), 200, 420,
+                                      [](int i, InputSample* s) { s->seq = i - 199; });
+  const ChannelCounters& cc = r.counters();
+  EXPECT_EQ(cc.accepted.load(), 220u);
+  EXPECT_EQ(cc.rejected[static_cast<std::size_t>(RejectReason::kDuplicateSeq)].load(), 0u);
+  EXPECT_EQ(cc.timeline_resets.load(), 0u);
 }
 
 TEST(PoolCheckpoint, ChannelsBeyondTheLimitAndRefusedSamplesAreReportedNotRestored) {

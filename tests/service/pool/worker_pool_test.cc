@@ -507,6 +507,7 @@ TEST(WorkerPool, RefusesTimesBeyondTheRangeWithoutRestartingTheTimeline) {
   EXPECT_EQ(Rejected(cc, RejectReason::kTimeOutOfRange), 21u);
   EXPECT_EQ(cc.accepted.load(), 39u);
   EXPECT_EQ(cc.timeline_resets.load(), 0u);
+  EXPECT_EQ(cc.seq_gaps.load(), 0u);  // seq 11 was received; its stamp was refused
   EXPECT_EQ(ToString(RejectReason::kTimeOutOfRange), "time_out_of_range");
   ExpectAccounted(cc);
 }

@@ -119,7 +119,10 @@ class PassTracker {
   int bin_size_ = 1;
   // The unfinished bin: sums about its first sample.
   int pending_ = 0;
-  std::int64_t pending_t0_ns_ = 0, pending_dt_sum_ns_ = 0;
+  std::int64_t pending_t0_ns_ = 0;
+  // Offsets from pending_t0_ns_ summed in double: a bin of 2^14 samples spaced just under gap_ns
+  // sums beyond int64 (exact below 2^53 ns, 104 days, so no realistic bin centre changes).
+  double pending_dt_sum_ns_ = 0.0;
   double pending_alpha0_rad_ = 0.0;
   double sum_beta_ = 0.0, sum_dalpha_ = 0.0, sum_var_beta_ = 0.0, sum_var_alpha_ = 0.0;
   std::int64_t raw_in_pass_ = 0;

@@ -34,7 +34,7 @@ enum class ErrorCode : std::uint8_t {
   // Appended (values are stable): plausibility bounds of a sample (SampleBounds, types.h).
   kSigmaOutOfBounds,  // a non-zero sigma outside [min_sigma_rad, max_sigma_rad]
   kAlphaOutOfRange,   // |alpha| beyond max_abs_alpha_rad before it is wrapped
-  kTimeOutOfRange,    // |t_ns| beyond kMaxAbsTimeNs (types.h): differences would overflow
+  kTimeOutOfRange,    // |t_ns| >= kMaxAbsTimeNs (types.h): differences would overflow
 };
 
 // Stable, machine-readable names (used in JSON and on the DDS status topic).

@@ -33,10 +33,11 @@ struct Sample {
   double sigma_alpha_rad = 0.0;
 };
 
-// The largest |t_ns| a sample may carry: 2^62 ns, 146 years either side of whatever epoch the
+// A sample's |t_ns| must stay below this: 2^62 ns, 146 years either side of whatever epoch the
 // channel counts from. Every time difference core takes (gaps, windows, bin centres) is then
-// representable: two raw int64 stamps can be 2^64 apart, and one sample stamped near INT64_MIN
-// (a recorded t_s of -1e300 rounds there) made the next difference undefined behaviour.
+// below 2^63 and representable (the limit itself is excluded: 2^62 - (-2^62) is 2^63): two raw
+// int64 stamps can be 2^64 apart, and one sample stamped near INT64_MIN (a recorded t_s of
+// -1e300 rounds there) made the next difference undefined behaviour.
 inline constexpr std::int64_t kMaxAbsTimeNs = std::int64_t{1} << 62;
 
 // Wraps alpha into (-pi, pi]. Any number of 360-degree turns is accepted.
@@ -46,14 +47,14 @@ inline double NormalizeAlphaRad(double alpha_rad) {
   return a;
 }
 
-// Checks a time stamp against kMaxAbsTimeNs. Error: kTimeOutOfRange.
+// Checks a time stamp: |t_ns| < kMaxAbsTimeNs. Error: kTimeOutOfRange.
 inline Status CheckTime(std::int64_t t_ns) {
-  if (t_ns < -kMaxAbsTimeNs || t_ns > kMaxAbsTimeNs) return Error{ErrorCode::kTimeOutOfRange};
+  if (t_ns <= -kMaxAbsTimeNs || t_ns >= kMaxAbsTimeNs) return Error{ErrorCode::kTimeOutOfRange};
   return {};
 }
 
 // Checks one sample: finite angles and sigmas, beta within [-pi/2, pi/2], sigmas >= 0 (0 = "the
-// channel's default", see Sample), |t_ns| <= kMaxAbsTimeNs. Errors: kNonFinite, kBetaOutOfRange,
+// channel's default", see Sample), |t_ns| < kMaxAbsTimeNs. Errors: kNonFinite, kBetaOutOfRange,
 // kInvalidSigma, kTimeOutOfRange (with sample_index -1: the caller knows which sample it checked).
 // Thread-safe, never allocates.
 inline Status CheckSample(const Sample& s) {
