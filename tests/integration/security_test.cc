@@ -140,9 +140,16 @@ TEST_F(Security, PermittedSensorsEstimatesReachAPermittedConsumer) {
   Child monitor(Join(Join(MonitorArgs(40), {"--until-channels", "3", "--min-n-samples", "20"}),
                      SecurityArgs("consumer")),
                 dir_ + "/mon.out", dir_ + "/mon.err");
-  // Sensor A single samples, sensor B batches of 5: both topics under the secure profile.
+  // Sensor A single samples, sensor B batches of 5: both topics under the secure profile. B starts
+  // once A's writers matched: with the service, the monitor, A and B all starting within 0.2 s,
+  // the service's handshake with B never completed in one CI run (neither side logged it in
+  // 40 s), while every pair that authenticated went on normally.
   Child a(Join(SimulateArgs("A/", 2, 3), SecurityArgs("sensor_A")), dir_ + "/a.out",
           dir_ + "/a.err");
+  EXPECT_TRUE(testing::WaitUntil(
+      [&] { return testing::MetricValue(Metrics(), "goniobias_dds_sample_writers_matched") >= 1; },
+      seconds(30)))
+      << serve.Stderr();
   Child b(Join(Join(SimulateArgs("B/", 1, 3), {"--batch", "5"}), SecurityArgs("sensor_B")),
           dir_ + "/b.out", dir_ + "/b.err");
   EXPECT_EQ(a.Wait(seconds(40)).value_or(-1), 0) << a.Stderr();
