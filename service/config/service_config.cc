@@ -486,8 +486,8 @@ std::uint64_t EstimatedMemoryBytes(const ServiceConfig& c) {
   constexpr std::uint64_t kScratchBytesPerSample = 220;
   constexpr std::uint64_t kQueueBytesPerMessage = 56;
   constexpr std::uint64_t kHistoryBytesPerSample = 128;
-  // A pass tracker reserves its bins up front: a sample and a count per bin.
-  constexpr std::uint64_t kPassBytesPerBin = sizeof(core::Sample) + sizeof(std::int32_t);
+  // A pass tracker reserves its bins up front (pass.h).
+  constexpr std::uint64_t kPassBytesPerBin = core::PassTracker::kHeapBytesPerBin;
   const std::uint64_t window = c.channel.window_samples;
   const std::uint64_t workers = ToPoolOptions(c).workers;
   return c.max_channels * window * kRingBytesPerSample +

@@ -13,13 +13,20 @@
 // and every pass gets one estimate from all of its samples (EstimateBias: the same statuses and
 // validity tests as a window).
 //
-// Bounded memory (per channel): a pass is held as at most max_pass_bins bins. A bin is the mean
-// of k consecutive samples (time, beta, alpha unwrapped about the bin's first sample) with sigma
-// sqrt(sum sigma^2) / k; when the buffer is full, neighbouring bins are merged pairwise and k
-// doubles. Over a bin's short arc the track is straight in (beta, alpha) to second order, so the
-// mean is a sample of the same great circle with the noise of the mean: the bins carry the
-// information of the raw samples (pass_test.cc: RMSE within 1.2 x the raw pass's CRLB). Cost: one
-// accumulate per sample, one merge per doubling; memory max_pass_bins * sizeof(Sample).
+// Bounded memory (per channel): a pass is held as at most max_pass_bins bins. A bin stands for up
+// to k consecutive samples: its direction is the normalised sum of their unit vectors, its sigmas
+// those of that mean projected on its own frame, its time their mean. A sum of directions on one
+// great circle lies on that circle whatever the spread, so the bins keep the plane the estimate
+// rests on; a mean taken in (beta, alpha), as before, left it near the zenith by arcminutes and
+// read as bias and as manoeuvres. A bin is also bounded in extent (max_bin_extent_rad, the angle
+// its members' frames turn through), because the bias shift beta - S bends a bin's direction at
+// second order in its extent (internal/pass_bins.h gives the bound). When the buffer is full,
+// neighbouring bins within the extent limit merge and k doubles; a pass whose frames turn through
+// more than the buffer holds at that limit (near the zenith) raises the limit just as far as it
+// must. The estimate from the bins is at the raw
+// samples' bound (pass_binning_test.cc: legs 70-89.5 deg, low legs, orbits, bin sizes 1-64).
+// Cost: a frame (two sincos) and a few sums per sample, one merge round per doubling; memory
+// max_pass_bins * kHeapBytesPerBin.
 //
 // Thread safety: none (a channel belongs to one worker). Not allocation-free: the buffer is
 // reserved at construction, estimates are returned in vectors.
@@ -32,6 +39,7 @@
 #include <vector>
 
 #include "goniobias/core/estimator.h"
+#include "goniobias/core/pass_bin.h"
 #include "goniobias/core/types.h"
 
 namespace goniobias::core {
@@ -39,11 +47,14 @@ namespace goniobias::core {
 struct PassConfig {
   std::int64_t gap_ns = 60'000'000'000LL;  // a larger step in sample time starts a new pass
   std::size_t max_pass_bins = 2048;        // memory bound of one pass (even, >= 64)
-  bool split_manoeuvres = true;            // scan a closed pass for plane changes
-  int min_segment_samples = 20;            // each side of a manoeuvre split keeps at least this
-  double split_false_alarm = 1e-7;         // per scan, on planar data (chi-square(3) quantile)
-  int max_manoeuvres_per_pass = 8;         // nested splits handled per pass
-  EstimatorOptions estimator;              // the per-pass estimate
+  // Extent bound of one bin: the angle its members' directions and elevation axes turn through.
+  // Near the zenith the azimuth turns fast, so bins there stay small.
+  double max_bin_extent_rad = 0.1 * kDegToRad;
+  bool split_manoeuvres = true;     // scan a closed pass for plane changes
+  int min_segment_samples = 20;     // each side of a manoeuvre split keeps at least this
+  double split_false_alarm = 1e-7;  // per scan, on planar data (chi-square(3) quantile)
+  int max_manoeuvres_per_pass = 8;  // nested splits handled per pass
+  EstimatorOptions estimator;       // the per-pass estimate
 };
 
 enum class PassEnd : std::uint8_t {
@@ -68,7 +79,7 @@ struct PassEstimate {
   std::int64_t t_first_ns = 0, t_last_ns = 0;
   std::int64_t n_raw_samples = 0;  // samples that went into the pass
   int n_bins = 0;                  // points the estimate was computed from
-  int bin_size = 1;                // raw samples per bin (1: unbinned)
+  int bin_size = 1;                // raw samples in its largest bin (1: unbinned)
   PassEnd end = PassEnd::kOpen;
   BiasEstimate estimate;  // over the whole pass
   [[nodiscard]] std::int64_t mid_t_ns() const { return t_first_ns + (t_last_ns - t_first_ns) / 2; }
@@ -104,27 +115,32 @@ class PassTracker {
   [[nodiscard]] std::span<const Sample> open_bins() const { return bins_; }
   [[nodiscard]] std::int64_t open_raw_samples() const { return raw_in_pass_; }
   [[nodiscard]] int next_index() const { return next_index_; }
-  // Bytes this channel's pass state holds on the heap.
+  // Bytes this channel's pass state holds on the heap, and what one bin of max_pass_bins costs.
+  static constexpr std::size_t kHeapBytesPerBin =
+      sizeof(Sample) + sizeof(std::int32_t) + 3 * sizeof(float);
   [[nodiscard]] std::size_t heap_bytes() const {
-    return bins_.capacity() * sizeof(Sample) + counts_.capacity() * sizeof(std::int32_t);
+    return bins_.capacity() * sizeof(Sample) + counts_.capacity() * sizeof(std::int32_t) +
+           (extents_.capacity() + pair_extents_.capacity() + scratch_.capacity()) * sizeof(float);
   }
 
  private:
   void FlushBin();
-  void MergePairs();
+  void Compact();
+  void MergeNeighbours(double limit_rad);
 
   PassConfig config_;
   std::vector<Sample> bins_;
   std::vector<std::int32_t> counts_;  // raw samples per bin
+  std::vector<float> extents_;        // each bin's extent (rad)
+  // Compaction's scratch (reserved): each neighbour pair's merged extent, and a copy to select in.
+  std::vector<float> pair_extents_, scratch_;
   int bin_size_ = 1;
-  // The unfinished bin: sums about its first sample.
-  int pending_ = 0;
-  std::int64_t pending_t0_ns_ = 0;
-  // Offsets from pending_t0_ns_ summed in double: a bin of 2^14 samples spaced just under gap_ns
-  // sums beyond int64 (exact below 2^53 ns, 104 days, so no realistic bin centre changes).
-  double pending_dt_sum_ns_ = 0.0;
-  double pending_alpha0_rad_ = 0.0;
-  double sum_beta_ = 0.0, sum_dalpha_ = 0.0, sum_var_beta_ = 0.0, sum_var_alpha_ = 0.0;
+  double extent_limit_rad_;  // max_bin_extent_rad, raised when a pass outgrows the buffer
+  // The unfinished bin: its sums, its first sample and frame, and how far its members turned.
+  PassBinSums pending_;
+  Sample pending_first_;
+  PassBinFrame pending_first_frame_;
+  double pending_min_cos_ = 1.0;
   std::int64_t raw_in_pass_ = 0;
   std::int64_t pass_first_ns_ = 0, last_t_ns_ = 0;
   bool has_last_ = false;
