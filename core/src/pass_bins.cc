@@ -28,14 +28,12 @@ void AddCovariance(const Vec& eb, const Vec& ea, double var_b, double var_t,
   (*c)[5] += var_b * eb[2] * eb[2];
 }
 
-Vec AzimuthDirection(double alpha_rad) { return {-std::sin(alpha_rad), std::cos(alpha_rad), 0.0}; }
-
 }  // namespace
 
 Frame FrameOf(double beta_rad, double alpha_rad) {
   const double cb = std::cos(beta_rad), sb = std::sin(beta_rad);
   const double ca = std::cos(alpha_rad), sa = std::sin(alpha_rad);
-  return {{cb * ca, cb * sa, sb}, {-sb * ca, -sb * sa, cb}};
+  return {{cb * ca, cb * sa, sb}, {-sb * ca, -sb * sa, cb}, {-sa, ca}};
 }
 
 double FrameCos(const Frame& a, const Frame& b) { return std::min(Dot(a.u, b.u), Dot(a.eb, b.eb)); }
@@ -45,7 +43,7 @@ void AddToBin(const Sample& s, const Frame& f, BinSums* sums) {
   sums->dt_sum_ns += static_cast<double>(s.t_ns - sums->t0_ns);
   for (int k = 0; k < 3; ++k) sums->u[k] += f.u[k];
   const double cb = f.eb[2];  // e_b's up component is cos(beta)
-  AddCovariance(f.eb, AzimuthDirection(s.alpha_rad), s.sigma_beta_rad * s.sigma_beta_rad,
+  AddCovariance(f.eb, {f.ea[0], f.ea[1], 0.0}, s.sigma_beta_rad * s.sigma_beta_rad,
                 s.sigma_alpha_rad * s.sigma_alpha_rad * cb * cb, &sums->cov);
   ++sums->count;
 }
@@ -58,7 +56,7 @@ void AddBinToBin(const Sample& bin, int count, BinSums* sums) {
   for (int k = 0; k < 3; ++k) sums->u[k] += n * f.u[k];
   // The bin's sigmas are those of its mean direction: its sum's covariance is n^2 times theirs.
   const double cb = f.eb[2];
-  AddCovariance(f.eb, AzimuthDirection(bin.alpha_rad),
+  AddCovariance(f.eb, {f.ea[0], f.ea[1], 0.0},
                 n * n * bin.sigma_beta_rad * bin.sigma_beta_rad,
                 n * n * bin.sigma_alpha_rad * bin.sigma_alpha_rad * cb * cb, &sums->cov);
   sums->count += count;
@@ -80,7 +78,7 @@ Sample Represent(const BinSums& sums, const Sample& first) {
   const double scale = norm > 1e-3 * sums.count ? norm : static_cast<double>(sums.count);
   const Frame f = FrameOf(out.beta_rad, out.alpha_rad);
   const double var_b = std::max(Quadratic(sums.cov, f.eb), 0.0);
-  const double var_t = std::max(Quadratic(sums.cov, AzimuthDirection(out.alpha_rad)), 0.0);
+  const double var_t = std::max(Quadratic(sums.cov, {f.ea[0], f.ea[1], 0.0}), 0.0);
   const double cb = std::max(std::cos(out.beta_rad), kMinCosBeta);
   out.sigma_beta_rad = std::sqrt(var_b) / scale;
   out.sigma_alpha_rad = std::sqrt(var_t) / scale / cb;

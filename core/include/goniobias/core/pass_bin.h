@@ -7,9 +7,11 @@
 
 namespace goniobias::core {
 
-// A sample's local frame: direction u and e_b = du/dbeta (unit vectors, north-east-up for az/el).
+// A sample's local frame: direction u, e_b = du/dbeta and the unit azimuth direction e_a (unit
+// vectors, north-east-up for az/el; e_a has no up component).
 struct PassBinFrame {
   std::array<double, 3> u{}, eb{};
+  std::array<double, 2> ea{};
 };
 
 // Running sums of one bin. Time offsets from t0 summed in double (a bin of 2^14 samples spaced
