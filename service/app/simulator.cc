@@ -86,7 +86,10 @@ void Simulator::EmitOne(std::uint32_t k, std::uint64_t tick, std::vector<InputSa
   in.seq = ++s.seq;
   in.sample.t_ns = opt_.t0_ns + static_cast<std::int64_t>(std::llround(dt_s * 1e9));
   in.sample.beta_rad = beta_true + t.s_beta_rad + t.sigma_beta_rad * nb;
-  in.sample.alpha_rad = alpha_true + t.s_alpha_rad + t.sigma_alpha_rad * na;
+  // Sent within one turn, as a sensor reports its azimuth: an arc of many turns swept unwrapped
+  // would leave the service's bound (SampleBounds::max_abs_alpha_rad, four turns) and be refused.
+  in.sample.alpha_rad =
+      core::NormalizeAlphaRad(alpha_true + t.s_alpha_rad + t.sigma_alpha_rad * na);
   in.sample.sigma_beta_rad = opt_.send_sigmas ? t.sigma_beta_rad : 0.0;
   in.sample.sigma_alpha_rad = opt_.send_sigmas ? t.sigma_alpha_rad : 0.0;
 

@@ -1,12 +1,17 @@
-// The simulator's fault injection, offline: what its truth says it injected is what it emits, so
-// the live fault tests can hold the service's counters to exact numbers.
+// The simulator offline: what its truth says it injected is what it emits, so the live fault
+// tests can hold the service's counters to exact numbers; and what it sends stays within the
+// service's default bounds.
 #include "app/simulator.h"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdint>
 #include <set>
 #include <vector>
+
+#include "config/service_config.h"
+#include "goniobias/core/types.h"
 
 namespace goniobias::service {
 namespace {
@@ -77,6 +82,43 @@ TEST(SimulatorFaults, TruthCountsWhatAReceiverCanSee) {
   }
   EXPECT_GT(reordered, 0u);
   EXPECT_EQ(edge_dropouts, 2u) << "seed 92 drops ch00005's first and last sample";
+}
+
+// An arc of many turns (the soak's --arc-deg 3000: 8.3 turns) goes out wrapped into one turn,
+// so the service's default bound refuses none of it; the absurd-alpha fault still goes out as is.
+TEST(SimulatorAlpha, AnArcOfManyTurnsIsSentWithinTheServicesBound) {
+  SimulatorOptions o;
+  o.channels = 4;
+  o.rate_hz = 100.0;
+  o.duration_s = 10.0;
+  o.arc_rad = 3000.0 * core::kDegToRad;
+  o.seed = 26;
+  o.fault_channels = 1;
+  o.fault_rate = 0.05;
+  o.faults.absurd = true;
+  Simulator sim(o);
+  const core::SampleBounds service_default = ServiceConfig{}.channel.bounds;
+  std::uint64_t refused_good = 0, refused_absurd = 0, beyond_one_turn = 0, sent = 0;
+  std::vector<InputSample> out;
+  for (std::uint64_t tick = 0; tick < sim.total_ticks(); ++tick) {
+    for (std::uint32_t k = 0; k < o.channels; ++k) {
+      out.clear();
+      sim.Emit(k, tick, &out);
+      for (const InputSample& s : out) {
+        ++sent;
+        const bool absurd = std::abs(s.sample.alpha_rad) > 1e100;
+        if (!absurd && std::abs(s.sample.alpha_rad) > core::kPi) ++beyond_one_turn;
+        const core::Status bounds = core::CheckSampleBounds(s.sample, service_default);
+        if (!bounds.ok() && bounds.error().code == core::ErrorCode::kAlphaOutOfRange) {
+          ++(absurd ? refused_absurd : refused_good);
+        }
+      }
+    }
+  }
+  EXPECT_EQ(refused_good, 0u) << "of " << sent << " samples";
+  EXPECT_EQ(beyond_one_turn, 0u) << "of " << sent << " samples";
+  EXPECT_EQ(refused_absurd, sim.truth()[0].injected_absurd_alpha);
+  EXPECT_GT(sim.truth()[0].injected_absurd_alpha, 0u);
 }
 
 }  // namespace
