@@ -70,17 +70,18 @@ ChannelRegistry::Lookup ChannelRegistry::FindOrInsert(std::string_view id) {
   std::memcpy(k.bytes, id.data(), id.size());
   k.length = static_cast<std::uint8_t>(id.size());
   k.hash.store(h, std::memory_order_relaxed);
-  // Seqlock writer: the slot's generation is even since Release(); the fence orders that store
-  // before the word stores, so a reader that sees a new word also sees the generation changed.
-  std::atomic_thread_fence(std::memory_order_release);
+  // Seqlock writer: the slot's generation is even since Release(). Each word is a release store,
+  // so a reader whose acquire load sees a new word also sees that generation store (or a later
+  // one) when it loads the generation again: its copy is discarded. The ordering lives in the
+  // atomics themselves, not in a stand-alone fence, which TSan does not model.
   char padded[kMaxChannelIdLength] = {};
   std::memcpy(padded, id.data(), id.size());
   for (std::size_t w = 0; w < kWords; ++w) {
     std::uint64_t word;
     std::memcpy(&word, padded + 8 * w, 8);
-    k.words[w].store(word, std::memory_order_relaxed);
+    k.words[w].store(word, std::memory_order_release);
   }
-  k.shared_length.store(k.length, std::memory_order_relaxed);
+  k.shared_length.store(k.length, std::memory_order_release);
   // SYNC POINT: an odd generation published with release: a reader that acquires it sees the
   // words above (CopyId).
   k.generation.store(k.generation.load(std::memory_order_relaxed) + 1, std::memory_order_release);
@@ -133,14 +134,14 @@ bool ChannelRegistry::CopyId(std::uint32_t index, ChannelIdCopy* out) const {
   const Key& k = keys_[index];
   const std::uint32_t g1 = k.generation.load(std::memory_order_acquire);
   if (!IsLive(g1)) return false;
+  // Seqlock reader: acquire loads, so the second generation load below cannot be satisfied from
+  // before a word store it read (FindOrInsert), and is not reordered before them.
   char buf[kMaxChannelIdLength];
   for (std::size_t w = 0; w < kWords; ++w) {
-    const std::uint64_t word = k.words[w].load(std::memory_order_relaxed);
+    const std::uint64_t word = k.words[w].load(std::memory_order_acquire);
     std::memcpy(buf + 8 * w, &word, 8);
   }
-  const std::uint8_t length = k.shared_length.load(std::memory_order_relaxed);
-  // Seqlock: the fence keeps the loads above before the second generation load.
-  std::atomic_thread_fence(std::memory_order_acquire);
+  const std::uint8_t length = k.shared_length.load(std::memory_order_acquire);
   if (k.generation.load(std::memory_order_relaxed) != g1) return false;
   std::memcpy(out->bytes, buf, sizeof buf);
   out->length = length;

@@ -1077,18 +1077,17 @@ void WorkerPool::ReclaimRetired() {
 }
 
 void WorkerPool::FreeSlot(std::uint32_t index) {
-  // The generation turns even first; the fence orders that before the counters are zeroed, so a
-  // reader that saw a zeroed counter and re-checks the generation (acquire fence, then load)
-  // knows the slot changed and drops what it read (StatusPublisher).
+  // The generation turns even first; the counters are then zeroed with release stores, so a
+  // reader that saw a zeroed counter (acquire load) and re-checks the generation knows the slot
+  // changed and drops what it read (StatusPublisher). No stand-alone fence: TSan models none.
   registry_.Release(index);
-  std::atomic_thread_fence(std::memory_order_release);
   ChannelCounters& cc = channels_[index];
   // Fold into the retired totals, then zero: the service-wide identity received = accepted +
   // rejected keeps holding after the release (readers may see a sample twice for an instant).
   auto fold = [](std::atomic<std::uint64_t>& into, std::atomic<std::uint64_t>& from) {
     into.store(into.load(std::memory_order_relaxed) + from.load(std::memory_order_relaxed),
                std::memory_order_relaxed);
-    from.store(0, std::memory_order_relaxed);
+    from.store(0, std::memory_order_release);
   };
   fold(retired_.received, cc.received);
   fold(retired_.accepted, cc.accepted);
@@ -1097,9 +1096,9 @@ void WorkerPool::FreeSlot(std::uint32_t index) {
   fold(retired_.seq_gaps, cc.seq_gaps);
   fold(retired_.seq_reordered, cc.seq_reordered);
   fold(retired_.timeline_resets, cc.timeline_resets);
-  cc.last_receive_wall_ns.store(0, std::memory_order_relaxed);
-  cc.last_sample_t_ns.store(0, std::memory_order_relaxed);
-  cc.last_estimate_status.store(0xFF, std::memory_order_relaxed);
+  cc.last_receive_wall_ns.store(0, std::memory_order_release);
+  cc.last_sample_t_ns.store(0, std::memory_order_release);
+  cc.last_estimate_status.store(0xFF, std::memory_order_release);
   // `failure` keeps its old text until a new failure rewrites it: readers only read it after an
   // acquire of failed == true of the current generation.
   cc.failed.store(false, std::memory_order_relaxed);
