@@ -3,35 +3,20 @@
 
 #include <sstream>
 
-#include "app/pool_totals.h"
-
 namespace goniobias::service {
 
-std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
-  const WorkerPool& pool = m.pool;
-  const PoolTotals t = SumPoolCounters(pool);
-  const SampleIngest::Counters in = m.ingest.counters();
-  const EstimatePublisher::Counters out = m.publisher.counters();
-  std::ostringstream os;
+namespace {
+void Head(std::ostream& os, const char* name, const char* type, const char* help) {
+  os << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
+}
+}  // namespace
+
+void AppendSampleAccounting(const PoolTotals& t, std::ostream& os) {
   auto head = [&](const char* name, const char* type, const char* help) {
-    os << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
+    Head(os, name, type, help);
   };
-  // One sample per worker, labelled worker="w".
-  auto per_worker = [&](const char* name, auto value) {
-    for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
-      os << name << "{worker=\"" << w << "\"} " << value(w) << '\n';
-    }
-  };
-  head("goniobias_up", "gauge", "1 while serving, 0 while shutting down");
-  os << "goniobias_up " << (shutting_down ? 0 : 1) << '\n';
-  head("goniobias_channels_active", "gauge", "channels holding a slot");
-  os << "goniobias_channels_active " << t.channels_live << '\n';
-  head("goniobias_channels_expired_total", "counter",
-       "channels whose slot was freed after pool.channel_expiry_s without a sample");
-  os << "goniobias_channels_expired_total " << t.channels_expired << '\n';
-  head("goniobias_channels_max", "gauge", "configured max_channels");
-  os << "goniobias_channels_max " << pool.registry().capacity() << '\n';
-  head("goniobias_samples_received_total", "counter", "samples of known channels received");
+  head("goniobias_samples_received_total", "counter",
+       "samples received: accepted plus every refusal, those before any channel state included");
   os << "goniobias_samples_received_total " << t.received << '\n';
   head("goniobias_samples_accepted_total", "counter", "samples stored in a channel window");
   os << "goniobias_samples_accepted_total " << t.accepted << '\n';
@@ -49,7 +34,34 @@ std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
   // Secure profile: samples of a channel whose sensor the writer is not permitted for, refused
   // by the ingest before any channel state (dds/sample_ingest.h).
   os << "goniobias_samples_rejected_total{reason=\"sensor_not_permitted\"} "
-     << in.samples_sensor_not_permitted << '\n';
+     << t.rejected_sensor_not_permitted << '\n';
+}
+
+std::string PrometheusText(const MetricsSources& m, bool shutting_down) {
+  const WorkerPool& pool = m.pool;
+  const SampleIngest::Counters in = m.ingest.counters();
+  const PoolTotals t = SumPoolCounters(pool, in.samples_sensor_not_permitted);
+  const EstimatePublisher::Counters out = m.publisher.counters();
+  std::ostringstream os;
+  auto head = [&](const char* name, const char* type, const char* help) {
+    Head(os, name, type, help);
+  };
+  // One sample per worker, labelled worker="w".
+  auto per_worker = [&](const char* name, auto value) {
+    for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
+      os << name << "{worker=\"" << w << "\"} " << value(w) << '\n';
+    }
+  };
+  head("goniobias_up", "gauge", "1 while serving, 0 while shutting down");
+  os << "goniobias_up " << (shutting_down ? 0 : 1) << '\n';
+  head("goniobias_channels_active", "gauge", "channels holding a slot");
+  os << "goniobias_channels_active " << t.channels_live << '\n';
+  head("goniobias_channels_expired_total", "counter",
+       "channels whose slot was freed after pool.channel_expiry_s without a sample");
+  os << "goniobias_channels_expired_total " << t.channels_expired << '\n';
+  head("goniobias_channels_max", "gauge", "configured max_channels");
+  os << "goniobias_channels_max " << pool.registry().capacity() << '\n';
+  AppendSampleAccounting(t, os);
   head("goniobias_timeline_resets_total", "counter",
        "channel windows restarted on a publisher's new timeline (clock reset, replay)");
   os << "goniobias_timeline_resets_total " << t.timeline_resets << '\n';

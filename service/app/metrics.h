@@ -4,9 +4,11 @@
 #pragma once
 
 #include <cstdint>
+#include <ostream>
 #include <string>
 
 #include "app/estimate_sink.h"
+#include "app/pool_totals.h"
 #include "app/store_sink.h"
 #include "dds/estimate_publisher.h"
 #include "dds/sample_ingest.h"
@@ -28,6 +30,9 @@ struct MetricsSources {
   const StoringSink* store = nullptr;        // the sensor store (store.dir); null: not shown
   const JointTrackStage* joint = nullptr;    // joint tracks (station.sensors); null: not shown
 };
+
+// The sample accounting of the exposition (received, accepted, rejected by reason), from `t`.
+void AppendSampleAccounting(const PoolTotals& t, std::ostream& os);
 
 // The whole exposition. Any thread; allocates the text.
 std::string PrometheusText(const MetricsSources& m, bool shutting_down);

@@ -1,10 +1,13 @@
 // Pool totals (see pool_totals.h).
 #include "app/pool_totals.h"
 
+#include <fmt/format.h>
+
 namespace goniobias::service {
 
-PoolTotals SumPoolCounters(const WorkerPool& pool) {
+PoolTotals SumPoolCounters(const WorkerPool& pool, std::uint64_t rejected_sensor_not_permitted) {
   PoolTotals t;
+  t.rejected_sensor_not_permitted = rejected_sensor_not_permitted;
   const std::uint32_t n = pool.registry().size();
   for (std::uint32_t i = 0; i < n; ++i) {
     const ChannelCounters& c = pool.channel_counters(i);
@@ -35,9 +38,17 @@ PoolTotals SumPoolCounters(const WorkerPool& pool) {
   t.channels_live = pool.registry().live();
   t.channels_expired = pool.ingest_counters().channels_expired.load(std::memory_order_relaxed);
   for (std::uint64_t r : t.rejected) t.rejected_all += r;
-  t.rejected_all +=
-      t.rejected_channel_limit + t.rejected_invalid_channel_id + t.rejected_sensor_quota;
+  // Refused before any channel state: received and rejected both (the identity counts every
+  // sample the instance was given, docs/service.md "Input validation and accounting").
+  const std::uint64_t before_state = t.rejected_channel_limit + t.rejected_invalid_channel_id +
+                                     t.rejected_sensor_quota + t.rejected_sensor_not_permitted;
+  t.received += before_state;
+  t.rejected_all += before_state;
   return t;
+}
+
+std::string AccountingSummary(const PoolTotals& t) {
+  return fmt::format("received {} accepted {} rejected {}", t.received, t.accepted, t.rejected_all);
 }
 
 }  // namespace goniobias::service

@@ -28,10 +28,12 @@
 #include "app/logging.h"
 #include "app/metrics.h"
 #include "app/pool_totals.h"
+#include "app/readiness.h"
 #include "app/serve_options.h"
 #include "app/status_publisher.h"
 #include "app/stop_signals.h"
 #include "app/store_sink.h"
+#include "app/window_checkpoint.h"
 #include "common/clock.h"
 #include "dds/estimate_publisher.h"
 #include "dds/fastdds_log.h"
@@ -115,104 +117,6 @@ class FailureLog {
   std::uint64_t expired_logged_ = 0;
 };
 
-// The window checkpoint (checkpoint.dir): read once before the pool starts, written on its
-// interval by the main thread and once after the drain. Failures are logged (once per kind until
-// a write succeeds again) and never stop the service: the checkpoint only shortens a restart.
-class WindowCheckpoint {
- public:
-  explicit WindowCheckpoint(const CheckpointConfig& c)
-      : path_(c.dir.empty() ? "" : c.dir + "/windows.ckpt"),
-        interval_ms_(c.interval_s * 1000),
-        next_ms_(SteadyMs() + interval_ms_) {}
-  bool enabled() const { return !path_.empty(); }
-
-  // Before pool.Start(). A file that does not read whole is moved aside (kept for a post-mortem)
-  // and the service starts with empty windows.
-  void Restore(WorkerPool& pool) {
-    if (!enabled()) return;
-    bool missing = false;
-    const CheckpointReadResult r = ReadCheckpointFile(path_, &missing);
-    if (missing) {
-      spdlog::info("serve: no window checkpoint at {} yet: windows start empty", path_);
-      return;
-    }
-    if (!r.error.empty()) {
-      const std::string aside = path_ + ".corrupt";
-      const bool moved = std::rename(path_.c_str(), aside.c_str()) == 0;
-      spdlog::error("serve: window checkpoint refused ({}); {}; windows start empty", r.error,
-                    moved ? "moved aside to " + aside : "could not move it aside");
-      return;
-    }
-    const RestoreReport rep = pool.Restore(r.channels);
-    spdlog::info("serve: restored {} channel windows ({} samples) from {}{}", rep.channels,
-                 rep.samples, path_,
-                 rep.channels_refused + rep.samples_refused > 0
-                     ? fmt::format("; refused {} channels, {} samples (first: {})",
-                                   rep.channels_refused, rep.samples_refused, rep.first_refusal)
-                     : std::string());
-  }
-
-  // Main thread, on the interval (final: after the drain, whatever the interval). The workers
-  // copy their windows (Snapshot: tens of ms for 10,000 channels); the file is encoded and
-  // written on a thread of its own (seconds for 100 MB with its fsync), so that status
-  // publishing does not wait. An interval that comes while the previous write still runs is
-  // skipped (logged at debug). The final write waits for any write in flight, then writes.
-  void MaybeWrite(WorkerPool& pool, std::int64_t now_ms, bool final_write) {
-    if (!enabled()) return;
-    if (!final_write && (interval_ms_ <= 0 || now_ms < next_ms_)) return;
-    next_ms_ = now_ms + interval_ms_;
-    if (writing_.valid()) {
-      if (!final_write && writing_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) {
-        spdlog::debug("serve: window checkpoint still being written: this interval skipped");
-        return;
-      }
-      Finished(writing_.get(), false);
-    }
-    const std::int64_t t0 = SteadyMs();
-    auto windows = std::make_shared<std::vector<ChannelCheckpoint>>();
-    if (!pool.Snapshot(windows.get(), 5000)) {
-      Failed("the workers did not hand over their windows within 5 s (or ran out of memory)");
-      return;
-    }
-    const std::int64_t snapshot_ms = SteadyMs() - t0;
-    writing_ = std::async(std::launch::async, [path = path_, windows, t0, snapshot_ms] {
-      const std::string e = WriteCheckpointFile(path, *windows);
-      return Outcome{e, windows->size(), snapshot_ms, SteadyMs() - t0};
-    });
-    if (final_write) Finished(writing_.get(), true);
-  }
-
- private:
-  struct Outcome {
-    std::string error;
-    std::size_t channels;
-    std::int64_t snapshot_ms, total_ms;
-  };
-  void Finished(const Outcome& o, bool final_write) {
-    if (!o.error.empty()) {
-      Failed(o.error);
-      return;
-    }
-    if (!last_error_.empty()) spdlog::info("serve: window checkpoint written again to {}", path_);
-    last_error_.clear();
-    spdlog::log(final_write ? spdlog::level::info : spdlog::level::debug,
-                "serve: window checkpoint of {} channels written to {} in {} ms (windows copied "
-                "in {} ms)",
-                o.channels, path_, o.total_ms, o.snapshot_ms);
-  }
-  void Failed(const std::string& what) {
-    if (what != last_error_) {
-      spdlog::error("serve: window checkpoint not written ({}); the previous one stays", what);
-    }
-    last_error_ = what;
-  }
-  std::string path_;
-  std::int64_t interval_ms_;
-  std::int64_t next_ms_;
-  std::string last_error_;
-  std::future<Outcome> writing_;  // the write in flight, if any
-};
-
 // Runs until a signal or max_runtime_s, publishing status on its period and writing the window
 // checkpoint on its own. Returns the signal (0: max runtime reached).
 int WaitForStop(StopSignals& signals, StatusPublisher& status, FailureLog& failures,
@@ -239,36 +143,6 @@ int WaitForStop(StopSignals& signals, StatusPublisher& status, FailureLog& failu
       return sig;
     }
   }
-}
-
-// /readyz: ready while the service can do its job. Not ready, with the first reason found, when
-// it is shutting down, a worker has stopped (an exception at its thread entry: its channels are
-// no longer estimated), a worker's queue is 90 % full (samples are about to be refused), or no
-// DDS peer has been discovered: neither a discovery server nor a publisher of samples (liveness,
-// /healthz, stays 200 then: restarting the process would not help).
-HttpEndpoint::Readiness Readiness(const WorkerPool& pool, const Participant& participant,
-                                  const SampleIngest& ingest, bool shutting_down,
-                                  std::int64_t up_ms) {
-  if (shutting_down) return {false, "shutting down"};
-  for (std::uint32_t w = 0; w < pool.worker_count(); ++w) {
-    if (pool.worker_counters(w).errors.load(std::memory_order_relaxed) > 0) {
-      return {false, "worker " + std::to_string(w) + " stopped (see the log and /metrics)"};
-    }
-    // Estimates are shed before samples (their cadence stretches), so a queue this full means
-    // ingest itself no longer keeps up.
-    if (const std::size_t depth = pool.queue_depth(w);
-        depth * 10 >= pool.options().queue_capacity * 9) {
-      return {false, "worker " + std::to_string(w) + " queue at least 90 % full (" +
-                         std::to_string(depth) + " of " +
-                         std::to_string(pool.options().queue_capacity) +
-                         " messages): samples are about to be refused as queue_overflow"};
-    }
-  }
-  if (participant.remote_participants() == 0 && ingest.counters().sample_writers_matched == 0) {
-    return {false, "no DDS peer (no discovery server, publisher or consumer discovered) in " +
-                       std::to_string(up_ms / 1000) + " s"};
-  }
-  return {true, ""};
 }
 
 int RunServe(const ServeFlags& flags) {
@@ -302,6 +176,8 @@ int RunServe(const ServeFlags& flags) {
       cfg.ownership.liveliness_lease_ms, cfg.ownership.warmup_ms,
       cfg.security.enabled() ? "on" : "off");
   spdlog::debug("serve: effective config {}", ToJson(cfg));
+  // Its directory is created (or the start refused) before any DDS entity exists.
+  WindowCheckpoint checkpoint(cfg.checkpoint);
 
   if (const char* ds = std::getenv("ROS_DISCOVERY_SERVER"); ds != nullptr) {
     std::vector<std::string> missing = UnresolvedDiscoveryHosts(ds);
@@ -391,7 +267,6 @@ int RunServe(const ServeFlags& flags) {
                  cfg.station.estimate_clock_offset ? ", clock offset estimated" : "");
   }
   WorkerPool pool(pool_options, storing ? static_cast<EstimateSink*>(&*storing) : &sink);
-  WindowCheckpoint checkpoint(cfg.checkpoint);
   checkpoint.Restore(pool);  // before Start: the refilled windows' estimates are due at once
   pool.Start();
   // Shards follow sensors with the same map the workers use (pool_options.sensor_map).
@@ -419,8 +294,13 @@ int RunServe(const ServeFlags& flags) {
         cfg.http_address, cfg.http_port,
         [&] { return !shutting_down.load(std::memory_order_relaxed) && !AnyWorkerStopped(pool); },
         [&, t_start_ms] {
-          return Readiness(pool, participant, ingest, shutting_down.load(),
-                           SteadyMs() - t_start_ms);
+          ReadinessInputs in;
+          in.shutting_down = shutting_down.load();
+          in.up_ms = SteadyMs() - t_start_ms;
+          in.dds_peer =
+              participant.remote_participants() > 0 || ingest.counters().sample_writers_matched > 0;
+          in.checkpoint = &checkpoint;
+          return ServeReadiness(pool, in);
         },
         [&, sources] { return PrometheusText(sources, shutting_down.load()); });
   }
@@ -444,14 +324,13 @@ int RunServe(const ServeFlags& flags) {
   status.PublishService(true);
   publisher.Flush(300);
   http.reset();
-  const PoolTotals t = SumPoolCounters(pool);
+  const PoolTotals t = SumPoolCounters(pool, ingest.counters().samples_sensor_not_permitted);
   spdlog::info(
-      "serve: stopped after drain in {} ms: channels {} (expired {}) received {} accepted {} "
-      "rejected {} estimates {} other_shard {} held_warmup {} sensor_not_permitted {} "
-      "participants_unauthorized {}",
-      SteadyMs() - t_stop, t.channels_live, t.channels_expired, t.received, t.accepted,
-      t.rejected_all, t.estimates, shard.other_shard_samples(), sink.held(),
-      ingest.counters().samples_sensor_not_permitted, participant.participants_unauthorized());
+      "serve: stopped after drain in {} ms: channels {} (expired {}) {} estimates {} other_shard "
+      "{} held_warmup {} sensor_not_permitted {} participants_unauthorized {}",
+      SteadyMs() - t_stop, t.channels_live, t.channels_expired, AccountingSummary(t), t.estimates,
+      shard.other_shard_samples(), sink.held(), t.rejected_sensor_not_permitted,
+      participant.participants_unauthorized());
   if (AnyWorkerStopped(pool)) {
     // A restart policy (compose, Kubernetes) sees the failure in the exit status as well.
     spdlog::error("serve: exit status 1: a worker had stopped (logged above)");

@@ -4,7 +4,6 @@
 #include <atomic>
 #include <utility>
 
-#include "app/pool_totals.h"
 #include "common/clock.h"
 
 namespace goniobias::service {
@@ -41,13 +40,13 @@ void StatusPublisher::PublishChannels(bool force) {
     if (!live) continue;  // free slot
     const ChannelCounters& c = pool_.channel_counters(i);
     auto rejected = [&](RejectReason why) {
-      return c.rejected[static_cast<std::size_t>(why)].load(std::memory_order_relaxed);
+      return c.rejected[static_cast<std::size_t>(why)].load(std::memory_order_acquire);
     };
     ChannelStatusRecord r;
     r.channel_id = std::string(id.view());
     r.published_t_ns = now;
-    r.samples_received = c.received.load(std::memory_order_relaxed);
-    r.samples_accepted = c.accepted.load(std::memory_order_relaxed);
+    r.samples_received = c.received.load(std::memory_order_acquire);
+    r.samples_accepted = c.accepted.load(std::memory_order_acquire);
     // The wire has no "other" reason: a refusal code core added later counts as non_finite.
     r.rejected.non_finite = rejected(RejectReason::kNonFinite) + rejected(RejectReason::kOther);
     r.rejected.beta_out_of_range = rejected(RejectReason::kBetaOutOfRange);
@@ -55,14 +54,14 @@ void StatusPublisher::PublishChannels(bool force) {
     r.rejected.time_backwards = rejected(RejectReason::kTimeBackwards);
     r.rejected.duplicate_seq = rejected(RejectReason::kDuplicateSeq);
     r.rejected.queue_overflow = rejected(RejectReason::kQueueOverflow);
-    r.estimates_published = c.estimates.load(std::memory_order_relaxed);
-    r.last_sample_t_ns = c.last_sample_t_ns.load(std::memory_order_relaxed);
-    r.last_receive_t_ns = c.last_receive_wall_ns.load(std::memory_order_relaxed);
+    r.estimates_published = c.estimates.load(std::memory_order_acquire);
+    r.last_sample_t_ns = c.last_sample_t_ns.load(std::memory_order_acquire);
+    r.last_receive_t_ns = c.last_receive_wall_ns.load(std::memory_order_acquire);
     r.stale = r.last_receive_t_ns == 0 || now - r.last_receive_t_ns > stale_ns_;
-    const std::uint8_t status = c.last_estimate_status.load(std::memory_order_relaxed);
+    const std::uint8_t status = c.last_estimate_status.load(std::memory_order_acquire);
     if (status != 0xFF) r.last_estimate_status = static_cast<core::EstimateStatus>(status);
     r.worker = pool_.WorkerOf(i);
-    r.seq_gaps = c.seq_gaps.load(std::memory_order_relaxed);
+    r.seq_gaps = c.seq_gaps.load(std::memory_order_acquire);
     r.rejected.time_in_future = rejected(RejectReason::kTimeInFuture);
     r.rejected.sigma_out_of_bounds = rejected(RejectReason::kSigmaOutOfBounds);
     r.rejected.alpha_out_of_range = rejected(RejectReason::kAlphaOutOfRange);
@@ -70,13 +69,14 @@ void StatusPublisher::PublishChannels(bool force) {
     r.rejected.out_of_order = rejected(RejectReason::kOutOfOrder);
     r.rejected.worker_stopped = rejected(RejectReason::kWorkerStopped);
     r.rejected.time_out_of_range = rejected(RejectReason::kTimeOutOfRange);
-    r.seq_reordered = c.seq_reordered.load(std::memory_order_relaxed);
-    r.timeline_resets = c.timeline_resets.load(std::memory_order_relaxed);
-    r.estimates_deferred = c.estimates_deferred.load(std::memory_order_relaxed);
+    r.seq_reordered = c.seq_reordered.load(std::memory_order_acquire);
+    r.timeline_resets = c.timeline_resets.load(std::memory_order_acquire);
+    r.estimates_deferred = c.estimates_deferred.load(std::memory_order_acquire);
     if (c.failed.load(std::memory_order_acquire)) r.error = c.failure;  // written before the flag
-    const std::uint64_t rejected_total = c.rejected_total();
-    // Pairs with the fence in WorkerPool::FreeSlot: counters read as zeroed imply a new generation.
-    std::atomic_thread_fence(std::memory_order_acquire);
+    std::uint64_t rejected_total = 0;
+    for (const auto& x : c.rejected) rejected_total += x.load(std::memory_order_acquire);
+    // Acquire loads pair with the release stores that zero a freed slot's counters
+    // (WorkerPool::FreeSlot): a counter read as zeroed implies the generation below has moved.
     if (pool_.registry().generation(i) != id.generation) continue;
     Snapshot& s = last_[i];
     if (!force && s.valid && s.generation == id.generation && s.received == r.samples_received &&
@@ -99,33 +99,31 @@ void StatusPublisher::PublishChannels(bool force) {
   }
 }
 
+void SetServiceTotals(const PoolTotals& t, ServiceStatusRecord* r) {
+  r->channels_active = t.channels_live;
+  r->channels_expired = t.channels_expired;
+  r->rejected_sensor_not_permitted = t.rejected_sensor_not_permitted;
+  // One identity for the whole service, summed in one place (PoolTotals).
+  r->samples_received = t.received;
+  r->samples_accepted = t.accepted;
+  r->samples_rejected = t.rejected_all;
+  r->rejected_channel_limit = t.rejected_channel_limit;
+  r->rejected_invalid_channel_id = t.rejected_invalid_channel_id;
+  r->rejected_sensor_quota = t.rejected_sensor_quota;
+  r->estimates_published = t.estimates;
+}
+
 void StatusPublisher::PublishService(bool shutting_down) {
-  const PoolTotals t = SumPoolCounters(pool_);
+  SampleIngest::Counters in;
+  if (ingest_ != nullptr) in = ingest_->counters();
   ServiceStatusRecord r;
+  SetServiceTotals(SumPoolCounters(pool_, in.samples_sensor_not_permitted), &r);
   r.service_name = service_name_;
   r.published_t_ns = WallNs();
-  r.channels_active = t.channels_live;
   r.max_channels = pool_.registry().capacity();
-  r.rejected_sensor_not_permitted =
-      ingest_ != nullptr ? ingest_->counters().samples_sensor_not_permitted : 0;
-  // One identity for the whole service: received = accepted + rejected, where received counts
-  // the samples refused before any channel state too (channel limit, invalid id, sensor not
-  // permitted). Other shards' samples are neither: they are not this instance's.
-  r.samples_received = t.received + t.rejected_channel_limit + t.rejected_invalid_channel_id +
-                       t.rejected_sensor_quota + r.rejected_sensor_not_permitted;
-  r.samples_accepted = t.accepted;
-  r.samples_rejected = t.rejected_all + r.rejected_sensor_not_permitted;
-  r.rejected_channel_limit = t.rejected_channel_limit;
-  r.rejected_invalid_channel_id = t.rejected_invalid_channel_id;
-  r.estimates_published = t.estimates;
   r.shutting_down = shutting_down;
-  r.channels_expired = t.channels_expired;
-  r.rejected_sensor_quota = t.rejected_sensor_quota;
-  if (ingest_ != nullptr) {
-    const SampleIngest::Counters in = ingest_->counters();
-    r.dds_samples_lost = in.samples_lost;
-    r.dds_samples_rejected = in.samples_rejected;
-  }
+  r.dds_samples_lost = in.samples_lost;
+  r.dds_samples_rejected = in.samples_rejected;
   publisher_.WriteServiceStatus(r);
 }
 

@@ -12,11 +12,15 @@
 #include <string>
 #include <vector>
 
+#include "app/pool_totals.h"
 #include "dds/estimate_publisher.h"
 #include "dds/sample_ingest.h"
 #include "pool/worker_pool.h"
 
 namespace goniobias::service {
+
+// The sample accounting and channel counts of a ServiceStatus, from `t`.
+void SetServiceTotals(const PoolTotals& t, ServiceStatusRecord* r);
 
 class StatusPublisher {
  public:

@@ -1,5 +1,6 @@
 // Channel lifecycle, live: real serve / simulate / monitor processes on loopback UDP. A flood of
-// one-off ids takes every slot; once they expire, new good channels get slots and estimates.
+// one-off ids takes every slot; once they expire, new good channels get slots and estimates, and
+// /metrics, ServiceStatus and the stop log line each add up: received = accepted + Σ rejected.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -7,6 +8,8 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -32,6 +35,18 @@ double WaitForMetric(int port, const std::string& name, double want, seconds dea
     std::this_thread::sleep_for(milliseconds(50));
   }
   return v;
+}
+
+// Σ goniobias_samples_rejected_total over its reasons.
+double RejectedSum(const std::string& metrics) {
+  std::istringstream in(metrics);
+  std::string line;
+  double sum = 0;
+  const std::string name = "goniobias_samples_rejected_total{";
+  while (std::getline(in, line)) {
+    if (line.rfind(name, 0) == 0) sum += std::stod(line.substr(line.rfind(' ') + 1));
+  }
+  return sum;
 }
 
 std::uint64_t SamplesSent(const json& truth) {
@@ -107,9 +122,16 @@ TEST(ChannelLifecycleLive, FloodedSlotsExpireAndNewGoodChannelsGetThemWithEstima
   ASSERT_EQ(good.Wait(seconds(60)).value_or(-1), 0) << good.Stderr();
   const json truth = json::parse(Child::Slurp(dir + "/good.json"));
   const std::uint64_t good_sent = SamplesSent(truth);
-  // Every good sample counted before the stop (the estimates follow at the drain).
-  WaitForMetric(port, "goniobias_samples_received_total",
-                static_cast<double>(kMaxChannels + good_sent), seconds(20));
+  // Every sample counted before the stop (the estimates follow at the drain), the 32 refused
+  // channel_limit included: /metrics holds the identity too.
+  EXPECT_EQ(WaitForMetric(port, "goniobias_samples_received_total",
+                          static_cast<double>(flood_sent + good_sent), seconds(20)),
+            static_cast<double>(flood_sent + good_sent));
+  const std::string metrics = testing::HttpGet(port, "/metrics");
+  EXPECT_EQ(
+      testing::MetricValue(metrics, "goniobias_samples_received_total"),
+      testing::MetricValue(metrics, "goniobias_samples_accepted_total") + RejectedSum(metrics))
+      << metrics;
   serve.Signal(SIGINT);
   ASSERT_EQ(serve.Wait(seconds(10)).value_or(-1), 0) << serve.Stderr();
   ASSERT_TRUE(monitor.Wait(seconds(30)).has_value());
@@ -168,6 +190,16 @@ TEST(ChannelLifecycleLive, FloodedSlotsExpireAndNewGoodChannelsGetThemWithEstima
     EXPECT_LT(std::abs(z), 4.0) << id << ": " << e.dump();
   }
   EXPECT_NE(serve.Stderr().find("channel(s) expired"), std::string::npos) << serve.Stderr();
+  // The stop log line: the same identity, the same received.
+  std::smatch stop;
+  const std::string log = serve.Stderr();
+  ASSERT_TRUE(std::regex_search(
+      log, stop,
+      std::regex("stopped after drain.* received ([0-9]+) accepted ([0-9]+) rejected "
+                 "([0-9]+)")))
+      << log;
+  EXPECT_EQ(std::stoull(stop[1]), flood_sent + good_sent) << stop[0];
+  EXPECT_EQ(std::stoull(stop[1]), std::stoull(stop[2]) + std::stoull(stop[3])) << stop[0];
 }
 
 }  // namespace

@@ -239,8 +239,12 @@ TEST_F(Security, SensorACannotInjectSensorBsChannels) {
   EXPECT_EQ(a.Wait(seconds(40)).value_or(-1), 0) << a.Stderr();
   const std::string m = Metrics();
   EXPECT_EQ(testing::MetricValue(m, "goniobias_channels_active"), 0) << m;
-  EXPECT_EQ(testing::MetricValue(m, "goniobias_samples_received_total"), 0) << m;
+  // Received and refused, before any channel state: the identity counts them as received.
   EXPECT_GT(Rejected(m, "sensor_not_permitted"), 100) << m;
+  EXPECT_EQ(testing::MetricValue(m, "goniobias_samples_received_total"),
+            Rejected(m, "sensor_not_permitted"))
+      << m;
+  EXPECT_EQ(testing::MetricValue(m, "goniobias_samples_accepted_total"), 0) << m;
   // Sensor A's identity claiming sensor B's partition: its writer is refused by access control.
   Child claim(Join(Join(SimulateArgs("B/", 1, 1), {"--sensor-id", "B"}), SecurityArgs("sensor_A")),
               dir_ + "/claim.out", dir_ + "/claim.err");

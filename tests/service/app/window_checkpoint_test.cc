@@ -1,0 +1,124 @@
+// The window checkpoint of `serve`: its directory is created at start (or the service refuses to
+// start, saying why), it is written there, and /readyz reports a checkpoint that fails to be
+// written until a write succeeds again. Real files in a temporary directory; no DDS.
+#include "app/window_checkpoint.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+
+#include "app/readiness.h"
+#include "common/clock.h"
+#include "pool/checkpoint.h"
+
+namespace goniobias::service {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path FreshDir(const std::string& name) {
+  const fs::path p =
+      fs::temp_directory_path() / ("goniobias_ckpt_" + std::to_string(::getpid()) + "_" + name);
+  fs::remove_all(p);
+  return p;
+}
+
+// A drained pool of two channels with samples in their windows.
+struct TwoChannels {
+  WorkerPool pool{[] {
+                    PoolOptions o;
+                    o.workers = 1;
+                    o.queue_capacity = 1024;
+                    return o;
+                  }(),
+                  nullptr};
+  TwoChannels() {
+    pool.Start();
+    for (std::uint64_t i = 1; i <= 20; ++i) {
+      for (const char* id : {"s/a", "s/b"}) {
+        InputSample s;
+        s.seq = i;
+        s.sample.t_ns = static_cast<std::int64_t>(i) * 100'000'000;
+        s.sample.alpha_rad = 0.01 * static_cast<double>(i);
+        s.sample.beta_rad = std::atan(std::tan(0.7) * std::sin(s.sample.alpha_rad));
+        s.sample.sigma_beta_rad = s.sample.sigma_alpha_rad = 1e-5;
+        pool.Submit(id, s, 1);
+      }
+    }
+    pool.StopAndDrain();
+  }
+};
+
+TEST(WindowCheckpoint, CreatesItsMissingDirectoryAtStartAndWritesThere) {
+  const fs::path root = FreshDir("missing");
+  CheckpointConfig c;
+  c.dir = (root / "nested" / "ckpt").string();
+  WindowCheckpoint sut(c);
+  EXPECT_TRUE(fs::is_directory(c.dir)) << "created at start, before any write";
+  TwoChannels two;
+  sut.MaybeWrite(two.pool, SteadyMs(), true);
+  EXPECT_EQ(sut.failure(), "");
+  bool missing = true;
+  const CheckpointReadResult r = ReadCheckpointFile(sut.path(), &missing);
+  EXPECT_FALSE(missing);
+  EXPECT_EQ(r.error, "");
+  EXPECT_EQ(r.channels.size(), 2u);
+  fs::remove_all(root);
+}
+
+TEST(WindowCheckpoint, RefusesToStartWhenTheDirectoryCannotBeCreated) {
+  const fs::path root = FreshDir("underfile");
+  fs::create_directories(root);
+  const fs::path file = root / "a_file";
+  std::ofstream(file) << "not a directory\n";
+  CheckpointConfig c;
+  c.dir = (file / "ckpt").string();
+  try {
+    WindowCheckpoint sut(c);
+    ADD_FAILURE() << "started with checkpoint.dir under a file";
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("checkpoint.dir"), std::string::npos) << what;
+    EXPECT_NE(what.find(c.dir), std::string::npos) << what;
+  }
+  fs::remove_all(root);
+}
+
+TEST(ServeReadiness, ReportsAWindowCheckpointThatFailsUntilItIsWrittenAgain) {
+  const fs::path root = FreshDir("readyz");
+  CheckpointConfig c;
+  c.dir = (root / "ckpt").string();
+  fs::create_directories(c.dir);
+  WindowCheckpoint sut(c);
+  TwoChannels two;
+  ReadinessInputs in;
+  in.dds_peer = true;
+  in.checkpoint = &sut;
+  sut.MaybeWrite(two.pool, SteadyMs(), true);
+  EXPECT_TRUE(ServeReadiness(two.pool, in).first) << ServeReadiness(two.pool, in).second;
+
+  // The directory replaced by a file under the running service: no write can succeed.
+  fs::remove_all(c.dir);
+  std::ofstream(c.dir) << "in the way\n";
+  sut.MaybeWrite(two.pool, SteadyMs(), true);
+  EXPECT_NE(sut.failure(), "");
+  const HttpEndpoint::Readiness failing = ServeReadiness(two.pool, in);
+  EXPECT_FALSE(failing.first);
+  EXPECT_NE(failing.second.find("window checkpoint"), std::string::npos) << failing.second;
+
+  // Removed again: the next write recreates the directory and the service is ready again.
+  fs::remove(c.dir);
+  sut.MaybeWrite(two.pool, SteadyMs(), true);
+  EXPECT_EQ(sut.failure(), "");
+  EXPECT_TRUE(ServeReadiness(two.pool, in).first) << ServeReadiness(two.pool, in).second;
+  EXPECT_TRUE(fs::exists(sut.path()));
+  fs::remove_all(root);
+}
+
+}  // namespace
+}  // namespace goniobias::service
