@@ -54,6 +54,8 @@ Result<void, ConfigProblems> Validate(const ChannelConfig& c) {
   check(e.fit.outlier_threshold >= 0.0, "fit.outlier_threshold", "must be >= 0 (0 = off)");
   check(e.fit.max_outlier_fraction >= 0.0 && e.fit.max_outlier_fraction < 0.5,
         "fit.max_outlier_fraction", "must be in [0, 0.5)");
+  check(c.pass_gap_ns >= 0 && c.pass_gap_ns <= kMaxAbsTimeNs, "pass_gap_ns",
+        "must be in [0, 2^62] (0 = windows span gaps)");
   if (problems.empty()) return {};
   return problems;
 }
@@ -84,6 +86,13 @@ Status ChannelEstimator::Add(const Sample& sample) {
   if (s.sigma_alpha_rad == 0.0) s.sigma_alpha_rad = config_.default_sigma_alpha_rad;
 
   if (!has_last_) last_estimate_t_ns_ = s.t_ns;
+  // A new pass: the window holds only its samples from now on. |t_ns| < 2^62 (CheckSample), so
+  // the difference cannot overflow.
+  if (has_last_ && config_.pass_gap_ns > 0 && s.t_ns - last_t_ns_ > config_.pass_gap_ns) {
+    head_ = 0;
+    size_ = 0;
+    n_defaulted_ = 0;
+  }
   if (size_ == ring_.size()) {  // full: overwrite the oldest
     n_defaulted_ -= defaulted_[head_];
     ring_[head_] = s;

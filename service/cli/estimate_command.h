@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "cli/csv_reader.h"
+#include "cli/estimate_report.h"
 #include "cli/station_file.h"
 #include "goniobias/core/estimator.h"
 #include "goniobias/core/pass.h"
@@ -60,12 +61,10 @@ struct EstimatedChannel {
   std::vector<core::Sample> samples;  // time order; sigma defaults filled in; alpha as read
   core::BiasEstimate estimate;
   std::size_t n_refused = 0;  // rows refused by the reader or the estimator
+  bool from_passes = false;   // `estimate` is the combination of the channel's passes
 };
 nlohmann::json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
                                 std::vector<EstimatedChannel>* estimated = nullptr);
-
-// One channel's report as JSON (units in every key; NaN is never written as a number).
-nlohmann::json ReportToJson(const core::BiasEstimate& e);
 
 void RegisterEstimateCommand(CLI::App& app, int* exit_code);
 void RegisterExampleCommand(CLI::App& app, int* exit_code);

@@ -18,7 +18,7 @@
 
 // core's enums as their stable names (core::ToString); core itself stays free of JSON. Parsing
 // an unknown name throws nlohmann::json::other_error; parsing walks the values up to the last one
-// declared (kModelSensitive, kFit), to be moved when core appends one.
+// declared (kMultiPass, kFit), to be moved when core appends one.
 namespace nlohmann {
 
 template <>
@@ -28,7 +28,7 @@ struct adl_serializer<goniobias::core::EstimateStatus> {
   }
   static void from_json(const json& j, goniobias::core::EstimateStatus& s) {
     const std::string& name = j.get_ref<const std::string&>();
-    for (int i = 0; i <= static_cast<int>(goniobias::core::EstimateStatus::kModelSensitive); ++i) {
+    for (int i = 0; i <= static_cast<int>(goniobias::core::EstimateStatus::kMultiPass); ++i) {
       const auto candidate = static_cast<goniobias::core::EstimateStatus>(i);
       if (goniobias::core::ToString(candidate) == name) {
         s = candidate;

@@ -67,6 +67,8 @@ idl::EstimateStatus ToWire(core::EstimateStatus s) {
       return idl::ESTIMATE_SEGMENTED;
     case core::EstimateStatus::kModelSensitive:
       return idl::ESTIMATE_MODEL_SENSITIVE;
+    case core::EstimateStatus::kMultiPass:
+      return idl::ESTIMATE_MULTI_PASS;
   }
   return idl::ESTIMATE_FIT_DIVERGED;  // a status the IDL does not know yet: carries no numbers
 }
@@ -89,6 +91,8 @@ core::EstimateStatus FromWire(idl::EstimateStatus s) {
       return core::EstimateStatus::kSegmented;
     case idl::ESTIMATE_MODEL_SENSITIVE:
       return core::EstimateStatus::kModelSensitive;
+    case idl::ESTIMATE_MULTI_PASS:
+      return core::EstimateStatus::kMultiPass;
     default:
       return core::EstimateStatus::kFitDiverged;
   }

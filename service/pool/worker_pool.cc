@@ -971,6 +971,8 @@ WorkerPool::WorkerPool(const PoolOptions& options, EstimateSink* sink)
       throw std::invalid_argument("pool: passes.idle_timeout_ms must be >= 0");
     }
     options_.passes.config.estimator = options_.channel.estimator;
+    // A channel's window never spans two passes (core/channel_estimator.h).
+    if (options_.channel.pass_gap_ns == 0) options_.channel.pass_gap_ns = pc.gap_ns;
   }
   workers_.reserve(options.workers);
   for (std::uint32_t w = 0; w < options.workers; ++w) {

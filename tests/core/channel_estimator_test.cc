@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 #include <string_view>
@@ -158,6 +159,93 @@ TEST(ChannelEstimator, RestartEmptiesTheWindowForANewTimeline) {
   EXPECT_TRUE(sut.Add({5, 0.1, 0.2, 0, 0}).ok());
   EXPECT_EQ(sut.size(), 1u);
   EXPECT_EQ(sut.accepted(), 36u);
+}
+
+// Three passes of a station channel, 8 h apart, each 4-6 minutes at 1 Hz on its own plane (random
+// inclination 25-65 deg and node), 4" noise, a bias of -75".
+std::vector<Sample> ThreeStationPasses(unsigned seed) {
+  constexpr std::int64_t kSecondNs = 1'000'000'000LL;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<Sample> out;
+  for (std::int64_t p = 0; p < 3; ++p) {
+    TrackSpec spec;
+    spec.inclination_rad = (25.0 + 40.0 * u(rng)) * kDegToRad;
+    spec.node_rad = (180.0 * u(rng) - 90.0) * kDegToRad;
+    spec.n_samples = 240 + static_cast<int>(120.0 * u(rng));
+    spec.arc_rad = 0.25 * kDegToRad * spec.n_samples;  // 0.25 deg/s
+    spec.s_beta_rad = -75.0 * kArcsecToRad;
+    spec.sigma_beta_rad = spec.sigma_alpha_rad = 4.0 * kArcsecToRad;
+    spec.t0_ns = (8 * 3600 * p + 600) * kSecondNs;
+    const std::vector<Sample> pass = MakeTrack(spec, rng);
+    out.insert(out.end(), pass.begin(), pass.end());
+  }
+  return out;
+}
+
+// Counts, over seeds 1..10, the estimates whose window reached back across a pass gap (its first
+// sample before the pass its newest sample belongs to) and how many of those were `ok`.
+struct AcrossGaps {
+  int estimates = 0, across = 0, across_ok = 0, first_of_pass = 0;
+};
+AcrossGaps EstimateThroughPasses(std::int64_t pass_gap_ns) {
+  constexpr std::int64_t kGapNs = 60'000'000'000LL;  // the passes' gap (PassConfig's default)
+  AcrossGaps out;
+  std::vector<Sample> scratch;
+  for (unsigned seed = 1; seed <= 10; ++seed) {
+    const std::vector<Sample> samples = ThreeStationPasses(seed);
+    ChannelConfig cfg;
+    cfg.pass_gap_ns = pass_gap_ns;
+    ChannelEstimator sut(cfg);
+    std::int64_t pass_first_ns = samples.front().t_ns;
+    std::size_t in_pass = 0;
+    bool estimated_in_pass = false;
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      if (i > 0 && samples[i].t_ns - samples[i - 1].t_ns > kGapNs) {
+        pass_first_ns = samples[i].t_ns;
+        in_pass = 0;
+        estimated_in_pass = false;
+      }
+      ++in_pass;
+      EXPECT_TRUE(sut.Add(samples[i]).ok());
+      if (!sut.EstimateDue()) continue;
+      const BiasEstimate e = sut.Estimate(scratch);
+      ++out.estimates;
+      if (e.t_first_ns < pass_first_ns) {
+        ++out.across;
+        out.across_ok += e.status == EstimateStatus::kOk;
+      }
+      // With the rule, a new pass is estimated once its own samples reach min_samples and the
+      // cadence is due.
+      if (pass_gap_ns > 0 && !estimated_in_pass && pass_first_ns != samples.front().t_ns) {
+        EXPECT_GE(in_pass, cfg.min_samples);
+        EXPECT_LE(in_pass, cfg.min_samples + cfg.recompute_every_samples);
+        ++out.first_of_pass;
+      }
+      estimated_in_pass = true;
+    }
+  }
+  return out;
+}
+
+// A live window that spans a pass gap fits one plane to samples of two planes. Without the gap
+// rule (pass_gap_ns 0, as before it existed) 159 of the 278 estimates of these channels reached
+// back across a gap, 89 of them with status `ok`; with it (the service sets it from
+// passes.gap_s) the window empties at the gap and no estimate reaches across.
+TEST(ChannelEstimator, AWindowNeverSpansAPassGap) {
+  const AcrossGaps without = EstimateThroughPasses(0);
+  EXPECT_GT(without.across_ok, 0);  // what the rule is for
+  const AcrossGaps sut = EstimateThroughPasses(60'000'000'000LL);
+  std::printf("[ PASSGAP  ] without the rule %d of %d estimates across a gap (%d ok); with it %d\n",
+              without.across, without.estimates, without.across_ok, sut.across);
+  EXPECT_GT(sut.estimates, 0);
+  EXPECT_EQ(sut.across, 0);
+  EXPECT_EQ(sut.first_of_pass, 20);  // passes 2 and 3 of each of the ten channels
+  ChannelConfig bad;
+  bad.pass_gap_ns = -1;
+  const auto refused = Validate(bad);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error()[0].field, "pass_gap_ns");
 }
 
 std::vector<std::string_view> Fields(const ConfigProblems& problems) {

@@ -19,12 +19,14 @@
 #include "goniobias/core/sensor_estimate.h"
 #include "goniobias/core/synthetic.h"
 #include "service/cli/command_runner.h"
+#include "service/cli/samples_csv.h"
 
 namespace goniobias::cli {
 namespace {
 
 using goniobias::testing::RunCommand;
 using goniobias::testing::TempPath;
+using goniobias::testing::ToCsv;
 using nlohmann::json;
 
 constexpr std::int64_t kHourNs = 3'600'000'000'000LL;
@@ -54,19 +56,6 @@ std::map<std::string, std::vector<core::Sample>> Station(unsigned seed) {
     ++c;
   }
   return out;
-}
-
-std::string ToCsv(const std::map<std::string, std::vector<core::Sample>>& channels) {
-  std::ostringstream csv;
-  csv.precision(17);
-  csv << "channel_id,t_s,beta_rad,alpha_rad,sigma_beta_rad,sigma_alpha_rad\n";
-  for (const auto& [id, samples] : channels) {
-    for (const core::Sample& s : samples) {
-      csv << id << ',' << s.t_ns / 1'000'000 << "e-3," << s.beta_rad << ',' << s.alpha_rad << ','
-          << s.sigma_beta_rad << ',' << s.sigma_alpha_rad << "\n";
-    }
-  }
-  return csv.str();
 }
 
 TEST(EstimateSensors, PassesAndSensorsMatchTheCoreForTheSameSamples) {
@@ -179,18 +168,9 @@ TEST(GoniobiasEstimate, SensorMapAndPassGapFlags) {
     core::PassConfig config;
     config.max_pass_bins = 64;
     for (const json& ch : out["channels"]) {
-      std::vector<core::Sample> samples = station.at(ch["channel_id"].get<std::string>());
+      const std::string id = ch["channel_id"];
       // As read back from the CSV (whole milliseconds are exact; alpha normalised).
-      CsvData data;
-      CsvError err;
-      std::istringstream in(ToCsv({{ch["channel_id"].get<std::string>(), samples}}));
-      ASSERT_TRUE(ReadCsv(in, &data, &err)) << err.message;
-      samples.clear();
-      for (const CsvRow& row : data.rows) {
-        core::Sample x = row.sample;
-        x.alpha_rad = core::NormalizeAlphaRad(x.alpha_rad);
-        samples.push_back(x);
-      }
+      const std::vector<core::Sample> samples = goniobias::testing::AsRead(id, station.at(id));
       const std::vector<core::PassEstimate> want = core::EstimatePasses(samples, config);
       ASSERT_EQ(ch["passes"].size(), want.size());
       for (std::size_t k = 0; k < want.size(); ++k) {

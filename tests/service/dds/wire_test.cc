@@ -24,7 +24,8 @@ const std::vector<core::EstimateStatus> kStatuses = {core::EstimateStatus::kOk,
                                                      core::EstimateStatus::kNoRootInBound,
                                                      core::EstimateStatus::kFitDiverged,
                                                      core::EstimateStatus::kSegmented,
-                                                     core::EstimateStatus::kModelSensitive};
+                                                     core::EstimateStatus::kModelSensitive,
+                                                     core::EstimateStatus::kMultiPass};
 
 // A record with a distinct value in every wire field.
 EstimateRecord DistinctEstimate() {

@@ -35,6 +35,11 @@ struct ChannelConfig {
   // estimator.sigma_source.
   std::optional<SigmaSource> sigma_source;
   EstimatorOptions estimator;
+  // > 0: a step in sample time above this starts a new pass (PassConfig::gap_ns; the service
+  // sets it from passes.gap_s) and empties the window first, so that no estimate is fitted
+  // across the passes of a channel: their samples lie on different planes, and one fit over
+  // them can come out `ok` and wrong (docs/sensors.md). 0 = windows span gaps.
+  std::int64_t pass_gap_ns = 0;
 };
 
 // One bad field of a configuration: its name as in ChannelConfig ("min_samples",
@@ -56,7 +61,8 @@ class ChannelEstimator {
   explicit ChannelEstimator(const ChannelConfig& config);
 
   // Validates and stores one sample: alpha is normalised, zero sigmas take the defaults (and mark
-  // the sample as carrying no sigma of its own, see ChannelConfig::sigma_source).
+  // the sample as carrying no sigma of its own, see ChannelConfig::sigma_source). A sample more
+  // than pass_gap_ns after the newest one empties the window first (the cadence goes on).
   // Errors, when the sample is refused (the window is then unchanged): kNonFinite,
   // kBetaOutOfRange, kInvalidSigma, kSigmaOutOfBounds, kAlphaOutOfRange, kTimeBackwards. Never
   // allocates; the Status is a few bytes returned in registers (the per-sample hot path).

@@ -34,6 +34,9 @@ enum class EstimateStatus : std::uint8_t {
   kModelSensitive,  // planar model not rejected, but a plane turn as large as the configured
                     // prior (plane_turn_prior_rad) would move S by more than the noise does; the
                     // sigma includes that (consider) term
+  kMultiPass,       // error: the samples span several passes (gaps in time, manoeuvres) whose
+                    // estimates cannot be combined into one: no one-plane number (a channel's
+                    // summary, `goniobias estimate`; docs/sensors.md)
 };
 
 constexpr std::string_view ToString(EstimateStatus s) {
@@ -56,6 +59,8 @@ constexpr std::string_view ToString(EstimateStatus s) {
       return "segmented";
     case EstimateStatus::kModelSensitive:
       return "model_sensitive";
+    case EstimateStatus::kMultiPass:
+      return "multi_pass";
   }
   return "unknown";
 }

@@ -1,0 +1,75 @@
+#include "cli/channel_summary.h"
+
+#include <algorithm>
+#include <cstdint>
+
+namespace goniobias::cli {
+
+core::SensorEstimate CombinePasses(std::vector<LabelledPass>* passes,
+                                   const core::SensorCombinerConfig& config) {
+  std::stable_sort(passes->begin(), passes->end(),
+                   [](const LabelledPass& a, const LabelledPass& b) {
+                     return a.pass->t_last_ns < b.pass->t_last_ns;
+                   });
+  core::SensorCombiner combiner(config);
+  for (std::size_t i = 0; i < passes->size(); ++i) {
+    combiner.Add(*(*passes)[i].pass, static_cast<int>(i));
+  }
+  return combiner.Estimate();
+}
+
+ChannelSummary SummariseChannel(const std::string& channel_id,
+                                std::span<const core::Sample> samples,
+                                std::span<const core::PassEstimate> passes,
+                                const core::EstimatorOptions& options,
+                                const core::SensorCombinerConfig& config) {
+  ChannelSummary out;
+  if (passes.size() <= 1) {
+    out.estimate = core::EstimateBias(samples, options);
+    return out;
+  }
+  out.from_passes = true;
+  for (const core::PassEstimate& p : passes) out.passes.push_back({&channel_id, &p});
+  out.combination = CombinePasses(&out.passes, config);
+  core::BiasEstimate& e = out.estimate;
+  e.sigma_source = passes.front().estimate.sigma_source;
+  e.n_samples_window = static_cast<int>(samples.size());
+  if (out.combination.status == core::SensorStatus::kOk) {
+    // Every ok pass is folded in (no pass disagrees, no step): they are the samples used.
+    std::int64_t used = 0;
+    for (const core::PassEstimate& p : passes) {
+      if (p.estimate.status == core::EstimateStatus::kOk) used += p.n_raw_samples;
+    }
+    e.status = core::EstimateStatus::kOk;
+    e.s_beta_rad = out.combination.s_beta_rad;
+    e.sigma_s_beta_rad = out.combination.sigma_s_beta_rad;
+    e.n_samples = static_cast<int>(used);
+    e.t_first_ns = out.combination.t_first_ns;
+    e.t_last_ns = out.combination.t_last_ns;
+    return out;
+  }
+  e.status = core::EstimateStatus::kMultiPass;
+  e.n_samples = e.n_samples_window;
+  if (!samples.empty()) {
+    e.t_first_ns = samples.front().t_ns;
+    e.t_last_ns = samples.back().t_ns;
+  }
+  switch (out.combination.status) {
+    case core::SensorStatus::kInconsistent:
+      e.reason =
+          "the channel spans several passes that disagree beyond their sigmas "
+          "(pass_combination): no one-plane number";
+      break;
+    case core::SensorStatus::kStepDetected:
+      e.reason =
+          "the channel spans several passes and its bias stepped between them "
+          "(pass_combination): no one-plane number";
+      break;
+    default:
+      e.reason = "the channel spans several passes and none of them is ok: no one-plane number";
+      break;
+  }
+  return out;
+}
+
+}  // namespace goniobias::cli

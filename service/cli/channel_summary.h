@@ -1,0 +1,56 @@
+// `goniobias estimate`: what a channel's own status and S_beta say, and the combination of passes
+// that a sensor's and a channel's summaries share.
+//
+// A channel of one pass is one plane: its summary is the one fit over all its samples
+// (core::EstimateBias), as for a window. A channel of several passes (split at gaps in sample time
+// and at manoeuvres, core/pass.h) is not one plane, and one fit across them means nothing: its
+// triples can agree with each other and still be far off (a station channel of five passes gave
+// `ok` -2,003" +- 34", truth -75", while each pass was within an arc-second of it). So such a
+// channel is summarised from its passes, combined exactly as a sensor combines them
+// (core::SensorCombiner, the same configuration): status `ok` with the combination's S_beta and
+// sigma when the passes agree; otherwise `multi_pass` with no number, and the combiner's state
+// (disagreeing passes, step, no ok pass) for a reader to see why. docs/sensors.md.
+#pragma once
+
+#include <span>
+#include <string>
+#include <vector>
+
+#include "goniobias/core/estimator.h"
+#include "goniobias/core/pass.h"
+#include "goniobias/core/sensor_estimate.h"
+#include "goniobias/core/types.h"
+
+namespace goniobias::cli {
+
+// One pass of a channel, as a combination names it.
+struct LabelledPass {
+  const std::string* channel_id = nullptr;
+  const core::PassEstimate* pass = nullptr;
+};
+
+// Sorts `passes` by pass end time (stable: the order in which a live service sees them close) and
+// adds them to one core::SensorCombiner, the pass at position i with id i; returns its estimate.
+core::SensorEstimate CombinePasses(std::vector<LabelledPass>* passes,
+                                   const core::SensorCombinerConfig& config);
+
+struct ChannelSummary {
+  core::BiasEstimate estimate;  // the channel's status and numbers
+  // true: `estimate` summarises several passes (status kOk from `combination`, else kMultiPass;
+  // numbers other than S_beta, its sigma, n_samples and the times are NaN / 0).
+  bool from_passes = false;
+  core::SensorEstimate combination;  // from_passes: the combiner's state
+  std::vector<LabelledPass> passes;  // from_passes: in the order the combiner took them
+};
+
+// The summary of one channel: `samples` (time order, valid, sigmas resolved: what EstimateBias
+// takes) estimated with `options` when `passes` (EstimatePasses of the same samples) holds at most
+// one pass; the combination of `passes` otherwise. `channel_id` and `passes` must outlive the
+// result (it points into them). Thread-safe; allocates.
+ChannelSummary SummariseChannel(const std::string& channel_id,
+                                std::span<const core::Sample> samples,
+                                std::span<const core::PassEstimate> passes,
+                                const core::EstimatorOptions& options,
+                                const core::SensorCombinerConfig& config);
+
+}  // namespace goniobias::cli
