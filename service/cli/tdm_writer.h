@@ -50,7 +50,7 @@ struct TdmOutChannel {
   std::vector<core::Sample> samples;
   std::string status;         // "ok", "weak_geometry", ..., "too_few_samples", ...
   std::string reason;         // empty when ok
-  std::string method;         // "ml_fit", "triples", "none"
+  std::string method;         // "ml_fit", "triples", "pass_combination", "none"
   bool has_estimate = false;  // the status carries numbers (core::HasEstimate)
   double s_beta_rad = std::numeric_limits<double>::quiet_NaN();
   double sigma_s_beta_rad = std::numeric_limits<double>::quiet_NaN();
