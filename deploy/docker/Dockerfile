@@ -86,7 +86,7 @@ RUN groupadd --system --gid 10001 goniobias \
       --shell /usr/sbin/nologin goniobias \
  && install -d -o 10001 -g 10001 -m 0750 /var/lib/goniobias
 
-# simulate and monitor take --qos-file; without it they read GONIOBIAS_QOS_FILE (dds_node.cc).
+# simulate and monitor take --qos-file; without it they read GONIOBIAS_QOS_FILE (service/dds/participant.cc).
 ENV GONIOBIAS_QOS_FILE=/etc/goniobias/qos.xml \
     GONIOBIAS_HTTP_PORT=8080 \
     PYTHONDONTWRITEBYTECODE=1

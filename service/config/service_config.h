@@ -42,7 +42,7 @@ struct DdsConfig {
 };
 
 // Sharding across instances: instance `index` of `count` processes exactly the channels with
-// ShardOfChannel(channel_id, count) == index (service/app/shard_filter.h); the others are counted
+// ShardOfChannel(channel_id, count) == index (service/shard/shard_filter.h); the others are counted
 // as samples_other_shard and get no state. count = 1: every channel.
 struct ShardConfig {
   std::uint32_t index = 0;  // 0 <= index < count

@@ -7,10 +7,17 @@ Scans every tracked text file (`git ls-files`; without git, every file under REP
 .git/ and build*/ directories; files that are not UTF-8 text, e.g. PNG, are skipped) and reports,
 as FILE:LINE: message,
 
-  1. every `docs/<path>` reference whose path does not exist in REPO_ROOT. Only the path part
-     counts: in "docs/method.md §3" it is docs/method.md; trailing punctuation is dropped; a
-     glob (docs/*.md) must match at least one file. A "docs/" that is part of a longer path
-     (tests/docs/..., https://host/docs/...) is not a reference to the top-level docs/ folder;
+  1. every path into a top-level folder of the repository (docs/, core/, service/, tests/,
+     bench/, scripts/, deploy/, idl/, fuzz/: in code, docs, scripts and the Dockerfile alike)
+     that does not resolve. Only the path part counts: in "docs/method.md §3" it is
+     docs/method.md; trailing punctuation is dropped. A path resolves when it exists in
+     REPO_ROOT; or under an include root (tests/ for the tests' "service/cli/x.h", core/include/
+     goniobias/ for the short "core/pass.h"); or with a source extension added (a build target
+     such as bench/fit_benchmark, named after bench/fit_benchmark.cc); a glob (docs/*.md,
+     core/*.cc as git and find read it, across folders) must match a tracked file or name an
+     existing folder (a lint pattern such as bench/*.h that matches nothing yet). A folder name
+     that is part of a longer path (tests/docs/..., build/bench/..., https://host/docs/...) is
+     not a reference to the top-level folder;
   2. every section reference "docs/<file>.md §N" or "§N.M" whose file has no heading numbered
      N (or N.M), e.g. "## 3. The roots" or "### 3.2 The solver" (--no-sections: skip this);
   3. every mention of the private notes that were never part of the repository (the upper-case
@@ -26,14 +33,16 @@ Registered as the ctest `docs_refs` (label docs) by tests/docs/CMakeLists.txt.
 """
 
 import argparse
-import glob
+import fnmatch
 import os
 import re
 import subprocess
 import sys
 
-# `docs/` not preceded by a path or word character: the top-level docs folder.
-DOC_REF = re.compile(r"(?<![\w./\\-])docs/[\w./*-]*")
+# A path into one of the repository's top-level folders (docs/, core/, service/, ...), not preceded
+# by a path or word character (so tests/docs/x and build/bench/x are not read as docs/x, bench/x).
+TOP_FOLDERS = ("docs", "core", "service", "tests", "bench", "scripts", "deploy", "idl", "fuzz")
+DOC_REF = re.compile(r"(?<![\w./\\$-])(?:" + "|".join(TOP_FOLDERS) + r")/[\w./*-]*")
 # A section reference right after a Markdown path: "docs/method.md §3", "§ 6.2", "§5-6" (-> 5).
 SECTION_REF = re.compile(r"(?<![\w./\\-])(docs/[\w./-]+\.md)`?\s*§\s*(\d+(?:\.\d+)?)")
 # A numbered Markdown heading: "## 3. The roots", "### 3.2 The solver".
@@ -86,12 +95,22 @@ def read_text(path):
         return None
 
 
-def ref_exists(root, ref):
+# Where a path that is not relative to the repository root may be relative to (include roots).
+INCLUDE_ROOTS = ("", "tests", os.path.join("core", "include", "goniobias"))
+# A build target or a command named after its source.
+TARGET_SOURCE_EXTENSIONS = ("", ".cc", ".sh", ".py")
+
+
+def ref_exists(root, ref, files):
     path = ref.rstrip("/") or "docs"
-    full = os.path.join(root, path)
     if any(c in path for c in "*?["):
-        return bool(glob.glob(full))
-    return os.path.exists(full)
+        # fnmatch's * crosses "/", as a git pathspec and `find -name` patterns do.
+        # A pattern that matches nothing yet is fine where its folder exists (lint's bench/*.h).
+        folder = re.split(r"[*?\[]", path, maxsplit=1)[0].rsplit("/", 1)[0]
+        return (any(fnmatch.fnmatch(f, path) or fnmatch.fnmatch(f, path + "*") for f in files)
+                or os.path.isdir(os.path.join(root, folder)))
+    return any(os.path.exists(os.path.join(root, base, path + ext))
+               for base in INCLUDE_ROOTS for ext in TARGET_SOURCE_EXTENSIONS)
 
 
 def headings(root, doc, cache):
@@ -123,7 +142,8 @@ def main(argv):
     n_refs = 0
     n_files = 0
     heading_cache = {}
-    for rel in tracked_files(root):
+    files = tracked_files(root)
+    for rel in files:
         full = os.path.join(root, rel)
         lines = read_text(full)
         if lines is None:
@@ -131,10 +151,12 @@ def main(argv):
         n_files += 1
         is_self = os.path.realpath(full) == self_path
         for lineno, line in enumerate(lines, 1):
+            if is_self:  # it names example paths and the forbidden notes in its own rules
+                continue
             for m in DOC_REF.finditer(line):
                 ref = m.group(0).rstrip(TRAILING)
                 n_refs += 1
-                ok = ref_exists(root, ref)
+                ok = ref_exists(root, ref, files)
                 if args.list:
                     print(f"{rel}:{lineno}: {ref}{'' if ok else '  (missing)'}")
                 if not ok:
@@ -145,8 +167,6 @@ def main(argv):
                     known = headings(root, doc, heading_cache)
                     if known is not None and section not in known:
                         problems.append(f"{rel}:{lineno}: {doc} has no section {section}")
-            if is_self:
-                continue
             for pattern, why in FORBIDDEN:
                 if pattern.search(line):
                     problems.append(f"{rel}:{lineno}: {why}: {line.strip()[:120]}")
@@ -155,9 +175,9 @@ def main(argv):
         print(p)
     if problems:
         print(f"check_doc_refs: {len(problems)} problem(s) in {n_files} files "
-              f"({n_refs} docs/ references)", file=sys.stderr)
+              f"({n_refs} path references)", file=sys.stderr)
         return 1
-    print(f"check_doc_refs: ok: {n_refs} docs/ references in {n_files} files")
+    print(f"check_doc_refs: ok: {n_refs} path references in {n_files} files")
     return 0
 
 
