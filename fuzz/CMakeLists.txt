@@ -3,7 +3,8 @@
 # reader. Built only with
 # clang and -DGONIOBIAS_FUZZ=ON (the whole build then carries
 # -fsanitize=fuzzer-no-link,address,undefined); scripts/fuzz.sh configures build-fuzz/, builds these
-# targets alone and runs each for a bounded time over its seed corpus in fuzz/corpus/<name>/. A
+# targets alone and runs each for a bounded time over its seed corpus in fuzz/corpus/<name>/ (TDM:
+# tests/data/tdm/, the reader tests' own files). A
 # crash found here becomes a regression test in tests/ and its input a seed.
 function(goniobias_add_fuzzer name source)
   add_executable(${name} ${source})

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (fuzz/) with clang, ASan and UBSan in build-fuzz/ and runs each over
-# its seed corpus (fuzz/corpus/<name>/, read-only: new inputs go to a scratch folder). Prints each
+# its seed corpus (fuzz/corpus/<name>/; the TDM target's seeds are the TDM reader's test files,
+# tests/data/tdm/; read-only: new inputs go to a scratch folder). Prints each
 # target's execution count; exits non-zero on the first finding, leaving the crashing input in
 # build-fuzz/findings/.
 # Default (what scripts/test.sh runs): a fixed number of executions per target with seed 1 and
@@ -8,7 +9,7 @@
 # each here). --seconds N runs each target for N s instead; with FUZZ_SEED=0 that is a hunt.
 # Usage: scripts/fuzz.sh [--seconds N] [target...]   env: FUZZ_BUILD_DIR, FUZZ_SEED (default 1)
 set -euo pipefail
-if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 root=$(cd "$(dirname "$0")/.." && pwd)
 seconds=
 if [[ "${1:-}" == "--seconds" ]]; then seconds=$2; shift 2; fi
@@ -36,17 +37,19 @@ else
 fi
 for t in "${targets[@]}"; do
   corpus_name=${t#fuzz_}
+  seeds=$root/fuzz/corpus/$corpus_name
+  [[ $corpus_name == tdm ]] && seeds=$root/tests/data/tdm  # one copy of the TDM fixtures
   scratch=$(mktemp -d)
   if [[ -n "$seconds" ]]; then
     budget=(-max_total_time="$seconds"); what="${seconds} s"
   else
     budget=(-runs="${runs[$t]:-100000}"); what="${runs[$t]:-100000} executions"
   fi
-  echo "fuzz: $t for $what (seeds: fuzz/corpus/$corpus_name)"
+  echo "fuzz: $t for $what (seeds: ${seeds#"$root"/})"
   # -reload=0: the scratch corpus is not re-read on a timer (that would make the run time-dependent).
   if ! "${norandom[@]}" "$build_dir/fuzz/$t" -seed="${FUZZ_SEED:-1}" "${budget[@]}" -reload=0 \
       -timeout=10 -rss_limit_mb=4096 -print_final_stats=1 -artifact_prefix="$build_dir/findings/$t-" \
-      "$scratch" "$root/fuzz/corpus/$corpus_name" >"$build_dir/findings/$t.log" 2>&1; then
+      "$scratch" "$seeds" >"$build_dir/findings/$t.log" 2>&1; then
     tail -40 "$build_dir/findings/$t.log"
     echo "fuzz: $t FOUND A PROBLEM (input in $build_dir/findings/)" >&2
     rm -rf "$scratch"

@@ -183,7 +183,15 @@ TEST(SampleIngest, StartedItDeliversOnTheReceiveThreadsAndStopEndsDelivery) {
   EXPECT_EQ(at_stop, 200u);
   EXPECT_EQ(max_concurrent.load(), 1) << "the callback is never called concurrently";
   ASSERT_TRUE(writer.WriteSample("late", Sample(1000, 0.0)));
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // The late sample reaches the reader and waits there: an explicit take gets it, which proves it
+  // arrived after Stop() without a callback (instead of sleeping and hoping it had arrived).
+  std::size_t taken = 0;
+  const auto end_late = steady_clock::now() + std::chrono::seconds(20);
+  while (taken == 0 && steady_clock::now() < end_late) {
+    sut.WaitForData(100'000);
+    taken += sut.TakeSamples([](std::string_view, const InputSample&) {});
+  }
+  EXPECT_EQ(taken, 1u) << "the late sample reached the stopped reader";
   EXPECT_EQ(delivered.load(), at_stop) << "no callback after Stop()";
   sut.Stop();  // idempotent
 }
