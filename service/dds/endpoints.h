@@ -6,6 +6,7 @@
 
 #include <fastdds/rtps/builtin/data/WriterProxyData.h>
 
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -120,6 +121,21 @@ fdds::DataReaderQos ReaderQos(const Participant::Entities& e, const char* profil
                               std::int32_t depth, std::int32_t instances);
 fdds::DataWriterQos WriterQos(const Participant::Entities& e, const char* profile,
                               std::int32_t depth, std::int32_t instances);
+
+// For a topic of batches (up to 1024 samples, ~49 KiB a message): Fast DDS's default memory
+// policy preallocates every history slot at the largest payload, ~0.8 MB per channel for a depth
+// of 4-8 (for the corrected-samples writer at 1,000 channels: 289 MB resident before the first
+// sample, against 43 MB without it). Slots start small instead, grow to the largest message
+// seen and are reused (PREALLOCATED_WITH_REALLOC), and at most `preallocated` exist up front.
+template <typename Qos>
+void GrowBatchSlotsOnDemand(std::int32_t preallocated, Qos* qos) {
+  qos->endpoint().history_memory_policy =
+      eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+  qos->resource_limits().allocated_samples =
+      std::min(qos->resource_limits().allocated_samples, preallocated);
+}
+// Batch slots preallocated per batch endpoint.
+inline constexpr std::int32_t kBatchSlotsPreallocated = 64;
 
 // Ownership and liveliness from the options, applied after the XML profile so that the flags
 // and config keys decide, on both sides.

@@ -88,6 +88,7 @@ EstimatePublisher::EstimatePublisher(Participant& participant,
       // No ownership: a stream of samples, not a latest value a standby could take over.
       fdds::DataWriterQos qos =
           endpoints::WriterQos(d.e, "goniobias_corrected_writer", kCorrectedHistoryDepth, channels);
+      endpoints::GrowBatchSlotsOnDemand(endpoints::kBatchSlotsPreallocated, &qos);
       d.corrected_writer = endpoints::MakeWriter(
           d.e, d.e.Topic(options.topics.corrected_samples, d.e.corrected_type), qos,
           &d.qos_mismatch_logger, options.topics.corrected_samples);

@@ -66,8 +66,9 @@ MonitorReader::MonitorReader(Participant& participant, const MonitorReaderOption
     if (options.corrected) {
       // Batches of a channel between two takes (the monitor takes every 20 ms).
       constexpr std::int32_t kCorrectedDepth = 64;
-      const fdds::DataReaderQos qos =
+      fdds::DataReaderQos qos =
           endpoints::ReaderQos(d.e, "goniobias_corrected_reader", kCorrectedDepth, channels);
+      endpoints::GrowBatchSlotsOnDemand(endpoints::kBatchSlotsPreallocated, &qos);
       d.corrected_reader = endpoints::MakeReader(
           d.e, d.e.Topic(options.topics.corrected_samples, d.e.corrected_type), qos,
           &d.corrected_matches, options.topics.corrected_samples);

@@ -213,16 +213,10 @@ SampleIngest::SampleIngest(Participant& participant, const SampleIngestOptions& 
   try {
     d.sample_reader = endpoints::MakeReader(d.e, d.e.Topic(options.topics.samples, d.e.sample_type),
                                             qos(depth), &d, options.topics.samples);
-    // A batch carries up to 1024 samples: a shallower history per channel suffices. Its payload
-    // is up to 49 KiB, so preallocating every slot at that size costs ~0.8 MB of memory per
-    // channel: slots start small, grow to the largest batch seen (PREALLOCATED_WITH_REALLOC) and
-    // are reused, and few are preallocated.
+    // A batch carries up to 1024 samples: a shallower history per channel suffices, and its
+    // slots grow on demand (endpoints.h).
     fdds::DataReaderQos batch_qos = qos(std::max<std::int32_t>(2, depth / 8));
-    batch_qos.endpoint().history_memory_policy =
-        eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
-    constexpr std::int32_t kBatchSlotsPreallocated = 64;
-    batch_qos.resource_limits().allocated_samples =
-        std::min(batch_qos.resource_limits().allocated_samples, kBatchSlotsPreallocated);
+    endpoints::GrowBatchSlotsOnDemand(endpoints::kBatchSlotsPreallocated, &batch_qos);
     d.batch_reader = endpoints::MakeReader(d.e, d.e.Topic(options.topics.batches, d.e.batch_type),
                                            batch_qos, &d, options.topics.batches);
   } catch (...) {

@@ -43,9 +43,10 @@ SampleWriter::SampleWriter(Participant& participant, const SampleWriterOptions& 
     d.sample_writer = endpoints::MakeWriter(d.e, d.e.Topic(options.topics.samples, d.e.sample_type),
                                             endpoints::WriterQos(d.e, profile, depth, channels),
                                             &d.sample_matches, options.topics.samples);
+    fdds::DataWriterQos batch_qos = endpoints::WriterQos(d.e, profile, depth, channels);
+    endpoints::GrowBatchSlotsOnDemand(endpoints::kBatchSlotsPreallocated, &batch_qos);
     d.batch_writer = endpoints::MakeWriter(d.e, d.e.Topic(options.topics.batches, d.e.batch_type),
-                                           endpoints::WriterQos(d.e, profile, depth, channels),
-                                           &d.batch_matches, options.topics.batches);
+                                           batch_qos, &d.batch_matches, options.topics.batches);
   } catch (...) {
     endpoints::DeleteWriter(d.e, d.sample_writer);
     throw;
