@@ -20,7 +20,9 @@ skip() { [[ "${!1:-0}" == 1 ]]; }
 phase "build and ctest ($build_dir)"
 "$root/scripts/install-deps.sh" --dev  # clang tools, Cyclone DDS for the interop test
 "$root/scripts/build.sh"
-(cd "$build_dir" && ctest --output-on-failure --timeout 900 "$@")
+# -j: the unit suites run two at a time; the tests that spawn live processes or DDS participants
+# are RUN_SERIAL (tests/CMakeLists.txt, SERIAL) and still run alone.
+(cd "$build_dir" && ctest --output-on-failure --timeout 900 -j"$(nproc)" "$@")
 
 sanitizer_build() {  # dir, sanitizer, targets...
   local dir=$1 sanitizer=$2
@@ -52,7 +54,7 @@ if ! skip GONIOBIAS_SKIP_ASAN; then
   # exact tests) run in the main build only; so does the 1,000-leg manoeuvre false-alarm count.
   asan_exclude=${GONIOBIAS_ASAN_EXCLUDE-MonteCarlo|^Noise\.|PassBinning\.WholePass|PassBinning\.TheManoeuvreScan|FalseAlarmRate}
   ASAN_OPTIONS=new_delete_type_mismatch=0:detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-    ctest --test-dir "${ASAN_BUILD_DIR:-$root/build-asan}" -L "$asan_labels" \
+    ctest --test-dir "${ASAN_BUILD_DIR:-$root/build-asan}" -L "$asan_labels" -j"$(nproc)" \
     ${asan_exclude:+-E "$asan_exclude"} --output-on-failure --timeout 900
 fi
 if ! skip GONIOBIAS_SKIP_LINT; then
