@@ -175,6 +175,8 @@ TEST(DdsCluster, ThreeShardsEstimateEveryChannelOnceAndAgreeWithOneInstance) {
 
   // No state for other shards' channels: each shard's channel count is its share, exactly.
   std::uint64_t ref_received = LogNumber(reference.Stderr(), "received");
+  EXPECT_EQ(ref_received, LogNumber(reference.Stderr(), "accepted") +
+                              LogNumber(reference.Stderr(), "rejected"));
   std::uint64_t sum_received = 0;
   for (std::uint32_t k = 0; k < kShards; ++k) {
     const std::string name = "goniobias-" + std::to_string(k) + "-of-3";
@@ -185,6 +187,9 @@ TEST(DdsCluster, ThreeShardsEstimateEveryChannelOnceAndAgreeWithOneInstance) {
     const std::string log = shards[k]->Stderr();
     const std::uint64_t received = LogNumber(log, "received");
     const std::uint64_t other = LogNumber(log, "other_shard");
+    // The accounting identity per instance, on its stop line: another shard's samples are not
+    // received by this one (they are counted apart, as other_shard).
+    EXPECT_EQ(received, LogNumber(log, "accepted") + LogNumber(log, "rejected")) << name;
     sum_received += received;
     EXPECT_GT(other, 0u) << name;
     // What DDS delivered to this instance is split into own + other shards' samples. Each
