@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "cli/estimate_command.h"
+#include "cli/example_station.h"
 #include "goniobias/core/synthetic.h"
 #include "goniobias/core/synthetic_two_sensor.h"
 
@@ -78,6 +79,8 @@ void RegisterExampleCommand(CLI::App& app, int* exit_code) {
     int samples = 300;
     unsigned seed = 1;
     std::string station_out;
+    bool station_scale = false;
+    core::StationSpec station;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
@@ -98,7 +101,41 @@ void RegisterExampleCommand(CLI::App& app, int* exit_code) {
                   "instead: write a two-sensor case (channels A/TGT-1 and B/TGT-1, 8 km apart,\n"
                   "one 300 s leg, known S_beta and S_alpha of both) and its station file here,\n"
                   "for `estimate --input FILE --station STATION`");
+  CLI::Option* scale = cmd->add_flag(
+      "--station-scale", args->station_scale,
+      "instead: write a station of real scale (channels S000/T1, S000/T2, ...): az/el sensors,\n"
+      "each with its own constant S_beta and S_alpha (uniform within +-120 arcsec) shared by its\n"
+      "channels and 3-5 arcsec noise; straight level legs at 10 Hz, 3-5 min long, starting\n"
+      "10-40 km away at 1.5-9 km height, flying at 180-220 m/s within 20 deg of the line to the\n"
+      "sensor (so many pass near the zenith); one leg per equal slot of the span. --truth-out\n"
+      "gets per sensor S_beta in arcsec and the combined CRLB, per leg its CRLB");
+  cmd->add_option("--sensors", args->station.n_sensors, "with --station-scale: sensors")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000))
+      ->needs(scale);
+  cmd->add_option("--channels-per-sensor", args->station.channels_per_sensor,
+                  "with --station-scale: channels (targets) per sensor")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100))
+      ->needs(scale);
+  cmd->add_option("--passes-per-sensor", args->station.passes_per_sensor,
+                  "with --station-scale: straight legs per sensor, dealt to its channels in turn")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000))
+      ->needs(scale);
+  cmd->add_option("--days", args->station.days,
+                  "with --station-scale: span of the passes in days (each pass needs a slot of\n"
+                  "at least 7 min)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber)
+      ->needs(scale);
+  scale->excludes("--station-out")->excludes("--channels")->excludes("--samples");
   cmd->callback([args, exit_code]() {
+    if (args->station_scale) {
+      *exit_code =
+          WriteStationScaleExample(args->station, args->seed, args->output, args->truth_out);
+      return;
+    }
     if (!args->station_out.empty()) {
       *exit_code =
           WriteTwoSensorExample(args->output, args->station_out, args->truth_out, args->seed);
