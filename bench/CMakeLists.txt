@@ -13,7 +13,8 @@ if(GONIOBIAS_BUILD_SERVICE AND TARGET goniobias_idl)
   add_subdirectory(dds)
 endif()
 # The Monte Carlo accuracy grid: a program writing JSON + Markdown, not a benchmark.
-add_executable(accuracy_grid ${CMAKE_CURRENT_SOURCE_DIR}/accuracy_grid.cc)
+add_executable(accuracy_grid ${CMAKE_CURRENT_SOURCE_DIR}/accuracy_grid.cc
+                             ${CMAKE_CURRENT_SOURCE_DIR}/accuracy_grid_legs.cc)
 target_link_libraries(accuracy_grid PRIVATE goniobias::core)
 if(GONIOBIAS_BUILD_TESTS)
   # CI smoke run: a few cells and trials, seconds; judges nothing but that it runs.

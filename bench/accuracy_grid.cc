@@ -2,12 +2,15 @@
 // and the detection rates of the model-validity checks over amplitudes of
 // non-planar motion. A program, not a test: it writes JSON and a Markdown table.
 //
-//   accuracy_grid OUT_DIR [--quick] [--trials N] [--seed S]
+//   accuracy_grid OUT_DIR [--quick] [--trials N] [--seed S] [--leg-trials N] [--legs-only]
 //
 // Per cell: sqrt(CRLB) (fit.h), the ML fit's RMSE / sqrt(CRLB) and NEES (mean of (error / reported
 // sigma)^2 with the pipeline's reported sigma), and the same for the paper's triple method
 // (window.h). Cells whose sqrt(CRLB) exceeds a tenth of the prior bound are marked "weak" and
 // excluded from the pass/fail summary (the bound is then no guide: the prior truncates).
+// Then the pass cells (accuracy_grid_legs.h): straight legs near the zenith and low, and an orbit,
+// estimated as passes unbinned and binned; --legs-only runs only those (accuracy_grid_legs.json
+// and .md in OUT_DIR).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -17,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "accuracy_grid_legs.h"
 #include "goniobias/core/estimator.h"
 #include "goniobias/core/fit.h"
 #include "goniobias/core/synthetic.h"
@@ -144,18 +148,27 @@ TrackSpec ValidityBase(double theta_deg, double arc_deg, int n) {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: %s OUT_DIR [--quick] [--trials N] [--seed S]\n", argv[0]);
+    std::fprintf(stderr,
+                 "usage: %s OUT_DIR [--quick] [--trials N] [--seed S] [--leg-trials N] "
+                 "[--legs-only]\n",
+                 argv[0]);
     return 2;
   }
   const std::string out_dir = argv[1];
   bool quick = false;
   int trials = 2000;
+  int leg_trials = 300;
+  bool legs_only = false;
   unsigned seed = 20261214;
   for (int i = 2; i < argc; ++i) {
     if (std::strcmp(argv[i], "--quick") == 0)
       quick = true;
     else if (std::strcmp(argv[i], "--trials") == 0 && i + 1 < argc)
       trials = std::atoi(argv[++i]);
+    else if (std::strcmp(argv[i], "--leg-trials") == 0 && i + 1 < argc)
+      leg_trials = std::atoi(argv[++i]);
+    else if (std::strcmp(argv[i], "--legs-only") == 0)
+      legs_only = true;
     else if (std::strcmp(argv[i], "--seed") == 0 && i + 1 < argc)
       seed = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
     else {
@@ -164,6 +177,30 @@ int main(int argc, char** argv) {
     }
   }
   if (quick && trials == 2000) trials = 60;
+  if (quick && leg_trials == 300) leg_trials = 4;
+  if (legs_only) {
+    const std::vector<goniobias::bench::LegCell> legs =
+        goniobias::bench::RunLegCells(leg_trials, seed);
+    for (const char* ext : {"json", "md"}) {
+      const std::string path = out_dir + "/accuracy_grid_legs." + ext;
+      FILE* f = std::fopen(path.c_str(), "w");
+      if (f == nullptr) {
+        std::fprintf(stderr, "cannot write %s\n", path.c_str());
+        return 1;
+      }
+      if (ext[0] == 'j') {
+        std::fprintf(f, "{\n  \"legs\": ");
+        goniobias::bench::WriteLegCellsJson(f, legs);
+        std::fprintf(f, "\n}\n");
+      } else {
+        goniobias::bench::WriteLegCellsMarkdown(f, legs, leg_trials, seed);
+      }
+      std::fclose(f);
+    }
+    std::printf("legs: %zu cells x %d trials; wrote %s/accuracy_grid_legs.{json,md}\n", legs.size(),
+                leg_trials, out_dir.c_str());
+    return 0;
+  }
 
   std::vector<double> incl = {10, 30, 50, 70}, arcs = {20, 60, 120}, sigmas = {1, 10, 60},
                       alpha_over_beta = {1.0 / 3.0, 1.0, 3.0};
@@ -187,6 +224,8 @@ int main(int argc, char** argv) {
   for (Cell& c : cells) RunCell(c, trials, cell_seed++);
   const double grid_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const std::vector<goniobias::bench::LegCell> legs =
+      goniobias::bench::RunLegCells(leg_trials, seed);
 
   // Validity sweep: amplitudes from undetectable to obvious.
   const int vtrials = quick ? 40 : 400;
@@ -280,7 +319,9 @@ int main(int argc, char** argv) {
         c.fit_ratio, c.fit_nees, c.triple_rmse_arcsec, c.triple_ratio, c.triple_nees,
         i + 1 < cells.size() ? "," : "");
   }
-  std::fprintf(jf, "  ],\n  \"validity\": [\n");
+  std::fprintf(jf, "  ],\n  \"legs\": ");
+  goniobias::bench::WriteLegCellsJson(jf, legs);
+  std::fprintf(jf, ",\n  \"validity\": [\n");
   for (std::size_t i = 0; i < vrows.size(); ++i) {
     const ValidityRow& v = vrows[i];
     std::fprintf(jf,
@@ -346,6 +387,7 @@ int main(int argc, char** argv) {
                  100 * v.flagged / t, 100 * v.segmented / t, 100 * v.covered / t, v.violations,
                  100 * v.violations / t);
   }
+  goniobias::bench::WriteLegCellsMarkdown(mf, legs, leg_trials, seed);
   std::fclose(mf);
   std::printf(
       "grid: %zu cells x %d trials in %.1f s; eligible %d, passed %d; worst fit RMSE/CRLB "
