@@ -11,11 +11,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "goniobias/core/fit.h"
@@ -168,6 +170,46 @@ TEST(StationScale, EverySensorOkWithin4SigmaAtItsCombinedCrlbAndNoFalseSplit) {
   RecordProperty("max_sigma_over_crlb_of_all_legs", std::to_string(max_ratio_all_legs));
   std::filesystem::remove(csv);
   std::filesystem::remove(truth_path);
+}
+
+// The generator itself (core/synthetic_station.h), checked here beside its only consumer's test.
+TEST(StationScale, GeneratorIsDeterministicStreamsInTimeOrderAndKeepsEachSensorsPassesApart) {
+  const core::StationSpec spec = SmallStation();
+  const core::SyntheticStation sut = core::MakeStation(spec, kSeed);
+  const core::SyntheticStation again = core::MakeStation(spec, kSeed);
+  const core::SyntheticStation other = core::MakeStation(spec, kSeed + 1);
+  ASSERT_EQ(sut.legs.size(), 72u);
+  ASSERT_EQ(sut.sensors.size(), 12u);
+  EXPECT_EQ(sut.sensors[3].channel_ids, (std::vector<std::string>{"S003/T1", "S003/T2"}));
+  std::map<int, std::vector<std::pair<std::int64_t, std::int64_t>>> spans;  // sensor -> legs
+  std::size_t n_samples = 0;
+  for (std::size_t i = 0; i < sut.legs.size(); ++i) {
+    EXPECT_EQ(sut.legs[i].spec.t0_ns, again.legs[i].spec.t0_ns);
+    EXPECT_EQ(sut.legs[i].noise_seed, again.legs[i].noise_seed);
+    if (i > 0) EXPECT_LE(sut.legs[i - 1].spec.t0_ns, sut.legs[i].spec.t0_ns);
+    const std::vector<core::Sample> samples = core::MakeStationLeg(sut.legs[i]);
+    ASSERT_FALSE(samples.empty());
+    n_samples += samples.size();
+    spans[sut.legs[i].sensor].emplace_back(samples.front().t_ns, samples.back().t_ns);
+  }
+  EXPECT_NE(sut.legs[0].spec.t0_ns, other.legs[0].spec.t0_ns);
+  for (auto& [sensor, legs] : spans) {
+    ASSERT_EQ(legs.size(), 6u);
+    std::sort(legs.begin(), legs.end());
+    for (std::size_t k = 1; k < legs.size(); ++k) {
+      EXPECT_GT(legs[k].first - legs[k - 1].second, 60'000'000'000LL) << "sensor " << sensor;
+    }
+  }
+  std::size_t streamed = 0;
+  std::int64_t last_t_ns = std::numeric_limits<std::int64_t>::min();
+  bool in_order = true;
+  core::ForEachStationSample(sut, [&](const core::StationLeg&, const core::Sample& s) {
+    in_order = in_order && s.t_ns >= last_t_ns;
+    last_t_ns = s.t_ns;
+    ++streamed;
+  });
+  EXPECT_TRUE(in_order);
+  EXPECT_EQ(streamed, n_samples);
 }
 
 TEST(StationScale, ExampleRefusesASpanTooShortForItsPassesAndSaysWhy) {
