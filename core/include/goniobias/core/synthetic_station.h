@@ -7,8 +7,9 @@
 // at 1.5-9 km height and flies level at about 200 m/s on a heading within +-20 deg of the line to
 // the sensor, for 3-5 minutes at 10 Hz. It therefore passes close beside the sensor and often
 // near the zenith, where the azimuth turns fast: the case that broke angle-space pass bins. Every
-// leg is exactly planar through its sensor and no bias changes, so every pass and every sensor
-// must come out `ok` and within its sigma of the truth.
+// leg is exactly planar through its sensor and no bias changes, so every `ok` pass and every
+// sensor must lie within its sigma of the truth (a leg whose plane is within 2 deg of vertical is
+// `weak_geometry` by design, and not `ok`).
 //
 // Channels: sensor k is "S%03d" (S000, S001, ...), its channels "S000/T1", "S000/T2", ... (the
 // default sensor rule, sensor_id.h). Its passes are dealt to its channels in turn and placed one
