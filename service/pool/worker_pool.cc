@@ -131,11 +131,11 @@ class WorkerPool::Worker {
                                                    std::memory_order_relaxed);
       st.dirty = true;
       // Due now, whatever the count cadence says: the point of the checkpoint is an estimate
-      // from the full window at once (queued as the wall-clock cadence queues, which runs it
+      // from the full window at once (queued as the period cadence queues, which runs it
       // without asking the estimator's cadence).
       if (st.estimator.size() >= st.estimator.config().min_samples) MarkDue(idx, st, true);
     }
-    TrackActivity(idx, SteadyNs());  // owned, and its expiry counts from the restart
+    TrackActivity(idx, Now());  // owned, and its expiry counts from the restart
     ++r->channels;
   }
 
@@ -201,7 +201,7 @@ class WorkerPool::Worker {
     std::uint64_t refill_last_seq = 0;
     std::int64_t refill_last_t_ns = 0;
     bool due_queued = false;      // in the worker's FIFO of due channels
-    bool due_by_period = false;   // queued by the wall-clock cadence, not the estimator's own
+    bool due_by_period = false;   // queued by the period cadence, not the estimator's own
     std::uint64_t due_round = 0;  // the worker round in which it fell due
     // Passes (PoolOptions::passes; null when off). `sensor` points into the worker's sensors_.
     std::unique_ptr<core::PassTracker> passes;
@@ -238,7 +238,7 @@ class WorkerPool::Worker {
       std::int64_t park_us = kMinParkUs;
       constexpr int kBusyPolls = 200;
       int empty_polls = 0;
-      std::int64_t last_sweep_ns = SteadyNs();
+      std::int64_t last_sweep_ns = Now();
       const std::int64_t expiry_ns = pool_->options_.channel_expiry_ns;
       // Idle channels are looked for a few times per expiry (at most once a second): a channel
       // is freed between 1 and ~1.25 expiry periods after its last sample.
@@ -266,23 +266,27 @@ class WorkerPool::Worker {
           park_us = kMinParkUs;
           empty_polls = 0;
         }
+        // t0/t1: the host's steady clock, for busy time; the pool's clock (Now()) decides every
+        // duration (activity, cadence, timeouts, expiry), so that a test can move it.
         const std::int64_t t0 = SteadyNs();
-        for (std::size_t i = 0; i < n; ++i) Process(buf[i], t0);
+        const std::int64_t received_ns = Now();
+        for (std::size_t i = 0; i < n; ++i) Process(buf[i], received_ns);
         // Before anything can retire a channel or run an estimate: the batch goes out with the
         // corrections its samples were given.
         FlushCorrected();
         std::int64_t t1 = SteadyNs();
-        if (period_ns > 0 && t1 - last_sweep_ns >= period_ns) {
-          MarkPeriodDue(t1, period_ns);
-          last_sweep_ns = t1;
+        const std::int64_t now_ns = Now();
+        if (period_ns > 0 && now_ns - last_sweep_ns >= period_ns) {
+          MarkPeriodDue(now_ns, period_ns);
+          last_sweep_ns = now_ns;
         }
-        if (pool_->options_.passes.enabled && t1 - last_pass_check_ns >= kPassCheckNs) {
-          CloseIdlePasses(t1);
-          last_pass_check_ns = t1;
+        if (pool_->options_.passes.enabled && now_ns - last_pass_check_ns >= kPassCheckNs) {
+          CloseIdlePasses(now_ns);
+          last_pass_check_ns = now_ns;
         }
-        if (expiry_ns > 0 && !stopping && t1 - last_expiry_check_ns >= expiry_check_ns) {
-          ExpireIdle(t1, expiry_ns);  // between passes: owned_ is compacted
-          last_expiry_check_ns = t1;
+        if (expiry_ns > 0 && !stopping && now_ns - last_expiry_check_ns >= expiry_check_ns) {
+          ExpireIdle(now_ns, expiry_ns);  // between passes: owned_ is compacted
+          last_expiry_check_ns = now_ns;
           t1 = SteadyNs();
         }
         if (due_count_ > 0) {
@@ -310,7 +314,7 @@ class WorkerPool::Worker {
             std::memory_order_relaxed);
         if (stopping && n == 0) break;
       }
-      Sweep(SteadyNs(), 0, true);
+      Sweep(Now(), 0, true);
       CloseAllPasses();
     } catch (...) {
       Bump(counters.errors);  // a bug: counted and visible in /metrics, never a crash
@@ -620,7 +624,7 @@ class WorkerPool::Worker {
         st.joint_truncated);
   }
 
-  // The pass timeout: a channel idle (wall clock) longer than the timeout has finished its pass.
+  // The pass timeout: a channel idle (steady clock) longer than the timeout has finished its pass.
   void CloseIdlePasses(std::int64_t now_ns) {
     const PassOptions& o = pool_->options_.passes;
     const std::int64_t timeout_ns =
@@ -806,9 +810,9 @@ class WorkerPool::Worker {
     counters.estimates_pending.store(due_count_, std::memory_order_relaxed);
   }
 
-  // Wall-clock cadence: queues the channels with new samples whose last estimate is older than
-  // period_ns. Only marks (a few ns per channel), so a pass over 10,000 channels does not hold
-  // samples behind ~0.5 s of estimates as running them in place did.
+  // Period cadence (steady clock): queues the channels with new samples whose last estimate is
+  // older than period_ns. Only marks (a few ns per channel), so a pass over 10,000 channels does
+  // not hold samples behind ~0.5 s of estimates as running them in place did.
   void MarkPeriodDue(std::int64_t now_ns, std::int64_t period_ns) {
     for (std::uint32_t idx : owned_) {
       if (!states_[idx]) continue;  // failed
@@ -852,11 +856,11 @@ class WorkerPool::Worker {
       Bump(pool_->channels_[idx].estimates_deferred);
       Bump(counters.estimates_deferred);
     }
-    Estimate(idx, st, SteadyNs(), false);
+    Estimate(idx, st, Now(), false);
   }
 
   // Estimates channels with samples since their last estimate: all of them when `final`,
-  // otherwise those whose last estimate is older than period_ns (wall-clock cadence).
+  // otherwise those whose last estimate is older than period_ns (the period cadence).
   void Sweep(std::int64_t now_ns, std::int64_t period_ns, bool final_estimate) {
     for (std::uint32_t idx : owned_) {
       if (!states_[idx]) continue;  // failed
@@ -894,6 +898,9 @@ class WorkerPool::Worker {
                                final_estimate);
     }
   }
+
+  // The pool's steady clock (PoolOptions::clock): every duration the worker decides on.
+  std::int64_t Now() const { return pool_->clock_->SteadyNs(); }
 
   WorkerPool* pool_;
   std::uint32_t index_;
@@ -933,12 +940,17 @@ class WorkerPool::Worker {
 
 WorkerPool::WorkerPool(const PoolOptions& options, EstimateSink* sink)
     : options_(options),
+      clock_(options.clock != nullptr ? options.clock : &SystemClock::Instance()),
       sink_(sink),
       registry_(options.max_channels == 0 ? 1 : options.max_channels),
       channels_(new ChannelCounters[options.max_channels == 0 ? 1 : options.max_channels]),
       owner_(new std::uint32_t[options.max_channels == 0 ? 1 : options.max_channels]),
       enqueued_(new std::uint64_t[options.max_channels == 0 ? 1 : options.max_channels]()),
-      processed_(new std::uint64_t[options.max_channels == 0 ? 1 : options.max_channels]()) {
+      processed_(new std::uint64_t[options.max_channels == 0 ? 1 : options.max_channels]()),
+      handed_(new bool[options.max_channels == 0 ? 1 : options.max_channels]()),
+      unhanded_listed_(new bool[options.max_channels == 0 ? 1 : options.max_channels]()),
+      unhanded_activity_ns_(
+          new std::int64_t[options.max_channels == 0 ? 1 : options.max_channels]()) {
   if (options.workers == 0) throw std::invalid_argument("pool: workers must be >= 1");
   if (options.channel_expiry_ns < 0) {
     throw std::invalid_argument("pool: channel_expiry_ns must be >= 0");
@@ -974,6 +986,7 @@ WorkerPool::WorkerPool(const PoolOptions& options, EstimateSink* sink)
     // A channel's window never spans two passes (core/channel_estimator.h).
     if (options_.channel.pass_gap_ns == 0) options_.channel.pass_gap_ns = pc.gap_ns;
   }
+  unhanded_.reserve(options.max_channels);
   workers_.reserve(options.workers);
   for (std::uint32_t w = 0; w < options.workers; ++w) {
     workers_.push_back(std::make_unique<Worker>(this, w));
@@ -1011,6 +1024,7 @@ ChannelRegistry::Lookup WorkerPool::Admit(std::string_view channel_id, bool* quo
   }
   if (l.outcome == ChannelRegistry::Outcome::kInserted) {
     owner_[l.index] = WorkerOf(l.index);
+    handed_[l.index] = false;
     if (sensors_ != nullptr) {
       sensor_of_[l.index] = sensor;  // kNone: an id with an empty sensor part, not counted
       if (sensor != ChannelRegistry::kNone) ++sensor_slots_[sensor];
@@ -1024,6 +1038,7 @@ SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& 
   // Acquire pairs with the workers' release increment; the notes themselves come through the
   // retire queues. One relaxed-cost load per sample while nothing expires.
   if (retire_pending_.load(std::memory_order_acquire) != 0) ReclaimRetired();
+  if (!unhanded_.empty()) ExpireUnhanded(clock_->SteadyNs());  // empty unless ingest refused
   bool quota_refused = false;
   const ChannelRegistry::Lookup l = Admit(channel_id, &quota_refused);
   if (quota_refused) {
@@ -1044,17 +1059,18 @@ SubmitResult WorkerPool::Submit(std::string_view channel_id, const InputSample& 
   ChannelCounters& cc = channels_[l.index];
   Bump(cc.received);
   cc.last_receive_wall_ns.store(receive_wall_ns, std::memory_order_relaxed);
-  // Compared as t > receive first: the difference of two arbitrary int64 could overflow.
-  if (options_.max_future_skew_ns > 0 && sample.sample.t_ns > receive_wall_ns &&
-      sample.sample.t_ns - receive_wall_ns > options_.max_future_skew_ns) {
+  if (options_.max_future_skew_ns > 0 && InFuture(sample.sample.t_ns, receive_wall_ns)) {
     Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kTimeInFuture)]);
+    NoteIngestRefusal(l.index);
     return SubmitResult::kTimeInFuture;
   }
   if (!workers_[owner_[l.index]]->TryEnqueue(Message{l.index, sample})) {
     Bump(cc.rejected[static_cast<std::size_t>(RejectReason::kQueueOverflow)]);
+    NoteIngestRefusal(l.index);
     return SubmitResult::kQueueFull;
   }
   ++enqueued_[l.index];
+  handed_[l.index] = true;
   return SubmitResult::kQueued;
 }
 
@@ -1114,6 +1130,64 @@ void WorkerPool::FreeSlot(std::uint32_t index) {
   Bump(ingest_.channels_expired);
 }
 
+// The receive clock minus the steady clock is constant while the wall clock runs (NTP's slew
+// moves it by at most 0.5 ms/s); a step moves it by the step. Its highest value so far carries the
+// latest timeline the host has shown: a step back leaves the reference on the timeline before the
+// step (the publishers' clocks did not step with ours), a step forward moves it on.
+std::int64_t WorkerPool::FutureCheckNowNs(std::int64_t receive_wall_ns) {
+  const std::int64_t steady_ns = clock_->SteadyNs();
+  const std::int64_t offset_ns = receive_wall_ns - steady_ns;
+  if (!wall_offset_seen_ || offset_ns > wall_offset_high_ns_) {
+    wall_offset_high_ns_ = offset_ns;
+    wall_offset_seen_ = true;
+  }
+  return steady_ns + wall_offset_high_ns_;  // >= receive_wall_ns
+}
+
+bool WorkerPool::InFuture(std::int64_t t_ns, std::int64_t receive_wall_ns) {
+  const std::int64_t skew_ns = options_.max_future_skew_ns;
+  // Compared as t > now first: the difference of two arbitrary int64 could overflow.
+  const bool ahead_of_receive = t_ns > receive_wall_ns && t_ns - receive_wall_ns > skew_ns;
+  // The reference is never behind the receive clock, so a sample within the skew of it is not
+  // in the future: the steady clock is read only to sample the offset (every 64th) and for a
+  // sample the receive clock alone would refuse.
+  if (!ahead_of_receive && (future_checks_++ & 63) != 0) return false;
+  const std::int64_t now_ns = FutureCheckNowNs(receive_wall_ns);
+  return t_ns > now_ns && t_ns - now_ns > skew_ns;
+}
+
+void WorkerPool::NoteIngestRefusal(std::uint32_t index) {
+  if (handed_[index] || options_.channel_expiry_ns == 0) return;
+  unhanded_activity_ns_[index] = clock_->SteadyNs();
+  if (!unhanded_listed_[index]) {
+    unhanded_listed_[index] = true;
+    unhanded_.push_back(index);  // reserved for max_channels, listed once: never allocates
+  }
+}
+
+void WorkerPool::ExpireUnhanded(std::int64_t now_ns) {
+  const std::int64_t expiry_ns = options_.channel_expiry_ns;
+  // As often as a worker looks for its idle channels (Worker::Run).
+  if (now_ns - unhanded_checked_ns_ <
+      std::clamp<std::int64_t>(expiry_ns / 4, 1'000'000, 1'000'000'000)) {
+    return;
+  }
+  unhanded_checked_ns_ = now_ns;
+  std::size_t keep = 0;
+  for (const std::uint32_t idx : unhanded_) {
+    if (handed_[idx]) {
+      unhanded_listed_[idx] = false;  // a worker has it now, and expires it when idle
+    } else if (now_ns - unhanded_activity_ns_[idx] >= expiry_ns) {
+      // Nothing of it was ever enqueued: no message in flight, no worker state to retire.
+      unhanded_listed_[idx] = false;
+      FreeSlot(idx);
+    } else {
+      unhanded_[keep++] = idx;
+    }
+  }
+  unhanded_.resize(keep);  // shrinking: never allocates
+}
+
 bool WorkerPool::QuotaAdmits(std::string_view channel_id, std::uint32_t* sensor) {
   const std::string_view sensor_id = core::SensorIdOf(channel_id, options_.sensor_map);
   const ChannelRegistry::Lookup s = sensors_->FindOrInsert(sensor_id);
@@ -1160,6 +1234,7 @@ RestoreReport WorkerPool::Restore(const std::vector<ChannelCheckpoint>& channels
         break;
     }
     workers_[owner_[l.index]]->Seed(l.index, c, &r);
+    handed_[l.index] = true;  // the worker tracks it from the restart (Seed)
   }
   return r;
 }

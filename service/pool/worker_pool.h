@@ -27,6 +27,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/clock.h"
 #include "goniobias/core/channel_estimator.h"
 #include "goniobias/core/compensation.h"
 #include "goniobias/core/estimator.h"
@@ -47,7 +48,7 @@ struct PassOptions {
   // gap_ns, bins, manoeuvre split; `estimator` is replaced by PoolOptions::channel.estimator, so
   // that a pass is estimated as `goniobias estimate` estimates it.
   core::PassConfig config;
-  // A pass also ends when its channel received nothing (wall clock) for this long, so that it is
+  // A pass also ends when its channel received nothing (steady clock) for this long, so that it is
   // published without waiting for the next pass's first sample. 0 = config.gap_ns.
   std::int64_t idle_timeout_ms = 0;
   core::SensorCombinerConfig sensor;
@@ -73,7 +74,7 @@ struct PoolOptions {
   std::size_t queue_capacity = 65536;      // messages per worker queue (preallocated)
   std::uint32_t max_channels = 1024;       // new channels beyond this are refused and counted
   core::ChannelConfig channel;             // window, cadence by count/sample time, sigmas
-  std::int64_t estimate_period_ms = 1000;  // wall-clock cadence for channels with new samples
+  std::int64_t estimate_period_ms = 1000;  // cadence (steady clock) for channels with news
   std::int64_t idle_wait_us = 20000;       // a worker with nothing to do parks this long
   // > 0: a sample stamped further ahead of its receive clock than this is refused
   // kTimeInFuture (one sample from the year 2100 would otherwise make every later one of its
@@ -117,6 +118,11 @@ struct PoolOptions {
   // EstimateSink::OnCorrected with beta - S_beta of its sensor's latest estimate (passes on),
   // else of its channel's latest ok estimate, else uncorrected (core/compensation.h).
   bool compensation = false;
+  // The clock the pool's durations and deadlines are measured on (its steady clock: estimate
+  // cadence, idle pass timeout, channel expiry, the future check's step tolerance); null = the
+  // host's (SystemClock). Tests inject one to step the wall clock or move time on. Must outlive
+  // the pool. The wall clock itself comes with each sample (Submit's receive_wall_ns).
+  const Clock* clock = nullptr;
   // Fault injection (tests of the failure path, docs/service.md): called on each worker thread
   // after every round that took messages, with the worker's index and its messages taken so far,
   // outside every per-channel guard. An exception it throws stops the worker as a bug would.
@@ -228,8 +234,11 @@ class WorkerPool {
   // The producer (the thread that calls Submit), while it has nothing to submit: frees the slots
   // the workers retired (Submit does it too), so that slot counts and channels_expired do not
   // wait for the next sample. Never allocates, never blocks.
+  // Also expires the slots no worker tracks (a new channel whose every sample was refused at
+  // ingest) once idle for channel_expiry_ns.
   void Reclaim() {
     if (retire_pending_.load(std::memory_order_acquire) != 0) ReclaimRetired();
+    if (!unhanded_.empty()) ExpireUnhanded(clock_->SteadyNs());
   }
 
   // Workers process everything queued, publish a final estimate of every channel with samples
@@ -255,6 +264,7 @@ class WorkerPool {
  private:
   class Worker;
   PoolOptions options_;
+  const Clock* clock_;  // options_.clock or the host's: never null
   EstimateSink* sink_;
   ChannelRegistry registry_;
   std::unique_ptr<ChannelCounters[]> channels_;
@@ -276,12 +286,39 @@ class WorkerPool {
   ChannelRegistry::Lookup Admit(std::string_view channel_id, bool* quota_refused);
   void ReclaimRetired();
   void FreeSlot(std::uint32_t index);
+  // The wall time a sample's stamp is checked against (max_future_skew_ns): the receive clock,
+  // or, after it stepped back, the timeline it showed before the step carried on by the steady
+  // clock (docs/service.md "Clock steps"). Producer only.
+  std::int64_t FutureCheckNowNs(std::int64_t receive_wall_ns);
+  bool InFuture(std::int64_t t_ns, std::int64_t receive_wall_ns);
+  // A sample of slot `index` refused at ingest (time_in_future, queue_overflow): a slot no
+  // message of its channel has reached is no worker's to expire, so the producer keeps it on
+  // unhanded_ with the steady time of its last refusal.
+  void NoteIngestRefusal(std::uint32_t index);
+  // Frees the unhanded slots idle for channel_expiry_ns (as a worker retires its idle channels)
+  // and forgets those a message has reached since. Producer only; at most once per expiry / 4.
+  void ExpireUnhanded(std::int64_t now_ns);
   bool QuotaAdmits(std::string_view channel_id, std::uint32_t* sensor);
   // Messages per slot: enqueued (producer only) and processed (the slot's current worker only;
   // ownership passes through the note and the queue, so plain integers suffice). Both monotone.
   std::unique_ptr<std::uint64_t[]> enqueued_;
   std::unique_ptr<std::uint64_t[]> processed_;
   std::atomic<std::uint64_t> retire_pending_{0};  // notes sent and not yet taken
+  // Per slot (producer): a message of the current channel was enqueued, so a worker tracks it
+  // (and expires it) from then on. False from the slot's insertion until then.
+  std::unique_ptr<bool[]> handed_;
+  // Slots whose samples were refused at ingest before any was handed, with the steady time of
+  // each one's latest such refusal (producer; reserved for max_channels: never allocates). A slot
+  // stays listed (unhanded_listed_) until ExpireUnhanded drops it, even across a reuse.
+  std::vector<std::uint32_t> unhanded_;
+  std::unique_ptr<bool[]> unhanded_listed_;
+  std::unique_ptr<std::int64_t[]> unhanded_activity_ns_;
+  std::int64_t unhanded_checked_ns_ = 0;
+  // FutureCheckNowNs: the highest receive_wall_ns - steady time seen (producer), sampled on
+  // every 64th sample and on every sample the receive clock alone would refuse.
+  std::int64_t wall_offset_high_ns_ = 0;
+  bool wall_offset_seen_ = false;
+  std::uint64_t future_checks_ = 0;
   // Quota: sensors holding slots, the slots each holds, and each channel's sensor (producer).
   std::unique_ptr<ChannelRegistry> sensors_;
   std::unique_ptr<std::uint32_t[]> sensor_slots_;

@@ -11,6 +11,7 @@
 #include "pool/channel_registry.h"
 #include "pool/worker_pool.h"
 #include "pool_test_util.h"
+#include "test_clock.h"
 
 namespace goniobias::service {
 namespace {
@@ -18,6 +19,7 @@ namespace {
 using testing::MakeChannel;
 using testing::PlanarChannel;
 using testing::RecordingSink;
+using testing::TestClock;
 using testing::WaitFor;
 
 TEST(ChannelRegistryLifecycle, AReleasedSlotIsReusedUnderANewGeneration) {
@@ -234,6 +236,98 @@ TEST(ChannelLifecycle, ASensorQuotaKeepsOneSourceFromTakingEverySlot) {
   ASSERT_TRUE(WaitFor([&] { return sut.retire_pending() == 4; }));
   EXPECT_EQ(sut.Submit("bad/3", c.At(0, rng), 1), SubmitResult::kQueued);
   EXPECT_EQ(sut.ingest_counters().channels_expired.load(), 4u);
+  sut.StopAndDrain();
+  ExpectServiceIdentity(sut);
+}
+
+constexpr std::int64_t kWallNs = 1'767'225'600'000'000'000;  // 2026-01-01 UTC
+constexpr std::int64_t kHourNs = 3'600'000'000'000;
+
+InputSample StampedAt(const PlanarChannel& c, std::uint64_t i, std::int64_t t_ns,
+                      std::mt19937_64& rng) {
+  InputSample s = c.At(i, rng);
+  s.sample.t_ns = t_ns;
+  return s;
+}
+
+// A new channel whose every sample is refused at ingest never reaches a worker, so no worker
+// retired it. Before: ten ids with only future stamps held all ten slots for good, and the new
+// channel was refused channel_limit however long it waited.
+TEST(ChannelLifecycle, SlotsOfNewIdsWithOnlyFutureStampsExpireAndANewChannelGetsOne) {
+  TestClock clock(kWallNs);
+  PoolOptions o = LifecycleOptions();
+  o.max_channels = 10;
+  o.max_future_skew_ns = 10'000'000'000;
+  o.channel_expiry_ns = 60'000'000'000;
+  o.clock = &clock;
+  WorkerPool sut(o, nullptr);
+  sut.Start();
+  std::mt19937_64 rng(15);
+  const PlanarChannel c = MakeChannel(rng);
+  for (int k = 0; k < 10; ++k) {
+    for (std::uint64_t i = 0; i < 3; ++i) {
+      ASSERT_EQ(sut.Submit("future/" + std::to_string(k),
+                           StampedAt(c, i, clock.WallNs() + kHourNs, rng), clock.WallNs()),
+                SubmitResult::kTimeInFuture);
+    }
+  }
+  const auto good = [&](std::uint64_t i) {
+    return sut.Submit("good/0", StampedAt(c, i, clock.WallNs(), rng), clock.WallNs());
+  };
+  EXPECT_EQ(good(0), SubmitResult::kChannelLimit);
+  // Idle for half the expiry: the slots stay, as any channel's would.
+  clock.Advance(o.channel_expiry_ns / 2);
+  sut.Reclaim();
+  EXPECT_EQ(good(1), SubmitResult::kChannelLimit);
+  EXPECT_EQ(sut.ingest_counters().channels_expired.load(), 0u);
+  // Past the expiry: freed by the rule of every idle channel, and the new channel gets a slot.
+  clock.Advance(o.channel_expiry_ns / 2 + 1'000'000'000);
+  EXPECT_TRUE(WaitFor(
+      [&] {
+        sut.Reclaim();
+        return sut.ingest_counters().channels_expired.load() == 10;
+      },
+      std::chrono::seconds(10)))
+      << "expired " << sut.ingest_counters().channels_expired.load() << " of 10";
+  EXPECT_EQ(good(2), SubmitResult::kQueued);
+  sut.StopAndDrain();
+  EXPECT_EQ(sut.retired_counters().received.load(), 30u);
+  EXPECT_EQ(
+      sut.retired_counters().rejected[static_cast<std::size_t>(RejectReason::kTimeInFuture)].load(),
+      30u);
+  EXPECT_EQ(sut.ingest_counters().rejected_channel_limit.load(), 2u);
+  ExpectServiceIdentity(sut);
+}
+
+// The same for a new channel whose only sample found its worker's queue full (queue_overflow).
+TEST(ChannelLifecycle, TheSlotOfANewIdWhoseOnlySampleOverflowedExpires) {
+  TestClock clock(kWallNs);
+  PoolOptions o = LifecycleOptions();
+  o.workers = 1;
+  o.queue_capacity = 64;
+  o.max_channels = 2;
+  o.clock = &clock;
+  WorkerPool sut(o, nullptr);
+  std::mt19937_64 rng(16);
+  const PlanarChannel c = MakeChannel(rng);
+  // Before Start nothing is taken: "busy" fills the queue, then "late" overflows.
+  std::uint64_t queued = 0;
+  while (sut.Submit("busy", c.At(queued, rng), 1) == SubmitResult::kQueued) {
+    ASSERT_LT(++queued, 100'000u);
+  }
+  ASSERT_EQ(sut.Submit("late", c.At(0, rng), 1), SubmitResult::kQueueFull);
+  sut.Start();
+  ASSERT_TRUE(WaitFor([&] { return testing::Processed(sut) == queued; }));
+  clock.Advance(o.channel_expiry_ns + 1'000'000'000);
+  EXPECT_TRUE(WaitFor(
+      [&] {
+        sut.Reclaim();
+        return sut.ingest_counters().channels_expired.load() == 2;
+      },
+      std::chrono::seconds(10)))
+      << "expired " << sut.ingest_counters().channels_expired.load() << " of 2";
+  EXPECT_EQ(sut.Submit("next/0", c.At(0, rng), 1), SubmitResult::kQueued);
+  EXPECT_EQ(sut.Submit("next/1", c.At(0, rng), 1), SubmitResult::kQueued);
   sut.StopAndDrain();
   ExpectServiceIdentity(sut);
 }
