@@ -78,7 +78,9 @@ struct PoolOptions {
   std::int64_t idle_wait_us = 20000;       // a worker with nothing to do parks this long
   // > 0: a sample stamped further ahead of its receive clock than this is refused
   // kTimeInFuture (one sample from the year 2100 would otherwise make every later one of its
-  // channel `time_backwards`). 0 = not checked (tests with synthetic clocks).
+  // channel `time_backwards`). After the receive clock stepped back, "ahead" is measured against
+  // the timeline it showed before the step (FutureCheckNowNs), so a host's clock step does not
+  // refuse every publisher's samples. 0 = not checked (tests with synthetic clocks).
   std::int64_t max_future_skew_ns = 0;
   // > 0: this many consecutive `time_backwards` refusals of one channel, in time order among
   // themselves, are a new timeline (the publisher's clock was reset, a replay started over): the
@@ -226,8 +228,11 @@ class WorkerPool {
 
   // Single producer. Resolves the channel, counts it, and enqueues without blocking. Every
   // outcome other than kQueued is counted (per channel for a full queue, in ingest_counters()
-  // otherwise). Frees the slots the workers retired first (ReclaimRetired). Never allocates,
-  // never blocks. Must not be called after StopAndDrain() began.
+  // otherwise). Frees the slots the workers retired first (ReclaimRetired), and the slots of new
+  // channels whose every sample was refused here once idle for channel_expiry_ns
+  // (ExpireUnhanded). receive_wall_ns: the host's wall clock when the sample arrived (published
+  // as last_receive_wall_ns, the future check's clock). Never allocates, never blocks. Must not
+  // be called after StopAndDrain() began.
   SubmitResult Submit(std::string_view channel_id, const InputSample& sample,
                       std::int64_t receive_wall_ns);
 
