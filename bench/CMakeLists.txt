@@ -22,3 +22,6 @@ if(GONIOBIAS_BUILD_TESTS)
                    ${CMAKE_CURRENT_BINARY_DIR} --quick)
   set_tests_properties(accuracy_grid_quick PROPERTIES LABELS bench TIMEOUT 120)
 endif()
+# The station-scale CSV of the offline-at-scale benchmark (bench/offline_estimate.sh).
+add_executable(station_csv ${CMAKE_CURRENT_SOURCE_DIR}/station_csv.cc)
+target_link_libraries(station_csv PRIVATE goniobias::core)

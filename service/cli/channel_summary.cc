@@ -23,17 +23,27 @@ ChannelSummary SummariseChannel(const std::string& channel_id,
                                 std::span<const core::PassEstimate> passes,
                                 const core::EstimatorOptions& options,
                                 const core::SensorCombinerConfig& config) {
-  ChannelSummary out;
   if (passes.size() <= 1) {
+    ChannelSummary out;
     out.estimate = core::EstimateBias(samples, options);
     return out;
   }
+  return SummarisePasses(channel_id, static_cast<int>(samples.size()),
+                         samples.empty() ? 0 : samples.front().t_ns,
+                         samples.empty() ? 0 : samples.back().t_ns, passes, config);
+}
+
+ChannelSummary SummarisePasses(const std::string& channel_id, int n_samples,
+                               std::int64_t t_first_ns, std::int64_t t_last_ns,
+                               std::span<const core::PassEstimate> passes,
+                               const core::SensorCombinerConfig& config) {
+  ChannelSummary out;
   out.from_passes = true;
   for (const core::PassEstimate& p : passes) out.passes.push_back({&channel_id, &p});
   out.combination = CombinePasses(&out.passes, config);
   core::BiasEstimate& e = out.estimate;
   e.sigma_source = passes.front().estimate.sigma_source;
-  e.n_samples_window = static_cast<int>(samples.size());
+  e.n_samples_window = n_samples;
   if (out.combination.status == core::SensorStatus::kOk) {
     // Every ok pass is folded in (no pass disagrees, no step): they are the samples used.
     std::int64_t used = 0;
@@ -50,9 +60,9 @@ ChannelSummary SummariseChannel(const std::string& channel_id,
   }
   e.status = core::EstimateStatus::kMultiPass;
   e.n_samples = e.n_samples_window;
-  if (!samples.empty()) {
-    e.t_first_ns = samples.front().t_ns;
-    e.t_last_ns = samples.back().t_ns;
+  if (n_samples > 0) {
+    e.t_first_ns = t_first_ns;
+    e.t_last_ns = t_last_ns;
   }
   switch (out.combination.status) {
     case core::SensorStatus::kInconsistent:

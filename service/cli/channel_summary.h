@@ -12,6 +12,7 @@
 // (disagreeing passes, step, no ok pass) for a reader to see why. docs/sensors.md.
 #pragma once
 
+#include <cstdint>
 #include <span>
 #include <string>
 #include <vector>
@@ -52,5 +53,12 @@ ChannelSummary SummariseChannel(const std::string& channel_id,
                                 std::span<const core::PassEstimate> passes,
                                 const core::EstimatorOptions& options,
                                 const core::SensorCombinerConfig& config);
+
+// The multi-pass branch of SummariseChannel on its own, for a caller that no longer holds the
+// samples (channel_stream.h): `n_samples` accepted samples from `t_first_ns` to `t_last_ns`.
+ChannelSummary SummarisePasses(const std::string& channel_id, int n_samples,
+                               std::int64_t t_first_ns, std::int64_t t_last_ns,
+                               std::span<const core::PassEstimate> passes,
+                               const core::SensorCombinerConfig& config);
 
 }  // namespace goniobias::cli

@@ -6,6 +6,7 @@
 #include <map>
 #include <string>
 
+#include "cli/channel_stream.h"
 #include "goniobias/core/compensation.h"
 
 namespace goniobias::cli {
@@ -37,51 +38,76 @@ std::string Seconds(std::int64_t t_ns) {
 
 }  // namespace
 
-void WriteCorrectedCsv(const json& report, const std::vector<EstimatedChannel>& estimated,
-                       std::ostream& out) {
+CorrectedCsvWriter::CorrectedCsvWriter(
+    const json& report, const std::map<std::string, core::BiasEstimate>& channel_estimates,
+    const EstimateSettings& settings, std::ostream& out)
+    : channel_estimates_(channel_estimates), settings_(settings), out_(out) {
   // The sensors' final estimates, as the report states them (null numbers: none).
-  std::map<std::string, core::CorrectionEstimate, std::less<>> sensors;
   for (const json& s : report.value("sensors", json::array())) {
     core::CorrectionEstimate e;
     e.valid = s["s_beta_rad"].is_number() && s["sigma_s_beta_rad"].is_number();
     e.s_beta_rad = NumberOr(s, "s_beta_rad", 0.0);
     e.sigma_s_beta_rad = NumberOr(s, "sigma_s_beta_rad", 0.0);
     e.t_ns = static_cast<std::int64_t>(std::llround(NumberOr(s, "t_estimate_s", 0.0) * 1e9));
-    sensors.emplace(s["sensor_id"].get<std::string>(), e);
+    sensors_.emplace(s["sensor_id"].get<std::string>(), e);
   }
-  std::map<std::string, std::string, std::less<>> sensor_of;
   for (const json& c : report.value("channels", json::array())) {
-    sensor_of.emplace(c["channel_id"].get<std::string>(), c.value("sensor_id", ""));
+    sensor_of_.emplace(c["channel_id"].get<std::string>(), c.value("sensor_id", ""));
   }
-  out << kCorrectedCsvHeader << "\n";
-  char row[512];
-  for (const EstimatedChannel& ch : estimated) {
-    const std::string& sensor_id = sensor_of[ch.channel_id];
+  out_ << kCorrectedCsvHeader << "\n";
+}
+
+const CorrectedCsvWriter::Correction& CorrectedCsvWriter::CorrectionOf(
+    const std::string& channel_id) {
+  if (last_ != nullptr && *last_channel_ == channel_id) return *last_;
+  auto it = corrections_.find(channel_id);
+  if (it == corrections_.end()) {
+    Correction c;
+    c.sensor_id = sensor_of_[channel_id];
     core::CorrectionEstimate channel;
-    // The channel's own estimate only with status ok, as live (the rule in core/compensation.h).
-    channel.valid = ch.estimate.status == core::EstimateStatus::kOk;
-    channel.s_beta_rad = ch.estimate.s_beta_rad;
-    channel.sigma_s_beta_rad = ch.estimate.sigma_s_beta_rad;
-    channel.t_ns = ch.estimate.t_last_ns;
-    const auto sensor = sensors.find(sensor_id);
-    const core::AppliedCorrection applied = core::ChooseCorrection(
-        sensor != sensors.end() ? sensor->second : core::CorrectionEstimate{}, channel);
-    const std::string& estimate_id = applied.source == core::CorrectionSource::kSensor ? sensor_id
-                                     : applied.source == core::CorrectionSource::kChannel
-                                         ? ch.channel_id
-                                         : std::string();
-    for (const core::Sample& s : ch.samples) {
-      const core::CorrectedBeta b = core::ApplyCorrection(s.beta_rad, s.sigma_beta_rad, applied);
-      std::snprintf(row, sizeof row, ",%s,%.17g,%.17g,%.17g,%.17g,%.17g,%s,",
-                    Seconds(s.t_ns).c_str(), s.beta_rad, s.alpha_rad, s.sigma_beta_rad,
-                    b.beta_corrected_rad, b.sigma_beta_corrected_rad,
-                    std::string(core::ToString(applied.source)).c_str());
-      out << ch.channel_id << ',' << sensor_id << row << estimate_id;
-      std::snprintf(row, sizeof row, ",%.17g,%.17g,%s", applied.estimate.s_beta_rad,
-                    applied.estimate.sigma_s_beta_rad, Seconds(applied.estimate.t_ns).c_str());
-      out << row << "\n";
+    if (auto e = channel_estimates_.find(channel_id); e != channel_estimates_.end()) {
+      // The channel's own estimate only with status ok, as live (the rule in compensation.h).
+      channel.valid = e->second.status == core::EstimateStatus::kOk;
+      channel.s_beta_rad = e->second.s_beta_rad;
+      channel.sigma_s_beta_rad = e->second.sigma_s_beta_rad;
+      channel.t_ns = e->second.t_last_ns;
     }
+    const auto sensor = sensors_.find(c.sensor_id);
+    c.applied = core::ChooseCorrection(
+        sensor != sensors_.end() ? sensor->second : core::CorrectionEstimate{}, channel);
+    c.estimate_id = c.applied.source == core::CorrectionSource::kSensor    ? c.sensor_id
+                    : c.applied.source == core::CorrectionSource::kChannel ? channel_id
+                                                                           : std::string();
+    it = corrections_.emplace(channel_id, std::move(c)).first;
   }
+  last_channel_ = &it->first;
+  last_ = &it->second;
+  return *last_;
+}
+
+void CorrectedCsvWriter::Write(const std::string& channel_id, const core::Sample& as_read) {
+  std::string reason;
+  const std::optional<core::Sample> accepted = AcceptRow(as_read, settings_, &reason);
+  if (!accepted) return;
+  const core::Sample& s = *accepted;
+  const Correction& c = CorrectionOf(channel_id);
+  const core::CorrectedBeta b = core::ApplyCorrection(s.beta_rad, s.sigma_beta_rad, c.applied);
+  char row[512];
+  std::snprintf(row, sizeof row, ",%s,%.17g,%.17g,%.17g,%.17g,%.17g,%s,", Seconds(s.t_ns).c_str(),
+                s.beta_rad, s.alpha_rad, s.sigma_beta_rad, b.beta_corrected_rad,
+                b.sigma_beta_corrected_rad, std::string(core::ToString(c.applied.source)).c_str());
+  out_ << channel_id << ',' << c.sensor_id << row << c.estimate_id;
+  std::snprintf(row, sizeof row, ",%.17g,%.17g,%s", c.applied.estimate.s_beta_rad,
+                c.applied.estimate.sigma_s_beta_rad, Seconds(c.applied.estimate.t_ns).c_str());
+  out_ << row << "\n";
+}
+
+void WriteCorrectedCsv(const json& report,
+                       const std::map<std::string, core::BiasEstimate>& channel_estimates,
+                       std::span<const RecordedRow> rows, const EstimateSettings& settings,
+                       std::ostream& out) {
+  CorrectedCsvWriter writer(report, channel_estimates, settings, out);
+  for (const RecordedRow& r : rows) writer.Write(r.channel_id, r.sample);
 }
 
 }  // namespace goniobias::cli

@@ -1,8 +1,9 @@
-// `goniobias estimate`: its flags, reading the file, and writing the report and the optional
-// outputs. The estimation is EstimateChannels (estimate_channels.cc), the JSON and the table
-// estimate_report.h.
+// `goniobias estimate`: its flags, the choice between streaming a CSV file (estimate_stream.h)
+// and reading the file whole (estimate_run.h), and writing the report. The estimation of a
+// channel is ChannelStream (channel_stream.h), the JSON and the table estimate_report.h.
 #include "cli/estimate_command.h"
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -12,6 +13,8 @@
 #include <sstream>
 
 #include "cli/corrected_writer.h"
+#include "cli/estimate_run.h"
+#include "cli/estimate_stream.h"
 #include "cli/joint_tracks.h"
 #include "cli/tdm_reader.h"
 #include "cli/tdm_writer.h"
@@ -22,79 +25,8 @@ namespace goniobias::cli {
 using core::kRadToArcsec;
 using nlohmann::json;
 
-namespace {
-
-// Writes the --tdm-out file; on failure says why on stderr and returns false.
-template <typename Args>
-bool WriteTdmOut(const Args& args, const std::string& input_text, const RecordedData& data,
-                 std::vector<EstimatedChannel> estimated) {
-  std::vector<TdmOutChannel> channels;
-  channels.reserve(estimated.size());
-  for (EstimatedChannel& e : estimated) {
-    TdmOutChannel ch;
-    ch.channel_id = std::move(e.channel_id);
-    ch.samples = std::move(e.samples);
-    ch.status = core::ToString(e.estimate.status);
-    ch.reason = e.estimate.reason;
-    ch.method = e.from_passes ? "pass_combination" : core::ToString(e.estimate.method);
-    ch.has_estimate = core::HasEstimate(e.estimate.status);
-    ch.s_beta_rad = e.estimate.s_beta_rad;
-    ch.sigma_s_beta_rad = e.estimate.sigma_s_beta_rad;
-    ch.n_samples = e.estimate.n_samples;
-    ch.n_refused = e.n_refused;
-    channels.push_back(std::move(ch));
-  }
-  TdmOutOptions options;
-  options.apply_correction = args.tdm_out_applied;
-  options.csv_angle_type = args.tdm_angle_type;
-  options.csv_t0 = args.tdm_t0;
-  const std::map<std::string, std::string> time_systems =
-      data.format == "tdm" ? TdmChannelTimeSystems(input_text, data)
-                           : std::map<std::string, std::string>{};
-  std::string tdm;
-  std::string error;
-  if (!WriteTdmKvn(data, channels, time_systems, options, &tdm, &error)) {
-    std::fprintf(stderr, "%s: %s\n", args.tdm_out.c_str(), error.c_str());
-    return false;
-  }
-  std::ofstream file(args.tdm_out);
-  file << tdm;
-  file.close();
-  if (!file) {
-    std::fprintf(stderr, "%s: cannot write file\n", args.tdm_out.c_str());
-    return false;
-  }
-  return true;
-}
-
-}  // namespace
-
 void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
-  struct Args {
-    std::string input;
-    std::string truth;
-    double sigma_beta_arcsec = 10.0;
-    double sigma_alpha_arcsec = 10.0;
-    double max_bias_deg = 5.0;
-    double max_sigma_arcsec = 1800.0;
-    std::string method = "fit";
-    std::string sigma_source = "auto";
-    bool table = false;
-    std::string format = "auto";
-    std::string tdm_out;
-    bool tdm_out_applied = false;
-    std::string tdm_angle_type = "AZEL";
-    std::string tdm_t0 = "1970-01-01T00:00:00";
-    double pass_gap_s = 60.0;
-    std::size_t max_pass_bins = core::PassConfig{}.max_pass_bins;
-    double sensor_process_noise_rad2_per_s = 0.0;
-    std::string sensor_map;
-    std::string corrected_out;
-    std::string station;
-    std::string joint_model = "constant_velocity";
-    bool estimate_clock_offset = false;
-  };
-  auto args = std::make_shared<Args>();
+  auto args = std::make_shared<EstimateArgs>();
   CLI::App* cmd = app.add_subcommand(
       "estimate",
       "Estimate S_beta (measured - true elevation bias) per channel from a recorded CSV file or\n"
@@ -114,6 +46,9 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       "cannot be estimated gets a non-ok status and a reason; rows with unusable values are\n"
       "counted under \"rejected\" with their line numbers. A malformed file exits 2 with\n"
       "FILE:LINE:COL: message and prints no JSON.\n"
+      "A CSV file whose rows are in time order per channel (channels may interleave) is\n"
+      "streamed: memory grows with the channels, not the rows. Otherwise, and for a TDM, standard\n"
+      "input, --tdm-out and --station, the file is read into memory (disorder: with a note).\n"
       "With --station: channels of two sensors of the file that name the same target\n"
       "(A/TGT-1, B/TGT-1) and overlap in time are fitted jointly: \"joint_tracks\" lists each\n"
       "fit (four biases, chi2, geometry), \"not_joint_tracked\" the other channels and why, and\n"
@@ -218,37 +153,13 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
                 "with --station: also estimate the clock offset of the second sensor of each "
                 "joint track (else it is 0 and a score test checks it)")
       ->needs(station);
+  cmd->add_option("--threads", args->threads,
+                  "estimating threads of a streamed CSV input (default: the cores): 1 reads and "
+                  "estimates on one thread, n >= 2 reads on one and estimates on n (channels "
+                  "shared out); the report is the same bytes for any n")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   cmd->callback([args, exit_code, cmd]() {
-    std::ifstream file;
-    std::istream* in = &std::cin;
-    if (args->input != "-") {
-      file.open(args->input);
-      if (!file) {
-        std::fprintf(stderr, "%s: cannot open file\n", args->input.c_str());
-        *exit_code = 2;
-        return;
-      }
-      in = &file;
-    }
-    std::ostringstream text_stream;
-    text_stream << in->rdbuf();
-    const std::string text = std::move(text_stream).str();
-    const bool tdm = args->format == "tdm" || (args->format == "auto" && LooksLikeTdm(text));
-    RecordedData data;
-    ReadError err;
-    std::istringstream text_in(text);
-    if (!(tdm ? ReadTdm(text, &data, &err) : ReadCsv(text_in, &data, &err))) {
-      std::fprintf(stderr, "%s:%zu:%zu: %s\n", args->input.c_str(), err.line, err.column,
-                   err.message.c_str());
-      *exit_code = 2;
-      return;
-    }
-    for (const std::string& note : data.notes) {
-      std::fprintf(stderr, "%s: note: %s\n", args->input.c_str(), note.c_str());
-    }
-    for (const std::string& c : data.ignored_columns) {
-      std::fprintf(stderr, "%s: note: column '%s' is not used\n", args->input.c_str(), c.c_str());
-    }
     json truth;
     if (!args->truth.empty()) {
       std::ifstream tf(args->truth);
@@ -260,66 +171,77 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
         return;
       }
     }
-    core::SensorMap sensor_map;
-    if (!args->sensor_map.empty()) {
-      // The parser `serve --sensor-map` and the config's sensors.map use: one rule offline and
-      // live (strict JSON: a channel given twice is refused).
-      std::ifstream mf(args->sensor_map);
-      std::stringstream map_text;
-      map_text << mf.rdbuf();
-      std::string error;
-      if (!mf || !service::ParseSensorMap(map_text.str(), &sensor_map, &error)) {
-        std::fprintf(stderr, "%s: %s\n", args->sensor_map.c_str(),
-                     error.empty() ? "cannot read" : error.c_str());
-        *exit_code = 2;
-        return;
-      }
-    }
     EstimateSettings settings;
-    if (!args->station.empty()) {
-      StationSensors station_sensors;
-      std::string error;
-      if (!LoadStationFile(args->station, &station_sensors, &error)) {
-        std::fprintf(stderr, "%s\n", error.c_str());
+    if (!MakeEstimateSettings(*args, cmd->count("--sigma-beta-arcsec") > 0,
+                              cmd->count("--sigma-alpha-arcsec") > 0, &settings)) {
+      *exit_code = 2;
+      return;
+    }
+    std::ifstream file;
+    std::istream* in = &std::cin;
+    if (args->input != "-") {
+      file.open(args->input, std::ios::binary);
+      if (!file) {
+        std::fprintf(stderr, "%s: cannot open file\n", args->input.c_str());
         *exit_code = 2;
         return;
       }
-      settings.station = std::move(station_sensors);
-      settings.two_sensor.model = args->joint_model == "quadratic"
-                                      ? core::TrajectoryModel::kQuadratic
-                                      : core::TrajectoryModel::kConstantVelocity;
-      settings.two_sensor.estimate_clock_offset = args->estimate_clock_offset;
-      settings.two_sensor.max_abs_bias_rad = args->max_bias_deg * core::kDegToRad;
+      in = &file;
     }
-    settings.passes.gap_ns = static_cast<std::int64_t>(std::llround(args->pass_gap_s * 1e9));
-    settings.passes.max_pass_bins = args->max_pass_bins;
-    settings.sensor.process_noise_rad2_per_s = args->sensor_process_noise_rad2_per_s;
-    settings.sensor_map = std::move(sensor_map);
-    settings.default_sigma_beta_rad = args->sigma_beta_arcsec * core::kArcsecToRad;
-    settings.default_sigma_alpha_rad = args->sigma_alpha_arcsec * core::kArcsecToRad;
-    settings.estimator.window.max_abs_bias_rad = args->max_bias_deg * core::kDegToRad;
-    settings.estimator.max_sigma_rad = args->max_sigma_arcsec * core::kArcsecToRad;
-    settings.estimator.use_fit = args->method == "fit";
-    settings.default_sigma_beta_declared = cmd->count("--sigma-beta-arcsec") > 0;
-    settings.default_sigma_alpha_declared = cmd->count("--sigma-alpha-arcsec") > 0;
-    if (args->sigma_source != "auto") {
-      settings.sigma_source = args->sigma_source == "residuals" ? core::SigmaSource::kResiduals
-                                                                : core::SigmaSource::kDeclared;
-    }
-    std::vector<EstimatedChannel> estimated;
-    const bool keep_samples = !args->tdm_out.empty() || !args->corrected_out.empty();
-    json out = EstimateChannels(data, settings, keep_samples ? &estimated : nullptr);
-    if (!args->corrected_out.empty()) {
-      std::ofstream corrected(args->corrected_out);
-      if (corrected) WriteCorrectedCsv(out, estimated, corrected);
-      corrected.close();
-      if (!corrected) {
-        std::fprintf(stderr, "%s: cannot write file\n", args->corrected_out.c_str());
-        *exit_code = 2;
-        return;
+    json out;
+    bool done = false;
+    // A CSV file streams (estimate_stream.h): memory grows with the channels, not the rows. A
+    // TDM, standard input, --tdm-out and --station (they need every sample) are read whole.
+    const bool known_csv =
+        args->input != "-" &&
+        (args->format == "csv" || (args->format == "auto" && IsCsvByItsStart(file)));
+    if (known_csv && args->tdm_out.empty() && args->station.empty()) {
+      StreamedEstimate streamed;
+      ReadError err;
+      std::string note;
+      switch (StreamEstimateCsv(file, settings, args->threads, &streamed, &err, &note)) {
+        case StreamOutcome::kMalformed:
+          std::fprintf(stderr, "%s:%zu:%zu: %s\n", args->input.c_str(), err.line, err.column,
+                       err.message.c_str());
+          *exit_code = 2;
+          return;
+        case StreamOutcome::kOutOfOrder:
+          std::fprintf(stderr,
+                       "%s: note: %s: the rows are not in time order per channel, so the file "
+                       "is read into memory and sorted (memory grows with the rows; a file "
+                       "sorted by time, or by channel and then time, streams)\n",
+                       args->input.c_str(), note.c_str());
+          break;
+        case StreamOutcome::kDone:
+          done = true;
+          for (const std::string& c : streamed.ignored_columns) {
+            std::fprintf(stderr, "%s: note: column '%s' is not used\n", args->input.c_str(),
+                         c.c_str());
+          }
+          out = std::move(streamed.report);
+          if (!args->corrected_out.empty()) {
+            // The samples again, from a second read of the file, in its row order.
+            std::ofstream corrected(args->corrected_out);
+            file.clear();
+            file.seekg(0);
+            if (corrected) {
+              WriteCorrectedFromCsv(file, out, streamed.channel_estimates, settings, corrected);
+            }
+            corrected.close();
+            if (!corrected) {
+              std::fprintf(stderr, "%s: cannot write file\n", args->corrected_out.c_str());
+              *exit_code = 2;
+              return;
+            }
+          }
+          break;
+      }
+      if (!done) {
+        file.clear();
+        file.seekg(0);
       }
     }
-    if (!args->tdm_out.empty() && !WriteTdmOut(*args, text, data, std::move(estimated))) {
+    if (!done && !EstimateInMemory(*args, *in, known_csv, settings, &out)) {
       *exit_code = 2;
       return;
     }

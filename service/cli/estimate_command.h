@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -65,6 +66,14 @@ struct EstimatedChannel {
 };
 nlohmann::json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
                                 std::vector<EstimatedChannel>* estimated = nullptr);
+
+// The report ("channels" and "sensors") of finished channel streams, in the order given (first
+// appearance): what EstimateChannels returns for the same rows, whether they were held in memory
+// or streamed (estimate_stream.h). `format` is "csv" or "tdm"; `sources` TDM's, else empty.
+class ChannelStream;
+nlohmann::json ReportChannels(const std::vector<const ChannelStream*>& streams,
+                              const EstimateSettings& settings, const std::string& format,
+                              const std::map<std::string, ChannelSource>& sources);
 
 void RegisterEstimateCommand(CLI::App& app, int* exit_code);
 void RegisterExampleCommand(CLI::App& app, int* exit_code);

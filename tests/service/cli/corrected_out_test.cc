@@ -146,9 +146,12 @@ TEST(CorrectedOut, MeanCorrectionErrorPerSensorIsWithinItsPredictedSigma) {
   std::istringstream in(st.csv);
   ASSERT_TRUE(ReadCsv(in, &data, &err)) << err.message;
   std::vector<EstimatedChannel> estimated;
-  const json report = EstimateChannels(data, {}, &estimated);
+  const EstimateSettings settings;
+  const json report = EstimateChannels(data, settings, &estimated);
+  std::map<std::string, core::BiasEstimate> channel_estimates;
+  for (const EstimatedChannel& e : estimated) channel_estimates.emplace(e.channel_id, e.estimate);
   std::ostringstream out;
-  WriteCorrectedCsv(report, estimated, out);
+  WriteCorrectedCsv(report, channel_estimates, data.rows, settings, out);
 
   std::map<std::string, double> sensor_sigma_rad;
   for (const json& s : report["sensors"]) {
