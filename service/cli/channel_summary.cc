@@ -18,21 +18,6 @@ core::SensorEstimate CombinePasses(std::vector<LabelledPass>* passes,
   return combiner.Estimate();
 }
 
-ChannelSummary SummariseChannel(const std::string& channel_id,
-                                std::span<const core::Sample> samples,
-                                std::span<const core::PassEstimate> passes,
-                                const core::EstimatorOptions& options,
-                                const core::SensorCombinerConfig& config) {
-  if (passes.size() <= 1) {
-    ChannelSummary out;
-    out.estimate = core::EstimateBias(samples, options);
-    return out;
-  }
-  return SummarisePasses(channel_id, static_cast<int>(samples.size()),
-                         samples.empty() ? 0 : samples.front().t_ns,
-                         samples.empty() ? 0 : samples.back().t_ns, passes, config);
-}
-
 ChannelSummary SummarisePasses(const std::string& channel_id, int n_samples,
                                std::int64_t t_first_ns, std::int64_t t_last_ns,
                                std::span<const core::PassEstimate> passes,

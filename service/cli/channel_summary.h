@@ -2,14 +2,16 @@
 // that a sensor's and a channel's summaries share.
 //
 // A channel of one pass is one plane: its summary is the one fit over all its samples
-// (core::EstimateBias), as for a window. A channel of several passes (split at gaps in sample time
-// and at manoeuvres, core/pass.h) is not one plane, and one fit across them means nothing: its
-// triples can agree with each other and still be far off (a station channel of five passes gave
-// `ok` -2,003" +- 34", truth -75", while each pass was within an arc-second of it). So such a
-// channel is summarised from its passes, combined exactly as a sensor combines them
-// (core::SensorCombiner, the same configuration): status `ok` with the combination's S_beta and
-// sigma when the passes agree; otherwise `multi_pass` with no number, and the combiner's state
-// (disagreeing passes, step, no ok pass) for a reader to see why. docs/sensors.md.
+// (core::EstimateBias), as for a window; `estimate` fits a pass longer than its buffer over the
+// pass's bins instead, so as not to hold its samples (channel_stream.h). A channel of several
+// passes (split at gaps in sample time and at manoeuvres, core/pass.h) is not one plane, and one
+// fit across them means nothing: its triples can agree with each other and still be far off (a
+// station channel of five passes gave `ok` -2,003" +- 34", truth -75", while each pass was within
+// an arc-second of it). So such a channel is summarised from its passes, combined exactly as a
+// sensor combines them (core::SensorCombiner, the same configuration): status `ok` with the
+// combination's S_beta and sigma when the passes agree; otherwise `multi_pass` with no number, and
+// the combiner's state (disagreeing passes, step, no ok pass) for a reader to see why.
+// docs/sensors.md.
 #pragma once
 
 #include <cstdint>
@@ -44,18 +46,10 @@ struct ChannelSummary {
   std::vector<LabelledPass> passes;  // from_passes: in the order the combiner took them
 };
 
-// The summary of one channel: `samples` (time order, valid, sigmas resolved: what EstimateBias
-// takes) estimated with `options` when `passes` (EstimatePasses of the same samples) holds at most
-// one pass; the combination of `passes` otherwise. `channel_id` and `passes` must outlive the
-// result (it points into them). Thread-safe; allocates.
-ChannelSummary SummariseChannel(const std::string& channel_id,
-                                std::span<const core::Sample> samples,
-                                std::span<const core::PassEstimate> passes,
-                                const core::EstimatorOptions& options,
-                                const core::SensorCombinerConfig& config);
-
-// The multi-pass branch of SummariseChannel on its own, for a caller that no longer holds the
-// samples (channel_stream.h): `n_samples` accepted samples from `t_first_ns` to `t_last_ns`.
+// The summary of a channel of several passes (`passes`, more than one, in time order): the
+// combination of its passes. `n_samples` accepted samples from `t_first_ns` to `t_last_ns`; a
+// channel of one pass is its one fit (channel_stream.h). `channel_id` and `passes` must outlive
+// the result (it points into them). Thread-safe; allocates.
 ChannelSummary SummarisePasses(const std::string& channel_id, int n_samples,
                                std::int64_t t_first_ns, std::int64_t t_last_ns,
                                std::span<const core::PassEstimate> passes,

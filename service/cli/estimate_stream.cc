@@ -2,6 +2,8 @@
 
 #include <condition_variable>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <deque>
 #include <exception>
 #include <limits>
@@ -80,13 +82,20 @@ struct Shard {
   }
 };
 
+// t_ns as seconds with every nanosecond (a double would round an epoch to ~0.2 us).
+std::string Seconds(std::int64_t t_ns) {
+  char buf[32];
+  const std::lldiv_t d = std::lldiv(t_ns, 1'000'000'000LL);
+  const bool neg = t_ns < 0;
+  std::snprintf(buf, sizeof buf, "%s%lld.%09lld", neg ? "-" : "", std::llabs(d.quot),
+                std::llabs(d.rem));
+  return buf;
+}
+
 std::string OutOfOrderNote(const std::string& channel, std::size_t line, std::int64_t t_ns,
                            std::int64_t previous_ns) {
-  char buf[160];
-  std::snprintf(
-      buf, sizeof buf, "line %zu: t_s %.9f of channel '%s' is before its previous row's %.9f", line,
-      static_cast<double>(t_ns) * 1e-9, channel.c_str(), static_cast<double>(previous_ns) * 1e-9);
-  return buf;
+  return "line " + std::to_string(line) + ": t_s " + Seconds(t_ns) + " of channel '" + channel +
+         "' is before its previous row's " + Seconds(previous_ns);
 }
 
 }  // namespace
