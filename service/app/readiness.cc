@@ -32,6 +32,13 @@ HttpEndpoint::Readiness ServeReadiness(const WorkerPool& pool, const ReadinessIn
                          "): a restart would lose the windows since the last one written"};
     }
   }
+  // Estimates are published, but a restart would not republish the sensors' latest ones.
+  if (in.store != nullptr) {
+    if (const std::string why = in.store->failure(); !why.empty()) {
+      return {false, "store degraded (" + why +
+                         "): passes and sensor estimates are published but not stored"};
+    }
+  }
   return {true, ""};
 }
 

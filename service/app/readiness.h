@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "app/http_endpoint.h"
+#include "app/store_sink.h"
 #include "app/window_checkpoint.h"
 #include "pool/worker_pool.h"
 
@@ -16,13 +17,14 @@ struct ReadinessInputs {
   // A remote participant (a discovery server, a consumer) or a matched sample publisher.
   bool dds_peer = false;
   const WindowCheckpoint* checkpoint = nullptr;  // null: checkpoints off
+  const StoringSink* store = nullptr;            // null: no store
 };
 
 // Not ready when the service is shutting down, a worker has stopped (an exception at its thread
 // entry: its channels are no longer estimated), a worker's queue is 90 % full (samples are about
 // to be refused), no DDS peer has been discovered (liveness, /healthz, stays 200 then:
-// restarting the process would not help), or the last window checkpoint write failed (until one
-// succeeds again).
+// restarting the process would not help), the last window checkpoint write failed, or the last
+// store write failed ("store degraded"; both until a write succeeds again).
 HttpEndpoint::Readiness ServeReadiness(const WorkerPool& pool, const ReadinessInputs& in);
 
 }  // namespace goniobias::service

@@ -300,6 +300,7 @@ int RunServe(const ServeFlags& flags) {
           in.dds_peer =
               participant.remote_participants() > 0 || ingest.counters().sample_writers_matched > 0;
           in.checkpoint = &checkpoint;
+          if (storing) in.store = &*storing;
           return ServeReadiness(pool, in);
         },
         [&, sources] { return PrometheusText(sources, shutting_down.load()); });

@@ -28,8 +28,9 @@ void StoringSink::OnPass(std::string_view channel_id, std::string_view sensor_id
 
 void StoringSink::OnSensor(std::string_view sensor_id, std::uint32_t worker,
                            const core::SensorEstimate& e, std::uint64_t sensor_seq) noexcept {
-  bool stored = false;
+  bool stored = false, attempted = false;
   if (worker < pending_.size() && pending_[worker].has) {
+    attempted = true;
     Pending& p = pending_[worker];
     stored = store_->Record(sensor_id, sensor_seq, p.channel_id, p.pass, e, WallNs());
     p.has = false;
@@ -37,20 +38,56 @@ void StoringSink::OnSensor(std::string_view sensor_id, std::uint32_t worker,
   if (stored) {
     writes_.fetch_add(1, std::memory_order_relaxed);
   } else {
-    // Logged at the 1st, 2nd, 4th, 8th ... failure: a store that keeps failing (disk full) does
-    // not flood the log, and the count is in /metrics.
-    const std::uint64_t n = failures_.fetch_add(1, std::memory_order_relaxed) + 1;
-    if ((n & (n - 1)) == 0) {
-      try {
+    failures_.fetch_add(1, std::memory_order_relaxed);
+  }
+  try {
+    // The workers write concurrently: one of them logs a change of condition, under the mutex.
+    if (stored && degraded_.load(std::memory_order_relaxed)) {
+      const std::lock_guard lock(condition_mutex_);
+      if (!condition_logged_.empty()) {
+        spdlog::info("serve: store {} written again after '{}' ({} writes not stored meanwhile)",
+                     store_->path(), condition_logged_, write_failures() - failures_logged_ + 1);
+      }
+      condition_logged_.clear();
+      failure_.clear();
+      degraded_.store(false, std::memory_order_relaxed);
+    } else if (!stored && store_ != nullptr) {
+      // Not attempted: OnPass could not keep the pass (out of memory).
+      const std::string condition = attempted ? store_->condition() : "pass not kept";
+      const std::string error = attempted ? store_->last_error() : "out of memory";
+      const std::lock_guard lock(condition_mutex_);
+      if (condition != condition_logged_) {
         spdlog::error(
-            "serve: store {}: sensor '{}' estimate {} not stored ({}); it is still published ({} "
-            "store write failures so far)",
-            store_->path(), sensor_id, sensor_seq, store_->last_error(), n);
-      } catch (...) {
+            "serve: store {}: sensor '{}' estimate {} not stored ({}: {}); passes and sensor "
+            "estimates are still published, the store retries at every pass, /readyz says "
+            "'store degraded' until one is stored (further failures of this kind are only "
+            "counted: goniobias_store_write_failures_total)",
+            store_->path(), sensor_id, sensor_seq, condition, error);
+        condition_logged_ = condition;
+        failures_logged_ = write_failures();
+      }
+      failure_ = condition + ": " + error;
+      degraded_.store(true, std::memory_order_relaxed);
+    }
+    if (store_ != nullptr) {
+      const std::uint64_t n = store_->recreations();
+      const std::lock_guard lock(condition_mutex_);
+      if (n != recreations_seen_) {
+        spdlog::warn(
+            "serve: store {} was removed under the running service: every row copied from the "
+            "open database to a new file there, nothing lost",
+            store_->path());
+        recreations_seen_ = n;
       }
     }
+  } catch (...) {  // the log's allocation: nothing to do, the count is in /metrics
   }
   next_->OnSensor(sensor_id, worker, e, sensor_seq);
+}
+
+std::string StoringSink::failure() const {
+  const std::lock_guard lock(condition_mutex_);
+  return failure_;
 }
 
 void RestoreFromStore(const SensorStore::OpenReport& report, PassOptions* options) {

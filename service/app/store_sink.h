@@ -6,8 +6,11 @@
 // sensor estimate a reader saw is in the store when a kill -9 comes, and the restart republishes
 // exactly it. The ingest thread never waits for the store: samples keep queueing while a worker
 // commits (tens of microseconds per pass in WAL mode, docs/performance.md), and a pass is rare
-// next to samples (one per channel every few minutes). A failed write is counted and logged (the
-// estimate is still published): the store must not stop the service.
+// next to samples (one per channel every few minutes). A failed write is counted (the estimate is
+// still published): the store must not stop the service. It is logged once per condition (disk
+// full, read-only, ...: SensorStore::condition()), not once per write, and /readyz says "store
+// degraded" (failure()) until a write succeeds again, which is logged once too; the store itself
+// retries at every pass (docs/service.md "Full or read-only disk").
 //
 // Threads: OnPass/OnSensor for one worker are sequential (the worker's thread), so the pass that
 // OnSensor records is the one its worker's last OnPass stashed: no lock of our own.
@@ -15,6 +18,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -51,6 +55,9 @@ class StoringSink final : public EstimateSink {
 
   std::uint64_t writes() const { return writes_.load(std::memory_order_relaxed); }
   std::uint64_t write_failures() const { return failures_.load(std::memory_order_relaxed); }
+  // "" while the last write succeeded (or none was tried); else the store's condition and error.
+  // Any thread (the HTTP thread's /readyz).
+  std::string failure() const;
 
  private:
   struct Pending {
@@ -62,6 +69,14 @@ class StoringSink final : public EstimateSink {
   SensorStore* const store_;
   std::vector<Pending> pending_;  // per worker
   std::atomic<std::uint64_t> writes_{0}, failures_{0};
+  // Set with the first failure, cleared by the first write after: a write that succeeds while
+  // it is clear takes no lock (relaxed: failure_ itself is read under the mutex).
+  std::atomic<bool> degraded_{false};
+  mutable std::mutex condition_mutex_;
+  std::string condition_logged_;        // guarded: the condition the log last said
+  std::string failure_;                 // guarded
+  std::uint64_t failures_logged_ = 0;   // guarded: write_failures() when it was logged
+  std::uint64_t recreations_seen_ = 0;  // guarded
 };
 
 // At start, before the pool exists: logs what opening the store found (created, rebuilt from an

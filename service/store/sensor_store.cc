@@ -1,11 +1,18 @@
 // The sensor store (see sensor_store.h).
 #include "store/sensor_store.h"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <charconv>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <limits>
 #include <stdexcept>
@@ -51,6 +58,34 @@ constexpr const char* kStateColumns =
     "consistency_threshold, disagreeing_pass_ids, steps_detected, step_t_ns, t_first_ns, "
     "t_last_ns, t_estimate_ns, written_t_ns";
 
+// What SQLite said, with its result code: Open tells a damaged file (moved aside) from a disk that
+// refuses (full, read-only, I/O error: nothing is moved, the start is refused or the write fails).
+struct SqliteError : std::runtime_error {
+  SqliteError(const std::string& what, int rc_in, int sys_errno_in)
+      : std::runtime_error(what), rc(rc_in), sys_errno(sys_errno_in) {}
+  SqliteError(const std::string& what, int rc_in, sqlite3* db)
+      : SqliteError(what, rc_in, db != nullptr ? sqlite3_system_errno(db) : 0) {}
+  int rc;
+  int sys_errno;  // what the system said at the failing call (ENOSPC, EROFS, ...), 0 if nothing
+};
+
+// The disk, not the file: a good store on a full or read-only disk must never be moved aside.
+bool IsEnvironmental(int rc) {
+  switch (rc & 0xff) {
+    case SQLITE_FULL:
+    case SQLITE_IOERR:
+    case SQLITE_READONLY:
+    case SQLITE_CANTOPEN:
+    case SQLITE_PERM:
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+    case SQLITE_NOMEM:
+      return true;
+    default:
+      return false;
+  }
+}
+
 std::string ErrorOf(sqlite3* db, int rc) {
   std::string e = sqlite3_errstr(rc);
   if (db != nullptr) {
@@ -70,7 +105,7 @@ class Stmt {
  public:
   Stmt(sqlite3* db, const std::string& sql) : db_(db) {
     const int rc = sqlite3_prepare_v2(db, sql.c_str(), -1, &s_, nullptr);
-    if (rc != SQLITE_OK) throw std::runtime_error(ErrorOf(db, rc));
+    if (rc != SQLITE_OK) throw SqliteError(ErrorOf(db, rc), rc, db);
   }
   ~Stmt() { sqlite3_finalize(s_); }
   Stmt(const Stmt&) = delete;
@@ -82,7 +117,7 @@ class Stmt {
     const int rc = sqlite3_step(s_);
     if (rc == SQLITE_ROW) return true;
     if (rc == SQLITE_DONE) return false;
-    throw std::runtime_error(ErrorOf(db_, rc));
+    throw SqliteError(ErrorOf(db_, rc), rc, db_);
   }
 
  private:
@@ -96,7 +131,7 @@ void Exec(sqlite3* db, const char* sql) {
   if (rc != SQLITE_OK) {
     std::string e = msg != nullptr ? msg : sqlite3_errstr(rc);
     sqlite3_free(msg);
-    throw std::runtime_error(e + " (" + sqlite3_errstr(rc) + ")");
+    throw SqliteError(e + " (" + sqlite3_errstr(rc) + ")", rc, db);
   }
 }
 
@@ -196,13 +231,87 @@ StoredSensorState ReadState(sqlite3_stmt* s) {
   return r;
 }
 
+// The condition of a write SQLite refused: the disk's state where the system said which (the same
+// state gives the same string, whatever the SQLite code path that met it).
+std::string ConditionOf(int rc, int err) {
+  if ((rc & 0xff) == SQLITE_FULL || err == ENOSPC || err == EDQUOT) return SensorStore::kDiskFull;
+  if ((rc & 0xff) == SQLITE_READONLY || err == EROFS) return SensorStore::kReadOnly;
+  return sqlite3_errstr(rc);
+}
+std::string ConditionOf(sqlite3* db, int rc) {
+  return ConditionOf(rc, db != nullptr ? sqlite3_system_errno(db) : 0);
+}
+// When SQLite's words do not say (an open that failed: "unable to open database file"), the
+// file system does.
+std::string ConditionOf(int rc, int err, const std::string& dir) {
+  std::string c = ConditionOf(rc, err);
+  struct statvfs fs_state {};
+  if (c != SensorStore::kDiskFull && c != SensorStore::kReadOnly &&
+      ::statvfs(dir.c_str(), &fs_state) == 0) {
+    if ((fs_state.f_flag & ST_RDONLY) != 0) return SensorStore::kReadOnly;
+    if (fs_state.f_bavail == 0) return SensorStore::kDiskFull;
+  }
+  return c;
+}
+
+// `path` as an SQLite URI (the characters a URI gives a meaning escaped).
+std::string FileUri(const std::string& path, const char* query) {
+  std::string uri = "file:";
+  for (const char c : path) {
+    if (c == '%' || c == '?' || c == '#') {
+      constexpr const char* kHex = "0123456789ABCDEF";
+      uri += '%';
+      uri += kHex[(static_cast<unsigned char>(c) >> 4) & 0xf];
+      uri += kHex[static_cast<unsigned char>(c) & 0xf];
+    } else {
+      uri += c;
+    }
+  }
+  return uri + query;
+}
+
+// Takes the directory's lock (flock, exclusive, not waiting) and writes our pid in it; returns the
+// fd, held for the store's life (the kernel frees the lock when the process dies, even by -9).
+// Throws std::runtime_error naming the holder's pid when another process holds it.
+int TakeLock(const std::string& dir) {
+  const std::string lock_path = (fs::path(dir) / SensorStore::kLockFileName).string();
+  int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  // An existing lock file on a read-only disk: an flock needs no write access.
+  if (fd < 0 && errno == EROFS) fd = ::open(lock_path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    throw std::runtime_error("store.dir " + dir + ": cannot open its lock file " + lock_path +
+                             ": " + std::strerror(errno));
+  }
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const int e = errno;
+    char pid[32] = {};
+    const ssize_t n = ::pread(fd, pid, sizeof pid - 1, 0);
+    std::string holder = n > 0 ? std::string(pid, static_cast<std::size_t>(n)) : "";
+    while (!holder.empty() && (holder.back() == '\n' || holder.back() == ' ')) holder.pop_back();
+    ::close(fd);
+    if (e == EWOULDBLOCK) {
+      throw std::runtime_error(
+          "store.dir " + dir + " is in use by another process (pid " +
+          (holder.empty() ? "unknown" : holder) + " holds " + lock_path +
+          "): two services must not write one store; give each instance its own store.dir");
+    }
+    throw std::runtime_error("store.dir " + dir + ": cannot lock " + lock_path + ": " +
+                             std::strerror(e));
+  }
+  // Only for the message above; a full disk may refuse it, the lock holds anyway.
+  const std::string me = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd, 0) == 0) (void)!::pwrite(fd, me.data(), me.size(), 0);
+  return fd;
+}
+
 sqlite3* OpenDb(const std::string& path, int flags) {
   sqlite3* db = nullptr;
   const int rc = sqlite3_open_v2(path.c_str(), &db, flags, nullptr);
   if (rc != SQLITE_OK) {
-    const std::string e = ErrorOf(db, rc);
+    const std::string what = ErrorOf(db, rc);
+    const int sys_errno = db != nullptr ? sqlite3_system_errno(db) : 0;
     sqlite3_close(db);
-    throw std::runtime_error(e);
+    throw SqliteError(what, rc, sys_errno);
   }
   sqlite3_extended_result_codes(db, 1);
   // Another process (history) may hold a read lock for a moment: wait rather than fail.
@@ -210,22 +319,34 @@ sqlite3* OpenDb(const std::string& path, int flags) {
   return db;
 }
 
-// Opens, checks and loads `path`; throws std::runtime_error with what SQLite said.
+// Opens, checks and loads `path` (`sensors` null: only opens and checks); throws SqliteError or
+// std::runtime_error with what SQLite said.
+// read_only: for a disk that refuses a writable open (full: the -shm file cannot grow; read-only:
+// it cannot be made): the file as it is, read without writing anything next to it; immutable
+// when there is no log (a clean stop), so SQLite needs no -shm file at all.
 sqlite3* OpenCheckLoad(const std::string& path,
-                       std::map<std::string, LoadedSensor, std::less<>>* sensors) {
-  sqlite3* db = OpenDb(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX);
+                       std::map<std::string, LoadedSensor, std::less<>>* sensors,
+                       bool read_only = false) {
+  std::error_code ec;
+  // An empty log (the refused writable open may have just made it) holds no commit.
+  const bool log_has_commits =
+      fs::exists(path + "-wal", ec) && fs::file_size(path + "-wal", ec) > 0;
+  sqlite3* db =
+      read_only ? OpenDb(FileUri(path, log_has_commits ? "?mode=ro" : "?immutable=1"),
+                         SQLITE_OPEN_READONLY | SQLITE_OPEN_URI | SQLITE_OPEN_NOMUTEX)
+                : OpenDb(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX);
   try {
     // WAL: a commit appends to the log (no rewrite of the database pages), readers (history) do
     // not block the writer; synchronous=NORMAL: a commit is not fsync'ed, so it survives a kill
     // of the process (the log is in the OS's page cache) and only a power loss can take the
     // last commits back.
-    {
+    if (!read_only) {
       Stmt wal(db, "PRAGMA journal_mode=WAL");
       if (!wal.Step() || TextCol(wal.get(), 0) != "wal") {
         throw std::runtime_error("cannot switch to WAL mode");
       }
+      Exec(db, "PRAGMA synchronous=NORMAL");
     }
-    Exec(db, "PRAGMA synchronous=NORMAL");
     {
       // quick_check reads every page (a truncated or overwritten file fails here, not later
       // in the middle of a write); O(size), milliseconds for a station's years of passes.
@@ -237,7 +358,7 @@ sqlite3* OpenCheckLoad(const std::string& path,
       }
       if (result != "ok") throw std::runtime_error("integrity check: " + result);
     }
-    Exec(db, kSchema);
+    if (!read_only) Exec(db, kSchema);
     {
       Stmt v(db, "SELECT value FROM meta WHERE key = 'schema_version'");
       if (v.Step()) {
@@ -246,10 +367,11 @@ sqlite3* OpenCheckLoad(const std::string& path,
           throw std::runtime_error("schema_version " + version + ", this build reads " +
                                    std::to_string(kSchemaVersion));
         }
-      } else {
+      } else if (!read_only) {
         Exec(db, "INSERT INTO meta(key, value) VALUES('schema_version', '1')");
       }
     }
+    if (sensors == nullptr) return db;
     {
       Stmt q(db,
              std::string("SELECT ") + kPassColumns + " FROM passes ORDER BY sensor_id, pass_id");
@@ -294,12 +416,30 @@ core::SensorCombiner ReplayCombiner(const std::vector<StoredPass>& passes,
   return c;
 }
 
-SensorStore::SensorStore(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
+SensorStore::SensorStore(sqlite3* db, std::string dir, std::string path, int lock_fd)
+    : db_(db), dir_(std::move(dir)), path_(std::move(path)), lock_fd_(lock_fd) {
+  RememberIdentity();
+}
 
 SensorStore::~SensorStore() {
+  CloseDb();  // the last connection: checkpoints the log into the database
+  if (lock_fd_ >= 0) ::close(lock_fd_);
+}
+
+void SensorStore::CloseDb() {
   sqlite3_finalize(insert_pass_);
   sqlite3_finalize(insert_state_);
-  sqlite3_close(db_);  // the last connection: checkpoints the log into the database
+  insert_pass_ = insert_state_ = nullptr;
+  sqlite3_close(db_);
+  db_ = nullptr;
+}
+
+void SensorStore::RememberIdentity() {
+  struct stat st {};
+  if (::stat(path_.c_str(), &st) == 0) {
+    dev_ = static_cast<std::uint64_t>(st.st_dev);
+    ino_ = static_cast<std::uint64_t>(st.st_ino);
+  }
 }
 
 std::unique_ptr<SensorStore> SensorStore::Open(const std::string& dir, OpenReport* report) {
@@ -308,35 +448,63 @@ std::unique_ptr<SensorStore> SensorStore::Open(const std::string& dir, OpenRepor
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error("store.dir " + dir + ": cannot create: " + ec.message());
   const std::string path = (fs::path(dir) / kFileName).string();
+  // Before the file is touched: a second service must not even check (and move aside) a store
+  // the first one is writing.
+  const int lock_fd = TakeLock(dir);
   report->path = path;
   report->created = !fs::exists(path, ec);
   sqlite3* db = nullptr;
   try {
-    db = OpenCheckLoad(path, &report->sensors);
-  } catch (const std::exception& e) {
-    report->problem = e.what();
-    report->sensors.clear();
-    const auto now_s = std::chrono::duration_cast<std::chrono::seconds>(
-                           std::chrono::system_clock::now().time_since_epoch())
-                           .count();
-    report->moved_to = path + ".corrupt-" + std::to_string(now_s);
-    for (const char* suffix : {"", "-wal", "-shm"}) {
-      const std::string from = path + suffix;
-      if (!fs::exists(from, ec)) continue;
-      fs::rename(from, report->moved_to + suffix, ec);
-      if (ec) {
-        throw std::runtime_error("store " + path + " is unreadable (" + report->problem +
-                                 ") and cannot be moved aside: " + ec.message());
-      }
-    }
-    report->rebuilt = true;
+    bool damaged = false;
     try {
       db = OpenCheckLoad(path, &report->sensors);
-    } catch (const std::exception& e2) {
-      throw std::runtime_error("store " + path + ": cannot create a new store: " + e2.what());
+    } catch (const std::exception& e) {
+      report->sensors.clear();
+      const auto* sq = dynamic_cast<const SqliteError*>(&e);
+      if (sq == nullptr || !IsEnvironmental(sq->rc)) {
+        report->problem = e.what();
+        damaged = true;
+      } else if (report->created) {
+        throw std::runtime_error("store " + path + ": cannot be created (" + e.what() + ")");
+      } else {
+        // The disk refused, not the file: never moved aside. Loaded as it is, so the service
+        // starts with every sensor; the writes meet the disk's state (Record, condition()) and
+        // the store writes again once the disk lets it.
+        try {
+          db = OpenCheckLoad(path, &report->sensors, true);
+        } catch (const std::exception& e2) {
+          throw std::runtime_error("store " + path + ": cannot be opened (" + e.what() +
+                                   ") nor read (" + e2.what() + "); the file is left as it is");
+        }
+        report->read_only = ConditionOf(sq->rc, sq->sys_errno, dir) + ": " + e.what();
+      }
     }
+    if (damaged) {
+      const auto now_s = std::chrono::duration_cast<std::chrono::seconds>(
+                             std::chrono::system_clock::now().time_since_epoch())
+                             .count();
+      report->moved_to = path + ".corrupt-" + std::to_string(now_s);
+      for (const char* suffix : {"", "-wal", "-shm"}) {
+        const std::string from = path + suffix;
+        if (!fs::exists(from, ec)) continue;
+        fs::rename(from, report->moved_to + suffix, ec);
+        if (ec) {
+          throw std::runtime_error("store " + path + " is unreadable (" + report->problem +
+                                   ") and cannot be moved aside: " + ec.message());
+        }
+      }
+      report->rebuilt = true;
+      try {
+        db = OpenCheckLoad(path, &report->sensors);
+      } catch (const std::exception& e2) {
+        throw std::runtime_error("store " + path + ": cannot create a new store: " + e2.what());
+      }
+    }
+  } catch (...) {
+    ::close(lock_fd);
+    throw;
   }
-  std::unique_ptr<SensorStore> store(new SensorStore(db, path));
+  std::unique_ptr<SensorStore> store(new SensorStore(db, dir, path, lock_fd));
   store->Prepare();
   return store;
 }
@@ -349,7 +517,7 @@ std::unique_ptr<SensorStore> SensorStore::OpenReadOnly(const std::string& dir) {
     // Read-write open without CREATE: a WAL database's reader needs the -shm file, which only a
     // writable connection may create after an unclean stop; nothing is written by history.
     sqlite3* db = OpenDb(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX);
-    std::unique_ptr<SensorStore> store(new SensorStore(db, path));
+    std::unique_ptr<SensorStore> store(new SensorStore(db, dir, path, -1));
     Stmt v(db, "SELECT value FROM meta WHERE key = 'schema_version'");
     if (!v.Step() || TextCol(v.get(), 0) != std::to_string(kSchemaVersion)) {
       throw std::runtime_error("not a goniobias store of schema_version " +
@@ -378,9 +546,11 @@ bool SensorStore::Record(std::string_view sensor_id, std::uint64_t estimate_seq,
                          std::string_view channel_id, const core::PassEstimate& pass,
                          const core::SensorEstimate& e, std::int64_t written_t_ns) noexcept {
   const std::lock_guard lock(mu_);
+  if (!ReadyToWrite()) return false;
   const auto text = [](sqlite3_stmt* s, int i, std::string_view v) { BindText(s, i, v); };
   const auto fail = [&](int rc) {
     last_error_ = ErrorOf(db_, rc);
+    condition_ = ConditionOf(db_, rc);
     sqlite3_reset(insert_pass_);
     sqlite3_reset(insert_state_);
     sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
@@ -431,6 +601,110 @@ bool SensorStore::Record(std::string_view sensor_id, std::uint64_t estimate_seq,
   if (rc != SQLITE_DONE) return fail(rc);
   rc = sqlite3_exec(db_, "COMMIT", nullptr, nullptr, nullptr);
   if (rc != SQLITE_OK) return fail(rc);
+  condition_.clear();
+  return true;
+}
+
+bool SensorStore::Refused(const std::string& condition, const std::string& error) {
+  condition_ = condition;
+  last_error_ = error;
+  return false;
+}
+
+bool SensorStore::ReadyToWrite() {
+  struct stat st {};
+  if (::stat(path_.c_str(), &st) != 0) {
+    if (errno == ENOENT && db_ != nullptr) return Recreate();
+    // A copy that could not be put in place (Recreate): never an empty store over it.
+    std::error_code ec;
+    if (errno == ENOENT && fs::exists(path_ + ".recovering", ec)) {
+      fs::rename(path_ + ".recovering", path_, ec);
+      if (ec)
+        return Refused(ec.message(), path_ + ": cannot put the copy in place: " + ec.message());
+    }
+    if (errno != ENOENT) return Refused(std::strerror(errno), path_ + ": " + std::strerror(errno));
+  } else if (db_ != nullptr && (static_cast<std::uint64_t>(st.st_dev) != dev_ ||
+                                static_cast<std::uint64_t>(st.st_ino) != ino_)) {
+    // Someone put another file there (a backup restored?): not ours to write into or to judge.
+    return Refused(kFileReplaced, path_ +
+                                      " is another file now than the one this service opened: "
+                                      "not written (restart the service to use the new file)");
+  }
+  if (db_ == nullptr || sqlite3_db_readonly(db_, "main") == 1) return Reopen();
+  return true;
+}
+
+bool SensorStore::Recreate() {
+  std::error_code ec;
+  fs::create_directories(dir_, ec);
+  if (ec)
+    return Refused(ec.message(), "store.dir " + dir_ + ": cannot create again: " + ec.message());
+  // A removed directory took the lock file with it: another process may have taken it since.
+  const std::string lock_path = (fs::path(dir_) / kLockFileName).string();
+  if (lock_fd_ >= 0 && !fs::exists(lock_path, ec)) {
+    try {
+      const int fd = TakeLock(dir_);
+      ::close(lock_fd_);
+      lock_fd_ = fd;
+    } catch (const std::exception& e) {
+      return Refused(kDirectoryTaken, e.what());
+    }
+  }
+  // The open connection still reads every row (the unlinked file and its log stay open): copied
+  // whole into a new file, then the old connection is closed before its log's name is reused.
+  const std::string fresh = path_ + ".recovering";
+  fs::remove(fresh, ec);
+  {
+    sqlite3_stmt* s = nullptr;
+    int rc = sqlite3_prepare_v2(db_, "VACUUM INTO ?1", -1, &s, nullptr);
+    if (rc == SQLITE_OK) {
+      BindText(s, 1, fresh);
+      rc = sqlite3_step(s);
+      if (rc == SQLITE_DONE) rc = SQLITE_OK;
+    }
+    const std::string error = ErrorOf(db_, rc);
+    const std::string condition = ConditionOf(db_, rc);
+    sqlite3_finalize(s);
+    if (rc != SQLITE_OK) {
+      fs::remove(fresh, ec);
+      return Refused(condition,
+                     path_ + " was removed; copying the open store to a new file failed: " + error);
+    }
+  }
+  CloseDb();
+  for (const char* suffix : {"-wal", "-shm"}) fs::remove(path_ + suffix, ec);
+  fs::rename(fresh, path_, ec);
+  if (ec)
+    return Refused(ec.message(),
+                   path_ + " was removed; cannot put the copy in place: " + ec.message());
+  ++recreations_;
+  return Reopen();
+}
+
+bool SensorStore::Reopen() {
+  sqlite3* fresh = nullptr;
+  try {
+    fresh = OpenCheckLoad(path_, nullptr);
+  } catch (const SqliteError& e) {
+    return Refused(ConditionOf(e.rc, e.sys_errno, dir_),
+                   path_ + ": cannot open for writing: " + e.what());
+  } catch (const std::exception& e) {
+    return Refused(e.what(), path_ + ": cannot open for writing: " + e.what());
+  }
+  if (sqlite3_db_readonly(fresh, "main") == 1) {
+    sqlite3_close(fresh);
+    return Refused(kReadOnly, path_ + ": the file system is read-only");
+  }
+  // The old connection (read-only, or none) only now: it still serves reads until here.
+  CloseDb();
+  db_ = fresh;
+  try {
+    Prepare();
+  } catch (const std::exception& e) {
+    CloseDb();
+    return Refused(e.what(), e.what());
+  }
+  RememberIdentity();
   return true;
 }
 
@@ -465,6 +739,16 @@ std::vector<std::string> SensorStore::SensorIds() {
 std::string SensorStore::last_error() const {
   const std::lock_guard lock(mu_);
   return last_error_;
+}
+
+std::string SensorStore::condition() const {
+  const std::lock_guard lock(mu_);
+  return condition_;
+}
+
+std::uint64_t SensorStore::recreations() const {
+  const std::lock_guard lock(mu_);
+  return recreations_;
 }
 
 }  // namespace goniobias::service

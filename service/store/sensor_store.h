@@ -17,9 +17,19 @@
 // NaN is stored as NULL (SQLite has no NaN) and read back as NaN; every other double is stored as
 // its exact IEEE value, so a reloaded estimate is bit-identical to the one published.
 //
+// The disk under it (docs/service.md "Full or read-only disk"): a write the disk refuses (full,
+// read-only, I/O error) is rolled back whole and returned as false with condition() saying which;
+// the next write tries again, reopening the database first when the connection had fallen back to
+// read-only, so the store recovers by itself when space returns or the mount is writable again.
+// A database file removed (or its directory) under the running store is noticed at the next write
+// (SQLite itself would go on writing into the unlinked file, lost at the next start): the open
+// connection still reads every row, so they are copied into a new file at the same path (VACUUM
+// INTO) and writing goes on there; nothing is lost. One process at a time: Open takes an flock on
+// <dir>/goniobias.lock and refuses a directory another process holds.
+//
 // Threads: every method may be called from any thread; one mutex serialises them (a write is one
 // short transaction per finished pass: rare next to samples). No logging here: problems are
-// returned (OpenReport, Record's bool and last_error()) for the caller to log.
+// returned (OpenReport, Record's bool, condition() and last_error()) for the caller to log.
 #pragma once
 
 #include <cstdint>
@@ -89,6 +99,8 @@ core::SensorCombiner ReplayCombiner(const std::vector<StoredPass>& passes,
 class SensorStore {
  public:
   static constexpr const char* kFileName = "goniobias.sqlite3";
+  // Held (flock, exclusive) by the process whose store this is; holds its pid as text.
+  static constexpr const char* kLockFileName = "goniobias.lock";
 
   struct OpenReport {
     std::string path;      // the database file
@@ -96,6 +108,9 @@ class SensorStore {
     bool rebuilt = false;  // the old one was unreadable: moved aside, a new one made
     std::string problem;   // what SQLite said about the old one (when rebuilt)
     std::string moved_to;  // where the old one went (when rebuilt)
+    // Non-empty: the disk refused a writable open (full, read-only; the condition and SQLite's
+    // words): loaded read-only, every write refused until the disk lets it (never moved aside).
+    std::string read_only;
     std::map<std::string, LoadedSensor, std::less<>> sensors;  // everything stored, loaded
   };
 
@@ -103,7 +118,10 @@ class SensorStore {
   // sensor. A file SQLite cannot read, or whose check or load fails (truncated, overwritten, not
   // a database, a newer schema), is moved aside to <file>.corrupt-<unix seconds> (with its -wal
   // and -shm files) and a new empty store is made: *report says so. Throws std::runtime_error
-  // only when no store can be made at all (the directory cannot be created or written).
+  // when no store can be made at all (the directory cannot be created or written, or there is no
+  // file and the disk refuses a new one), and when another process holds the directory's lock (its
+  // pid in the message). A disk that refuses an existing file (full, read-only, I/O error) never
+  // makes it "unreadable": it is loaded read-only (report->read_only says why) and left as it is.
   static std::unique_ptr<SensorStore> Open(const std::string& dir, OpenReport* report);
 
   // Opens an existing store read-only (`goniobias history`). Throws std::runtime_error with the
@@ -127,17 +145,38 @@ class SensorStore {
   std::vector<std::string> SensorIds();
 
   std::string last_error() const;
+  // "" while the last write succeeded (or none was tried); else what keeps the store from
+  // writing, one of kDiskFull, kReadOnly, kFileReplaced, kDirectoryTaken or SQLite's words for any
+  // other error. The same condition stays the same string, however many writes it refuses.
+  std::string condition() const;
+  static constexpr const char* kDiskFull = "disk full";
+  static constexpr const char* kReadOnly = "read-only";
+  static constexpr const char* kFileReplaced = "file replaced";
+  static constexpr const char* kDirectoryTaken = "directory taken by another process";
+  // How many times the file was found removed and written again from the open database.
+  std::uint64_t recreations() const;
   const std::string& path() const { return path_; }
 
  private:
-  SensorStore(sqlite3* db, std::string path);
+  SensorStore(sqlite3* db, std::string dir, std::string path, int lock_fd);
   void Prepare();
+  // Under mu_: makes db_ a writable connection on the file at path_ (recreating a removed file,
+  // reopening a read-only connection); false (condition_ and last_error_ set) when it cannot.
+  bool ReadyToWrite();
+  bool Recreate();
+  bool Reopen();
+  void CloseDb();
+  bool Refused(const std::string& condition, const std::string& error);
+  void RememberIdentity();
   sqlite3* db_;
-  std::string path_;
+  std::string dir_, path_;
+  int lock_fd_;                      // -1: read-only store (history), no lock
+  std::uint64_t dev_ = 0, ino_ = 0;  // the file db_ opened
   mutable std::mutex mu_;
   sqlite3_stmt* insert_pass_ = nullptr;
   sqlite3_stmt* insert_state_ = nullptr;
-  std::string last_error_;
+  std::string last_error_, condition_;
+  std::uint64_t recreations_ = 0;
 };
 
 }  // namespace goniobias::service

@@ -1,6 +1,8 @@
 // The window checkpoint of `serve`: its directory is created at start (or the service refuses to
 // start, saying why), it is written there, and /readyz reports a checkpoint that fails to be
-// written until a write succeeds again. Real files in a temporary directory; no DDS.
+// written until a write succeeds again; on a full or read-only disk (a tmpfs of the test's own)
+// the failure is logged once, the last file stays whole, and writing resumes by itself; a damaged
+// file is refused at start. Real files; no DDS.
 #include "app/window_checkpoint.h"
 
 #include <gtest/gtest.h>
@@ -9,12 +11,15 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <stdexcept>
 #include <string>
 
 #include "app/readiness.h"
 #include "common/clock.h"
 #include "pool/checkpoint.h"
+#include "service/app/log_capture.h"
+#include "service/store/tmpfs_mount.h"
 
 namespace goniobias::service {
 namespace {
@@ -117,6 +122,80 @@ TEST(ServeReadiness, ReportsAWindowCheckpointThatFailsUntilItIsWrittenAgain) {
   EXPECT_EQ(sut.failure(), "");
   EXPECT_TRUE(ServeReadiness(two.pool, in).first) << ServeReadiness(two.pool, in).second;
   EXPECT_TRUE(fs::exists(sut.path()));
+  fs::remove_all(root);
+}
+
+// A checkpoint on a disk of the test's own that refuses (`refuse`) and then writes again
+// (`restore`): one log line for the condition, /readyz failing meanwhile, the last file whole,
+// then one line when it is written again.
+void ExpectFailsOnceThenRecovers(test_util::TmpfsMount& m, const std::function<void()>& refuse,
+                                 const std::function<void()>& restore, const std::string& why) {
+  CheckpointConfig c;
+  c.dir = (m.dir() / "ckpt").string();
+  WindowCheckpoint sut(c);
+  TwoChannels two;
+  ReadinessInputs in;
+  in.dds_peer = true;
+  in.checkpoint = &sut;
+  test_util::LogCapture log;
+  sut.MaybeWrite(two.pool, SteadyMs(), true);
+  ASSERT_EQ(sut.failure(), "");
+  refuse();
+  for (int i = 0; i < 5; ++i) sut.MaybeWrite(two.pool, SteadyMs(), true);
+  EXPECT_NE(sut.failure().find(why), std::string::npos) << sut.failure();
+  const HttpEndpoint::Readiness failing = ServeReadiness(two.pool, in);
+  EXPECT_FALSE(failing.first);
+  EXPECT_NE(failing.second.find("window checkpoint failing"), std::string::npos) << failing.second;
+  EXPECT_EQ(log.Lines("window checkpoint not written"), 1) << log.text();
+  EXPECT_FALSE(fs::exists(sut.path() + ".tmp")) << "a failed write leaves no partial file";
+  bool missing = true;
+  const CheckpointReadResult last = ReadCheckpointFile(sut.path(), &missing);
+  EXPECT_EQ(last.error, "") << "the last checkpoint stays whole";
+  EXPECT_EQ(last.channels.size(), 2u);
+  restore();
+  sut.MaybeWrite(two.pool, SteadyMs(), true);
+  EXPECT_EQ(sut.failure(), "");
+  EXPECT_TRUE(ServeReadiness(two.pool, in).first) << ServeReadiness(two.pool, in).second;
+  EXPECT_EQ(log.Lines("window checkpoint written again"), 1) << log.text();
+}
+
+TEST(WindowCheckpointDisk, FullDiskFailsOnceKeepsTheLastFileAndWritesAgainWhenSpaceReturns) {
+  test_util::TmpfsMount m("ckpt_full");
+  if (!m.mounted()) GTEST_SKIP() << m.why_not();
+  ExpectFailsOnceThenRecovers(
+      m, [&] { ASSERT_GT(m.Fill(), 0u); }, [&] { m.Free(); }, "No space left");
+}
+
+TEST(WindowCheckpointDisk, ReadOnlyRemountFailsOnceAndWritesAgainWhenWritable) {
+  test_util::TmpfsMount m("ckpt_ro");
+  if (!m.mounted()) GTEST_SKIP() << m.why_not();
+  // Between writes the checkpoint holds no file open, so the kernel lets the disk go read-only.
+  ExpectFailsOnceThenRecovers(
+      m, [&] { ASSERT_EQ(m.Remount(true), ""); }, [&] { ASSERT_EQ(m.Remount(false), ""); },
+      "Read-only file system");
+}
+
+TEST(WindowCheckpoint, DamagedFileIsRefusedAtStartSayingWhyAndMovedAside) {
+  const fs::path root = FreshDir("damaged");
+  CheckpointConfig c;
+  c.dir = (root / "ckpt").string();
+  WindowCheckpoint sut(c);
+  {
+    TwoChannels two;
+    sut.MaybeWrite(two.pool, SteadyMs(), true);
+  }
+  const auto size = fs::file_size(sut.path());
+  fs::resize_file(sut.path(), size / 2);
+  PoolOptions o;
+  o.workers = 1;
+  WorkerPool fresh(o, nullptr);
+  test_util::LogCapture log;
+  sut.Restore(fresh);
+  EXPECT_EQ(log.Lines("window checkpoint refused"), 1) << log.text();
+  EXPECT_EQ(log.Lines("moved aside"), 1) << log.text();
+  EXPECT_EQ(fresh.registry().live(), 0u) << "nothing of a damaged file is loaded";
+  EXPECT_TRUE(fs::exists(sut.path() + ".corrupt"));
+  EXPECT_FALSE(fs::exists(sut.path()));
   fs::remove_all(root);
 }
 
