@@ -54,7 +54,8 @@ target_link_libraries(goniobias_pool PUBLIC goniobias::common goniobias::core
 
 # ---- sensor store: SQLite (Debian libsqlite3-dev), no Fast DDS -----------------------------
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
-add_library(goniobias_store STATIC store/sensor_store.cc)
+add_library(goniobias_store STATIC store/sensor_store.cc store/sensor_store_sql.cc
+            store/sensor_store_disk.cc)
 add_library(goniobias::store ALIAS goniobias_store)
 target_include_directories(goniobias_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(goniobias_store PUBLIC cxx_std_20)

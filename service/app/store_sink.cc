@@ -98,6 +98,12 @@ void RestoreFromStore(const SensorStore::OpenReport& report, PassOptions* option
         report.path, report.problem, report.moved_to);
   } else if (report.created) {
     spdlog::info("serve: store {} created (no earlier store)", report.path);
+  } else if (!report.read_only.empty()) {
+    spdlog::error(
+        "serve: store {}: the disk refuses writing ({}): loaded read-only, the file left as it "
+        "is; passes are published but not stored until the disk lets them (retried at every "
+        "pass)",
+        report.path, report.read_only);
   }
   std::size_t passes = 0;
   for (const auto& [sensor_id, loaded] : report.sensors) {
