@@ -114,15 +114,19 @@ bool SensorStore::Refused(const std::string& condition, const std::string& error
 bool SensorStore::ReadyToWrite() {
   struct stat st {};
   if (::stat(path_.c_str(), &st) != 0) {
-    if (errno == ENOENT && db_ != nullptr) return Recreate();
+    const int stat_errno = errno;
+    if (stat_errno != ENOENT) {
+      return Refused(std::strerror(stat_errno), path_ + ": " + std::strerror(stat_errno));
+    }
+    if (db_ != nullptr) return Recreate();
     // A copy that could not be put in place (Recreate): never an empty store over it.
     std::error_code ec;
-    if (errno == ENOENT && fs::exists(path_ + ".recovering", ec)) {
+    if (fs::exists(path_ + ".recovering", ec)) {
       fs::rename(path_ + ".recovering", path_, ec);
-      if (ec)
+      if (ec) {
         return Refused(ec.message(), path_ + ": cannot put the copy in place: " + ec.message());
+      }
     }
-    if (errno != ENOENT) return Refused(std::strerror(errno), path_ + ": " + std::strerror(errno));
   } else if (db_ != nullptr && (static_cast<std::uint64_t>(st.st_dev) != dev_ ||
                                 static_cast<std::uint64_t>(st.st_ino) != ino_)) {
     // Someone put another file there (a backup restored?): not ours to write into or to judge.
