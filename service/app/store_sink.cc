@@ -5,10 +5,21 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "common/clock.h"
 
 namespace goniobias::service {
+
+StoringSink::StoringSink(EstimateSink* next, SensorStore* store, std::uint32_t workers)
+    : next_(next), store_(store), pending_(workers) {
+  if (store_ == nullptr) return;
+  if (std::string condition = store_->condition(); !condition.empty()) {
+    failure_ = condition + ": " + store_->last_error();
+    condition_logged_ = std::move(condition);
+    degraded_.store(true, std::memory_order_relaxed);
+  }
+}
 
 void StoringSink::OnPass(std::string_view channel_id, std::string_view sensor_id,
                          std::uint32_t worker, const core::PassEstimate& pass) noexcept {
@@ -46,7 +57,8 @@ void StoringSink::OnSensor(std::string_view sensor_id, std::uint32_t worker,
       const std::lock_guard lock(condition_mutex_);
       if (!condition_logged_.empty()) {
         spdlog::info("serve: store {} written again after '{}' ({} writes not stored meanwhile)",
-                     store_->path(), condition_logged_, write_failures() - failures_logged_ + 1);
+                     store_->path(), condition_logged_,
+                     write_failures() - failures_before_degraded_);
       }
       condition_logged_.clear();
       failure_.clear();
@@ -56,6 +68,9 @@ void StoringSink::OnSensor(std::string_view sensor_id, std::uint32_t worker,
       const std::string condition = attempted ? store_->condition() : "pass not kept";
       const std::string error = attempted ? store_->last_error() : "out of memory";
       const std::lock_guard lock(condition_mutex_);
+      if (!degraded_.load(std::memory_order_relaxed)) {
+        failures_before_degraded_ = write_failures() - 1;  // this failure is counted already
+      }
       if (condition != condition_logged_) {
         spdlog::error(
             "serve: store {}: sensor '{}' estimate {} not stored ({}: {}); passes and sensor "
@@ -64,7 +79,6 @@ void StoringSink::OnSensor(std::string_view sensor_id, std::uint32_t worker,
             "counted: goniobias_store_write_failures_total)",
             store_->path(), sensor_id, sensor_seq, condition, error);
         condition_logged_ = condition;
-        failures_logged_ = write_failures();
       }
       failure_ = condition + ": " + error;
       degraded_.store(true, std::memory_order_relaxed);

@@ -31,8 +31,10 @@ namespace goniobias::service {
 class StoringSink final : public EstimateSink {
  public:
   // `next` and `store` must outlive every call (declare the pool after them).
-  StoringSink(EstimateSink* next, SensorStore* store, std::uint32_t workers)
-      : next_(next), store_(store), pending_(workers) {}
+  // A store that is degraded already (loaded read-only: the disk refused at start, which
+  // RestoreFromStore logged) is reported by failure() from the start, and its condition is not
+  // logged again at the first refused write.
+  StoringSink(EstimateSink* next, SensorStore* store, std::uint32_t workers);
 
   void OnEstimate(std::string_view channel_id, std::uint32_t worker, const core::BiasEstimate& e,
                   std::uint64_t estimate_seq, bool final_estimate) noexcept override {
@@ -73,9 +75,10 @@ class StoringSink final : public EstimateSink {
   // it is clear takes no lock (relaxed: failure_ itself is read under the mutex).
   std::atomic<bool> degraded_{false};
   mutable std::mutex condition_mutex_;
-  std::string condition_logged_;        // guarded: the condition the log last said
-  std::string failure_;                 // guarded
-  std::uint64_t failures_logged_ = 0;   // guarded: write_failures() when it was logged
+  std::string condition_logged_;  // guarded: the condition the log last said
+  std::string failure_;           // guarded
+  // Guarded: write_failures() before the first refused write since the store last wrote.
+  std::uint64_t failures_before_degraded_ = 0;
   std::uint64_t recreations_seen_ = 0;  // guarded
 };
 

@@ -77,6 +77,7 @@ std::unique_ptr<SensorStore> SensorStore::Open(const std::string& dir, OpenRepor
   report->path = path;
   report->created = !fs::exists(path, ec);
   sqlite3* db = nullptr;
+  std::string refused_condition, refused_error;  // the disk refused a writable open
   try {
     bool damaged = false;
     try {
@@ -99,7 +100,9 @@ std::unique_ptr<SensorStore> SensorStore::Open(const std::string& dir, OpenRepor
           throw std::runtime_error("store " + path + ": cannot be opened (" + e.what() +
                                    ") nor read (" + e2.what() + "); the file is left as it is");
         }
-        report->read_only = ConditionOf(sq->rc, sq->sys_errno, dir) + ": " + e.what();
+        refused_condition = ConditionOf(sq->rc, sq->sys_errno, dir);
+        refused_error = path + ": cannot open for writing: " + e.what();
+        report->read_only = refused_condition + ": " + e.what();
       }
     }
     if (damaged) {
@@ -129,6 +132,9 @@ std::unique_ptr<SensorStore> SensorStore::Open(const std::string& dir, OpenRepor
   }
   std::unique_ptr<SensorStore> store(new SensorStore(db, dir, path, lock_fd));
   store->Prepare();
+  // Degraded from the start (condition() says so before the first write is tried).
+  store->condition_ = refused_condition;
+  store->last_error_ = refused_error;
   return store;
 }
 

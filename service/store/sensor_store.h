@@ -145,7 +145,8 @@ class SensorStore {
   std::vector<std::string> SensorIds();
 
   std::string last_error() const;
-  // "" while the last write succeeded (or none was tried); else what keeps the store from
+  // "" while the last write succeeded (or none was tried on a store opened writable); else what
+  // keeps the store from
   // writing, one of kDiskFull, kReadOnly, kFileReplaced, kDirectoryTaken or SQLite's words for any
   // other error. The same condition stays the same string, however many writes it refuses.
   std::string condition() const;

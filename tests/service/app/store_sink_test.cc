@@ -111,8 +111,46 @@ TEST(StoringSinkDisk, FullDiskIsLoggedOnceSaysStoreDegradedAndClearsWhenSpaceRet
   EXPECT_EQ(sut.write_failures(), 30u);
   EXPECT_EQ(sut.failure(), "");
   EXPECT_TRUE(ReadinessWith(sut).first) << ReadinessWith(sut).second;
-  EXPECT_EQ(log.Lines("written again"), 1) << log.text();
+  EXPECT_EQ(log.Lines("written again after 'disk full' (30 writes not stored meanwhile)"), 1)
+      << log.text();
   EXPECT_EQ(log.Lines("not stored ("), 1) << log.text();
+}
+
+TEST(StoringSinkDisk, StoreLoadedReadOnlyAtStartIsDegradedAtOnceAndLoggedOnce) {
+  test_util::TmpfsMount m("sink_full_start");
+  if (!m.mounted()) GTEST_SKIP() << m.why_not();
+  const std::string dir = (m.dir() / "store").string();
+  {
+    SensorStore::OpenReport report;
+    auto store = SensorStore::Open(dir, &report);
+    CountingSink next;
+    StoringSink sut(&next, store.get(), 1);
+    FinishPass(sut, 1);
+    ASSERT_EQ(sut.write_failures(), 0u);
+  }
+  ASSERT_GT(m.Fill(), 0u);
+  test_util::LogCapture log;
+  SensorStore::OpenReport report;
+  auto store = SensorStore::Open(dir, &report);
+  ASSERT_FALSE(report.read_only.empty()) << "the full disk let the store open for writing";
+  PassOptions options;
+  RestoreFromStore(report, &options);
+  CountingSink next;
+  StoringSink sut(&next, store.get(), 1);
+  const HttpEndpoint::Readiness degraded = ReadinessWith(sut);
+  EXPECT_FALSE(degraded.first);
+  EXPECT_NE(degraded.second.find("store degraded (disk full"), std::string::npos)
+      << degraded.second;
+  for (std::uint64_t seq = 2; seq <= 5; ++seq) FinishPass(sut, seq);
+  EXPECT_EQ(sut.write_failures(), 4u);
+  EXPECT_EQ(next.sensors, 4u);
+  EXPECT_EQ(log.Lines("the disk refuses writing (disk full"), 1) << log.text();
+  EXPECT_EQ(log.Lines("not stored ("), 0) << "the same condition, logged at start\n" << log.text();
+  m.Free();
+  FinishPass(sut, 6);
+  EXPECT_EQ(sut.failure(), "");
+  EXPECT_EQ(log.Lines("written again after 'disk full' (4 writes not stored meanwhile)"), 1)
+      << log.text();
 }
 
 TEST(StoringSinkDisk, StoreFileRemovedIsLoggedOnceAndEveryPassStaysStored) {

@@ -111,6 +111,7 @@ TEST(SensorStoreDisk, RestartOnAFullDiskLoadsEverythingAndWritesWhenSpaceReturns
   auto sut = SensorStore::Open(dir, &r);
   EXPECT_FALSE(r.rebuilt) << "a full disk is not a damaged file: " << r.problem;
   EXPECT_NE(r.read_only.find(SensorStore::kDiskFull), std::string::npos) << r.read_only;
+  EXPECT_EQ(sut->condition(), SensorStore::kDiskFull) << "degraded before the first write";
   ASSERT_EQ(r.sensors.count("S"), 1u);
   EXPECT_EQ(r.sensors.at("S").passes.size(), 10u);
   EXPECT_FALSE(Write(*sut, 11));
