@@ -5,10 +5,21 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "common/clock.h"
 
 namespace goniobias::service {
+
+StoringSink::StoringSink(EstimateSink* next, SensorStore* store, std::uint32_t workers)
+    : next_(next), store_(store), pending_(workers) {
+  if (store_ == nullptr) return;
+  if (std::string condition = store_->condition(); !condition.empty()) {
+    failure_ = condition + ": " + store_->last_error();
+    condition_logged_ = std::move(condition);
+    degraded_.store(true, std::memory_order_relaxed);
+  }
+}
 
 void StoringSink::OnPass(std::string_view channel_id, std::string_view sensor_id,
                          std::uint32_t worker, const core::PassEstimate& pass) noexcept {
@@ -28,8 +39,9 @@ void StoringSink::OnPass(std::string_view channel_id, std::string_view sensor_id
 
 void StoringSink::OnSensor(std::string_view sensor_id, std::uint32_t worker,
                            const core::SensorEstimate& e, std::uint64_t sensor_seq) noexcept {
-  bool stored = false;
+  bool stored = false, attempted = false;
   if (worker < pending_.size() && pending_[worker].has) {
+    attempted = true;
     Pending& p = pending_[worker];
     stored = store_->Record(sensor_id, sensor_seq, p.channel_id, p.pass, e, WallNs());
     p.has = false;
@@ -37,20 +49,59 @@ void StoringSink::OnSensor(std::string_view sensor_id, std::uint32_t worker,
   if (stored) {
     writes_.fetch_add(1, std::memory_order_relaxed);
   } else {
-    // Logged at the 1st, 2nd, 4th, 8th ... failure: a store that keeps failing (disk full) does
-    // not flood the log, and the count is in /metrics.
-    const std::uint64_t n = failures_.fetch_add(1, std::memory_order_relaxed) + 1;
-    if ((n & (n - 1)) == 0) {
-      try {
+    failures_.fetch_add(1, std::memory_order_relaxed);
+  }
+  try {
+    // The workers write concurrently: one of them logs a change of condition, under the mutex.
+    if (stored && degraded_.load(std::memory_order_relaxed)) {
+      const std::lock_guard lock(condition_mutex_);
+      if (!condition_logged_.empty()) {
+        spdlog::info("serve: store {} written again after '{}' ({} writes not stored meanwhile)",
+                     store_->path(), condition_logged_,
+                     write_failures() - failures_before_degraded_);
+      }
+      condition_logged_.clear();
+      failure_.clear();
+      degraded_.store(false, std::memory_order_relaxed);
+    } else if (!stored && store_ != nullptr) {
+      // Not attempted: OnPass could not keep the pass (out of memory).
+      const std::string condition = attempted ? store_->condition() : "pass not kept";
+      const std::string error = attempted ? store_->last_error() : "out of memory";
+      const std::lock_guard lock(condition_mutex_);
+      if (!degraded_.load(std::memory_order_relaxed)) {
+        failures_before_degraded_ = write_failures() - 1;  // this failure is counted already
+      }
+      if (condition != condition_logged_) {
         spdlog::error(
-            "serve: store {}: sensor '{}' estimate {} not stored ({}); it is still published ({} "
-            "store write failures so far)",
-            store_->path(), sensor_id, sensor_seq, store_->last_error(), n);
-      } catch (...) {
+            "serve: store {}: sensor '{}' estimate {} not stored ({}: {}); passes and sensor "
+            "estimates are still published, the store retries at every pass, /readyz says "
+            "'store degraded' until one is stored (further failures of this kind are only "
+            "counted: goniobias_store_write_failures_total)",
+            store_->path(), sensor_id, sensor_seq, condition, error);
+        condition_logged_ = condition;
+      }
+      failure_ = condition + ": " + error;
+      degraded_.store(true, std::memory_order_relaxed);
+    }
+    if (store_ != nullptr) {
+      const std::uint64_t n = store_->recreations();
+      const std::lock_guard lock(condition_mutex_);
+      if (n != recreations_seen_) {
+        spdlog::warn(
+            "serve: store {} was removed under the running service: every row copied from the "
+            "open database to a new file there, nothing lost",
+            store_->path());
+        recreations_seen_ = n;
       }
     }
+  } catch (...) {  // the log's allocation: nothing to do, the count is in /metrics
   }
   next_->OnSensor(sensor_id, worker, e, sensor_seq);
+}
+
+std::string StoringSink::failure() const {
+  const std::lock_guard lock(condition_mutex_);
+  return failure_;
 }
 
 void RestoreFromStore(const SensorStore::OpenReport& report, PassOptions* options) {
@@ -61,6 +112,12 @@ void RestoreFromStore(const SensorStore::OpenReport& report, PassOptions* option
         report.path, report.problem, report.moved_to);
   } else if (report.created) {
     spdlog::info("serve: store {} created (no earlier store)", report.path);
+  } else if (!report.read_only.empty()) {
+    spdlog::error(
+        "serve: store {}: the disk refuses writing ({}): loaded read-only, the file left as it "
+        "is; passes are published but not stored until the disk lets them (retried at every "
+        "pass)",
+        report.path, report.read_only);
   }
   std::size_t passes = 0;
   for (const auto& [sensor_id, loaded] : report.sensors) {

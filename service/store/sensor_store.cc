@@ -1,280 +1,41 @@
-// The sensor store (see sensor_store.h).
+// The sensor store (see sensor_store.h): opening, writing, reading. The SQL and the rows'
+// encoding are in sensor_store_sql.cc, a disk that refuses in sensor_store_disk.cc.
 #include "store/sensor_store.h"
 
 #include <sqlite3.h>
+#include <unistd.h>
 
-#include <charconv>
 #include <chrono>
-#include <cmath>
 #include <filesystem>
-#include <limits>
 #include <stdexcept>
 #include <system_error>
 #include <utility>
+
+#include "store/sensor_store_internal.h"
 
 namespace goniobias::service {
 
 namespace {
 
 namespace fs = std::filesystem;
-constexpr int kSchemaVersion = 1;
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-constexpr const char* kSchema = R"sql(
-CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
-CREATE TABLE IF NOT EXISTS passes(
-  sensor_id TEXT NOT NULL, pass_id INTEGER NOT NULL,
-  channel_id TEXT NOT NULL, pass_index INTEGER NOT NULL,
-  t_first_ns INTEGER NOT NULL, t_last_ns INTEGER NOT NULL, n_raw_samples INTEGER NOT NULL,
-  pass_end TEXT NOT NULL, status TEXT NOT NULL,
-  s_beta_rad REAL, sigma_s_beta_rad REAL, crlb_sigma_s_beta_rad REAL,
-  written_t_ns INTEGER NOT NULL,
-  PRIMARY KEY(sensor_id, pass_id));
-CREATE TABLE IF NOT EXISTS sensor_states(
-  sensor_id TEXT NOT NULL, estimate_seq INTEGER NOT NULL,
-  status TEXT NOT NULL, reason TEXT NOT NULL,
-  s_beta_rad REAL, sigma_s_beta_rad REAL, filter_sigma_s_beta_rad REAL,
-  passes_seen INTEGER NOT NULL, passes_used INTEGER NOT NULL,
-  consistency_chi2 REAL, consistency_dof INTEGER NOT NULL, consistency_threshold REAL,
-  disagreeing_pass_ids TEXT NOT NULL, steps_detected INTEGER NOT NULL, step_t_ns INTEGER NOT NULL,
-  t_first_ns INTEGER NOT NULL, t_last_ns INTEGER NOT NULL, t_estimate_ns INTEGER NOT NULL,
-  written_t_ns INTEGER NOT NULL,
-  PRIMARY KEY(sensor_id, estimate_seq));
-)sql";
-
-constexpr const char* kPassColumns =
-    "sensor_id, pass_id, channel_id, pass_index, t_first_ns, t_last_ns, n_raw_samples, pass_end, "
-    "status, s_beta_rad, sigma_s_beta_rad, crlb_sigma_s_beta_rad, written_t_ns";
-constexpr const char* kStateColumns =
-    "sensor_id, estimate_seq, status, reason, s_beta_rad, sigma_s_beta_rad, "
-    "filter_sigma_s_beta_rad, passes_seen, passes_used, consistency_chi2, consistency_dof, "
-    "consistency_threshold, disagreeing_pass_ids, steps_detected, step_t_ns, t_first_ns, "
-    "t_last_ns, t_estimate_ns, written_t_ns";
-
-std::string ErrorOf(sqlite3* db, int rc) {
-  std::string e = sqlite3_errstr(rc);
-  if (db != nullptr) {
-    const char* m = sqlite3_errmsg(db);
-    if (m != nullptr && e != m) e += std::string(": ") + m;
-  }
-  return e;
-}
-
-// An empty string_view may have no data pointer, which SQLite would store as NULL: bind "".
-void BindText(sqlite3_stmt* s, int i, std::string_view v) {
-  sqlite3_bind_text(s, i, v.empty() ? "" : v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
-}
-
-// A prepared statement, finalised on scope exit.
-class Stmt {
- public:
-  Stmt(sqlite3* db, const std::string& sql) : db_(db) {
-    const int rc = sqlite3_prepare_v2(db, sql.c_str(), -1, &s_, nullptr);
-    if (rc != SQLITE_OK) throw std::runtime_error(ErrorOf(db, rc));
-  }
-  ~Stmt() { sqlite3_finalize(s_); }
-  Stmt(const Stmt&) = delete;
-  Stmt& operator=(const Stmt&) = delete;
-  sqlite3_stmt* get() const { return s_; }
-  void Text(int i, std::string_view v) { BindText(s_, i, v); }
-  // false when done; throws on an error (a corrupt page found while reading).
-  bool Step() {
-    const int rc = sqlite3_step(s_);
-    if (rc == SQLITE_ROW) return true;
-    if (rc == SQLITE_DONE) return false;
-    throw std::runtime_error(ErrorOf(db_, rc));
-  }
-
- private:
-  sqlite3* db_;
-  sqlite3_stmt* s_ = nullptr;
-};
-
-void Exec(sqlite3* db, const char* sql) {
-  char* msg = nullptr;
-  const int rc = sqlite3_exec(db, sql, nullptr, nullptr, &msg);
-  if (rc != SQLITE_OK) {
-    std::string e = msg != nullptr ? msg : sqlite3_errstr(rc);
-    sqlite3_free(msg);
-    throw std::runtime_error(e + " (" + sqlite3_errstr(rc) + ")");
-  }
-}
-
-std::string TextCol(sqlite3_stmt* s, int i) {
-  const unsigned char* t = sqlite3_column_text(s, i);
-  return t != nullptr ? std::string(reinterpret_cast<const char*>(t)) : std::string();
-}
-double RealCol(sqlite3_stmt* s, int i) {
-  return sqlite3_column_type(s, i) == SQLITE_NULL ? kNaN : sqlite3_column_double(s, i);
-}
-// NaN binds as NULL (SQLite would store NULL for it anyway; explicit, so the intent is clear).
-void BindReal(sqlite3_stmt* s, int i, double v) {
-  if (std::isnan(v)) {
-    sqlite3_bind_null(s, i);
-  } else {
-    sqlite3_bind_double(s, i, v);
-  }
-}
-
-// The static name of a stored sensor status (the estimate's own type).
-core::SensorStatus SensorStatusOf(std::string_view s) {
-  for (const core::SensorStatus v :
-       {core::SensorStatus::kOk, core::SensorStatus::kInconsistent,
-        core::SensorStatus::kStepDetected, core::SensorStatus::kNoPasses}) {
-    if (core::ToString(v) == s) return v;
-  }
-  throw std::runtime_error("sensor_states.status: unknown value '" + std::string(s) + "'");
-}
-
-std::string JoinIds(const std::vector<int>& ids) {
-  std::string out;
-  for (const int id : ids) {
-    if (!out.empty()) out += ',';
-    out += std::to_string(id);
-  }
-  return out;
-}
-
-std::vector<int> SplitIds(std::string_view text) {
-  std::vector<int> out;
-  while (!text.empty()) {
-    const std::size_t comma = text.find(',');
-    const std::string_view part = text.substr(0, comma);
-    int v = 0;
-    const auto [p, ec] = std::from_chars(part.data(), part.data() + part.size(), v);
-    if (ec != std::errc() || p != part.data() + part.size()) {
-      throw std::runtime_error("sensor_states.disagreeing_pass_ids: not a list of integers");
-    }
-    out.push_back(v);
-    if (comma == std::string_view::npos) break;
-    text.remove_prefix(comma + 1);
-  }
-  return out;
-}
-
-StoredPass ReadPass(sqlite3_stmt* s) {
-  StoredPass p;
-  p.sensor_id = TextCol(s, 0);
-  p.pass_id = sqlite3_column_int(s, 1);
-  p.channel_id = TextCol(s, 2);
-  p.pass_index = sqlite3_column_int(s, 3);
-  p.t_first_ns = sqlite3_column_int64(s, 4);
-  p.t_last_ns = sqlite3_column_int64(s, 5);
-  p.n_raw_samples = sqlite3_column_int64(s, 6);
-  p.pass_end = TextCol(s, 7);
-  p.status = TextCol(s, 8);
-  p.s_beta_rad = RealCol(s, 9);
-  p.sigma_s_beta_rad = RealCol(s, 10);
-  p.crlb_sigma_s_beta_rad = RealCol(s, 11);
-  p.written_t_ns = sqlite3_column_int64(s, 12);
-  return p;
-}
-
-StoredSensorState ReadState(sqlite3_stmt* s) {
-  StoredSensorState r;
-  r.sensor_id = TextCol(s, 0);
-  r.estimate_seq = static_cast<std::uint64_t>(sqlite3_column_int64(s, 1));
-  core::SensorEstimate& e = r.estimate;
-  e.status = SensorStatusOf(TextCol(s, 2));
-  r.reason = TextCol(s, 3);
-  e.s_beta_rad = RealCol(s, 4);
-  e.sigma_s_beta_rad = RealCol(s, 5);
-  e.filter_sigma_s_beta_rad = RealCol(s, 6);
-  e.passes_seen = sqlite3_column_int(s, 7);
-  e.passes_used = sqlite3_column_int(s, 8);
-  e.consistency_chi2 = RealCol(s, 9);
-  e.consistency_dof = sqlite3_column_int(s, 10);
-  e.consistency_threshold = RealCol(s, 11);
-  e.disagreeing_pass_ids = SplitIds(TextCol(s, 12));
-  e.steps_detected = sqlite3_column_int(s, 13);
-  e.step_t_ns = sqlite3_column_int64(s, 14);
-  e.t_first_ns = sqlite3_column_int64(s, 15);
-  e.t_last_ns = sqlite3_column_int64(s, 16);
-  e.t_estimate_ns = sqlite3_column_int64(s, 17);
-  r.written_t_ns = sqlite3_column_int64(s, 18);
-  e.reason = r.reason;
-  return r;
-}
-
-sqlite3* OpenDb(const std::string& path, int flags) {
-  sqlite3* db = nullptr;
-  const int rc = sqlite3_open_v2(path.c_str(), &db, flags, nullptr);
-  if (rc != SQLITE_OK) {
-    const std::string e = ErrorOf(db, rc);
-    sqlite3_close(db);
-    throw std::runtime_error(e);
-  }
-  sqlite3_extended_result_codes(db, 1);
-  // Another process (history) may hold a read lock for a moment: wait rather than fail.
-  sqlite3_busy_timeout(db, 2000);
-  return db;
-}
-
-// Opens, checks and loads `path`; throws std::runtime_error with what SQLite said.
-sqlite3* OpenCheckLoad(const std::string& path,
-                       std::map<std::string, LoadedSensor, std::less<>>* sensors) {
-  sqlite3* db = OpenDb(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX);
-  try {
-    // WAL: a commit appends to the log (no rewrite of the database pages), readers (history) do
-    // not block the writer; synchronous=NORMAL: a commit is not fsync'ed, so it survives a kill
-    // of the process (the log is in the OS's page cache) and only a power loss can take the
-    // last commits back.
-    {
-      Stmt wal(db, "PRAGMA journal_mode=WAL");
-      if (!wal.Step() || TextCol(wal.get(), 0) != "wal") {
-        throw std::runtime_error("cannot switch to WAL mode");
-      }
-    }
-    Exec(db, "PRAGMA synchronous=NORMAL");
-    {
-      // quick_check reads every page (a truncated or overwritten file fails here, not later
-      // in the middle of a write); O(size), milliseconds for a station's years of passes.
-      Stmt check(db, "PRAGMA quick_check");
-      std::string result;
-      while (check.Step()) {
-        if (!result.empty()) result += "; ";
-        result += TextCol(check.get(), 0);
-      }
-      if (result != "ok") throw std::runtime_error("integrity check: " + result);
-    }
-    Exec(db, kSchema);
-    {
-      Stmt v(db, "SELECT value FROM meta WHERE key = 'schema_version'");
-      if (v.Step()) {
-        const std::string version = TextCol(v.get(), 0);
-        if (version != std::to_string(kSchemaVersion)) {
-          throw std::runtime_error("schema_version " + version + ", this build reads " +
-                                   std::to_string(kSchemaVersion));
-        }
-      } else {
-        Exec(db, "INSERT INTO meta(key, value) VALUES('schema_version', '1')");
-      }
-    }
-    {
-      Stmt q(db,
-             std::string("SELECT ") + kPassColumns + " FROM passes ORDER BY sensor_id, pass_id");
-      while (q.Step()) {
-        StoredPass p = ReadPass(q.get());
-        (*sensors)[p.sensor_id].passes.push_back(std::move(p));
-      }
-    }
-    {
-      Stmt q(db, std::string("SELECT ") + kStateColumns +
-                     " FROM sensor_states s WHERE estimate_seq = (SELECT MAX(estimate_seq) FROM "
-                     "sensor_states WHERE sensor_id = s.sensor_id)");
-      while (q.Step()) {
-        const StoredSensorState st = ReadState(q.get());
-        LoadedSensor& l = (*sensors)[st.sensor_id];
-        l.latest = st;  // the copy re-points estimate.reason at l.latest.reason
-        l.has_latest = true;
-      }
-    }
-    return db;
-  } catch (...) {
-    sqlite3_close(db);
-    throw;
-  }
-}
+using store_internal::BindReal;
+using store_internal::BindText;
+using store_internal::ConditionOf;
+using store_internal::ErrorOf;
+using store_internal::IsEnvironmental;
+using store_internal::JoinIds;
+using store_internal::kNaN;
+using store_internal::kPassColumns;
+using store_internal::kSchemaVersion;
+using store_internal::kStateColumns;
+using store_internal::OpenCheckLoad;
+using store_internal::OpenDb;
+using store_internal::ReadPass;
+using store_internal::ReadState;
+using store_internal::SqliteError;
+using store_internal::Stmt;
+using store_internal::TakeLock;
+using store_internal::TextCol;
 
 }  // namespace
 
@@ -294,12 +55,14 @@ core::SensorCombiner ReplayCombiner(const std::vector<StoredPass>& passes,
   return c;
 }
 
-SensorStore::SensorStore(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
+SensorStore::SensorStore(sqlite3* db, std::string dir, std::string path, int lock_fd)
+    : db_(db), dir_(std::move(dir)), path_(std::move(path)), lock_fd_(lock_fd) {
+  RememberIdentity();
+}
 
 SensorStore::~SensorStore() {
-  sqlite3_finalize(insert_pass_);
-  sqlite3_finalize(insert_state_);
-  sqlite3_close(db_);  // the last connection: checkpoints the log into the database
+  CloseDb();  // the last connection: checkpoints the log into the database
+  if (lock_fd_ >= 0) ::close(lock_fd_);
 }
 
 std::unique_ptr<SensorStore> SensorStore::Open(const std::string& dir, OpenReport* report) {
@@ -308,36 +71,70 @@ std::unique_ptr<SensorStore> SensorStore::Open(const std::string& dir, OpenRepor
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error("store.dir " + dir + ": cannot create: " + ec.message());
   const std::string path = (fs::path(dir) / kFileName).string();
+  // Before the file is touched: a second service must not even check (and move aside) a store
+  // the first one is writing.
+  const int lock_fd = TakeLock(dir);
   report->path = path;
   report->created = !fs::exists(path, ec);
   sqlite3* db = nullptr;
+  std::string refused_condition, refused_error;  // the disk refused a writable open
   try {
-    db = OpenCheckLoad(path, &report->sensors);
-  } catch (const std::exception& e) {
-    report->problem = e.what();
-    report->sensors.clear();
-    const auto now_s = std::chrono::duration_cast<std::chrono::seconds>(
-                           std::chrono::system_clock::now().time_since_epoch())
-                           .count();
-    report->moved_to = path + ".corrupt-" + std::to_string(now_s);
-    for (const char* suffix : {"", "-wal", "-shm"}) {
-      const std::string from = path + suffix;
-      if (!fs::exists(from, ec)) continue;
-      fs::rename(from, report->moved_to + suffix, ec);
-      if (ec) {
-        throw std::runtime_error("store " + path + " is unreadable (" + report->problem +
-                                 ") and cannot be moved aside: " + ec.message());
-      }
-    }
-    report->rebuilt = true;
+    bool damaged = false;
     try {
       db = OpenCheckLoad(path, &report->sensors);
-    } catch (const std::exception& e2) {
-      throw std::runtime_error("store " + path + ": cannot create a new store: " + e2.what());
+    } catch (const std::exception& e) {
+      report->sensors.clear();
+      const auto* sq = dynamic_cast<const SqliteError*>(&e);
+      if (sq == nullptr || !IsEnvironmental(sq->rc)) {
+        report->problem = e.what();
+        damaged = true;
+      } else if (report->created) {
+        throw std::runtime_error("store " + path + ": cannot be created (" + e.what() + ")");
+      } else {
+        // The disk refused, not the file: never moved aside. Loaded as it is, so the service
+        // starts with every sensor; the writes meet the disk's state (Record, condition()) and
+        // the store writes again once the disk lets it.
+        try {
+          db = OpenCheckLoad(path, &report->sensors, true);
+        } catch (const std::exception& e2) {
+          throw std::runtime_error("store " + path + ": cannot be opened (" + e.what() +
+                                   ") nor read (" + e2.what() + "); the file is left as it is");
+        }
+        refused_condition = ConditionOf(sq->rc, sq->sys_errno, dir);
+        refused_error = path + ": cannot open for writing: " + e.what();
+        report->read_only = refused_condition + ": " + e.what();
+      }
     }
+    if (damaged) {
+      const auto now_s = std::chrono::duration_cast<std::chrono::seconds>(
+                             std::chrono::system_clock::now().time_since_epoch())
+                             .count();
+      report->moved_to = path + ".corrupt-" + std::to_string(now_s);
+      for (const char* suffix : {"", "-wal", "-shm"}) {
+        const std::string from = path + suffix;
+        if (!fs::exists(from, ec)) continue;
+        fs::rename(from, report->moved_to + suffix, ec);
+        if (ec) {
+          throw std::runtime_error("store " + path + " is unreadable (" + report->problem +
+                                   ") and cannot be moved aside: " + ec.message());
+        }
+      }
+      report->rebuilt = true;
+      try {
+        db = OpenCheckLoad(path, &report->sensors);
+      } catch (const std::exception& e2) {
+        throw std::runtime_error("store " + path + ": cannot create a new store: " + e2.what());
+      }
+    }
+  } catch (...) {
+    ::close(lock_fd);
+    throw;
   }
-  std::unique_ptr<SensorStore> store(new SensorStore(db, path));
+  std::unique_ptr<SensorStore> store(new SensorStore(db, dir, path, lock_fd));
   store->Prepare();
+  // Degraded from the start (condition() says so before the first write is tried).
+  store->condition_ = refused_condition;
+  store->last_error_ = refused_error;
   return store;
 }
 
@@ -349,7 +146,7 @@ std::unique_ptr<SensorStore> SensorStore::OpenReadOnly(const std::string& dir) {
     // Read-write open without CREATE: a WAL database's reader needs the -shm file, which only a
     // writable connection may create after an unclean stop; nothing is written by history.
     sqlite3* db = OpenDb(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX);
-    std::unique_ptr<SensorStore> store(new SensorStore(db, path));
+    std::unique_ptr<SensorStore> store(new SensorStore(db, dir, path, -1));
     Stmt v(db, "SELECT value FROM meta WHERE key = 'schema_version'");
     if (!v.Step() || TextCol(v.get(), 0) != std::to_string(kSchemaVersion)) {
       throw std::runtime_error("not a goniobias store of schema_version " +
@@ -378,9 +175,11 @@ bool SensorStore::Record(std::string_view sensor_id, std::uint64_t estimate_seq,
                          std::string_view channel_id, const core::PassEstimate& pass,
                          const core::SensorEstimate& e, std::int64_t written_t_ns) noexcept {
   const std::lock_guard lock(mu_);
+  if (!ReadyToWrite()) return false;
   const auto text = [](sqlite3_stmt* s, int i, std::string_view v) { BindText(s, i, v); };
   const auto fail = [&](int rc) {
     last_error_ = ErrorOf(db_, rc);
+    condition_ = ConditionOf(db_, rc);
     sqlite3_reset(insert_pass_);
     sqlite3_reset(insert_state_);
     sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
@@ -431,6 +230,7 @@ bool SensorStore::Record(std::string_view sensor_id, std::uint64_t estimate_seq,
   if (rc != SQLITE_DONE) return fail(rc);
   rc = sqlite3_exec(db_, "COMMIT", nullptr, nullptr, nullptr);
   if (rc != SQLITE_OK) return fail(rc);
+  condition_.clear();
   return true;
 }
 
@@ -465,6 +265,16 @@ std::vector<std::string> SensorStore::SensorIds() {
 std::string SensorStore::last_error() const {
   const std::lock_guard lock(mu_);
   return last_error_;
+}
+
+std::string SensorStore::condition() const {
+  const std::lock_guard lock(mu_);
+  return condition_;
+}
+
+std::uint64_t SensorStore::recreations() const {
+  const std::lock_guard lock(mu_);
+  return recreations_;
 }
 
 }  // namespace goniobias::service
