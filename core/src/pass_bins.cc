@@ -56,8 +56,7 @@ void AddBinToBin(const Sample& bin, int count, BinSums* sums) {
   for (int k = 0; k < 3; ++k) sums->u[k] += n * f.u[k];
   // The bin's sigmas are those of its mean direction: its sum's covariance is n^2 times theirs.
   const double cb = f.eb[2];
-  AddCovariance(f.eb, {f.ea[0], f.ea[1], 0.0},
-                n * n * bin.sigma_beta_rad * bin.sigma_beta_rad,
+  AddCovariance(f.eb, {f.ea[0], f.ea[1], 0.0}, n * n * bin.sigma_beta_rad * bin.sigma_beta_rad,
                 n * n * bin.sigma_alpha_rad * bin.sigma_alpha_rad * cb * cb, &sums->cov);
   sums->count += count;
 }

@@ -175,8 +175,8 @@ TEST(DdsCluster, ThreeShardsEstimateEveryChannelOnceAndAgreeWithOneInstance) {
 
   // No state for other shards' channels: each shard's channel count is its share, exactly.
   std::uint64_t ref_received = LogNumber(reference.Stderr(), "received");
-  EXPECT_EQ(ref_received, LogNumber(reference.Stderr(), "accepted") +
-                              LogNumber(reference.Stderr(), "rejected"));
+  EXPECT_EQ(ref_received,
+            LogNumber(reference.Stderr(), "accepted") + LogNumber(reference.Stderr(), "rejected"));
   std::uint64_t sum_received = 0;
   for (std::uint32_t k = 0; k < kShards; ++k) {
     const std::string name = "goniobias-" + std::to_string(k) + "-of-3";
