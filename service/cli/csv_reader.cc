@@ -86,9 +86,9 @@ bool CsvRowReader::NextLine(std::string_view* line) {
   for (;;) {
     const char* begin = buf_.data() + pos_;
     const std::size_t left = buf_.size() - pos_;
-    if (const void* nl = std::memchr(begin, '\n', left); nl != nullptr) {
-      const std::size_t len = static_cast<std::size_t>(static_cast<const char*>(nl) - begin);
-      *line = std::string_view(begin, len);
+    const std::string_view rest(begin, left);
+    if (const std::size_t len = rest.find('\n'); len != std::string_view::npos) {
+      *line = rest.substr(0, len);
       pos_ += len + 1;
       ++line_no_;
       return true;

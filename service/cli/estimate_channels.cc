@@ -127,6 +127,7 @@ json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
   json out = ReportChannels(finished, settings, data.format, data.sources);
   if (settings.station) {
     std::vector<JointTrackInput> joint_inputs;
+    joint_inputs.reserve(streams.size());
     for (const auto& s : streams) {
       joint_inputs.push_back({s->channel_id(), s->samples(), s->summary().estimate,
                               s->options().sigma_source == core::SigmaSource::kDeclared});

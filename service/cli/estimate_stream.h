@@ -30,6 +30,9 @@ enum class StreamOutcome {
   kOutOfOrder,  // *note says which channel, line and times; nothing estimated
 };
 
+// Its implicit special members copy or move a json and a map, which throw only on allocation
+// failure, as every container here does.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct StreamedEstimate {
   nlohmann::json report;                     // as EstimateChannels'
   std::vector<std::string> ignored_columns;  // header columns not used
