@@ -84,7 +84,7 @@ struct Shard {
 
 // t_ns as seconds with every nanosecond (a double would round an epoch to ~0.2 us).
 std::string Seconds(std::int64_t t_ns) {
-  char buf[32];
+  char buf[48];  // sign, 19 + 9 digits, point, NUL: room for any int64 (no truncation)
   const std::lldiv_t d = std::lldiv(t_ns, 1'000'000'000LL);
   const bool neg = t_ns < 0;
   std::snprintf(buf, sizeof buf, "%s%lld.%09lld", neg ? "-" : "", std::llabs(d.quot),

@@ -186,7 +186,9 @@ TEST(StationScale, GeneratorIsDeterministicStreamsInTimeOrderAndKeepsEachSensors
   for (std::size_t i = 0; i < sut.legs.size(); ++i) {
     EXPECT_EQ(sut.legs[i].spec.t0_ns, again.legs[i].spec.t0_ns);
     EXPECT_EQ(sut.legs[i].noise_seed, again.legs[i].noise_seed);
-    if (i > 0) EXPECT_LE(sut.legs[i - 1].spec.t0_ns, sut.legs[i].spec.t0_ns);
+    if (i > 0) {
+      EXPECT_LE(sut.legs[i - 1].spec.t0_ns, sut.legs[i].spec.t0_ns);
+    }
     const std::vector<core::Sample> samples = core::MakeStationLeg(sut.legs[i]);
     ASSERT_FALSE(samples.empty());
     n_samples += samples.size();
