@@ -51,8 +51,9 @@ if ! skip GONIOBIAS_SKIP_ASAN; then
   phase "tests labelled $asan_labels under ASan + UBSan (build-asan)"
   sanitizer_build "${ASAN_BUILD_DIR:-$root/build-asan}" address "${asan_targets[@]}"
   # The statistical Monte Carlo checks (13 tests, ~6.5 min under ASan, the same code paths as the
-  # exact tests) run in the main build only; so does the 1,000-leg manoeuvre false-alarm count.
-  asan_exclude=${GONIOBIAS_ASAN_EXCLUDE-MonteCarlo|^Noise\.|PassBinning\.WholePass|PassBinning\.TheManoeuvreScan|FalseAlarmRate}
+  # exact tests) run in the main build only; so do the 1,000-leg manoeuvre false-alarm count and
+  # the peak-memory test (under ASan resident memory is the shadow and the quarantine's: +35 MB).
+  asan_exclude=${GONIOBIAS_ASAN_EXCLUDE-MonteCarlo|^Noise\.|PassBinning\.WholePass|PassBinning\.TheManoeuvreScan|FalseAlarmRate|PeakMemory}
   ASAN_OPTIONS=new_delete_type_mismatch=0:detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest --test-dir "${ASAN_BUILD_DIR:-$root/build-asan}" -L "$asan_labels" -j"$(nproc)" \
     ${asan_exclude:+-E "$asan_exclude"} --output-on-failure --timeout 900
