@@ -3,6 +3,8 @@
 #
 # Targets (the folders are the dependency arrows):
 #   goniobias_common   common/     (header-only: clock; no dependencies)
+#   goniobias_pipeline pipeline/   (one channel and one sensor from sample to estimate: what the
+#                                   pool's workers and `estimate` both run; no thread, no DDS)
 #   goniobias_cli      cli/        (estimate subcommand, CSV/TDM/JSON; no DDS)
 #   goniobias_pool     pool/ config/  (worker pool, registry, counters, JSON config; no DDS, so it
 #                                   can be unit- and TSan-tested alone)
@@ -33,12 +35,30 @@ target_compile_options(goniobias_cli PRIVATE ${GONIOBIAS_WARNINGS})
 find_package(tinyxml2 REQUIRED)  # the TDM reader's XML form (Debian libtinyxml2-dev)
 # The sensor-map parser is the service config's (goniobias_pool: no Fast DDS), so that offline
 # and live read a map the same way.
-target_link_libraries(goniobias_cli PUBLIC goniobias::core nlohmann_json::nlohmann_json CLI11::CLI11
+target_link_libraries(goniobias_cli PUBLIC goniobias::core goniobias::pipeline
+                      nlohmann_json::nlohmann_json CLI11::CLI11
                       PRIVATE goniobias::pool goniobias::store tinyxml2::tinyxml2)
+
+# ---- pipeline: one channel and one sensor from sample to estimate; no thread, no DDS ----------
+add_library(goniobias_pipeline STATIC
+  pipeline/channel_pipeline.cc
+  pipeline/pass_stage.cc
+  pipeline/sensor_pipeline.cc
+  pipeline/seq_tracker.cc)
+add_library(goniobias::pipeline ALIAS goniobias_pipeline)
+target_include_directories(goniobias_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_features(goniobias_pipeline PUBLIC cxx_std_20)
+target_compile_options(goniobias_pipeline PRIVATE ${GONIOBIAS_WARNINGS})
+target_link_libraries(goniobias_pipeline PUBLIC goniobias::core)
 
 # ---- pool + config: no Fast DDS here ---------------------------------------------------------
 add_library(goniobias_pool STATIC
+  pool/admission.cc
   pool/channel_registry.cc
+  pool/due_queue.cc
+  pool/worker.cc
+  pool/worker_channels.cc
+  pool/worker_checkpoint.cc
   pool/worker_pool.cc
   pool/checkpoint.cc
   pool/joint_track_stage.cc
@@ -49,7 +69,7 @@ add_library(goniobias::pool ALIAS goniobias_pool)
 target_include_directories(goniobias_pool PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(goniobias_pool PUBLIC cxx_std_20)
 target_compile_options(goniobias_pool PRIVATE ${GONIOBIAS_WARNINGS})
-target_link_libraries(goniobias_pool PUBLIC goniobias::common goniobias::core
+target_link_libraries(goniobias_pool PUBLIC goniobias::common goniobias::core goniobias::pipeline
                       nlohmann_json::nlohmann_json Threads::Threads)
 
 # ---- sensor store: SQLite (Debian libsqlite3-dev), no Fast DDS -----------------------------

@@ -2,7 +2,7 @@
 #   tests/core/*_test.cc            -> core_tests        (label core)
 #   tests/core/alloc/               -> core_alloc_tests  (counting operator new: a binary of its own)
 #   tests/service/cli/              -> cli_tests         (estimate/plan subcommands, CSV)
-#   tests/service/{pool,config,shard}/ -> pool_tests     (no DDS; the TSan job runs these, label pool)
+#   tests/service/{pipeline,pool,config,shard}/ -> pool_tests (no DDS; the TSan job runs these, label pool)
 #   tests/service/pool/*_alloc_test -> pool_alloc_tests  (counting operator new, label pool)
 #   tests/service/dds/              -> dds_tests         (the Fast DDS adapter on loopback, label dds)
 #   tests/integration/              -> integration_tests (live goniobias processes, label integration)

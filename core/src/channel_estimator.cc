@@ -74,16 +74,23 @@ void ChannelEstimator::StaggerCadence(std::uint32_t offset) {
   }
 }
 
-Status ChannelEstimator::Add(const Sample& sample) {
-  if (Status check = CheckSample(sample); !check) return check;
-  if (Status check = CheckSampleBounds(sample, config_.bounds); !check) return check;
-  if (has_last_ && sample.t_ns < last_t_ns_) return Error{ErrorCode::kTimeBackwards};
-
-  Sample s = sample;
+Result<Sample> ResolveSample(const Sample& as_read, const ChannelConfig& config) {
+  if (Status check = CheckSample(as_read); !check) return check.error();
+  if (Status check = CheckSampleBounds(as_read, config.bounds); !check) return check.error();
+  Sample s = as_read;
   s.alpha_rad = NormalizeAlphaRad(s.alpha_rad);
-  const std::uint8_t defaulted = s.sigma_beta_rad == 0.0 || s.sigma_alpha_rad == 0.0 ? 1 : 0;
-  if (s.sigma_beta_rad == 0.0) s.sigma_beta_rad = config_.default_sigma_beta_rad;
-  if (s.sigma_alpha_rad == 0.0) s.sigma_alpha_rad = config_.default_sigma_alpha_rad;
+  if (s.sigma_beta_rad == 0.0) s.sigma_beta_rad = config.default_sigma_beta_rad;
+  if (s.sigma_alpha_rad == 0.0) s.sigma_alpha_rad = config.default_sigma_alpha_rad;
+  return s;
+}
+
+Result<Sample> ChannelEstimator::Add(const Sample& sample) {
+  const Result<Sample> resolved = ResolveSample(sample, config_);
+  if (!resolved) return resolved;
+  if (has_last_ && sample.t_ns < last_t_ns_) return Error{ErrorCode::kTimeBackwards};
+  const Sample& s = *resolved;
+  const std::uint8_t defaulted =
+      sample.sigma_beta_rad == 0.0 || sample.sigma_alpha_rad == 0.0 ? 1 : 0;
 
   if (!has_last_) last_estimate_t_ns_ = s.t_ns;
   // A new pass: the window holds only its samples from now on. |t_ns| < 2^62 (CheckSample), so
@@ -116,7 +123,7 @@ Status ChannelEstimator::Add(const Sample& sample) {
   has_last_ = true;
   ++accepted_;
   ++since_estimate_;
-  return {};
+  return s;
 }
 
 void ChannelEstimator::CopyWindow(std::vector<Sample>* samples,
@@ -130,7 +137,7 @@ void ChannelEstimator::CopyWindow(std::vector<Sample>* samples,
 }
 
 Status ChannelEstimator::Readd(const Sample& stored, bool sigma_defaulted) {
-  if (Status added = Add(stored); !added) return added;
+  if (const Result<Sample> added = Add(stored); !added) return added.error();
   if (sigma_defaulted) {  // Add saw non-zero (already defaulted) sigmas and marked it 0
     defaulted_[(head_ + size_ - 1) % ring_.size()] = 1;
     ++n_defaulted_;

@@ -122,12 +122,13 @@ void RestoreFromStore(const SensorStore::OpenReport& report, PassOptions* option
   std::size_t passes = 0;
   for (const auto& [sensor_id, loaded] : report.sensors) {
     if (!loaded.has_latest) continue;  // passes without a sensor row: not from this service
-    PassOptions::RestoredSensor r{ReplayCombiner(loaded.passes, options->sensor), 0,
-                                  loaded.latest.estimate_seq};
-    r.next_pass_id = static_cast<int>(loaded.latest.estimate_seq);
+    // The sensor's pass labels are 0, 1, ... one per estimate: the next is its estimate_seq.
+    SensorPipeline r(options->sensor);
+    r.Restore(ObservationsOf(loaded.passes), static_cast<int>(loaded.latest.estimate_seq),
+              loaded.latest.estimate_seq);
     // Replayed with this run's sensors.* config; a changed config gives another state, which is
     // said here (the stored estimate is still what is republished).
-    const core::SensorEstimate replayed = r.combiner.Estimate();
+    const core::SensorEstimate replayed = r.Estimate();
     const core::SensorEstimate& stored = loaded.latest.estimate;
     const auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
     if (!same(replayed.s_beta_rad, stored.s_beta_rad) ||

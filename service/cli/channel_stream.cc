@@ -37,7 +37,8 @@ ChannelStream::ChannelStream(std::string channel_id, const EstimateSettings& set
       settings_(settings),
       keep_samples_(keep_samples),
       pass_config_(PassConfigOf(settings)),
-      tracker_(pass_config_),
+      pass_rules_{pass_config_, false, 0},
+      stage_(pass_rules_, 0),
       options_(settings.estimator) {}
 
 void ChannelStream::Refuse(const std::string& reason, std::size_t line) {
@@ -52,7 +53,17 @@ void ChannelStream::ReleaseFirstPass() {
   std::vector<core::Sample>().swap(first_raw_);
 }
 
+void ChannelStream::OnClosedPass(const core::PassEstimate& pass,
+                                 std::span<const core::Sample> /*samples*/, bool /*truncated*/) {
+  passes_.push_back(pass);
+  closes_.push_back(closing_);
+}
+
 void ChannelStream::Add(const core::Sample& as_read, std::size_t line) {
+  if (!has_first_row_) {  // refused or not: live, its message makes the channel the worker's
+    has_first_row_ = true;
+    first_row_ = {true, as_read.t_ns, line};
+  }
   placeholder_sigma_ = placeholder_sigma_ ||
                        (as_read.sigma_beta_rad == 0.0 && !settings_.default_sigma_beta_declared) ||
                        (as_read.sigma_alpha_rad == 0.0 && !settings_.default_sigma_alpha_declared);
@@ -69,7 +80,10 @@ void ChannelStream::Add(const core::Sample& as_read, std::size_t line) {
   if (n_accepted_ == 0) t_first_ns_ = s.t_ns;
   t_last_ns_ = s.t_ns;
   ++n_accepted_;
-  const bool closed = tracker_.Add(s, &passes_);
+  const std::size_t passes_before = passes_.size();
+  closing_ = {false, s.t_ns, line};
+  stage_.Add(s, &finished_, *this);
+  const bool closed = passes_.size() > passes_before;
   if (!first_pass_open_) return;
   if (closed) {  // a second pass has begun: the summary is the passes' combination
     first_pass_open_ = false;
@@ -98,12 +112,13 @@ void ChannelStream::Add(const core::Sample& as_read, std::size_t line) {
 }
 
 void ChannelStream::Finish() {
-  tracker_.Close(core::PassEnd::kOpen, &passes_);
+  closing_ = first_row_;
+  stage_.Close(core::PassEnd::kOpen, &finished_, *this);
   options_.sigma_source = settings_.sigma_source.value_or(
       placeholder_sigma_ ? core::SigmaSource::kResiduals : core::SigmaSource::kDeclared);
   if (passes_.size() > 1) {
     summary_ = SummarisePasses(channel_id_, static_cast<int>(n_accepted_), t_first_ns_, t_last_ns_,
-                               passes_, settings_.sensor);
+                               passes_, closes_, settings_.sensor);
     return;
   }
   if (first_raw_kept_) {  // at most max_pass_bins samples: one fit over them

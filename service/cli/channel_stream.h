@@ -26,6 +26,8 @@
 #include "cli/estimate_command.h"
 #include "goniobias/core/pass.h"
 #include "goniobias/core/types.h"
+#include "pipeline/pass_order.h"
+#include "pipeline/pass_stage.h"
 
 namespace goniobias::cli {
 
@@ -35,7 +37,7 @@ namespace goniobias::cli {
 std::optional<core::Sample> AcceptRow(const core::Sample& as_read, const EstimateSettings& settings,
                                       std::string* reason);
 
-class ChannelStream {
+class ChannelStream : private service::ClosedPassSink {
  public:
   // `settings` must outlive the stream. keep_samples: also keep every accepted sample (what
   // --tdm-out and the joint tracks need; memory then grows with the rows).
@@ -53,6 +55,8 @@ class ChannelStream {
   [[nodiscard]] const std::string& channel_id() const { return channel_id_; }
   // After Finish. The summary points into this stream (which must not move: hold it by pointer).
   [[nodiscard]] const std::vector<core::PassEstimate>& passes() const { return passes_; }
+  // Per pass, where the live service would have closed it (pipeline/pass_order.h).
+  [[nodiscard]] const std::vector<service::PassCloseKey>& pass_closes() const { return closes_; }
   [[nodiscard]] const ChannelSummary& summary() const { return summary_; }
   [[nodiscard]] const core::EstimatorOptions& options() const { return options_; }
   // reason -> (count, at most kMaxListedLines line numbers in the order seen).
@@ -69,13 +73,22 @@ class ChannelStream {
 
  private:
   void ReleaseFirstPass();
+  void OnClosedPass(const core::PassEstimate& pass, std::span<const core::Sample> samples,
+                    bool truncated) override;
 
   std::string channel_id_;
   const EstimateSettings& settings_;
   bool keep_samples_;
   core::PassConfig pass_config_;
-  core::PassTracker tracker_;
+  // The channel's passes, through the stage the live service runs them through.
+  service::PassRules pass_rules_;
+  service::PassStage stage_;
+  std::vector<core::PassEstimate> finished_;  // the stage's scratch
   std::vector<core::PassEstimate> passes_;
+  std::vector<service::PassCloseKey> closes_;  // beside passes_
+  service::PassCloseKey closing_;              // the key of the passes the stage hands over now
+  bool has_first_row_ = false;
+  service::PassCloseKey first_row_;  // the channel's first row (at_end: its drain order)
   // The first pass while no pass has closed (see the file comment).
   bool first_pass_open_ = true;
   bool first_raw_kept_ = true;

@@ -3,28 +3,29 @@
 #include <algorithm>
 #include <cstdint>
 
+#include "pipeline/sensor_pipeline.h"
+
 namespace goniobias::cli {
 
 core::SensorEstimate CombinePasses(std::vector<LabelledPass>* passes,
                                    const core::SensorCombinerConfig& config) {
   std::stable_sort(passes->begin(), passes->end(),
-                   [](const LabelledPass& a, const LabelledPass& b) {
-                     return a.pass->t_last_ns < b.pass->t_last_ns;
-                   });
-  core::SensorCombiner combiner(config);
-  for (std::size_t i = 0; i < passes->size(); ++i) {
-    combiner.Add(*(*passes)[i].pass, static_cast<int>(i));
-  }
-  return combiner.Estimate();
+                   [](const LabelledPass& a, const LabelledPass& b) { return a.close < b.close; });
+  service::SensorPipeline sensor(config);
+  for (const LabelledPass& p : *passes) (void)sensor.Add(*p.pass);
+  return sensor.Estimate();
 }
 
 ChannelSummary SummarisePasses(const std::string& channel_id, int n_samples,
                                std::int64_t t_first_ns, std::int64_t t_last_ns,
                                std::span<const core::PassEstimate> passes,
+                               std::span<const service::PassCloseKey> closes,
                                const core::SensorCombinerConfig& config) {
   ChannelSummary out;
   out.from_passes = true;
-  for (const core::PassEstimate& p : passes) out.passes.push_back({&channel_id, &p});
+  for (std::size_t i = 0; i < passes.size(); ++i) {
+    out.passes.push_back({&channel_id, &passes[i], closes[i]});
+  }
   out.combination = CombinePasses(&out.passes, config);
   core::BiasEstimate& e = out.estimate;
   e.sigma_source = passes.front().estimate.sigma_source;

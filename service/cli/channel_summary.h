@@ -23,17 +23,20 @@
 #include "goniobias/core/pass.h"
 #include "goniobias/core/sensor_estimate.h"
 #include "goniobias/core/types.h"
+#include "pipeline/pass_order.h"
 
 namespace goniobias::cli {
 
-// One pass of a channel, as a combination names it.
+// One pass of a channel, as a combination names it, and where a live service closes it.
 struct LabelledPass {
   const std::string* channel_id = nullptr;
   const core::PassEstimate* pass = nullptr;
+  service::PassCloseKey close;
 };
 
-// Sorts `passes` by pass end time (stable: the order in which a live service sees them close) and
-// adds them to one core::SensorCombiner, the pass at position i with id i; returns its estimate.
+// Sorts `passes` into the order a live service's sensor takes them (pipeline/pass_order.h;
+// stable) and adds them to one sensor pipeline, the pass at position i under label i; returns its
+// estimate.
 core::SensorEstimate CombinePasses(std::vector<LabelledPass>* passes,
                                    const core::SensorCombinerConfig& config);
 
@@ -46,13 +49,15 @@ struct ChannelSummary {
   std::vector<LabelledPass> passes;  // from_passes: in the order the combiner took them
 };
 
-// The summary of a channel of several passes (`passes`, more than one, in time order): the
+// The summary of a channel of several passes (`passes`, more than one, in time order, and where
+// each closed: `closes`): the
 // combination of its passes. `n_samples` accepted samples from `t_first_ns` to `t_last_ns`; a
 // channel of one pass is its one fit (channel_stream.h). `channel_id` and `passes` must outlive
 // the result (it points into them). Thread-safe; allocates.
 ChannelSummary SummarisePasses(const std::string& channel_id, int n_samples,
                                std::int64_t t_first_ns, std::int64_t t_last_ns,
                                std::span<const core::PassEstimate> passes,
+                               std::span<const service::PassCloseKey> closes,
                                const core::SensorCombinerConfig& config);
 
 }  // namespace goniobias::cli

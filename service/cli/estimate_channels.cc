@@ -60,8 +60,9 @@ json ReportChannels(const std::vector<const ChannelStream*>& streams,
     std::vector<LabelledPass> passes;
     for (std::size_t c : sensor_channels[sensor]) {
       ids.push_back(streams[c]->channel_id());
-      for (const core::PassEstimate& p : streams[c]->passes()) {
-        passes.push_back({&streams[c]->channel_id(), &p});
+      const std::vector<core::PassEstimate>& own = streams[c]->passes();
+      for (std::size_t k = 0; k < own.size(); ++k) {
+        passes.push_back({&streams[c]->channel_id(), &own[k], streams[c]->pass_closes()[k]});
       }
     }
     const core::SensorEstimate e = CombinePasses(&passes, settings.sensor);

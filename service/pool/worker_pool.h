@@ -35,6 +35,10 @@
 #include "goniobias/core/sensor_estimate.h"
 #include "goniobias/core/sensor_id.h"
 #include "goniobias/core/types.h"
+#include "pipeline/estimate_sink.h"
+#include "pipeline/pass_stage.h"
+#include "pipeline/sensor_pipeline.h"
+#include "pipeline/seq_tracker.h"
 #include "pool/channel_registry.h"
 #include "pool/checkpoint.h"
 #include "pool/counters.h"
@@ -52,14 +56,10 @@ struct PassOptions {
   // published without waiting for the next pass's first sample. 0 = config.gap_ns.
   std::int64_t idle_timeout_ms = 0;
   core::SensorCombinerConfig sensor;
-  // A restart (the sensor store, service/store): sensors whose combiners start from a state
-  // rebuilt from their stored passes instead of empty, each placed on the worker that owns it.
-  struct RestoredSensor {
-    core::SensorCombiner combiner;
-    int next_pass_id = 0;   // the combiner's next pass label
-    std::uint64_t seq = 0;  // the last sensor_seq published: the next is seq + 1
-  };
-  std::map<std::string, RestoredSensor, std::less<>> restored_sensors;
+  // A restart (the sensor store, service/store): sensors whose pipelines start from a state
+  // rebuilt from their stored passes instead of empty (SensorPipeline::Restore), each placed on
+  // the worker that owns it.
+  std::map<std::string, SensorPipeline, std::less<>> restored_sensors;
   // channel -> its next pass index (PassBiasEstimates keep counting across the restart).
   std::map<std::string, int, std::less<>> restored_next_pass_index;
   // Joint tracks (docs/two_sensor.md "Live"): channels of these sensors keep the raw samples of
@@ -130,56 +130,6 @@ struct PoolOptions {
   // outside every per-channel guard. An exception it throws stops the worker as a bug would.
   // Empty in production.
   std::function<void(std::uint32_t worker, std::uint64_t processed)> fault_hook;
-};
-
-// One accepted sample with its correction (PoolOptions::compensation).
-struct CorrectedSample {
-  std::uint64_t seq = 0;
-  core::Sample sample;  // as received; a zero sigma replaced by the channel's default
-  core::CorrectedBeta corrected;
-  core::AppliedCorrection applied;
-};
-
-// Corrected samples of one channel handed over at once: at most this many (the IDL batch bound).
-inline constexpr std::size_t kMaxCorrectedBatch = 1024;
-
-// Receives every estimate. Called on the worker thread that owns the channel; calls for one
-// channel are never concurrent, calls for different channels are. Must not throw.
-class EstimateSink {
- public:
-  virtual ~EstimateSink() = default;
-  virtual void OnEstimate(std::string_view channel_id, std::uint32_t worker,
-                          const core::BiasEstimate& estimate, std::uint64_t estimate_seq,
-                          bool final_estimate) noexcept = 0;
-  // A finished pass of `channel_id` (PoolOptions::passes). Same thread rules as OnEstimate.
-  virtual void OnPass(std::string_view /*channel_id*/, std::string_view /*sensor_id*/,
-                      std::uint32_t /*worker*/, const core::PassEstimate& /*pass*/) noexcept {}
-  // The sensor's estimate after a pass of one of its channels was added. Called on the worker
-  // that owns the sensor (all its channels); sensor_seq is 1, 2, ... per sensor.
-  virtual void OnSensor(std::string_view /*sensor_id*/, std::uint32_t /*worker*/,
-                        const core::SensorEstimate& /*estimate*/,
-                        std::uint64_t /*sensor_seq*/) noexcept {}
-  // A closed pass of a channel of a station sensor (PassOptions::joint_sensors) with the raw
-  // samples it holds (valid, sigmas resolved, alpha normalised, time order) and whether recording
-  // stopped at max_pass_samples. Called after the OnPass and OnSensor of the same pass; same thread
-  // rules.
-  // The span is valid during the call only (copy what is kept).
-  virtual void OnPassSamples(std::string_view /*channel_id*/, std::string_view /*sensor_id*/,
-                             const core::PassEstimate& /*pass*/,
-                             std::span<const core::Sample> /*samples*/,
-                             bool /*truncated*/) noexcept {}
-  // Accepted samples of `channel_id` with their corrections (PoolOptions::compensation), in
-  // arrival order, at most kMaxCorrectedBatch: consecutive samples of the channel within one
-  // worker round. Same thread rules as OnEstimate; the span is valid during the call only.
-  virtual void OnCorrected(std::string_view /*channel_id*/, std::string_view /*sensor_id*/,
-                           std::uint32_t /*worker*/,
-                           std::span<const CorrectedSample> /*samples*/) noexcept {}
-};
-
-// One input sample as it crosses the queue: fixed size, trivially copyable.
-struct InputSample {
-  std::uint64_t seq = 0;
-  core::Sample sample;
 };
 
 enum class SubmitResult : std::uint8_t {
@@ -269,6 +219,11 @@ class WorkerPool {
  private:
   class Worker;
   PoolOptions options_;
+  // What options_ says of each channel's pipeline: its seq rules, and its pass stage's (a station
+  // sensor's channel records its passes' samples: joint_pass_rules_).
+  SeqRules seq_rules_;
+  PassRules pass_rules_;
+  PassRules joint_pass_rules_;
   const Clock* clock_;  // options_.clock or the host's: never null
   EstimateSink* sink_;
   ChannelRegistry registry_;

@@ -39,20 +39,19 @@ using store_internal::TextCol;
 
 }  // namespace
 
-core::SensorCombiner ReplayCombiner(const std::vector<StoredPass>& passes,
-                                    const core::SensorCombinerConfig& config) {
-  core::SensorCombiner c(config);
+std::vector<core::PassObservation> ObservationsOf(const std::vector<StoredPass>& passes) {
+  std::vector<core::PassObservation> out;
+  out.reserve(passes.size());
   for (const StoredPass& p : passes) {
-    core::PassObservation obs;
+    core::PassObservation& obs = out.emplace_back();
     obs.id = p.pass_id;
     obs.t_first_ns = p.t_first_ns;
     obs.t_last_ns = p.t_last_ns;
     // A pass without status ok only counts as seen, as SensorCombiner::Add(PassEstimate) does.
     obs.s_beta_rad = p.ok() ? p.s_beta_rad : kNaN;
     obs.sigma_s_beta_rad = p.ok() ? p.sigma_s_beta_rad : kNaN;
-    c.Add(obs);
   }
-  return c;
+  return out;
 }
 
 SensorStore::SensorStore(sqlite3* db, std::string dir, std::string path, int lock_fd)

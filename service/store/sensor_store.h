@@ -91,10 +91,10 @@ struct LoadedSensor {
   bool has_latest = false;
 };
 
-// A sensor's combiner rebuilt from its stored passes, in pass_id order, with `config`: the same
-// config gives the same state as before the restart (the combiner is deterministic).
-core::SensorCombiner ReplayCombiner(const std::vector<StoredPass>& passes,
-                                    const core::SensorCombinerConfig& config);
+// A sensor's stored passes, in pass_id order, as its combiner takes them on a restart
+// (SensorPipeline::Restore): the same config then gives the same state as before the restart (the
+// combiner is deterministic). A pass without status ok only counts as seen.
+std::vector<core::PassObservation> ObservationsOf(const std::vector<StoredPass>& passes);
 
 class SensorStore {
  public:

@@ -282,17 +282,28 @@ TEST(ChannelEstimator, ConfigValidationReportsEveryBadFieldAtOnce) {
                                            "fit.huber_k"}));
 }
 
-TEST(ChannelEstimator, AddReturnsAStatusThatFitsInRegisters) {
-  // The per-sample hot path: success or an error in one 8-byte register, no allocation
-  // (core_alloc_test counts).
-  static_assert(std::is_same_v<decltype(std::declval<ChannelEstimator&>().Add(Sample{})), Status>);
-  static_assert(std::is_trivially_copyable_v<Status> && sizeof(Status) == 8);
-  ChannelEstimator sut(ChannelConfig{});
-  const Status ok = sut.Add({1, 0.1, 0.2, 0, 0});
-  EXPECT_TRUE(ok.ok());
-  const Status refused = sut.Add({0, 0.1, 0.2, 0, 0});
+TEST(ChannelEstimator, AddReturnsTheSampleAsResolvedForEveryCaller) {
+  // The pool's passes and corrections take the sample Add stored, so that no caller resolves a
+  // sample by a rule of its own: alpha normalised, a zero sigma given the channel's default.
+  ChannelConfig config;
+  config.default_sigma_beta_rad = 3e-5;
+  config.default_sigma_alpha_rad = 4e-5;
+  ChannelEstimator sut(config);
+  const Result<Sample> ok = sut.Add({1, 0.1, 0.2 + 4.0 * kPi, 0.0, 7e-6});
+  ASSERT_TRUE(ok.ok());
+  EXPECT_DOUBLE_EQ(ok->alpha_rad, NormalizeAlphaRad(0.2 + 4.0 * kPi));
+  EXPECT_EQ(ok->sigma_beta_rad, 3e-5);
+  EXPECT_EQ(ok->sigma_alpha_rad, 7e-6);
+  const Result<Sample> resolved = ResolveSample({1, 0.1, 0.2 + 4.0 * kPi, 0.0, 7e-6}, config);
+  ASSERT_TRUE(resolved.ok());
+  EXPECT_EQ(resolved->alpha_rad, ok->alpha_rad);
+  EXPECT_EQ(resolved->sigma_beta_rad, ok->sigma_beta_rad);
+  const Result<Sample> refused = sut.Add({0, 0.1, 0.2, 0, 0});
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.error(), (Error{ErrorCode::kTimeBackwards, -1}));
+  config.bounds.max_sigma_rad = 1e-3;
+  EXPECT_EQ(ResolveSample({2, 0.1, 0.2, 2e-3, 0}, config).error().code,
+            ErrorCode::kSigmaOutOfBounds);
 }
 
 }  // namespace

@@ -2,7 +2,9 @@
 // prefix, one named by the config's sensor map), each channel with two passes an hour apart in
 // sample time, each pass on its own plane, is replayed into `serve`. The service publishes one
 // PassBiasEstimates sample per pass and each sensor's combination on SensorBiasEstimates; the same
-// file through `goniobias estimate --sensor-map` gives the same pass and sensor numbers. Real
+// file through `goniobias estimate --sensor-map` gives the same pass and sensor numbers, bit for
+// bit: both paths run one pipeline (service/pipeline/), and offline feeds each sensor its passes
+// in the order the service closes them (pipeline/pass_order.h). Real
 // processes on loopback UDP, a test-only domain; waits are on conditions with generous deadlines.
 #include <gtest/gtest.h>
 
@@ -12,7 +14,9 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "integration/process_util.h"
@@ -31,6 +35,17 @@ constexpr double kArcsecPerRad = 206264.80624709636;
 
 using Channel = testing::StationChannel;
 using testing::ParseOrEmpty;
+
+// The samples the service accepted, summed over the latest channel_status of each channel.
+std::uint64_t Accepted(const Child& monitor) {
+  std::map<std::string, std::uint64_t> accepted;
+  for (const json& j : ReadJsonLines(monitor.Stdout())) {
+    if (j.value("type", "") == "channel_status") accepted[j["channel_id"]] = j["samples_accepted"];
+  }
+  std::uint64_t n = 0;
+  for (const auto& [id, k] : accepted) n += k;
+  return n;
+}
 
 // Two passes per channel (seed fixed): the station of station_util.h.
 std::string WriteNight(const std::string& path, const std::vector<Channel>& channels) {
@@ -75,25 +90,13 @@ TEST(SensorsLive, PassesAndSensorsArePublishedWithTheOfflineNumbers) {
                  "--sensors", "--until-shutdown", "--duration-s", "90"},
                 dir + "/monitor.out", dir + "/monitor.err");
   Child replay({kExe, "replay", "--input", csv, "--domain", std::to_string(domain),
-                "--as-fast-as-possible", "--batch", "20", "--wait-match-s", "30"},
+                "--as-fast-as-possible", "--batch", "1", "--wait-match-s", "30"},
                dir + "/replay.out", dir + "/replay.err");
   ASSERT_EQ(replay.Wait(seconds(60)), 0) << replay.Stderr();
   const json summary = ParseOrEmpty(replay.Stdout());
   ASSERT_EQ(summary.value("type", ""), "replay_summary") << replay.Stdout();
   const std::uint64_t in_file = summary["samples_in_file"];
-  ASSERT_TRUE(testing::WaitUntil(
-      [&] {
-        std::map<std::string, std::uint64_t> accepted;
-        for (const json& j : ReadJsonLines(monitor.Stdout())) {
-          if (j.value("type", "") == "channel_status") {
-            accepted[j["channel_id"]] = j["samples_accepted"];
-          }
-        }
-        std::uint64_t n = 0;
-        for (const auto& [id, k] : accepted) n += k;
-        return n >= in_file;
-      },
-      seconds(30)))
+  ASSERT_TRUE(testing::WaitUntil([&] { return Accepted(monitor) >= in_file; }, seconds(30)))
       << "the service did not accept every replayed sample";
   // Each channel's first pass ended at its gap (5 passes), the second is still open: /metrics
   // counts what was finished, estimated and published, and each updated its sensor.
@@ -134,6 +137,9 @@ TEST(SensorsLive, PassesAndSensorsArePublishedWithTheOfflineNumbers) {
   ASSERT_EQ(live_passes.size(), 10u);
 
   // Passes: the offline numbers exactly (the same samples, the same bins, the same estimator).
+  // Unbatched (--batch 1), the rows arrive in the file's time order, the order the offline
+  // sensors take their passes in; a batched replay sends a channel's rows a batch at a time, so
+  // passes of two channels may close in another order (docs/sensors.md).
   double worst_pass = 0.0;
   for (const json& oc : off["channels"]) {
     const std::string id = oc["channel_id"];
@@ -149,7 +155,8 @@ TEST(SensorsLive, PassesAndSensorsArePublishedWithTheOfflineNumbers) {
       EXPECT_NEAR(lp["t_first_ns"].get<double>() * 1e-9, op["pass_t_first_s"].get<double>(), 1e-6);
       const double sigma = op["sigma_s_beta_rad"];
       const double d = std::abs(lp["s_beta_rad"].get<double>() - op["s_beta_rad"].get<double>());
-      EXPECT_LE(d, 0.1 * sigma);
+      EXPECT_EQ(lp["s_beta_rad"].get<double>(), op["s_beta_rad"].get<double>());
+      EXPECT_EQ(lp["sigma_s_beta_rad"].get<double>(), op["sigma_s_beta_rad"].get<double>());
       worst_pass = std::max(worst_pass, d / sigma);
     }
   }
@@ -175,13 +182,94 @@ TEST(SensorsLive, PassesAndSensorsArePublishedWithTheOfflineNumbers) {
     EXPECT_EQ(ls["status"], os["status"]);
     const double sigma = os["sigma_s_beta_rad"];
     const double d = std::abs(ls["s_beta_rad"].get<double>() - os["s_beta_rad"].get<double>());
-    EXPECT_LE(d, 0.1 * sigma) << "live " << ls["s_beta_rad"] << " offline " << os["s_beta_rad"];
+    EXPECT_EQ(ls["s_beta_rad"].get<double>(), os["s_beta_rad"].get<double>());
+    EXPECT_EQ(ls["sigma_s_beta_rad"].get<double>(), os["sigma_s_beta_rad"].get<double>());
+    EXPECT_EQ(ls["consistency_chi2"], os["consistency"]["chi2"]);
     worst_sensor = std::max(worst_sensor, d / sigma);
     EXPECT_LT(std::abs(ls["s_beta_rad"].get<double>() - truth),
               4.0 * ls["sigma_s_beta_rad"].get<double>());
   }
   std::printf("sensors live vs estimate: worst |d|/sigma pass %.3g, sensor %.3g\n", worst_pass,
               worst_sensor);
+}
+
+// Passes that close in another order than they end: channel B's first pass ends after A's but
+// its next pass starts first, so live B's first pass reaches the sensor first; at the drain A's
+// open pass goes first (its channel's first sample came first) though B's ends first. With
+// process noise the combination depends on that order: offline must take the service's order
+// (pipeline/pass_order.h), not the passes' end times, to give the same sensor numbers.
+TEST(SensorsLive, PassesReachTheSensorInTheOrderTheServiceClosesThem) {
+  const int domain = testing::TestDomain(8);
+  const std::string dir = testing::TempDir("sensors_order");
+  std::mt19937_64 rng(20261225);
+  testing::StationRows rows;
+  // (channel, index in the station, first pass start, its samples, second pass start)
+  const std::vector<std::tuple<std::string, int, double, int, double>> plan = {
+      {"T/A", 0, 1000.0, 240, 5000.0}, {"T/B", 1, 1010.0, 260, 4000.0}};
+  for (const auto& [id, c, t1, n1, t2] : plan) {
+    std::vector<testing::StationChannel> one = {{id, "T", 20.0}};
+    testing::StationRows own;
+    testing::AddStationPasses(one, 0, 2, rng, &own);
+    // Re-time the generated passes: the first at t1 with n1 samples, the second at t2.
+    int k = 0;
+    for (auto& [t, line] : own) {
+      const bool second = k >= 240;
+      const int i = second ? k - 240 : k;
+      ++k;
+      if (!second && i >= n1) continue;
+      const double when = (second ? t2 : t1) + 0.5 * i;
+      const std::size_t comma = line.find(',', line.find(',') + 1);
+      char stamp[32];
+      std::snprintf(stamp, sizeof stamp, "%.3f", when);
+      rows.emplace_back(when, id + "," + stamp + line.substr(comma));
+    }
+    (void)c;
+  }
+  const std::string csv = testing::WriteStationRows(dir + "/night.csv", rows);
+  Child offline({kExe, "estimate", "--input", csv, "--pass-gap-s", "600",
+                 "--sensor-process-noise-rad2-per-s", "1e-13"},
+                dir + "/offline.out", dir + "/offline.err");
+  ASSERT_EQ(offline.Wait(seconds(60)), 0) << offline.Stderr();
+  const json off = ParseOrEmpty(offline.Stdout());
+  ASSERT_EQ(off.value("sensors", json::array()).size(), 1u) << offline.Stdout();
+  {
+    std::ofstream o(dir + "/serve.json");
+    o << R"({"passes": {"gap_s": 600}, "sensors": {"process_noise_rad2_per_s": 1e-13},
+             "status": {"period_ms": 300}})";
+  }
+  Child serve({kExe, "serve", "--config", dir + "/serve.json", "--domain", std::to_string(domain),
+               "--log-level", "info"},
+              dir + "/serve.out", dir + "/serve.err");
+  ASSERT_TRUE(serve.started());
+  Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
+                 "--sensors", "--until-shutdown", "--duration-s", "90"},
+                dir + "/monitor.out", dir + "/monitor.err");
+  Child replay({kExe, "replay", "--input", csv, "--domain", std::to_string(domain),
+                "--as-fast-as-possible", "--batch", "1", "--wait-match-s", "30"},
+               dir + "/replay.out", dir + "/replay.err");
+  ASSERT_EQ(replay.Wait(seconds(60)), 0) << replay.Stderr();
+  const std::uint64_t in_file = ParseOrEmpty(replay.Stdout()).value("samples_in_file", 0);
+  ASSERT_GT(in_file, 0u) << replay.Stdout();
+  ASSERT_TRUE(testing::WaitUntil([&] { return Accepted(monitor) >= in_file; }, seconds(30)))
+      << "the service did not accept every replayed sample";
+  serve.Signal(SIGTERM);
+  ASSERT_EQ(serve.Wait(seconds(20)), 0) << serve.Stderr();
+  ASSERT_TRUE(monitor.Wait(seconds(30)).has_value()) << "monitor did not see the shutdown";
+  json live;
+  for (const json& j : ReadJsonLines(monitor.Stdout())) {
+    if (j.value("type", "") == "sensor_estimate" &&
+        (live.is_null() || live["estimate_seq"] < j["estimate_seq"])) {
+      live = j;
+    }
+  }
+  ASSERT_FALSE(live.is_null()) << "no live sensor estimate";
+  const json& os = off["sensors"][0];
+  EXPECT_EQ(live["passes_seen"], 4);
+  EXPECT_EQ(live["passes_seen"], os["passes_seen"]);
+  EXPECT_EQ(live["status"], os["status"]);
+  EXPECT_EQ(live["s_beta_rad"].get<double>(), os["s_beta_rad"].get<double>());
+  EXPECT_EQ(live["sigma_s_beta_rad"].get<double>(), os["sigma_s_beta_rad"].get<double>());
+  EXPECT_EQ(live["consistency_chi2"], os["consistency"]["chi2"]);
 }
 
 }  // namespace

@@ -5,8 +5,9 @@ goniobias_add_test(cli_tests SOURCES ${CLI_TEST_SOURCES} LIBS goniobias::cli gon
 add_dependencies(cli_tests goniobias)
 target_compile_definitions(cli_tests PRIVATE GONIOBIAS_EXE="$<TARGET_FILE:goniobias>")
 
-# Worker pool, registry, config and shard mapping: no DDS, so the TSan job can build them alone.
+# The pipeline, the worker pool, registry, config and shard mapping: no DDS, so the TSan job can build them alone.
 file(GLOB POOL_TEST_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/pool/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/config/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/shard/*_test.cc)

@@ -248,6 +248,7 @@ namespace {
 TEST(WorkerPoolSensors, ARestoredSensorGoesOnFromItsState) {
   PoolOptions o = SensorOptions(3);
   core::SensorCombiner restored(o.passes.sensor);
+  std::vector<core::PassObservation> stored;
   for (int k = 0; k < 3; ++k) {
     core::PassObservation obs;
     obs.id = k;
@@ -256,8 +257,11 @@ TEST(WorkerPoolSensors, ARestoredSensorGoesOnFromItsState) {
     obs.s_beta_rad = (38.0 + k) * core::kArcsecToRad;
     obs.sigma_s_beta_rad = 4.0 * core::kArcsecToRad;
     restored.Add(obs);
+    stored.push_back(obs);
   }
-  o.passes.restored_sensors.insert_or_assign("A", PassOptions::RestoredSensor{restored, 3, 3});
+  SensorPipeline restored_sensor(o.passes.sensor);
+  restored_sensor.Restore(stored, 3, 3);
+  o.passes.restored_sensors.insert_or_assign("A", restored_sensor);
   o.passes.restored_next_pass_index["A/1"] = 5;
   SensorSink sink;
   WorkerPool sut(o, &sink);

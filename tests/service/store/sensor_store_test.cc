@@ -170,7 +170,10 @@ TEST(SensorStore, ReplayedCombinerGivesTheStoredEstimateAndGoesOn) {
   }
   SensorStore::OpenReport r;
   auto store = SensorStore::Open(dir, &r);
-  core::SensorCombiner replayed = ReplayCombiner(r.sensors.at("THEO-1").passes, config);
+  core::SensorCombiner replayed(config);
+  for (const core::PassObservation& obs : ObservationsOf(r.sensors.at("THEO-1").passes)) {
+    replayed.Add(obs);
+  }
   const core::SensorEstimate& stored = r.sensors.at("THEO-1").latest.estimate;
   EXPECT_TRUE(Same(replayed.Estimate().s_beta_rad, stored.s_beta_rad));
   EXPECT_TRUE(Same(replayed.Estimate().sigma_s_beta_rad, stored.sigma_s_beta_rad));

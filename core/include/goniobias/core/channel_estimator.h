@@ -55,18 +55,26 @@ using ConfigProblems = std::vector<ConfigProblem>;
 // Thread-safe. Allocates only to report problems (not a hot path).
 Result<void, ConfigProblems> Validate(const ChannelConfig& config);
 
+// A sample as a channel takes it, the one rule of every path (the live pool, `goniobias
+// estimate`, a checkpoint's refill): CheckSample, then config.bounds on the sample as read (a zero
+// sigma means "not given"), then alpha normalised to [-pi, pi) and each zero sigma replaced by the
+// channel's default. Errors: kNonFinite, kBetaOutOfRange, kInvalidSigma, kTimeOutOfRange,
+// kSigmaOutOfBounds, kAlphaOutOfRange. Thread-safe, never allocates.
+Result<Sample> ResolveSample(const Sample& as_read, const ChannelConfig& config);
+
 class ChannelEstimator {
  public:
   // Precondition (checked in debug builds): Validate(config) is ok. Allocates the ring.
   explicit ChannelEstimator(const ChannelConfig& config);
 
-  // Validates and stores one sample: alpha is normalised, zero sigmas take the defaults (and mark
-  // the sample as carrying no sigma of its own, see ChannelConfig::sigma_source). A sample more
+  // Validates and stores one sample, resolved by ResolveSample (alpha normalised, zero sigmas take
+  // the defaults and mark the sample as carrying no sigma of its own, see
+  // ChannelConfig::sigma_source), and returns it as stored: the sample the caller's passes and
+  // corrections use, so that no caller resolves a sample by a rule of its own. A sample more
   // than pass_gap_ns after the newest one empties the window first (the cadence goes on).
-  // Errors, when the sample is refused (the window is then unchanged): kNonFinite,
-  // kBetaOutOfRange, kInvalidSigma, kSigmaOutOfBounds, kAlphaOutOfRange, kTimeBackwards. Never
-  // allocates; the Status is a few bytes returned in registers (the per-sample hot path).
-  Status Add(const Sample& sample);
+  // Errors, when the sample is refused (the window is then unchanged): ResolveSample's, and
+  // kTimeBackwards. Never allocates (the per-sample hot path).
+  Result<Sample> Add(const Sample& sample);
 
   // Starts the count cadence `offset` samples in (modulo recompute_every_samples), so that channels
   // started together do not all estimate in lockstep: the service passes a hash of the channel
