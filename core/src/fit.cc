@@ -11,9 +11,13 @@
 #include "goniobias/core/synthetic.h"
 #include "internal/expects.h"
 #include "internal/fit.h"
+#include "internal/levenberg_marquardt.h"
 
 namespace goniobias::core {
 
+using internal::LmOptions;
+using internal::LmOutcome;
+using internal::MinimiseLevenbergMarquardt;
 using internal::TangentBasis;
 
 namespace {
@@ -30,9 +34,6 @@ constexpr double kMaxVarianceInflation = 1e12;
 // Information of S below this fraction of the largest diagonal term: S has no signature at all (a
 // plane containing the pole axis makes dr/dS vanish identically, ~1e-16 from rounding).
 constexpr double kMinRelativeInformation = 1e-20;
-// Levenberg-Marquardt damping: first value (relative to the diagonal) and the give-up value.
-constexpr double kLambdaStart = 1e-6;
-constexpr double kLambdaMax = 1e8;
 // Iterations of the drifting-plane fit (see FitDriftingPlane).
 constexpr int kMaxDriftIterations = 12;
 // Rounds of residual rejection (each drops samples and refits from the current solution).
@@ -172,58 +173,20 @@ PlanarState StepPlanar(const PlanarState& st, const Eigen::Vector3d& delta) {
   return out;
 }
 
-enum class Converge { kOk, kDiverged };
-
-// Levenberg-Marquardt from *st: `accumulate(state)` returns the normal equations (h, g) and the
-// cost there, `step(state, delta)` applies a step, `in_bound(state)` rejects states outside the
-// prior. Converged when the undamped Gauss-Newton step would lower the cost by less than
-// min_chi2_decrement, or an accepted step did (a nearly flat valley, where Gauss-Newton creeps),
-// or no damping finds descent (a minimum within rounding). Leaves the accumulation at *st in *acc.
-template <typename State, typename Accum, typename AccumulateFn, typename StepFn,
-          typename InBoundFn>
-Converge RunLm(const FitOptions& o, AccumulateFn accumulate, StepFn step, InBoundFn in_bound,
-               State* st, Accum* acc, int* iterations) {
-  using Matrix = decltype(acc->h);
-  using Vector = decltype(acc->g);
-  *acc = accumulate(*st);
-  double lambda = 0.0;
-  for (int it = 0; it < o.max_iterations; ++it) {
-    ++*iterations;
-    const Eigen::LDLT<Matrix> ldlt(acc->h);
-    if (ldlt.info() != Eigen::Success) return Converge::kDiverged;
-    const Vector gn = -ldlt.solve(acc->g);
-    if (!gn.allFinite()) return Converge::kDiverged;
-    if (-acc->g.dot(gn) < o.min_chi2_decrement) return Converge::kOk;
-    Vector delta = gn;
-    if (lambda > 0.0) {
-      Matrix damped = acc->h;
-      damped.diagonal() *= 1.0 + lambda;
-      delta = -damped.ldlt().solve(acc->g);
-    }
-    const State trial = step(*st, delta);
-    if (in_bound(trial)) {
-      const Accum next = accumulate(trial);
-      if (next.cost <= acc->cost) {
-        const double decrease = acc->cost - next.cost;
-        *st = trial;
-        *acc = next;
-        if (decrease < o.min_chi2_decrement) return Converge::kOk;
-        lambda = lambda < kLambdaStart * 10.0 ? 0.0 : lambda / 10.0;
-        continue;
-      }
-    }
-    lambda = lambda == 0.0 ? kLambdaStart : lambda * 10.0;
-    if (lambda > kLambdaMax) return Converge::kOk;  // no descent left: a minimum within rounding
-  }
-  return Converge::kDiverged;
+LmOptions LmOptionsOf(const FitOptions& o) {
+  return LmOptions{o.max_iterations, o.min_chi2_decrement};
 }
 
-Converge RunPlanar(std::span<const Row> rows, const FitOptions& o, PlanarState* st,
-                   PlanarAccum* acc, int* iterations) {
-  return RunLm(
-      o, [&](const PlanarState& x) { return AccumulatePlanar(rows, x, o); }, StepPlanar,
-      [&](const PlanarState& x) { return std::abs(x.s) <= o.max_abs_bias_rad; }, st, acc,
-      iterations);
+LmOutcome RunPlanar(std::span<const Row> rows, const FitOptions& o, PlanarState* st,
+                    PlanarAccum* acc, int* iterations) {
+  return MinimiseLevenbergMarquardt(
+      LmOptionsOf(o),
+      [&](const PlanarState& x, PlanarAccum* at) {
+        *at = AccumulatePlanar(rows, x, o);
+        return true;
+      },
+      StepPlanar, [&](const PlanarState& x) { return std::abs(x.s) <= o.max_abs_bias_rad; }, st,
+      acc, iterations);
 }
 
 }  // namespace
@@ -312,7 +275,7 @@ Result<PlaneFit> FitPlane(std::span<const Sample> samples, double s_start_rad,
   const int max_drop =
       static_cast<int>(options.max_outlier_fraction * static_cast<double>(samples.size()));
   const PlanarState start = st;
-  if (RunPlanar(rows, options, &st, &acc, &out.iterations) != Converge::kOk)
+  if (RunPlanar(rows, options, &st, &acc, &out.iterations) != LmOutcome::kConverged)
     return Error{ErrorCode::kFitDiverged, -1};
   // Residual rejection. Gross outliers pull a least-squares solution until good samples look bad
   // too, so the suspects are judged against a Huber solution (started where this fit started),
@@ -338,12 +301,13 @@ Result<PlaneFit> FitPlane(std::span<const Sample> samples, double s_start_rad,
       huber.loss = FitLoss::kHuber;
       PlanarState robust = round == 0 ? start : st;
       PlanarAccum robust_acc;
-      if (RunPlanar(rows, huber, &robust, &robust_acc, &out.iterations) != Converge::kOk) break;
+      if (RunPlanar(rows, huber, &robust, &robust_acc, &out.iterations) != LmOutcome::kConverged)
+        break;
       const int beyond = count_beyond(robust, false);
       if (beyond == 0 || out.n_outliers + beyond > max_drop) break;
       out.n_outliers += count_beyond(robust, true);
       st = robust;
-      if (RunPlanar(rows, options, &st, &acc, &out.iterations) != Converge::kOk)
+      if (RunPlanar(rows, options, &st, &acc, &out.iterations) != LmOutcome::kConverged)
         return Error{ErrorCode::kFitDiverged, -1};
     }
   }
@@ -480,13 +444,17 @@ Result<DriftFit> FitDriftingPlane(std::span<const Sample> samples, const PlaneFi
     // likelihood is then flat and curved along it, and Gauss-Newton creeps. The best state after a
     // few iterations is kept (its likelihood ratio is a lower bound of the converged one; the score
     // statistic above does not depend on it).
-    FitOptions drift_options = options;
-    drift_options.max_iterations = std::min(options.max_iterations, kMaxDriftIterations);
-    out.converged =
-        RunLm(
-            drift_options, accumulate, [](const Vec5& s, const Vec5& d) { return Vec5(s + d); },
-            [&](const Vec5& s) { return std::abs(s[0]) <= options.max_abs_bias_rad; }, &x, &acc,
-            &out.iterations) == Converge::kOk;
+    const LmOptions lm{std::min(options.max_iterations, kMaxDriftIterations),
+                       options.min_chi2_decrement};
+    out.converged = MinimiseLevenbergMarquardt(
+                        lm,
+                        [&](const Vec5& s, Acc* at) {
+                          *at = accumulate(s);
+                          return true;
+                        },
+                        [](const Vec5& s, const Vec5& d) { return Vec5(s + d); },
+                        [&](const Vec5& s) { return std::abs(s[0]) <= options.max_abs_bias_rad; },
+                        &x, &acc, &out.iterations) == LmOutcome::kConverged;
   }
   const Eigen::LDLT<Mat5> ldlt(acc.h);
   const Mat5 cov = ldlt.solve(Mat5::Identity());

@@ -11,12 +11,16 @@
 #include <vector>
 
 #include "goniobias/core/synthetic_two_sensor.h"
+#include "internal/levenberg_marquardt.h"
 #include "internal/validity.h"
 
 namespace goniobias::core {
 namespace {
 
 using internal::ChiSquareUpperQuantile;
+using internal::LmOptions;
+using internal::LmOutcome;
+using internal::MinimiseLevenbergMarquardt;
 using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;
 // 4 biases + 9 trajectory parameters (quadratic) + the clock offset.
@@ -35,10 +39,6 @@ constexpr int kMaxStartEpochs = 64;  // fixed capacity of the start and parallax
 // Ray pairs closer to parallel than this are not triangulated for the start: the closest-approach
 // point then moves by (angle error / parallax) x range, metres per arcsecond at 0.05 deg.
 constexpr double kMinStartParallaxRad = 0.05 * kDegToRad;
-// Levenberg-Marquardt damping, relative to the diagonal of J^T J.
-constexpr double kLambdaStart = 1e-6;
-constexpr double kLambdaMin = 1e-12;
-constexpr double kLambdaMax = 1e10;
 // Horizontal part of a line of sight below this fraction of its length: the target is at the
 // zenith, where azimuth is undefined; that sample's azimuth carries no information.
 constexpr double kMinHorizontalFraction = 1e-9;
@@ -59,9 +59,6 @@ constexpr std::string_view kReasonChi2 =
 constexpr std::string_view kReasonClock =
     "the clock-offset score test rejects a zero offset between the sensors' clocks: check the "
     "time stamps or estimate the offset (estimate_clock_offset)";
-// Below this predicted chi2 decrease a step the damping cannot make acceptable is rounding, not a
-// failure: a 0.001-sigma move of the parameters.
-constexpr double kStallChi2 = 1e-6;
 
 struct Problem {
   std::array<std::span<const Sample>, 2> samples;
@@ -97,7 +94,7 @@ struct Normal {
   MatP h;  // J^T J
   VecP g;  // J^T r
   std::array<double, 2> chi2{0.0, 0.0};
-  double Chi2() const { return chi2[0] + chi2[1]; }
+  double cost = 0.0;  // chi2[0] + chi2[1], what the fit minimises
 };
 
 // Residuals and normal equations at x. Returns false when a line of sight has zero length (the
@@ -154,6 +151,7 @@ bool Evaluate(const Problem& pr, const VecP& x, Normal* out) {
     out->chi2[static_cast<std::size_t>(k)] = chi2;
   }
   out->h.triangularView<Eigen::StrictlyUpper>() = out->h.transpose();
+  out->cost = out->chi2[0] + out->chi2[1];
   return true;
 }
 
@@ -277,44 +275,15 @@ int StartTrajectory(const Problem& pr, const std::array<double, 2>& s_beta_start
   return used;
 }
 
-enum class LmOutcome { kConverged, kDiverged, kBadModel };
-
+// The shared damping and stopping rule (internal/levenberg_marquardt.h). No prior bound on the
+// trial states: a bias that leaves max_abs_bias_rad is judged after convergence (kFitDiverged).
 LmOutcome Minimise(const Problem& pr, const TwoSensorOptions& options, VecP* x, Normal* at_x,
                    int* iterations) {
-  if (!Evaluate(pr, *x, at_x)) return LmOutcome::kBadModel;
-  double lambda = kLambdaStart;
-  Normal trial;
-  *iterations = 0;
-  while (*iterations < options.max_iterations) {
-    ++*iterations;
-    bool accepted = false;
-    while (!accepted) {
-      MatP a = at_x->h;
-      // The small absolute floor keeps a zero column (no information at all) from stalling the
-      // factorisation; it is far below any information a sample carries (1/sigma^2 ~ 1e9).
-      a.diagonal() += lambda * at_x->h.diagonal() + VecP::Constant(pr.n_params, 1e-30);
-      const VecP step = a.ldlt().solve(-at_x->g);
-      // Decrease of chi2 predicted by the quadratic model: -2 g.d - d^T H d.
-      const double predicted = -2.0 * at_x->g.dot(step) - step.dot(at_x->h * step);
-      if (step.allFinite() && predicted < options.min_chi2_decrement) return LmOutcome::kConverged;
-      if (step.allFinite()) {
-        const VecP x_new = *x + step;
-        if (Evaluate(pr, x_new, &trial) && trial.Chi2() < at_x->Chi2()) {
-          *x = x_new;
-          std::swap(*at_x, trial);
-          lambda = std::max(lambda * 0.1, kLambdaMin);
-          accepted = true;
-          continue;
-        }
-      }
-      lambda *= 10.0;
-      if (lambda > kLambdaMax) {
-        return step.allFinite() && predicted < kStallChi2 ? LmOutcome::kConverged
-                                                          : LmOutcome::kDiverged;
-      }
-    }
-  }
-  return LmOutcome::kDiverged;
+  return MinimiseLevenbergMarquardt(
+      LmOptions{options.max_iterations, options.min_chi2_decrement},
+      [&](const VecP& at, Normal* normal) { return Evaluate(pr, at, normal); },
+      [](const VecP& from, const VecP& d) { return VecP(from + d); },
+      [](const VecP&) { return true; }, x, at_x, iterations);
 }
 
 struct Covariance {
@@ -434,7 +403,7 @@ Result<TwoSensorEstimate> EstimateTwoSensor(const SensorTrack& sensor0, const Se
   out.median_parallax_rad = MedianParallaxRad(pr, x, epochs);
   out.overlap_s = std::max(0.0, span.hi_s - span.lo_s);
   out.overlap_fraction = span.union_s > 0.0 ? out.overlap_s / span.union_s : 0.0;
-  out.chi2 = normal.Chi2();
+  out.chi2 = normal.cost;
   int n_rows = 0;
   for (int k = 0; k < 2; ++k) {
     out.sensors[static_cast<std::size_t>(k)].n_samples =
