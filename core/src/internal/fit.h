@@ -35,15 +35,15 @@ Eigen::Matrix3d PlaneFisherInformation(std::span<const Sample> samples, double s
 // Per-axis noise level of a window from the residuals of its planar fit at (S, normal): the a
 // posteriori variance of unit weight split by axis. Each residual's variance is
 // k_beta^2 f_beta + k_alpha^2 f_alpha, where f_beta = var_b g_b^2 / w^2 and f_alpha = 1 - f_beta
-// are the shares of the declared beta and alpha noise in its weight w^2 (fit.cc); the scales k
-// (real sigma / declared sigma) are the weighted least-squares regression of r^2 on (f_beta,
-// f_alpha), Var(r^2) = 2 E[r^2]^2, after dropping residuals beyond 5 robust sigmas. The axes are
-// separable only where f_beta varies enough along the track: when either variance has a standard
-// error above kMaxAxisNoiseRelativeError of the common level, or fewer than kMinAxisNoiseSamples
-// residuals remain, both get the common scale sum r^2 / (n - 3) (per_axis false). A per-axis
-// variance below kAxisNoiseFloor of the common one (an axis with no visible noise) is raised to
-// it, so that no weight becomes infinite. Precondition: sigmas > 0. `scratch` (3 doubles per
-// sample) only allocates when it grows.
+// are the shares of the declared beta and alpha noise in its weight w^2
+// (internal/sampson_kernel.h); the scales k (real sigma / declared sigma) are the weighted
+// least-squares regression of r^2 on (f_beta, f_alpha), Var(r^2) = 2 E[r^2]^2, after dropping
+// residuals beyond 5 robust sigmas. The axes are separable only where f_beta varies enough along
+// the track: when either variance has a standard error above kMaxAxisNoiseRelativeError of the
+// common level, or fewer than kMinAxisNoiseSamples residuals remain, both get the common scale sum
+// r^2 / (n - 3) (per_axis false). A per-axis variance below kAxisNoiseFloor of the common one (an
+// axis with no visible noise) is raised to it, so that no weight becomes infinite. Precondition:
+// sigmas > 0. `scratch` (3 doubles per sample) only allocates when it grows.
 struct AxisNoise {
   double scale_beta = 1.0;   // estimated sigma / declared sigma of beta
   double scale_alpha = 1.0;  // estimated sigma / declared sigma of alpha

@@ -1,8 +1,8 @@
 // The Levenberg-Marquardt iteration of core's least-squares fits: the planar and the
-// drifting-plane fits (fit.cc; docs/method.md, the fit) and the two-sensor fit (two_sensor.cc;
-// docs/method.md §9.1). A problem brings its model (the normal equations at a state, how a step
-// moves the state, which states its prior admits); the damping and the stopping rule are this
-// file's, the same for every fit.
+// drifting-plane fits (fit.cc, fit_drift.cc; docs/method.md §5.5) and the two-sensor fit
+// (two_sensor.cc; docs/method.md §9.1). A problem brings its model (the normal equations at a
+// state, how a step moves the state, which states its prior admits); the damping and the stopping
+// rule are this file's (docs/method.md §5.7), the same for every fit.
 //
 // The cost c(x) is chi2 = sum r^2 (or the Huber loss by iteratively reweighted least squares) with
 // the Gauss-Newton model c(x + d) ~ c(x) + 2 g.d + d^T H d about x, H = J^T J, g = J^T r. One
@@ -24,7 +24,7 @@
 // An exactly zero column of H (a parameter no sample informs) is no failure: Eigen's LDLT leaves
 // its step at 0, and the covariance step of the fit reports the singular information.
 //
-// Internal to core (fit.cc, two_sensor.cc and their tests). Header-only: the problems' matrices
+// Internal to core (the fits' sources and their tests). Header-only: the problems' matrices
 // are fixed-size or of fixed capacity, so an iteration never allocates.
 #pragma once
 
