@@ -1,7 +1,7 @@
 // Statistics for the model-validity checks of the estimator (docs/method.md, validity tests):
 // chi-square and normal quantiles for the residual test, the likelihood-ratio test and the
 // drift-shift test, and the change-point search that splits a window at a manoeuvre. Only
-// core's sources (estimator.cc) and tests use them.
+// core's sources (the estimator's stages) and tests use them.
 #pragma once
 
 #include <Eigen/Core>
