@@ -10,8 +10,8 @@
 #include <sstream>
 #include <string>
 
-#include "cli/csv_reader.h"
 #include "cli/estimate_command.h"
+#include "io/csv_reader.h"
 
 namespace {
 
@@ -26,9 +26,9 @@ void RequireFiniteNumbers(const nlohmann::json& j) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));
-  goniobias::cli::CsvData csv;
-  goniobias::cli::CsvError error;
-  if (!goniobias::cli::ReadCsv(in, &csv, &error)) {
+  goniobias::io::CsvData csv;
+  goniobias::io::CsvError error;
+  if (!goniobias::io::ReadCsv(in, &csv, &error)) {
     // A refusal says why and names a line of the input (0: the input as a whole, e.g. no header).
     const auto lines = static_cast<std::size_t>(std::count(data, data + size, '\n')) + 1;
     if (error.message.empty() || error.line > lines) std::abort();

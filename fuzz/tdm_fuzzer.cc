@@ -8,7 +8,7 @@
 #include <string_view>
 
 #include "cli/estimate_command.h"
-#include "cli/tdm_reader.h"
+#include "io/tdm_reader.h"
 
 namespace {
 
@@ -23,9 +23,9 @@ void RequireFiniteNumbers(const nlohmann::json& j) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
-  goniobias::cli::RecordedData recorded;
-  goniobias::cli::ReadError error;
-  if (!goniobias::cli::ReadTdm(text, &recorded, &error)) {
+  goniobias::io::RecordedData recorded;
+  goniobias::io::ReadError error;
+  if (!goniobias::io::ReadTdm(text, &recorded, &error)) {
     if (error.message.empty()) std::abort();
     return 0;
   }

@@ -3,7 +3,8 @@
 #
 # Targets (the folders are the dependency arrows):
 #   goniobias_common   common/     (header-only: clock; no dependencies)
-#   goniobias_cli      cli/        (estimate subcommand, CSV/TDM/JSON; no DDS)
+#   goniobias_io       io/         (the recorded-file readers and writers: CSV, TDM; core only)
+#   goniobias_cli      cli/        (estimate subcommand, JSON report; no DDS)
 #   goniobias_pool     pool/ config/  (worker pool, registry, counters, JSON config; no DDS, so it
 #                                   can be unit- and TSan-tested alone)
 #   goniobias_store    store/     (the SQLite sensor store; no DDS)
@@ -25,16 +26,24 @@ add_library(goniobias::common ALIAS goniobias_common)
 target_include_directories(goniobias_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(goniobias_common INTERFACE cxx_std_20)
 
+# ---- io: the file formats alone (no pool, config, store or DDS), for cli and replay ----------
+find_package(tinyxml2 REQUIRED)  # the TDM reader's XML form (Debian libtinyxml2-dev)
+file(GLOB GONIOBIAS_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/io/*.cc)
+add_library(goniobias_io STATIC ${GONIOBIAS_IO_SOURCES})
+add_library(goniobias::io ALIAS goniobias_io)
+target_include_directories(goniobias_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(goniobias_io PRIVATE ${GONIOBIAS_WARNINGS})
+target_link_libraries(goniobias_io PUBLIC goniobias::core PRIVATE tinyxml2::tinyxml2)
+
 file(GLOB GONIOBIAS_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
 add_library(goniobias_cli STATIC ${GONIOBIAS_CLI_SOURCES})
 add_library(goniobias::cli ALIAS goniobias_cli)
 target_include_directories(goniobias_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(goniobias_cli PRIVATE ${GONIOBIAS_WARNINGS})
-find_package(tinyxml2 REQUIRED)  # the TDM reader's XML form (Debian libtinyxml2-dev)
 # The sensor-map parser is the service config's (goniobias_pool: no Fast DDS), so that offline
 # and live read a map the same way.
-target_link_libraries(goniobias_cli PUBLIC goniobias::core nlohmann_json::nlohmann_json CLI11::CLI11
-                      PRIVATE goniobias::pool goniobias::store tinyxml2::tinyxml2)
+target_link_libraries(goniobias_cli PUBLIC goniobias::core goniobias::io nlohmann_json::nlohmann_json
+                      CLI11::CLI11 PRIVATE goniobias::pool goniobias::store)
 
 # ---- pool + config: no Fast DDS here ---------------------------------------------------------
 add_library(goniobias_pool STATIC
@@ -93,7 +102,7 @@ target_compile_definitions(goniobias_service PRIVATE
   GONIOBIAS_SOURCE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/goniobias_qos.xml")
 target_link_libraries(goniobias_service
   PUBLIC goniobias::pool goniobias::store CLI11::CLI11 spdlog::spdlog
-  PRIVATE goniobias::idl goniobias::cli PkgConfig::CPPHTTPLIB)  # cli: replay's file readers
+  PRIVATE goniobias::idl goniobias::io PkgConfig::CPPHTTPLIB)  # io: replay's file readers
 
 add_executable(goniobias main.cc)
 target_compile_options(goniobias PRIVATE ${GONIOBIAS_WARNINGS})

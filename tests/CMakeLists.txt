@@ -1,7 +1,7 @@
 # Test suites mirror the sources:
 #   tests/core/*_test.cc            -> core_tests        (label core)
 #   tests/core/alloc/               -> core_alloc_tests  (counting operator new: a binary of its own)
-#   tests/service/cli/              -> cli_tests         (estimate/plan subcommands, CSV)
+#   tests/service/{cli,io}/         -> cli_tests         (estimate/plan subcommands, CSV, TDM)
 #   tests/service/{pool,config,shard}/ -> pool_tests     (no DDS; the TSan job runs these, label pool)
 #   tests/service/pool/*_alloc_test -> pool_alloc_tests  (counting operator new, label pool)
 #   tests/service/dds/              -> dds_tests         (the Fast DDS adapter on loopback, label dds)

@@ -1,5 +1,5 @@
 // `goniobias replay`: publishes a recorded CSV or CCSDS TDM file (read by the same readers as
-// `estimate`, cli/recorded_data.h) into DDS, so that a recorded night runs through the live
+// `estimate`, io/recorded_data.h) into DDS, so that a recorded night runs through the live
 // service. All channels are merged in time order (ties keep the file's order); each channel's seq
 // counts 1, 2, ... in that order and t_ns is the file's epoch (a TDM's, TAI since 1958 in the
 // reader, as POSIX ns of UTC, the wire's scale; a CSV's t_s as it is), so `serve` sees the channel
@@ -27,13 +27,13 @@
 #include "app/logging.h"
 #include "app/security_flags.h"
 #include "app/stop_signals.h"
-#include "cli/csv_reader.h"
-#include "cli/tdm_reader.h"
 #include "dds/fastdds_log.h"
 #include "dds/participant.h"
 #include "dds/sample_writer.h"
 #include "dds/security.h"
 #include "goniobias/core/types.h"
+#include "io/csv_reader.h"
+#include "io/tdm_reader.h"
 
 namespace goniobias::service {
 
@@ -64,7 +64,7 @@ constexpr int kExitBadInput = 2;
 
 // The file's rows as the estimator would see them: the reader's output. False (and a
 // FILE:LINE:COL message on stderr) when the file cannot be read.
-bool ReadRecorded(const ReplayFlags& f, cli::RecordedData* data) {
+bool ReadRecorded(const ReplayFlags& f, io::RecordedData* data) {
   std::ifstream file;
   std::istream* in = &std::cin;
   if (f.input != "-") {
@@ -78,10 +78,10 @@ bool ReadRecorded(const ReplayFlags& f, cli::RecordedData* data) {
   std::ostringstream text_stream;
   text_stream << in->rdbuf();
   const std::string text = std::move(text_stream).str();
-  const bool tdm = f.format == "tdm" || (f.format == "auto" && cli::LooksLikeTdm(text));
-  cli::ReadError err;
+  const bool tdm = f.format == "tdm" || (f.format == "auto" && io::LooksLikeTdm(text));
+  io::ReadError err;
   std::istringstream text_in(text);
-  if (!(tdm ? cli::ReadTdm(text, data, &err) : cli::ReadCsv(text_in, data, &err))) {
+  if (!(tdm ? io::ReadTdm(text, data, &err) : io::ReadCsv(text_in, data, &err))) {
     std::fprintf(stderr, "%s:%zu:%zu: %s\n", f.input.c_str(), err.line, err.column,
                  err.message.c_str());
     return false;
@@ -89,19 +89,19 @@ bool ReadRecorded(const ReplayFlags& f, cli::RecordedData* data) {
   for (const std::string& note : data->notes) {
     std::fprintf(stderr, "%s: note: %s\n", f.input.c_str(), note.c_str());
   }
-  for (const cli::RefusedRow& r : data->refused) {
+  for (const io::RefusedRow& r : data->refused) {
     std::fprintf(stderr, "%s:%zu: note: not replayed (channel %s): %s\n", f.input.c_str(), r.line,
                  r.channel_id.c_str(), r.reason.c_str());
   }
   return true;
 }
 
-// TDM epochs are TAI ns since 1958 (cli/tdm_reader.h); the wire's t_ns counts POSIX (UTC) ns
+// TDM epochs are TAI ns since 1958 (io/tdm_reader.h); the wire's t_ns counts POSIX (UTC) ns
 // since 1970 (idl/goniobias.idl). Converted through the reader's own UTC formatting, so the leap
 // seconds come from its table. nullopt for an instant UTC cannot express (before 1972).
 std::optional<std::int64_t> TaiNsToPosixNs(std::int64_t tai_ns) {
   std::string_view reason;
-  const std::optional<std::string> utc = cli::TaiNsToEpoch(tai_ns, "UTC", &reason);
+  const std::optional<std::string> utc = io::TaiNsToEpoch(tai_ns, "UTC", &reason);
   if (!utc) return std::nullopt;
   std::tm tm{};
   char fraction[10] = {0};
@@ -129,11 +129,11 @@ struct ChannelTally {
 int RunReplay(const ReplayFlags& f) {
   StopSignals signals;
   SetupLogging(f.log_level);
-  cli::RecordedData data;
+  io::RecordedData data;
   if (!ReadRecorded(f, &data)) return kExitBadInput;
-  std::vector<cli::RecordedRow>& rows = data.rows;
+  std::vector<io::RecordedRow>& rows = data.rows;
   if (data.format == "tdm") {
-    for (cli::RecordedRow& r : rows) {
+    for (io::RecordedRow& r : rows) {
       const std::optional<std::int64_t> posix_ns = TaiNsToPosixNs(r.sample.t_ns);
       if (!posix_ns) {
         std::fprintf(stderr, "%s:%zu: epoch of channel %s cannot be expressed in UTC\n",
@@ -148,7 +148,7 @@ int RunReplay(const ReplayFlags& f) {
   // counted in the summary, the first one named.
   const std::size_t samples_in_file = rows.size();
   std::size_t out_of_range = 0;
-  std::erase_if(rows, [&](const cli::RecordedRow& r) {
+  std::erase_if(rows, [&](const io::RecordedRow& r) {
     if (core::CheckTime(r.sample.t_ns)) return false;
     if (out_of_range++ == 0) {
       spdlog::warn("replay: {}:{}: channel {}: time beyond 2^62 ns from the epoch, not sent",
@@ -163,7 +163,7 @@ int RunReplay(const ReplayFlags& f) {
     return rows[a].sample.t_ns < rows[b].sample.t_ns;
   });
   std::map<std::string, ChannelTally> channels;
-  for (const cli::RecordedRow& r : rows) channels[r.channel_id];
+  for (const io::RecordedRow& r : rows) channels[r.channel_id];
 
   const FastDdsLogToSpdlog fastdds_log("error");  // outlives the participant
   // Built the way simulate builds its participant, so that options every producer shares (the
@@ -230,7 +230,7 @@ int RunReplay(const ReplayFlags& f) {
     const auto start = std::chrono::steady_clock::now();
     auto last_progress = start;
     for (std::size_t i = 0; i < order.size() && !interrupted; ++i) {
-      const cli::RecordedRow& r = rows[order[i]];
+      const io::RecordedRow& r = rows[order[i]];
       if (!f.as_fast_as_possible) {
         const auto due = start + std::chrono::nanoseconds(static_cast<std::int64_t>(
                                      static_cast<double>(r.sample.t_ns - t0_ns) / f.speed));

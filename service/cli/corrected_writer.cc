@@ -104,10 +104,10 @@ void CorrectedCsvWriter::Write(const std::string& channel_id, const core::Sample
 
 void WriteCorrectedCsv(const json& report,
                        const std::map<std::string, core::BiasEstimate>& channel_estimates,
-                       std::span<const RecordedRow> rows, const EstimateSettings& settings,
+                       std::span<const io::RecordedRow> rows, const EstimateSettings& settings,
                        std::ostream& out) {
   CorrectedCsvWriter writer(report, channel_estimates, settings, out);
-  for (const RecordedRow& r : rows) writer.Write(r.channel_id, r.sample);
+  for (const io::RecordedRow& r : rows) writer.Write(r.channel_id, r.sample);
 }
 
 }  // namespace goniobias::cli

@@ -13,8 +13,8 @@
 #include <string>
 
 #include "cli/estimate_command.h"
-#include "cli/recorded_data.h"
 #include "goniobias/core/compensation.h"
+#include "io/recorded_data.h"
 
 namespace goniobias::cli {
 
@@ -27,7 +27,7 @@ extern const char* const kCorrectedCsvHeader;
 // data. A streamed run writes the same from a second read of its file (estimate_stream.h).
 void WriteCorrectedCsv(const nlohmann::json& report,
                        const std::map<std::string, core::BiasEstimate>& channel_estimates,
-                       std::span<const RecordedRow> rows, const EstimateSettings& settings,
+                       std::span<const io::RecordedRow> rows, const EstimateSettings& settings,
                        std::ostream& out);
 
 // The row by row form both use: the header at construction, then Write per row as read.

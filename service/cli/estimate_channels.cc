@@ -26,7 +26,7 @@ constexpr const char* kTdmTimeScale = "TAI seconds since 1958-01-01T00:00:00 TAI
 
 json ReportChannels(const std::vector<const ChannelStream*>& streams,
                     const EstimateSettings& settings, const std::string& format,
-                    const std::map<std::string, ChannelSource>& sources) {
+                    const std::map<std::string, io::ChannelSource>& sources) {
   json channels = json::array();
   // Per sensor, its channels (positions in `streams`) in order of first appearance.
   std::vector<std::string> sensor_order;
@@ -72,7 +72,7 @@ json ReportChannels(const std::vector<const ChannelStream*>& streams,
   return {{"channels", channels}, {"sensors", sensors}};
 }
 
-json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
+json EstimateChannels(const io::CsvData& data, const EstimateSettings& settings,
                       std::vector<EstimatedChannel>* estimated) {
   if (estimated != nullptr) estimated->clear();
   // Group row indices by channel; channels in order of the first line naming them (a row, or an

@@ -16,9 +16,9 @@
 #include "cli/estimate_run.h"
 #include "cli/estimate_stream.h"
 #include "cli/joint_tracks.h"
-#include "cli/tdm_reader.h"
-#include "cli/tdm_writer.h"
 #include "config/service_config.h"
+#include "io/tdm_reader.h"
+#include "io/tdm_writer.h"
 
 namespace goniobias::cli {
 
@@ -197,7 +197,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
         (args->format == "csv" || (args->format == "auto" && IsCsvByItsStart(file)));
     if (known_csv && args->tdm_out.empty() && args->station.empty()) {
       StreamedEstimate streamed;
-      ReadError err;
+      io::ReadError err;
       std::string note;
       switch (StreamEstimateCsv(file, settings, args->threads, &streamed, &err, &note)) {
         case StreamOutcome::kMalformed:

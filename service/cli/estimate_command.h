@@ -9,7 +9,6 @@
 #include <string>
 #include <vector>
 
-#include "cli/csv_reader.h"
 #include "cli/estimate_report.h"
 #include "cli/station_file.h"
 #include "goniobias/core/estimator.h"
@@ -17,6 +16,7 @@
 #include "goniobias/core/sensor_estimate.h"
 #include "goniobias/core/sensor_id.h"
 #include "goniobias/core/two_sensor.h"
+#include "io/csv_reader.h"
 
 namespace goniobias::cli {
 
@@ -64,7 +64,7 @@ struct EstimatedChannel {
   std::size_t n_refused = 0;  // rows refused by the reader or the estimator
   bool from_passes = false;   // `estimate` is the combination of the channel's passes
 };
-nlohmann::json EstimateChannels(const CsvData& data, const EstimateSettings& settings,
+nlohmann::json EstimateChannels(const io::CsvData& data, const EstimateSettings& settings,
                                 std::vector<EstimatedChannel>* estimated = nullptr);
 
 // The report ("channels" and "sensors") of finished channel streams, in the order given (first
@@ -73,7 +73,7 @@ nlohmann::json EstimateChannels(const CsvData& data, const EstimateSettings& set
 class ChannelStream;
 nlohmann::json ReportChannels(const std::vector<const ChannelStream*>& streams,
                               const EstimateSettings& settings, const std::string& format,
-                              const std::map<std::string, ChannelSource>& sources);
+                              const std::map<std::string, io::ChannelSource>& sources);
 
 void RegisterEstimateCommand(CLI::App& app, int* exit_code);
 void RegisterExampleCommand(CLI::App& app, int* exit_code);

@@ -36,7 +36,7 @@ double NumberOf(const json& j, const char* key) {
 json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 // What a TDM said about a channel: its angle type and the corrections its samples contain.
-json SourceToJson(const ChannelSource& src) {
+json SourceToJson(const io::ChannelSource& src) {
   json j;
   j["angle_type"] = src.angle_type.empty() ? json(nullptr) : json(src.angle_type);
   if (!src.reference_frame.empty()) j["reference_frame"] = src.reference_frame;
@@ -50,7 +50,7 @@ json SourceToJson(const ChannelSource& src) {
   } else if (src.corrections.size() > 1) {
     corr = {{"angle_1_deg", nullptr}, {"angle_2_deg", nullptr}, {"added_by_reader", nullptr}};
     json sets = json::array();
-    for (const CorrectionSet& c : src.corrections) {
+    for (const io::CorrectionSet& c : src.corrections) {
       sets.push_back({{"angle_1_deg", c.angle_1_deg},
                       {"angle_2_deg", c.angle_2_deg},
                       {"added_by_reader", c.added_by_reader},

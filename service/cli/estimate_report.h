@@ -8,10 +8,10 @@
 #include <vector>
 
 #include "cli/channel_summary.h"
-#include "cli/recorded_data.h"
 #include "goniobias/core/estimator.h"
 #include "goniobias/core/pass.h"
 #include "goniobias/core/sensor_estimate.h"
+#include "io/recorded_data.h"
 
 namespace goniobias::cli {
 
@@ -25,7 +25,7 @@ nlohmann::json ReportToJson(const core::BiasEstimate& e);
 nlohmann::json PassToJson(const core::PassEstimate& p);
 
 // What a TDM said about a channel: its angle type and the corrections its samples contain.
-nlohmann::json SourceToJson(const ChannelSource& src);
+nlohmann::json SourceToJson(const io::ChannelSource& src);
 
 // A combination of passes (CombinePasses: `passes` in the order it took them) as JSON: status,
 // numbers, passes seen and used, consistency, disagreeing passes, steps, spans.

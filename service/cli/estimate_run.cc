@@ -8,12 +8,21 @@
 #include <thread>
 
 #include "cli/corrected_writer.h"
-#include "cli/tdm_reader.h"
-#include "cli/tdm_writer.h"
 #include "config/service_config.h"
+#include "io/tdm_reader.h"
+#include "io/tdm_writer.h"
 
 namespace goniobias::cli {
 
+using io::LooksLikeTdm;
+using io::ReadCsv;
+using io::ReadError;
+using io::ReadTdm;
+using io::RecordedData;
+using io::TdmChannelTimeSystems;
+using io::TdmOutChannel;
+using io::TdmOutOptions;
+using io::WriteTdmKvn;
 using nlohmann::json;
 
 namespace {

@@ -14,9 +14,14 @@
 
 #include "cli/channel_stream.h"
 #include "cli/corrected_writer.h"
-#include "cli/csv_reader.h"
+#include "io/csv_reader.h"
 
 namespace goniobias::cli {
+
+using io::CsvRow;
+using io::CsvRowReader;
+using io::ReadError;
+
 namespace {
 
 // Rows handed from the parser to a worker at a time: the lock is taken once per block, not per

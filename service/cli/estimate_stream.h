@@ -20,7 +20,7 @@
 #include <vector>
 
 #include "cli/estimate_command.h"
-#include "cli/recorded_data.h"
+#include "io/recorded_data.h"
 
 namespace goniobias::cli {
 
@@ -44,7 +44,7 @@ struct StreamedEstimate {
 // calling thread; n >= 2 reads on the calling thread and estimates on n workers. Thread-safe for
 // distinct streams; rethrows on the calling thread what a worker threw.
 StreamOutcome StreamEstimateCsv(std::istream& in, const EstimateSettings& settings, int threads,
-                                StreamedEstimate* out, ReadError* error, std::string* note);
+                                StreamedEstimate* out, io::ReadError* error, std::string* note);
 
 // --corrected-out of a streamed run: reads the CSV `in` again and writes, in the file's row
 // order, every row the estimator accepted with the correction of its sensor, else of its

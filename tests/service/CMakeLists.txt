@@ -1,5 +1,7 @@
 # Tests of service/, one folder per source folder.
-file(GLOB CLI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.cc)
+# io/'s tests are here too: several run the estimate command on what they read or write.
+file(GLOB CLI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/io/*_test.cc)
 goniobias_add_test(cli_tests SOURCES ${CLI_TEST_SOURCES} LIBS goniobias::cli goniobias::store
                    LABELS cli)
 add_dependencies(cli_tests goniobias)

@@ -14,9 +14,9 @@
 #include <vector>
 
 #include "cli/corrected_writer.h"
-#include "cli/csv_reader.h"
 #include "cli/estimate_command.h"
 #include "goniobias/core/synthetic.h"
+#include "io/csv_reader.h"
 #include "service/cli/command_runner.h"
 
 namespace goniobias::cli {
@@ -24,6 +24,9 @@ namespace {
 
 using goniobias::testing::RunGoniobias;
 using goniobias::testing::TempPath;
+using io::CsvData;
+using io::CsvError;
+using io::ReadCsv;
 using nlohmann::json;
 
 constexpr std::int64_t kHourNs = 3'600'000'000'000LL;

@@ -13,12 +13,15 @@
 #include <string>
 #include <vector>
 
-#include "cli/csv_reader.h"
+#include "io/csv_reader.h"
 #include "service/cli/command_runner.h"
 
 namespace goniobias::cli {
 namespace {
 
+using io::CsvData;
+using io::CsvError;
+using io::ReadCsv;
 using nlohmann::json;
 
 using ProcessResult = goniobias::testing::CommandResult;

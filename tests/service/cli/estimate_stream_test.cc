@@ -18,16 +18,20 @@
 #include <string>
 #include <vector>
 
-#include "cli/csv_reader.h"
 #include "cli/estimate_command.h"
 #include "command_runner.h"
 #include "goniobias/core/synthetic_leg.h"
+#include "io/csv_reader.h"
 
 extern char** environ;
 
 namespace goniobias::cli {
 namespace {
 
+using io::CsvData;
+using io::CsvError;
+using io::CsvRowReader;
+using io::ReadCsv;
 using nlohmann::json;
 using testing::RunGoniobias;
 using testing::TempPath;

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "cli/csv_reader.h"
 #include "goniobias/core/types.h"
+#include "io/csv_reader.h"
 
 namespace goniobias::testing {
 
@@ -32,12 +32,12 @@ inline std::string ToCsv(const std::map<std::string, std::vector<core::Sample>>&
 // One channel's samples as `goniobias estimate` reads them back from ToCsv (alpha normalised).
 inline std::vector<core::Sample> AsRead(const std::string& id,
                                         const std::vector<core::Sample>& samples) {
-  cli::CsvData data;
-  cli::CsvError err;
+  io::CsvData data;
+  io::CsvError err;
   std::istringstream in(ToCsv({{id, samples}}));
-  EXPECT_TRUE(cli::ReadCsv(in, &data, &err)) << err.message;
+  EXPECT_TRUE(io::ReadCsv(in, &data, &err)) << err.message;
   std::vector<core::Sample> out;
-  for (const cli::CsvRow& row : data.rows) {
+  for (const io::CsvRow& row : data.rows) {
     core::Sample x = row.sample;
     x.alpha_rad = core::NormalizeAlphaRad(x.alpha_rad);
     out.push_back(x);

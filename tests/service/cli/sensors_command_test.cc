@@ -13,11 +13,11 @@
 #include <string>
 #include <vector>
 
-#include "cli/csv_reader.h"
 #include "cli/estimate_command.h"
 #include "goniobias/core/pass.h"
 #include "goniobias/core/sensor_estimate.h"
 #include "goniobias/core/synthetic.h"
+#include "io/csv_reader.h"
 #include "service/cli/command_runner.h"
 #include "service/cli/samples_csv.h"
 
@@ -27,6 +27,10 @@ namespace {
 using goniobias::testing::RunCommand;
 using goniobias::testing::TempPath;
 using goniobias::testing::ToCsv;
+using io::CsvData;
+using io::CsvError;
+using io::CsvRow;
+using io::ReadCsv;
 using nlohmann::json;
 
 constexpr std::int64_t kHourNs = 3'600'000'000'000LL;

@@ -12,13 +12,13 @@
 #include <vector>
 
 #include "cli/association.h"
-#include "cli/csv_reader.h"
 #include "cli/estimate_command.h"
 #include "cli/joint_tracks.h"
 #include "cli/plan_command.h"
 #include "cli/station_file.h"
 #include "goniobias/core/synthetic_two_sensor.h"
 #include "goniobias/core/two_sensor.h"
+#include "io/csv_reader.h"
 #include "service/cli/command_runner.h"
 
 namespace goniobias::cli {
@@ -26,6 +26,10 @@ namespace {
 
 using goniobias::testing::RunGoniobias;
 using goniobias::testing::TempPath;
+using io::CsvData;
+using io::CsvError;
+using io::CsvRow;
+using io::ReadCsv;
 using nlohmann::json;
 
 constexpr double kArcsec = core::kArcsecToRad;

@@ -59,9 +59,9 @@
 #include <string>
 #include <string_view>
 
-#include "cli/recorded_data.h"
+#include "io/recorded_data.h"
 
-namespace goniobias::cli {
+namespace goniobias::io {
 
 // True when `text` looks like a TDM: after an optional UTF-8 byte-order mark and white space, it
 // starts with '<' (XML: "<?xml", "<tdm") or its first keyword is CCSDS_TDM_VERS.
@@ -87,4 +87,4 @@ std::optional<std::int64_t> EpochToTaiNs(std::string_view epoch, std::string_vie
 std::optional<std::string> TaiNsToEpoch(std::int64_t tai_ns, std::string_view time_system,
                                         std::string_view* reason);
 
-}  // namespace goniobias::cli
+}  // namespace goniobias::io

@@ -3,7 +3,7 @@
 // estimate used, so re-estimating it gives the same S_beta (KVN, XML and CSV inputs); the
 // correction the reader adds is -S_beta; --tdm-out-applied removes the bias; a channel without an
 // estimate gets no correction; no NaN is ever written.
-#include "cli/tdm_writer.h"
+#include "io/tdm_writer.h"
 
 #include <gtest/gtest.h>
 
@@ -18,16 +18,18 @@
 #include <string>
 #include <vector>
 
-#include "cli/csv_reader.h"
 #include "cli/estimate_command.h"
-#include "cli/tdm_reader.h"
 #include "goniobias/core/synthetic.h"
+#include "io/csv_reader.h"
+#include "io/tdm_reader.h"
 #include "service/cli/command_runner.h"
-#include "service/cli/tdm_writer.h"
+#include "service/io/tdm_writer.h"
 
-namespace goniobias::cli {
+namespace goniobias::io {
 namespace {
 
+using cli::EstimateChannels;
+using cli::EstimatedChannel;
 using nlohmann::json;
 using testing::RunGoniobias;
 using testing::TempPath;
@@ -466,4 +468,4 @@ TEST(GoniobiasTdmOut, ACsvTimeBeyondAnyEpochAfterTheT0IsRefused) {
 }
 
 }  // namespace
-}  // namespace goniobias::cli
+}  // namespace goniobias::io

@@ -1,4 +1,4 @@
-#include "cli/tdm_reader.h"
+#include "io/tdm_reader.h"
 
 #include <tinyxml2.h>
 
@@ -13,7 +13,7 @@
 #include <utility>
 #include <vector>
 
-namespace goniobias::cli {
+namespace goniobias::io {
 namespace {
 
 constexpr std::int64_t kNsPerS = 1'000'000'000;
@@ -906,4 +906,4 @@ bool ReadTdm(std::istream& in, RecordedData* data, ReadError* error) {
   return ReadTdm(text, data, error);
 }
 
-}  // namespace goniobias::cli
+}  // namespace goniobias::io

@@ -1,7 +1,7 @@
 // ReadCsv's contracts: what a malformed file reports (line and field), what a well-formed but
 // unusable row leaves to the estimator, and the spellings of CSV that spreadsheets and Windows
 // tools write (byte-order mark, RFC 4180 quoting, CRLF line ends).
-#include "cli/csv_reader.h"
+#include "io/csv_reader.h"
 
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 #include <sstream>
 #include <string>
 
-namespace goniobias::cli {
+namespace goniobias::io {
 namespace {
 
 bool Parse(const std::string& text, CsvData* data, CsvError* err) {
@@ -137,4 +137,4 @@ TEST(CsvReader, AcceptsBomQuotingAndCrlfTogether) {
 }
 
 }  // namespace
-}  // namespace goniobias::cli
+}  // namespace goniobias::io

@@ -1,4 +1,4 @@
-#include "cli/tdm_writer.h"
+#include "io/tdm_writer.h"
 
 #include <algorithm>
 #include <array>
@@ -11,9 +11,9 @@
 #include <set>
 #include <utility>
 
-#include "cli/tdm_reader.h"
+#include "io/tdm_reader.h"
 
-namespace goniobias::cli {
+namespace goniobias::io {
 namespace {
 
 constexpr std::array<std::string_view, 4> kAngleTypes = {"AZEL", "RADEC", "XEYN", "XSYE"};
@@ -302,4 +302,4 @@ bool WriteTdmKvn(const RecordedData& data, const std::vector<TdmOutChannel>& cha
   return true;
 }
 
-}  // namespace goniobias::cli
+}  // namespace goniobias::io

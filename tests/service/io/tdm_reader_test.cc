@@ -2,7 +2,7 @@
 // one pair merged, other observables counted, corrections, time systems, and every fault either
 // refused with its line or reported as FILE:LINE:COL; and the `goniobias estimate` process on a
 // TDM (format detection, output fields, a synthetic message with known S_beta).
-#include "cli/tdm_reader.h"
+#include "io/tdm_reader.h"
 
 #include <gtest/gtest.h>
 
@@ -19,11 +19,12 @@
 #include "cli/estimate_command.h"
 #include "goniobias/core/synthetic.h"
 #include "service/cli/command_runner.h"
-#include "service/cli/tdm_writer.h"
+#include "service/io/tdm_writer.h"
 
-namespace goniobias::cli {
+namespace goniobias::io {
 namespace {
 
+using cli::EstimateChannels;
 using nlohmann::json;
 using testing::RunGoniobias;
 using testing::TempPath;
@@ -568,4 +569,4 @@ TEST(GoniobiasEstimate, FormatFlagOverridesDetection) {
 }
 
 }  // namespace
-}  // namespace goniobias::cli
+}  // namespace goniobias::io

@@ -23,9 +23,9 @@
 #include <string_view>
 #include <vector>
 
-#include "cli/recorded_data.h"
+#include "io/recorded_data.h"
 
-namespace goniobias::cli {
+namespace goniobias::io {
 
 // The CSV names of the format-independent types (CSV rows are never refused by the reader).
 using CsvRow = RecordedRow;
@@ -84,4 +84,4 @@ class CsvRowReader {
   CsvError error_;
 };
 
-}  // namespace goniobias::cli
+}  // namespace goniobias::io

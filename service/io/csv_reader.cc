@@ -1,4 +1,4 @@
-#include "cli/csv_reader.h"
+#include "io/csv_reader.h"
 
 #include <charconv>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include <optional>
 #include <string_view>
 
-namespace goniobias::cli {
+namespace goniobias::io {
 namespace {
 
 std::string_view Trim(std::string_view s) {
@@ -274,4 +274,4 @@ bool CsvRowReader::Next(CsvRow* row) {
   return false;
 }
 
-}  // namespace goniobias::cli
+}  // namespace goniobias::io

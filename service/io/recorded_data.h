@@ -10,7 +10,7 @@
 
 #include "goniobias/core/types.h"
 
-namespace goniobias::cli {
+namespace goniobias::io {
 
 // One usable direction of one channel, in the order the file gave it.
 struct RecordedRow {
@@ -63,4 +63,4 @@ struct ReadError {
   std::string message;
 };
 
-}  // namespace goniobias::cli
+}  // namespace goniobias::io

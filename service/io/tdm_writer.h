@@ -33,10 +33,10 @@
 #include <string_view>
 #include <vector>
 
-#include "cli/recorded_data.h"
 #include "goniobias/core/types.h"
+#include "io/recorded_data.h"
 
-namespace goniobias::cli {
+namespace goniobias::io {
 
 // PARTICIPANT_2 of a CSV channel whose id does not name a pair.
 inline constexpr std::string_view kUnknownParticipant = "UNKNOWN";
@@ -81,4 +81,4 @@ bool WriteTdmKvn(const RecordedData& data, const std::vector<TdmOutChannel>& cha
                  const std::map<std::string, std::string>& time_systems,
                  const TdmOutOptions& options, std::string* out, std::string* error);
 
-}  // namespace goniobias::cli
+}  // namespace goniobias::io
