@@ -16,15 +16,10 @@
 // Every other observable (RANGE, DOPPLER_*, RECEIVE_FREQ_n, MAG, RCS, ...) is skipped and
 // counted by keyword in RecordedData::skipped_observables.
 //
-// Time: every epoch becomes TAI nanoseconds since 1958-01-01T00:00:00 TAI (Sample::t_ns), a
-// continuous scale, so intervals across a leap second stay right. Per TIME_SYSTEM:
-//   TAI as is; UTC + TAI-UTC from a built-in leap-second table (1972 .. 2017-01-01, 37 s;
-//   UTC epochs before 1972 are refused); GPS, GST, QZSST + 19 s; BDT + 33 s; TT - 32.184 s;
-//   TDB treated as TT (|TDB - TT| < 1.7 ms); UT1 treated as UTC (|UT1 - UTC| < 0.9 s, held
-//   near-constant over a pass, so sample intervals are unaffected; absolute times are off by it).
-//   Each such approximation is recorded in RecordedData::notes.
-// Epochs are YYYY-MM-DDThh:mm:ss[.f...][Z] or YYYY-DDDThh:mm:ss[.f...][Z] (day of year);
-// second 60 only on a UTC leap-second day; fractions beyond nanoseconds are rounded.
+// Time: every epoch becomes TAI nanoseconds since 1958-01-01T00:00:00 TAI (Sample::t_ns), per
+// TIME_SYSTEM as tdm_time_scale.h says (epoch syntax, leap seconds, the scales converted and
+// those refused). Each approximation made (UT1 taken as UTC, TDB as TT) is recorded in
+// RecordedData::notes.
 //
 // Two kinds of bad input, kept apart on purpose (as in the CSV reader):
 //   - a malformed file: ReadTdm fails with "FILE:LINE:COL: message" (COL = character, 1-based;
@@ -53,13 +48,11 @@
 //     A non-finite angle is kept, so the estimator refuses it as for CSV.
 #pragma once
 
-#include <cstdint>
 #include <istream>
-#include <optional>
-#include <string>
 #include <string_view>
 
 #include "io/recorded_data.h"
+#include "io/tdm_time_scale.h"  // EpochToTaiNs, TaiNsToEpoch: the reader's epochs
 
 namespace goniobias::io {
 
@@ -72,19 +65,5 @@ bool LooksLikeTdm(std::string_view text);
 // Not thread-safe per *data; allocates.
 bool ReadTdm(std::string_view text, RecordedData* data, ReadError* error);
 bool ReadTdm(std::istream& in, RecordedData* data, ReadError* error);
-
-// Epoch text in `time_system` -> TAI ns since 1958-01-01T00:00:00 TAI. Exposed for tests.
-// Returns nullopt with *reason set: "malformed" (syntax or a field out of range), or a refusal
-// reason of the list above (unsupported_time_system, utc_before_1972).
-std::optional<std::int64_t> EpochToTaiNs(std::string_view epoch, std::string_view time_system,
-                                         std::string_view* reason);
-
-// The inverse of EpochToTaiNs: TAI ns since 1958 -> "YYYY-MM-DDThh:mm:ss.fffffffff" in
-// `time_system` (nanosecond digits, so EpochToTaiNs gives back the same t_ns). UTC shows an
-// instant inside an inserted leap second as second 60 (2016-12-31T23:59:60.5); UT1 and TDB are
-// written as UTC and TT, as they are read. Returns nullopt with *reason set:
-// "unsupported_time_system", "utc_before_1972", or "malformed" (a year outside 1900..2199).
-std::optional<std::string> TaiNsToEpoch(std::int64_t tai_ns, std::string_view time_system,
-                                        std::string_view* reason);
 
 }  // namespace goniobias::io
