@@ -52,6 +52,8 @@ add_library(goniobias_pool STATIC
   pool/checkpoint.cc
   pool/joint_track_stage.cc
   config/service_config.cc
+  config/service_config_out.cc
+  config/service_config_validate.cc
   config/station.cc
   config/strict_json.cc)
 add_library(goniobias::pool ALIAS goniobias_pool)
