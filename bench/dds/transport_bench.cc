@@ -35,7 +35,7 @@
 #include <vector>
 
 #include "common/clock.h"
-#include "dds/security.h"
+#include "config/security.h"
 #include "goniobias.h"
 #include "goniobias/core/synthetic.h"
 #include "goniobiasPubSubTypes.h"

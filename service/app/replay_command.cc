@@ -30,7 +30,7 @@
 #include "dds/fastdds_log.h"
 #include "dds/participant.h"
 #include "dds/sample_writer.h"
-#include "dds/security.h"
+#include "config/security.h"
 #include "goniobias/core/types.h"
 #include "io/csv_reader.h"
 #include "io/tdm_reader.h"

@@ -5,7 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
-#include "dds/security.h"
+#include "config/security.h"
 
 namespace goniobias::service {
 

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "config/station.h"
-#include "dds/security.h"
+#include "config/security.h"
 #include "goniobias/core/channel_estimator.h"
 #include "goniobias/core/two_sensor.h"
 #include "pool/worker_pool.h"

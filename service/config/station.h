@@ -11,11 +11,9 @@
 #include <vector>
 
 #include "goniobias/core/geodesy.h"
+#include "pipeline/station_sensors.h"
 
 namespace goniobias::service {
-
-// sensor_id -> surveyed position. std::less<> so that a string_view looks up without allocating.
-using StationSensors = std::map<std::string, core::GeodeticPosition, std::less<>>;
 
 // Reads the object {"ID": {"lat_deg", "lon_deg", "height_m"}, ...}. Every problem is appended to
 // *errors, prefixed with `where` (e.g. "" or "station.sensors: "), naming the sensor and the

@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "dds/security.h"
+#include "config/security.h"
 
 namespace goniobias::service {
 

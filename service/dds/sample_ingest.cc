@@ -12,7 +12,7 @@
 #include <thread>
 
 #include "dds/endpoints.h"
-#include "dds/security.h"
+#include "config/security.h"
 #include "dds/wire.h"
 
 namespace goniobias::service {

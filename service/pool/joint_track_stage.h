@@ -33,7 +33,7 @@
 #include <thread>
 #include <vector>
 
-#include "config/station.h"
+#include "pipeline/station_sensors.h"
 #include "goniobias/core/estimator.h"
 #include "goniobias/core/sensor_estimate.h"
 #include "goniobias/core/two_sensor.h"

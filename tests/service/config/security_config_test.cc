@@ -1,4 +1,4 @@
-// The config's "security" object and the pure helpers of dds/security.h (no DDS needed).
+// The config's "security" object and the pure helpers of config/security.h (no DDS needed).
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -6,7 +6,7 @@
 #include <string>
 
 #include "config/service_config.h"
-#include "dds/security.h"
+#include "config/security.h"
 
 namespace goniobias::service {
 namespace {
