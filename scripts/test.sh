@@ -6,16 +6,31 @@
 # libFuzzer target for a fixed number of executions, the same on every run (scripts/fuzz.sh); and the container image built and run
 # (scripts/container-test.sh, skipped only where no container engine can run). This is the
 # README's test command and what CI runs (.ci/run). A line per phase says how long it took.
-# Usage: scripts/test.sh [ctest args for the main build...]
+# Usage: scripts/test.sh [--quick] [ctest args for the main build...]
+#   --quick: the inner loop: build, then the unit tests of core, pipeline, pool, cli and the docs
+#            checks, without the Monte Carlo and live-process suites; no sanitizer, lint, fuzz
+#            or container phase. The full run is what CI runs.
 # env: BUILD_DIR; GONIOBIAS_SKIP_{TSAN,ASAN,LINT,FUZZ,CONTAINERS}=1;
 #      GONIOBIAS_ASAN_LABELS (core|cli|pool|dds); GONIOBIAS_ASAN_EXCLUDE (ctest -E; "" = none)
 set -euo pipefail
-if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${BUILD_DIR:-$root/build}
 t0=$SECONDS
 phase() { echo "test: [$((SECONDS - t0)) s] $*"; }
 skip() { [[ "${!1:-0}" == 1 ]]; }
+
+# The statistical Monte Carlo checks and the long scans: the same code paths as the exact tests.
+statistical='MonteCarlo|^Noise\.|PassBinning\.WholePass|PassBinning\.TheManoeuvreScan|FalseAlarmRate'
+if [[ "${1:-}" == "--quick" ]]; then
+  shift
+  phase "quick: build and the unit tests ($build_dir)"
+  "$root/scripts/build.sh"
+  (cd "$build_dir" && ctest --output-on-failure --timeout 300 -j"$(nproc)" -L 'core|pool|cli|docs' \
+    -E "$statistical|PeakMemory" "$@")
+  phase "quick: passed (the full run: scripts/test.sh)"
+  exit 0
+fi
 
 phase "build and ctest ($build_dir)"
 "$root/scripts/install-deps.sh" --dev  # clang tools, Cyclone DDS for the interop test
@@ -53,7 +68,7 @@ if ! skip GONIOBIAS_SKIP_ASAN; then
   # The statistical Monte Carlo checks (13 tests, ~6.5 min under ASan, the same code paths as the
   # exact tests) run in the main build only; so do the 1,000-leg manoeuvre false-alarm count and
   # the peak-memory test (under ASan resident memory is the shadow and the quarantine's: +35 MB).
-  asan_exclude=${GONIOBIAS_ASAN_EXCLUDE-MonteCarlo|^Noise\.|PassBinning\.WholePass|PassBinning\.TheManoeuvreScan|FalseAlarmRate|PeakMemory}
+  asan_exclude=${GONIOBIAS_ASAN_EXCLUDE-$statistical|PeakMemory}
   ASAN_OPTIONS=new_delete_type_mismatch=0:detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest --test-dir "${ASAN_BUILD_DIR:-$root/build-asan}" -L "$asan_labels" -j"$(nproc)" \
     ${asan_exclude:+-E "$asan_exclude"} --output-on-failure --timeout 900
