@@ -12,7 +12,7 @@
 namespace goniobias::service {
 
 StoringSink::StoringSink(EstimateSink* next, SensorStore* store, std::uint32_t workers)
-    : next_(next), store_(store), pending_(workers) {
+    : ForwardingSink(next), store_(store), pending_(workers) {
   if (store_ == nullptr) return;
   if (std::string condition = store_->condition(); !condition.empty()) {
     failure_ = condition + ": " + store_->last_error();
@@ -34,7 +34,7 @@ void StoringSink::OnPass(std::string_view channel_id, std::string_view sensor_id
       pending_[worker].has = false;  // out of memory: this pass is not stored (counted below)
     }
   }
-  next_->OnPass(channel_id, sensor_id, worker, pass);
+  ForwardingSink::OnPass(channel_id, sensor_id, worker, pass);
 }
 
 void StoringSink::OnSensor(std::string_view sensor_id, std::uint32_t worker,
@@ -96,7 +96,7 @@ void StoringSink::OnSensor(std::string_view sensor_id, std::uint32_t worker,
     }
   } catch (...) {  // the log's allocation: nothing to do, the count is in /metrics
   }
-  next_->OnSensor(sensor_id, worker, e, sensor_seq);
+  ForwardingSink::OnSensor(sensor_id, worker, e, sensor_seq);
 }
 
 std::string StoringSink::failure() const {

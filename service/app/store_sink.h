@@ -28,7 +28,7 @@
 
 namespace goniobias::service {
 
-class StoringSink final : public EstimateSink {
+class StoringSink final : public ForwardingSink {
  public:
   // `next` and `store` must outlive every call (declare the pool after them).
   // A store that is degraded already (loaded read-only: the disk refused at start, which
@@ -36,24 +36,11 @@ class StoringSink final : public EstimateSink {
   // logged again at the first refused write.
   StoringSink(EstimateSink* next, SensorStore* store, std::uint32_t workers);
 
-  void OnEstimate(std::string_view channel_id, std::uint32_t worker, const core::BiasEstimate& e,
-                  std::uint64_t estimate_seq, bool final_estimate) noexcept override {
-    next_->OnEstimate(channel_id, worker, e, estimate_seq, final_estimate);
-  }
+  // Estimates, corrected samples and pass samples: nothing to store, passed on (ForwardingSink).
   void OnPass(std::string_view channel_id, std::string_view sensor_id, std::uint32_t worker,
               const core::PassEstimate& pass) noexcept override;
   void OnSensor(std::string_view sensor_id, std::uint32_t worker, const core::SensorEstimate& e,
                 std::uint64_t sensor_seq) noexcept override;
-  // Nothing to store: passed on (every callback must be, or the store would swallow a topic).
-  void OnCorrected(std::string_view channel_id, std::string_view sensor_id, std::uint32_t worker,
-                   std::span<const CorrectedSample> samples) noexcept override {
-    next_->OnCorrected(channel_id, sensor_id, worker, samples);
-  }
-  void OnPassSamples(std::string_view channel_id, std::string_view sensor_id,
-                     const core::PassEstimate& pass, std::span<const core::Sample> samples,
-                     bool truncated) noexcept override {
-    next_->OnPassSamples(channel_id, sensor_id, pass, samples, truncated);
-  }
 
   std::uint64_t writes() const { return writes_.load(std::memory_order_relaxed); }
   std::uint64_t write_failures() const { return failures_.load(std::memory_order_relaxed); }
@@ -67,7 +54,6 @@ class StoringSink final : public EstimateSink {
     std::string channel_id;
     core::PassEstimate pass;
   };
-  EstimateSink* const next_;
   SensorStore* const store_;
   std::vector<Pending> pending_;  // per worker
   std::atomic<std::uint64_t> writes_{0}, failures_{0};

@@ -19,7 +19,7 @@
 namespace goniobias::service {
 namespace {
 
-class CountingSink : public EstimateSink {
+class CountingSink : public ForwardingSink {
  public:
   void OnEstimate(std::string_view, std::uint32_t, const core::BiasEstimate&, std::uint64_t seq,
                   bool) noexcept override {

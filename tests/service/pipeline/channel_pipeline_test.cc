@@ -14,7 +14,7 @@ namespace goniobias::service {
 namespace {
 
 // Records the calls in their order, as "kind:detail".
-class OrderSink final : public EstimateSink {
+class OrderSink final : public ForwardingSink {
  public:
   void OnEstimate(std::string_view, std::uint32_t, const core::BiasEstimate&, std::uint64_t seq,
                   bool) noexcept override {

@@ -43,7 +43,7 @@ inline PlanarChannel MakeChannel(std::mt19937_64& rng) {
   return c;
 }
 
-class RecordingSink : public EstimateSink {
+class RecordingSink : public ForwardingSink {
  public:
   struct Entry {
     core::BiasEstimate last;

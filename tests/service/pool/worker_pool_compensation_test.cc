@@ -20,7 +20,7 @@ namespace {
 using testing::MakeChannel;
 using testing::PlanarChannel;
 
-class CorrectionSink : public EstimateSink {
+class CorrectionSink : public ForwardingSink {
  public:
   struct Got {
     std::string channel, sensor;

@@ -20,7 +20,7 @@ using testing::PlanarChannel;
 
 // Records, per estimate, its channel, the newest sample time it used, whether it was the final
 // one, and the depth of the owning worker's queue at that moment.
-class DepthSink : public EstimateSink {
+class DepthSink : public ForwardingSink {
  public:
   struct Seen {
     std::string channel;
