@@ -55,6 +55,7 @@ target_link_libraries(goniobias_cli PUBLIC goniobias::core goniobias::io goniobi
 # ---- pipeline: one channel and one sensor from sample to estimate; no thread, no DDS ----------
 add_library(goniobias_pipeline STATIC
   pipeline/channel_pipeline.cc
+  pipeline/joint_fit_outcome.cc
   pipeline/pass_stage.cc
   pipeline/sensor_pipeline.cc
   pipeline/seq_tracker.cc)

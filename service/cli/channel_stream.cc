@@ -4,20 +4,22 @@
 
 namespace goniobias::cli {
 
-std::optional<core::Sample> AcceptRow(const core::Sample& as_read, const EstimateSettings& settings,
+core::ChannelConfig RowRules(const EstimateSettings& settings) {
+  core::ChannelConfig config;  // the service's default bounds, the command line's default sigmas
+  config.default_sigma_beta_rad = settings.default_sigma_beta_rad;
+  config.default_sigma_alpha_rad = settings.default_sigma_alpha_rad;
+  return config;
+}
+
+std::optional<core::Sample> AcceptRow(const core::Sample& as_read, const core::ChannelConfig& rules,
                                       std::string* reason) {
-  core::Sample s = as_read;
-  if (s.sigma_beta_rad == 0.0) s.sigma_beta_rad = settings.default_sigma_beta_rad;
-  if (s.sigma_alpha_rad == 0.0) s.sigma_alpha_rad = settings.default_sigma_alpha_rad;
-  if (const core::Status check = core::CheckSample(s); !check) {
-    *reason = core::ToString(check.error().code);
+  const core::Result<core::Sample> resolved = core::ResolveSample(as_read, rules);
+  if (!resolved) {
+    *reason = core::ToString(resolved.error().code);
     return std::nullopt;
   }
-  // The service's plausibility bounds, on the sample as read (a zero sigma is "unknown").
-  if (const core::Status check = core::CheckSampleBounds(as_read, {}); !check) {
-    *reason = core::ToString(check.error().code);
-    return std::nullopt;
-  }
+  core::Sample s = *resolved;
+  s.alpha_rad = as_read.alpha_rad;  // as read: what --corrected-out and --tdm-out write back
   return s;
 }
 
@@ -35,6 +37,7 @@ ChannelStream::ChannelStream(std::string channel_id, const EstimateSettings& set
                              bool keep_samples)
     : channel_id_(std::move(channel_id)),
       settings_(settings),
+      row_rules_(RowRules(settings)),
       keep_samples_(keep_samples),
       pass_config_(PassConfigOf(settings)),
       pass_rules_{pass_config_, false, 0},
@@ -68,7 +71,7 @@ void ChannelStream::Add(const core::Sample& as_read, std::size_t line) {
                        (as_read.sigma_beta_rad == 0.0 && !settings_.default_sigma_beta_declared) ||
                        (as_read.sigma_alpha_rad == 0.0 && !settings_.default_sigma_alpha_declared);
   std::string reason;
-  std::optional<core::Sample> accepted = AcceptRow(as_read, settings_, &reason);
+  std::optional<core::Sample> accepted = AcceptRow(as_read, row_rules_, &reason);
   if (!accepted) {
     Refuse(reason, line);
     return;

@@ -24,6 +24,7 @@
 
 #include "cli/channel_summary.h"
 #include "cli/estimate_command.h"
+#include "goniobias/core/channel_estimator.h"
 #include "goniobias/core/pass.h"
 #include "goniobias/core/types.h"
 #include "pipeline/pass_order.h"
@@ -31,10 +32,16 @@
 
 namespace goniobias::cli {
 
-// A row as read, with the command line's default sigmas filled in, if the estimator accepts it:
-// nullopt and *reason (the refusal's stable name) otherwise. What `estimate` refuses and what
-// `--corrected-out` writes are the same rows. Thread-safe; never allocates on acceptance.
-std::optional<core::Sample> AcceptRow(const core::Sample& as_read, const EstimateSettings& settings,
+// How `estimate` resolves a row: core::ResolveSample with the service's default plausibility
+// bounds and the command line's default sigmas (the live service resolves with its configured
+// ones, which default to the same).
+core::ChannelConfig RowRules(const EstimateSettings& settings);
+
+// A row as read, resolved by `rules` (RowRules) if the estimator accepts it: its sigmas filled
+// in, alpha as read (ChannelStream normalises it after keeping the row); nullopt and *reason (the
+// refusal's stable name) otherwise. What `estimate` refuses and what `--corrected-out` writes are
+// the same rows. Thread-safe; never allocates on acceptance.
+std::optional<core::Sample> AcceptRow(const core::Sample& as_read, const core::ChannelConfig& rules,
                                       std::string* reason);
 
 class ChannelStream : private service::ClosedPassSink {
@@ -78,6 +85,7 @@ class ChannelStream : private service::ClosedPassSink {
 
   std::string channel_id_;
   const EstimateSettings& settings_;
+  core::ChannelConfig row_rules_;
   bool keep_samples_;
   core::PassConfig pass_config_;
   // The channel's passes, through the stage the live service runs them through.

@@ -41,7 +41,10 @@ std::string Seconds(std::int64_t t_ns) {
 CorrectedCsvWriter::CorrectedCsvWriter(
     const json& report, const std::map<std::string, core::BiasEstimate>& channel_estimates,
     const EstimateSettings& settings, std::ostream& out)
-    : channel_estimates_(channel_estimates), settings_(settings), out_(out) {
+    : channel_estimates_(channel_estimates),
+      settings_(settings),
+      row_rules_(RowRules(settings)),
+      out_(out) {
   // The sensors' final estimates, as the report states them (null numbers: none).
   for (const json& s : report.value("sensors", json::array())) {
     core::CorrectionEstimate e;
@@ -87,7 +90,7 @@ const CorrectedCsvWriter::Correction& CorrectedCsvWriter::CorrectionOf(
 
 void CorrectedCsvWriter::Write(const std::string& channel_id, const core::Sample& as_read) {
   std::string reason;
-  const std::optional<core::Sample> accepted = AcceptRow(as_read, settings_, &reason);
+  const std::optional<core::Sample> accepted = AcceptRow(as_read, row_rules_, &reason);
   if (!accepted) return;
   const core::Sample& s = *accepted;
   const Correction& c = CorrectionOf(channel_id);

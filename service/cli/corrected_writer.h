@@ -13,6 +13,7 @@
 #include <string>
 
 #include "cli/estimate_command.h"
+#include "goniobias/core/channel_estimator.h"
 #include "goniobias/core/compensation.h"
 #include "io/recorded_data.h"
 
@@ -49,6 +50,7 @@ class CorrectedCsvWriter {
 
   const std::map<std::string, core::BiasEstimate>& channel_estimates_;
   const EstimateSettings& settings_;
+  core::ChannelConfig row_rules_;  // RowRules(settings_)
   std::ostream& out_;
   std::map<std::string, core::CorrectionEstimate, std::less<>> sensors_;
   std::map<std::string, std::string, std::less<>> sensor_of_;

@@ -5,7 +5,7 @@
 #include <limits>
 
 #include "goniobias/core/geodesy.h"
-#include "pool/joint_track_stage.h"
+#include "pipeline/joint_fit_outcome.h"
 
 namespace goniobias::cli {
 namespace {
@@ -57,8 +57,8 @@ json FitToJson(const JointTrackPair& pair, const std::vector<JointTrackInput>& c
   j["baseline_m"] = Num(b_m.norm());
   j["overlap_s"] = static_cast<double>(pair.overlap_ns) * 1e-9;
   if (!r) {
-    j["status"] = std::string(core::ToString(r.error().code));
-    j["reason"] = service::TwoSensorErrorReason(r.error(), c0.samples.size());
+    j["status"] = std::string(core::ToString(service::JointFitStatusOf(r.error().code)));
+    j["reason"] = service::JointFitReason(r.error(), c0.samples.size());
     core::SensorBiases none;
     none.n_samples = static_cast<int>(c0.samples.size());
     j["biases"] =

@@ -6,43 +6,9 @@
 #include <utility>
 
 #include "goniobias/core/sensor_id.h"
+#include "pipeline/joint_fit_outcome.h"
 
 namespace goniobias::service {
-namespace {
-
-// A fit that could not run becomes a status in the vocabulary of estimates, with why.
-core::EstimateStatus StatusOfError(core::ErrorCode code) {
-  switch (code) {
-    case core::ErrorCode::kTooFewSamples:
-      return core::EstimateStatus::kTooFewSamples;
-    case core::ErrorCode::kFitDiverged:
-      return core::EstimateStatus::kFitDiverged;
-    default:
-      return core::EstimateStatus::kDegenerateGeometry;
-  }
-}
-
-}  // namespace
-
-std::string TwoSensorErrorReason(const core::Error& e, std::size_t n_first) {
-  std::string where;
-  if (e.sample_index >= 0) {
-    const auto i = static_cast<std::size_t>(e.sample_index);
-    where = i < n_first ? " (sample " + std::to_string(i) + " of the first channel)"
-                        : " (sample " + std::to_string(i - n_first) + " of the second channel)";
-  }
-  switch (e.code) {
-    case core::ErrorCode::kTooFewSamples:
-      return "fewer than 3 samples, or no common instants where the rays could be triangulated" +
-             where;
-    case core::ErrorCode::kFitDiverged:
-      return "the joint fit did not converge (or a bias left the bound, or the trajectory "
-             "passes through a station)" +
-             where;
-    default:
-      return std::string(core::ToString(e.code)) + where;
-  }
-}
 
 JointTrackStage::JointTrackStage(JointTrackOptions options, Publish publish)
     : options_(std::move(options)), publish_(std::move(publish)) {
@@ -172,8 +138,8 @@ JointFit JointTrackStage::Fit(const ClosedPass& first, const ClosedPass& second,
                              second.s_beta_start_rad};
   const core::Result<core::TwoSensorEstimate> r = core::EstimateTwoSensor(t0, t1, options_.fit);
   if (!r) {
-    out.status = StatusOfError(r.error().code);
-    out.reason = TwoSensorErrorReason(r.error(), first.samples.size());
+    out.status = JointFitStatusOf(r.error().code);
+    out.reason = JointFitReason(r.error(), first.samples.size());
     return out;
   }
   out.fit_ran = true;

@@ -33,11 +33,11 @@
 #include <thread>
 #include <vector>
 
-#include "pipeline/station_sensors.h"
 #include "goniobias/core/estimator.h"
 #include "goniobias/core/sensor_estimate.h"
 #include "goniobias/core/two_sensor.h"
 #include "goniobias/core/types.h"
+#include "pipeline/station_sensors.h"
 
 namespace goniobias::service {
 
@@ -101,10 +101,6 @@ struct JointTrackCounters {
   std::atomic<std::uint64_t> fits_ok{0};
   std::atomic<std::uint64_t> fits_refused{0};  // not ok: chi-square, geometry or a fit error
 };
-
-// Why core::EstimateTwoSensor refused two tracks, for a person: the error and, when it names a
-// sample, which of the two inputs (the first has n_first samples) and where. Offline and live.
-std::string TwoSensorErrorReason(const core::Error& e, std::size_t n_first);
 
 class JointTrackStage {
  public:

@@ -290,6 +290,14 @@ TEST(EstimateStation, MisAssociationIsNotOkAndChangesNoSensor) {
   ASSERT_EQ(out["joint_tracks"].size(), 1u);
   const json& jt = out["joint_tracks"][0];
   EXPECT_NE(jt["status"], "ok") << "seed 22 " << jt.dump();
+  // A status of the estimates' vocabulary, as the live stage publishes it
+  // (pipeline/joint_fit_outcome.h).
+  bool known = false;
+  for (int k = 0; k < 32; ++k) {
+    const std::string_view name = core::ToString(static_cast<core::EstimateStatus>(k));
+    known = known || (name != "unknown" && jt["status"] == std::string(name));
+  }
+  EXPECT_TRUE(known) << jt["status"];
   for (const json& s : out["sensors"]) {
     EXPECT_EQ(s["method"], "pass_combination") << s.dump();
     EXPECT_TRUE(s["s_alpha_rad"].is_null());
