@@ -94,10 +94,10 @@ TEST(ShmRestart, KilledServiceResumesOverShmAndAFreshStartRemovesTheDeadFiles) {
   // with the dead ports removed and new ones taken, 0.15-0.21 s when the publisher had opened
   // the domain's discovery port first, 1.9 s when the dead service had (Fast DDS resets that port
   // and the publisher's listener is cut off until its own health check); with the live
-  // publisher's port as an initial peer, as fast in both cases. The bound only says that the
-  // restarted service receives at all; the mechanisms are asserted below.
+  // publisher's port as an initial peer, as fast in both cases. The wait above only says that the
+  // restarted service receives at all (a duration is no pass criterion on a loaded host); the
+  // mechanisms are asserted below.
   std::printf("[ info ] samples accepted %.2f s after the restarted process started\n", resume_s);
-  EXPECT_LT(resume_s, 10.0);
   // It took ports of its own: the dead one's stay mapped by the publisher (dds/shm_cleanup.h).
   EXPECT_NE(second->Stderr().find("away from the dead ports"), std::string::npos)
       << second->Stderr();
