@@ -12,6 +12,7 @@
 #include "cli/estimate_command.h"
 #include "cli/history_command.h"
 #include "cli/plan_command.h"
+#include "common/exit_code.h"
 
 namespace {
 
@@ -24,7 +25,7 @@ int Run(int argc, char** argv) {
   app.footer(
       "Exit status: 0 success; 1 runtime or configuration error; 2 usage error or malformed "
       "input.");
-  int exit_code = 0;
+  int exit_code = goniobias::kExitOk;
   goniobias::cli::RegisterEstimateCommand(app, &exit_code);
   goniobias::service::RegisterServeCommand(app, &exit_code);
   goniobias::service::RegisterSimulateCommand(app, &exit_code);
@@ -36,7 +37,8 @@ int Run(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;  // --help and --version are "errors" that exit 0
+    // --help and --version are "errors" that exit 0.
+    return app.exit(e) == 0 ? goniobias::kExitOk : goniobias::kExitUsage;
   }
   return exit_code;
 }
@@ -51,5 +53,5 @@ int main(int argc, char** argv) {
   } catch (...) {
     std::fprintf(stderr, "goniobias: error: unknown exception\n");
   }
-  return 1;
+  return goniobias::kExitFailure;
 }

@@ -17,6 +17,7 @@
 #include "app/logging.h"
 #include "app/security_flags.h"
 #include "app/stop_signals.h"
+#include "common/exit_code.h"
 #include "dds/fastdds_log.h"
 #include "dds/monitor_reader.h"
 #include "dds/participant.h"
@@ -235,7 +236,7 @@ int RunMonitor(const MonitorFlags& f) {
     }
   }
   std::fflush(stdout);
-  return 0;
+  return kExitOk;
 }
 
 }  // namespace

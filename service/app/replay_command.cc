@@ -27,10 +27,11 @@
 #include "app/logging.h"
 #include "app/security_flags.h"
 #include "app/stop_signals.h"
+#include "common/exit_code.h"
+#include "config/security.h"
 #include "dds/fastdds_log.h"
 #include "dds/participant.h"
 #include "dds/sample_writer.h"
-#include "config/security.h"
 #include "goniobias/core/types.h"
 #include "io/csv_reader.h"
 #include "io/tdm_reader.h"
@@ -58,9 +59,6 @@ struct ReplayFlags {
   SecurityOptions security;
   std::string sensor_id;  // secure: partition sensor.<ID>; "" = the file's one sensor
 };
-
-// Exit status of main.cc: 2 for input that cannot be read.
-constexpr int kExitBadInput = 2;
 
 // The file's rows as the estimator would see them: the reader's output. False (and a
 // FILE:LINE:COL message on stderr) when the file cannot be read.
@@ -130,7 +128,7 @@ int RunReplay(const ReplayFlags& f) {
   StopSignals signals;
   SetupLogging(f.log_level);
   io::RecordedData data;
-  if (!ReadRecorded(f, &data)) return kExitBadInput;
+  if (!ReadRecorded(f, &data)) return kExitUsage;
   std::vector<io::RecordedRow>& rows = data.rows;
   if (data.format == "tdm") {
     for (io::RecordedRow& r : rows) {
@@ -138,7 +136,7 @@ int RunReplay(const ReplayFlags& f) {
       if (!posix_ns) {
         std::fprintf(stderr, "%s:%zu: epoch of channel %s cannot be expressed in UTC\n",
                      f.input.c_str(), r.line, r.channel_id.c_str());
-        return kExitBadInput;
+        return kExitUsage;
       }
       r.sample.t_ns = *posix_ns;
     }
@@ -188,7 +186,7 @@ int RunReplay(const ReplayFlags& f) {
                      "as one sensor identity (split the file per sensor, or --sensor-id)\n",
                      f.input.c_str(), id.c_str(), static_cast<int>(s.size()), s.data(),
                      sensor.c_str());
-        return kExitBadInput;
+        return kExitUsage;
       }
     }
     popt.publisher_partitions = {SensorPartition(sensor)};
@@ -300,7 +298,7 @@ int RunReplay(const ReplayFlags& f) {
   std::fflush(stdout);
   spdlog::info("replay: {} channels, {} samples in {} messages, {} write failures{}",
                channels.size(), sent, messages, failures, interrupted ? " (interrupted)" : "");
-  return failures == 0 ? 0 : 1;
+  return failures == 0 ? kExitOk : kExitFailure;
 }
 
 }  // namespace

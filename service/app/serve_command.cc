@@ -35,6 +35,7 @@
 #include "app/store_sink.h"
 #include "app/window_checkpoint.h"
 #include "common/clock.h"
+#include "common/exit_code.h"
 #include "dds/estimate_publisher.h"
 #include "dds/fastdds_log.h"
 #include "dds/participant.h"
@@ -128,7 +129,7 @@ int WaitForStop(StopSignals& signals, StatusPublisher& status, FailureLog& failu
     const std::int64_t now = SteadyMs();
     if (max_runtime_s > 0 && now - t_start >= static_cast<std::int64_t>(max_runtime_s * 1000)) {
       spdlog::info("serve: max runtime reached");
-      return 0;
+      return kExitOk;
     }
     if (now >= next_status) {
       failures.Check();
@@ -150,7 +151,7 @@ int RunServe(const ServeFlags& flags) {
   const ServiceConfig cfg = ResolveServeConfig(flags);
   if (flags.print_config) {
     std::printf("%s\n", ToJson(cfg).c_str());
-    return 0;
+    return kExitOk;
   }
   SetupLogging(cfg.log_level);
   const FastDdsLogToSpdlog fastdds_log(cfg.fastdds_log_level);  // outlives every DDS entity
@@ -197,7 +198,7 @@ int RunServe(const ServeFlags& flags) {
       while (!(missing = UnresolvedDiscoveryHosts(ds)).empty()) {
         if (const int sig = signals.Wait(1000); sig != 0) {
           spdlog::info("serve: signal {} while waiting for the discovery server's name", sig);
-          return 0;
+          return kExitOk;
         }
       }
       spdlog::info("serve: discovery server name resolves now; starting DDS");
@@ -335,9 +336,9 @@ int RunServe(const ServeFlags& flags) {
   if (AnyWorkerStopped(pool)) {
     // A restart policy (compose, Kubernetes) sees the failure in the exit status as well.
     spdlog::error("serve: exit status 1: a worker had stopped (logged above)");
-    return 1;
+    return kExitFailure;
   }
-  return 0;
+  return kExitOk;
 }  // ingest (readers), pool, sink, publisher (writers), participant, then Fast DDS's log
 
 }  // namespace

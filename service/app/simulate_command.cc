@@ -15,6 +15,7 @@
 #include "app/simulator.h"
 #include "app/stop_signals.h"
 #include "common/clock.h"
+#include "common/exit_code.h"
 #include "dds/fastdds_log.h"
 #include "dds/participant.h"
 #include "dds/sample_writer.h"
@@ -153,7 +154,7 @@ int RunSimulate(SimulateFlags f) {
     if (!o) throw std::runtime_error("simulate: cannot write " + f.truth_out);
   }
   if (!f.quiet_truth) std::printf("%s\n", truth.c_str());
-  return 0;
+  return kExitOk;
 }
 
 }  // namespace

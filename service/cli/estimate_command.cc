@@ -16,6 +16,7 @@
 #include "cli/estimate_run.h"
 #include "cli/estimate_stream.h"
 #include "cli/joint_tracks.h"
+#include "common/exit_code.h"
 #include "config/service_config.h"
 #include "io/tdm_reader.h"
 #include "io/tdm_writer.h"
@@ -167,14 +168,14 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       if (!tf || truth.is_discarded() || !truth.contains("channels")) {
         std::fprintf(stderr, "%s: not a truth JSON file with a \"channels\" object\n",
                      args->truth.c_str());
-        *exit_code = 2;
+        *exit_code = kExitUsage;
         return;
       }
     }
     EstimateSettings settings;
     if (!MakeEstimateSettings(*args, cmd->count("--sigma-beta-arcsec") > 0,
                               cmd->count("--sigma-alpha-arcsec") > 0, &settings)) {
-      *exit_code = 2;
+      *exit_code = kExitUsage;
       return;
     }
     std::ifstream file;
@@ -183,7 +184,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       file.open(args->input, std::ios::binary);
       if (!file) {
         std::fprintf(stderr, "%s: cannot open file\n", args->input.c_str());
-        *exit_code = 2;
+        *exit_code = kExitUsage;
         return;
       }
       in = &file;
@@ -203,7 +204,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
         case StreamOutcome::kMalformed:
           std::fprintf(stderr, "%s:%zu:%zu: %s\n", args->input.c_str(), err.line, err.column,
                        err.message.c_str());
-          *exit_code = 2;
+          *exit_code = kExitUsage;
           return;
         case StreamOutcome::kOutOfOrder:
           std::fprintf(stderr,
@@ -230,7 +231,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
             corrected.close();
             if (!corrected) {
               std::fprintf(stderr, "%s: cannot write file\n", args->corrected_out.c_str());
-              *exit_code = 2;
+              *exit_code = kExitUsage;
               return;
             }
           }
@@ -242,7 +243,7 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
       }
     }
     if (!done && !EstimateInMemory(*args, *in, known_csv, settings, &out)) {
-      *exit_code = 2;
+      *exit_code = kExitUsage;
       return;
     }
     if (!truth.is_null()) {

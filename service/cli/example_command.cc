@@ -11,6 +11,7 @@
 
 #include "cli/estimate_command.h"
 #include "cli/example_station.h"
+#include "common/exit_code.h"
 #include "goniobias/core/synthetic.h"
 #include "goniobias/core/synthetic_two_sensor.h"
 
@@ -66,7 +67,7 @@ int WriteTwoSensorExample(const std::string& csv_path, const std::string& statio
   if (!truth_path.empty() && !WriteText(truth_path, truth.dump(2) + "\n")) return 2;
   std::fprintf(stderr, "example: wrote 2 sensors x %zu samples to %s, the station to %s\n",
                tracks.samples[0].size(), csv_path.c_str(), station_path.c_str());
-  return 0;
+  return kExitOk;
 }
 
 }  // namespace
@@ -144,7 +145,7 @@ void RegisterExampleCommand(CLI::App& app, int* exit_code) {
     std::ofstream out(args->output);
     if (!out) {
       std::fprintf(stderr, "%s: cannot write file\n", args->output.c_str());
-      *exit_code = 2;
+      *exit_code = kExitUsage;
       return;
     }
     std::mt19937_64 rng(args->seed);
@@ -202,7 +203,7 @@ void RegisterExampleCommand(CLI::App& app, int* exit_code) {
       tf << truth.dump(2) << "\n";
       if (!tf) {
         std::fprintf(stderr, "%s: cannot write file\n", args->truth_out.c_str());
-        *exit_code = 2;
+        *exit_code = kExitUsage;
         return;
       }
     }

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "common/exit_code.h"
+
 namespace goniobias::cli {
 
 using core::kRadToArcsec;
@@ -85,13 +87,13 @@ int WriteStationScaleExample(const core::StationSpec& spec, std::uint64_t seed,
                              const std::string& csv_path, const std::string& truth_path) {
   if (const std::string why = core::CheckStationSpec(spec); !why.empty()) {
     std::fprintf(stderr, "example --station-scale: %s\n", why.c_str());
-    return 2;
+    return kExitUsage;
   }
   const core::SyntheticStation station = core::MakeStation(spec, seed);
   std::unique_ptr<std::FILE, FileCloser> out(std::fopen(csv_path.c_str(), "w"));
   if (!out) {
     std::fprintf(stderr, "%s: cannot write file\n", csv_path.c_str());
-    return 2;
+    return kExitUsage;
   }
   std::fprintf(out.get(),
                "# goniobias example: station scale, %d sensors x %d channels, %d straight legs "
@@ -115,20 +117,20 @@ int WriteStationScaleExample(const core::StationSpec& spec, std::uint64_t seed,
   });
   if (!write_ok || std::fclose(out.release()) != 0) {
     std::fprintf(stderr, "%s: cannot write file\n", csv_path.c_str());
-    return 2;
+    return kExitUsage;
   }
   if (!truth_path.empty()) {
     std::ofstream tf(truth_path);
     tf << StationTruth(spec, seed, station).dump(2) << "\n";
     if (!tf) {
       std::fprintf(stderr, "%s: cannot write file\n", truth_path.c_str());
-      return 2;
+      return kExitUsage;
     }
   }
   std::fprintf(stderr, "example: wrote %d sensors x %d channels, %zu legs, %zu rows to %s\n",
                spec.n_sensors, spec.channels_per_sensor, station.legs.size(), n_rows,
                csv_path.c_str());
-  return 0;
+  return kExitOk;
 }
 
 }  // namespace goniobias::cli

@@ -16,6 +16,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "common/exit_code.h"
 #include "config/service_config.h"
 #include "store/sensor_store.h"
 
@@ -209,21 +210,21 @@ int Plot(const std::string& script, const std::string& png, std::ostream& err) {
   if (gnuplot.empty()) {
     err << "goniobias history: --plot " << png
         << ": gnuplot not found on PATH (Debian: apt-get install gnuplot-nox)\n";
-    return 1;
+    return kExitFailure;
   }
   FILE* p = ::popen((gnuplot + " 2>&1").c_str(), "w");
   if (p == nullptr) {
     err << "goniobias history: --plot " << png << ": cannot run " << gnuplot << "\n";
-    return 1;
+    return kExitFailure;
   }
   std::fwrite(script.data(), 1, script.size(), p);
   const int st = ::pclose(p);
   std::error_code ec;
   if (st != 0 || !std::filesystem::exists(png, ec) || std::filesystem::file_size(png, ec) == 0) {
     err << "goniobias history: --plot " << png << ": gnuplot failed (exit status " << st << ")\n";
-    return 1;
+    return kExitFailure;
   }
-  return 0;
+  return kExitOk;
 }
 
 }  // namespace
@@ -235,17 +236,17 @@ int RunHistory(const HistoryArgs& a, std::ostream& out, std::ostream& err) {
       dir = service::LoadServiceConfigFile(a.config_file).store.dir;
     } catch (const std::exception& e) {
       err << "goniobias history: --config " << a.config_file << ": " << e.what() << "\n";
-      return 1;
+      return kExitFailure;
     }
     if (dir.empty()) {
       err << "goniobias history: --config " << a.config_file
           << ": store.dir is empty (the store is off)\n";
-      return 2;
+      return kExitUsage;
     }
   }
   if (dir.empty()) {
     err << "goniobias history: give --store DIR or --config FILE (its store.dir)\n";
-    return 2;
+    return kExitUsage;
   }
   std::unique_ptr<service::SensorStore> store;
   std::vector<StoredPass> passes;
@@ -258,7 +259,7 @@ int RunHistory(const HistoryArgs& a, std::ostream& out, std::ostream& err) {
     if (states.empty()) known = store->SensorIds();
   } catch (const std::exception& e) {
     err << "goniobias history: " << e.what() << "\n";
-    return 1;
+    return kExitFailure;
   }
   if (states.empty()) {
     err << "goniobias history: sensor '" << a.sensor_id << "' is not in store " << store->path()
@@ -267,7 +268,7 @@ int RunHistory(const HistoryArgs& a, std::ostream& out, std::ostream& err) {
       err << (i == 0 ? ": " : ", ") << known[i];
     }
     err << ")\n";
-    return 2;
+    return kExitUsage;
   }
   const StoredSensorState& latest = states.back();
   std::vector<bool> used(passes.size());
@@ -329,7 +330,7 @@ int RunHistory(const HistoryArgs& a, std::ostream& out, std::ostream& err) {
     if (rc != 0) return rc;
     if (!a.json) out << "\nwrote " << a.plot_png << "\n";
   }
-  return 0;
+  return kExitOk;
 }
 
 void RegisterHistoryCommand(CLI::App& app, int* exit_code) {

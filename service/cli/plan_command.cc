@@ -7,6 +7,7 @@
 #include <sstream>
 #include <string>
 
+#include "common/exit_code.h"
 #include "goniobias/core/geodesy.h"
 
 namespace goniobias::cli {
@@ -129,36 +130,36 @@ int RunTwoSensorPlan(const PlanArgs& a, const StationSensors& station, std::ostr
                      std::ostream& err) {
   if (a.sensors.size() != 2 || a.sensors[0] == a.sensors[1]) {
     err << "goniobias plan: --sensors takes two different sensor ids (A,B)\n";
-    return 2;
+    return kExitUsage;
   }
   for (const std::string& id : a.sensors) {
     if (!station.contains(id)) {
       err << "goniobias plan: sensor \"" << id << "\" is not in " << a.station << "\n";
-      return 2;
+      return kExitUsage;
     }
   }
   if (a.leg_start_enu_m.size() != 3 || a.leg_velocity_enu_mps.size() != 3 ||
       (!a.leg_acceleration_enu_mps2.empty() && a.leg_acceleration_enu_mps2.size() != 3)) {
     err << "goniobias plan: --leg-start-enu-m and --leg-velocity-enu-mps (and "
            "--leg-acceleration-enu-mps2) take three numbers E,N,U\n";
-    return 2;
+    return kExitUsage;
   }
   const core::TwoSensorPlanInput in = TwoSensorPlanInputOf(a, station);
   const core::Result<core::TwoSensorPlan> r = core::PlanTwoSensor(in);
   if (!r) {
     err << "goniobias plan: " << TwoSensorErrorText(r.error().code) << "\n";
-    return 2;
+    return kExitUsage;
   }
   if (r->status == core::EstimateStatus::kDegenerateGeometry) {
     // As the one-sensor plan: an unobservable geometry is refused, not printed as numbers.
     err << "goniobias plan: the biases are unobservable for this geometry ("
         << (r->reason.empty() ? std::string_view("singular Fisher information") : r->reason)
         << ")\n";
-    return 2;
+    return kExitUsage;
   }
   if (a.json) {
     out << TwoSensorPlanToJson(a, in, *r).dump(2) << "\n";
-    return 0;
+    return kExitOk;
   }
   out << std::setprecision(4);
   out << "two sensors: " << a.sensors[0] << " and " << a.sensors[1] << ", baseline "
@@ -181,7 +182,7 @@ int RunTwoSensorPlan(const PlanArgs& a, const StationSensors& station, std::ostr
       << r->baseline_tilt_rad * core::kRadToDeg << " deg from the vertical\n";
   out << "status: " << core::ToString(r->status) << "\n";
   if (!r->reason.empty()) out << "warning: weak geometry: " << r->reason << "\n";
-  return 0;
+  return kExitOk;
 }
 
 nlohmann::json PlanToJson(const PlanArgs& a, const core::PlanResult& r, bool target_mode) {
@@ -224,11 +225,11 @@ int RunPlan(const PlanArgs& a, std::ostream& out, std::ostream& err) {
   }
   if (!r) {
     err << "goniobias plan: " << ErrorText(r.error().code) << "\n";
-    return 2;
+    return kExitUsage;
   }
   if (a.json) {
     out << PlanToJson(a, *r, target_mode).dump(2) << "\n";
-    return 0;
+    return kExitOk;
   }
   out << std::setprecision(4);
   out << "geometry: plane inclination " << a.inclination_deg << " deg, arc " << a.arc_deg
@@ -246,7 +247,7 @@ int RunPlan(const PlanArgs& a, std::ostream& out, std::ostream& err) {
   }
   out << "sigma of S_beta per arcsec of sigma_beta: " << r->sensitivity << "\n";
   if (!r->weak_reason.empty()) out << "warning: weak geometry: " << r->weak_reason << "\n";
-  return 0;
+  return kExitOk;
 }
 
 void RegisterPlanCommand(CLI::App& app, int* exit_code) {
@@ -330,14 +331,14 @@ void RegisterPlanCommand(CLI::App& app, int* exit_code) {
           if (rate->count() == 0 || (sigma->count() == 0 && sigma_b->count() == 0)) {
             std::cerr << "goniobias plan: a two-sensor plan needs --rate-hz, --duration-s and "
                          "--sigma-arcsec (or --sigma-beta-arcsec and --sigma-alpha-arcsec)\n";
-            *exit_code = 2;
+            *exit_code = kExitUsage;
             return;
           }
           StationSensors station_sensors;
           std::string error;
           if (!LoadStationFile(args->station, &station_sensors, &error)) {
             std::cerr << error << "\n";
-            *exit_code = 2;
+            *exit_code = kExitUsage;
             return;
           }
           *exit_code = RunTwoSensorPlan(*args, station_sensors, std::cout, std::cerr);
@@ -346,18 +347,18 @@ void RegisterPlanCommand(CLI::App& app, int* exit_code) {
         if (inclination->count() == 0 || arc->count() == 0) {
           std::cerr << "goniobias plan: give --inclination-deg and --arc-deg (one sensor), or "
                        "--station and --sensors (two sensors)\n";
-          *exit_code = 2;
+          *exit_code = kExitUsage;
           return;
         }
         if (samples->count() == 0 && rate->count() == 0) {
           std::cerr << "goniobias plan: give --samples N, or --rate-hz R --duration-s T\n";
-          *exit_code = 2;
+          *exit_code = kExitUsage;
           return;
         }
         if (sigma->count() == 0 && sigma_b->count() == 0 && target->count() == 0) {
           std::cerr << "goniobias plan: give --sigma-arcsec (or --sigma-beta-arcsec and "
                        "--sigma-alpha-arcsec), or --target-sigma-arcsec\n";
-          *exit_code = 2;
+          *exit_code = kExitUsage;
           return;
         }
         *exit_code = RunPlan(*args, std::cout, std::cerr);
