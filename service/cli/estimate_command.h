@@ -50,8 +50,8 @@ struct EstimateSettings {
 //
 // Each channel also reports "passes": its samples split at gaps and manoeuvres, one estimate per
 // pass (core/pass.h); and the report has "sensors": per sensor (core/sensor_id.h) the combination
-// of its channels' ok passes (core/sensor_estimate.h), fed in order of pass end time, as the
-// service sees them close.
+// of its channels' ok passes (core/sensor_estimate.h), fed in the order the service closes them
+// (pipeline/pass_order.h), so that a replay of the file gives the same sensor numbers.
 //
 // With settings.station: the joint tracks of the two-sensor estimate (joint_tracks.h).
 //
