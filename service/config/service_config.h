@@ -7,8 +7,8 @@
 #include <cstdint>
 #include <string>
 
-#include "config/station.h"
 #include "config/security.h"
+#include "config/station.h"
 #include "goniobias/core/channel_estimator.h"
 #include "goniobias/core/two_sensor.h"
 #include "pool/worker_pool.h"

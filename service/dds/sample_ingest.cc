@@ -11,8 +11,8 @@
 #include <stop_token>
 #include <thread>
 
-#include "dds/endpoints.h"
 #include "config/security.h"
+#include "dds/endpoints.h"
 #include "dds/wire.h"
 
 namespace goniobias::service {

@@ -5,8 +5,8 @@
 #include <fstream>
 #include <string>
 
-#include "config/service_config.h"
 #include "config/security.h"
+#include "config/service_config.h"
 
 namespace goniobias::service {
 namespace {
