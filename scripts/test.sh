@@ -25,7 +25,7 @@ statistical='MonteCarlo|^Noise\.|PassBinning\.WholePass|PassBinning\.TheManoeuvr
 if [[ "${1:-}" == "--quick" ]]; then
   shift
   phase "quick: build and the unit tests ($build_dir)"
-  "$root/scripts/build.sh"
+  "$root/scripts/build.sh" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG"
   (cd "$build_dir" && ctest --output-on-failure --timeout 300 -j"$(nproc)" -L 'core|pool|cli|docs' \
     -E "$statistical|PeakMemory" "$@")
   phase "quick: passed (the full run: scripts/test.sh)"
@@ -34,7 +34,10 @@ fi
 
 phase "build and ctest ($build_dir)"
 "$root/scripts/install-deps.sh" --dev  # clang tools, Cyclone DDS for the interop test
-"$root/scripts/build.sh"
+# -g1 (line tables: failures and sanitizer-free backtraces keep file:line): the same -O2 code, a
+# quarter less compile time on a heavy translation unit (dds/endpoints.cc: 13.8 s with -g, 10.5 s
+# with -g1) and objects a quarter the size, so the links of the big test binaries shrink too.
+"$root/scripts/build.sh" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG"
 # -j: the unit suites run two at a time; the tests that spawn live processes or DDS participants
 # are RUN_SERIAL (tests/CMakeLists.txt, SERIAL) and still run alone.
 (cd "$build_dir" && ctest --output-on-failure --timeout 900 -j"$(nproc)" "$@")
