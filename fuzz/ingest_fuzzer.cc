@@ -18,7 +18,7 @@ namespace {
 using goniobias::service::InputSample;
 using goniobias::service::WorkerPool;
 
-class CheckingSink final : public goniobias::service::EstimateSink {
+class CheckingSink final : public goniobias::service::ForwardingSink {
  public:
   void OnEstimate(std::string_view, std::uint32_t, const goniobias::core::BiasEstimate& e,
                   std::uint64_t, bool) noexcept override {
