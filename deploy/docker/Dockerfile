@@ -85,6 +85,10 @@ RUN groupadd --system --gid 10001 goniobias \
  && useradd --system --uid 10001 --gid 10001 --no-create-home --home-dir /nonexistent \
       --shell /usr/sbin/nologin goniobias \
  && install -d -o 10001 -g 10001 -m 0750 /var/lib/goniobias
+# Declared a volume: under a read-only root (--read-only, readOnlyRootFilesystem) `serve` refuses
+# to start when checkpoint.dir cannot be written, so a container run without a mount of its own
+# still gets a writable directory there (an anonymous volume, copied up with this ownership).
+VOLUME ["/var/lib/goniobias"]
 
 # simulate and monitor take --qos-file; without it they read GONIOBIAS_QOS_FILE (service/dds/participant.cc).
 ENV GONIOBIAS_QOS_FILE=/etc/goniobias/qos.xml \
