@@ -36,6 +36,28 @@ constexpr double kArcsecPerRad = 206264.80624709636;
 using Channel = testing::StationChannel;
 using testing::ParseOrEmpty;
 
+// A monitor of every topic until the service's shutdown announcement.
+std::vector<std::string> MonitorArgs(int domain) {
+  return {kExe,       "monitor",   "--domain",         std::to_string(domain), "--json",
+          "--status", "--sensors", "--until-shutdown", "--duration-s",         "90"};
+}
+
+// The file replayed as fast as possible and unbatched: its rows arrive in time order (ties in the
+// file's order), the order in which offline the sensors take their passes.
+std::vector<std::string> ReplayArgs(const std::string& csv, int domain) {
+  return {kExe,
+          "replay",
+          "--input",
+          csv,
+          "--domain",
+          std::to_string(domain),
+          "--as-fast-as-possible",
+          "--batch",
+          "1",
+          "--wait-match-s",
+          "30"};
+}
+
 // The samples the service accepted, summed over the latest channel_status of each channel.
 std::uint64_t Accepted(const Child& monitor) {
   std::map<std::string, std::uint64_t> accepted;
@@ -86,12 +108,8 @@ TEST(SensorsLive, PassesAndSensorsArePublishedWithTheOfflineNumbers) {
                "--http-port", std::to_string(http_port), "--log-level", "info"},
               dir + "/serve.out", dir + "/serve.err");
   ASSERT_TRUE(serve.started());
-  Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
-                 "--sensors", "--until-shutdown", "--duration-s", "90"},
-                dir + "/monitor.out", dir + "/monitor.err");
-  Child replay({kExe, "replay", "--input", csv, "--domain", std::to_string(domain),
-                "--as-fast-as-possible", "--batch", "1", "--wait-match-s", "30"},
-               dir + "/replay.out", dir + "/replay.err");
+  Child monitor(MonitorArgs(domain), dir + "/monitor.out", dir + "/monitor.err");
+  Child replay(ReplayArgs(csv, domain), dir + "/replay.out", dir + "/replay.err");
   ASSERT_EQ(replay.Wait(seconds(60)), 0) << replay.Stderr();
   const json summary = ParseOrEmpty(replay.Stdout());
   ASSERT_EQ(summary.value("type", ""), "replay_summary") << replay.Stdout();
@@ -241,12 +259,8 @@ TEST(SensorsLive, PassesReachTheSensorInTheOrderTheServiceClosesThem) {
                "--log-level", "info"},
               dir + "/serve.out", dir + "/serve.err");
   ASSERT_TRUE(serve.started());
-  Child monitor({kExe, "monitor", "--domain", std::to_string(domain), "--json", "--status",
-                 "--sensors", "--until-shutdown", "--duration-s", "90"},
-                dir + "/monitor.out", dir + "/monitor.err");
-  Child replay({kExe, "replay", "--input", csv, "--domain", std::to_string(domain),
-                "--as-fast-as-possible", "--batch", "1", "--wait-match-s", "30"},
-               dir + "/replay.out", dir + "/replay.err");
+  Child monitor(MonitorArgs(domain), dir + "/monitor.out", dir + "/monitor.err");
+  Child replay(ReplayArgs(csv, domain), dir + "/replay.out", dir + "/replay.err");
   ASSERT_EQ(replay.Wait(seconds(60)), 0) << replay.Stderr();
   const std::uint64_t in_file = ParseOrEmpty(replay.Stdout()).value("samples_in_file", 0);
   ASSERT_GT(in_file, 0u) << replay.Stdout();
