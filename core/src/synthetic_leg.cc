@@ -26,14 +26,22 @@ std::vector<Sample> MakeStraightLeg(const StraightLegSpec& spec, std::mt19937_64
                          1;
   std::vector<Sample> out;
   out.reserve(static_cast<std::size_t>(std::max<std::int64_t>(n_samples, 0)));
+  const bool with_pointing = std::any_of(spec.pointing.rad.begin(), spec.pointing.rad.end(),
+                                         [](double v) { return v != 0.0; });
   for (std::int64_t i = 0; i < n_samples; ++i) {
     const double t_s = static_cast<double>(i * spec.dt_ns) * 1e-9;
     const double e = spec.start_enu_m[0] + spec.velocity_enu_mps[0] * t_s;
     const double n = spec.start_enu_m[1] + spec.velocity_enu_mps[1] * t_s;
     const double u = spec.start_enu_m[2] + spec.velocity_enu_mps[2] * t_s;
     const double horizontal = std::hypot(e, n);
-    const double el = std::atan2(u, horizontal);
-    const double az = horizontal > 0.0 ? std::atan2(e, n) : 0.0;
+    double el = std::atan2(u, horizontal);
+    double az = horizontal > 0.0 ? std::atan2(e, n) : 0.0;
+    if (with_pointing) {
+      if (!(el > 0.0 && el < kPi / 2.0)) continue;
+      const PointingDirection measured = ApplyPointing(spec.pointing, el, az);
+      el = measured.beta_rad;
+      az = measured.alpha_rad;
+    }
     const double nb = spec.add_noise ? spec.sigma_beta_rad * unit(rng) : 0.0;
     const double na = spec.add_noise ? spec.sigma_alpha_rad * unit(rng) : 0.0;
     Sample s;

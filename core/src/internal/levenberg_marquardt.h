@@ -47,37 +47,31 @@ struct LmOptions {
   double min_cost_decrease = 1e-9;  // predicted or achieved decrease of the cost that is "none"
 };
 
-// Minimises the problem's cost from *x. Normal has members h (the matrix H), g (the vector g) and
-// cost (c); `evaluate(state, &normal)` fills them at a state and returns false when the model
-// cannot be evaluated there (the start: kDiverged; a trial: rejected). `step(state, d)` returns
-// the state moved by d; `admissible(state)` rejects trial states outside the prior (the start is
-// not checked). On return *x is the last accepted state and *at_x its normal equations; the
-// iterations run are added to *iterations. Never allocates (Eigen fixed-size or fixed-capacity
-// types); thread-safe when the callables are.
-template <typename State, typename Normal, typename EvaluateFn, typename StepFn,
-          typename AdmissibleFn>
-LmOutcome MinimiseLevenbergMarquardt(const LmOptions& options, EvaluateFn evaluate, StepFn step,
-                                     AdmissibleFn admissible, State* x, Normal* at_x,
-                                     int* iterations) {
-  using Matrix = decltype(Normal::h);
-  using Vector = decltype(Normal::g);
+// Minimises the problem's cost from *x, with the linear algebra left to the problem: for fits
+// whose H is too large to factorise densely (the pointing model's block-arrow matrix, solved by
+// eliminating each pass's block, docs/method.md §10.3). `solve(normal, lambda, &delta)` writes the
+// solution of (H + lambda diag(H)) delta = -g and returns false when that system cannot be
+// solved; `predicted(normal, delta)` returns -g.delta. Everything else (damping, stopping,
+// iterations) is the rule above, unchanged.
+template <typename State, typename Normal, typename Delta, typename SolveFn, typename PredictedFn,
+          typename EvaluateFn, typename StepFn, typename AdmissibleFn>
+LmOutcome MinimiseLevenbergMarquardtWith(const LmOptions& options, SolveFn solve,
+                                         PredictedFn predicted, EvaluateFn evaluate, StepFn step,
+                                         AdmissibleFn admissible, State* x, Normal* at_x,
+                                         Delta* scratch_gn, Delta* scratch_delta, int* iterations) {
   if (!evaluate(*x, at_x)) return LmOutcome::kDiverged;
   Normal trial_normal;
   double lambda = 0.0;
   for (int it = 0; it < options.max_iterations; ++it) {
     ++*iterations;
-    const Eigen::LDLT<Matrix> ldlt(at_x->h);
-    if (ldlt.info() != Eigen::Success) return LmOutcome::kDiverged;
-    const Vector gn = -ldlt.solve(at_x->g);
-    if (!gn.allFinite()) return LmOutcome::kDiverged;
-    if (-at_x->g.dot(gn) < options.min_cost_decrease) return LmOutcome::kConverged;
-    Vector delta = gn;
+    if (!solve(*at_x, 0.0, scratch_gn)) return LmOutcome::kDiverged;
+    if (predicted(*at_x, *scratch_gn) < options.min_cost_decrease) return LmOutcome::kConverged;
+    const Delta* delta = scratch_gn;
     if (lambda > 0.0) {
-      Matrix damped = at_x->h;
-      damped.diagonal() *= 1.0 + lambda;
-      delta = -damped.ldlt().solve(at_x->g);
+      if (!solve(*at_x, lambda, scratch_delta)) return LmOutcome::kDiverged;
+      delta = scratch_delta;
     }
-    const State trial = step(*x, delta);
+    const State trial = step(*x, *delta);
     if (admissible(trial) && evaluate(trial, &trial_normal) && trial_normal.cost <= at_x->cost) {
       const double decrease = at_x->cost - trial_normal.cost;
       *x = trial;
@@ -90,6 +84,40 @@ LmOutcome MinimiseLevenbergMarquardt(const LmOptions& options, EvaluateFn evalua
     if (lambda > kLmLambdaMax) return LmOutcome::kConverged;
   }
   return LmOutcome::kDiverged;
+}
+
+// Minimises the problem's cost from *x. Normal has members h (the matrix H), g (the vector g) and
+// cost (c); `evaluate(state, &normal)` fills them at a state and returns false when the model
+// cannot be evaluated there (the start: kDiverged; a trial: rejected). `step(state, d)` returns
+// the state moved by d; `admissible(state)` rejects trial states outside the prior (the start is
+// not checked). On return *x is the last accepted state and *at_x its normal equations; the
+// iterations run are added to *iterations. H is factorised densely (LDLT). Never allocates (Eigen
+// fixed-size or fixed-capacity types); thread-safe when the callables are.
+template <typename State, typename Normal, typename EvaluateFn, typename StepFn,
+          typename AdmissibleFn>
+LmOutcome MinimiseLevenbergMarquardt(const LmOptions& options, EvaluateFn evaluate, StepFn step,
+                                     AdmissibleFn admissible, State* x, Normal* at_x,
+                                     int* iterations) {
+  using Matrix = decltype(Normal::h);
+  using Vector = decltype(Normal::g);
+  const auto solve = [](const Normal& normal, double lambda, Vector* delta) {
+    if (lambda == 0.0) {
+      const Eigen::LDLT<Matrix> ldlt(normal.h);
+      if (ldlt.info() != Eigen::Success) return false;
+      *delta = -ldlt.solve(normal.g);
+      return delta->allFinite();
+    }
+    Matrix damped = normal.h;
+    damped.diagonal() *= 1.0 + lambda;
+    *delta = -damped.ldlt().solve(normal.g);
+    return true;
+  };
+  const auto predicted = [](const Normal& normal, const Vector& delta) {
+    return -normal.g.dot(delta);
+  };
+  Vector gn, damped_delta;
+  return MinimiseLevenbergMarquardtWith(options, solve, predicted, evaluate, step, admissible, x,
+                                        at_x, &gn, &damped_delta, iterations);
 }
 
 }  // namespace goniobias::core::internal

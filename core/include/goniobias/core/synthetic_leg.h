@@ -14,6 +14,7 @@
 #include <random>
 #include <vector>
 
+#include "goniobias/core/pointing_model.h"
 #include "goniobias/core/types.h"
 
 namespace goniobias::core {
@@ -29,6 +30,9 @@ struct StraightLegSpec {
   double sigma_beta_rad = 4.0 * kArcsecToRad;   // noise added, and the sigma reported
   double sigma_alpha_rad = 4.0 * kArcsecToRad;  // noise added, and the sigma reported
   bool add_noise = true;
+  // A pointing model applied to the true direction before the biases and the noise
+  // (ApplyPointing); a sample at or below the horizon is then left out (the model ends there).
+  PointingTerms pointing;
 };
 
 // The leg that peaks at `peak_elevation_rad` (in (0, pi/2]) at its middle: height `height_m`,
