@@ -260,12 +260,22 @@ std::vector<PassRows> PrepareRows(std::span<const std::span<const Sample>> passe
                                   std::vector<std::span<const Sample>>* used) {
   std::vector<PassRows> out;
   fit->pass_used.assign(passes.size(), false);
+  // s_beta alone is any sensor's model (a declination may be negative); every other term is an
+  // alt-az mount's, defined above the horizon.
+  PointingTermSet modelled = config.terms;
+  for (int t = 0; t < kPointingTermCount; ++t)
+    if (config.candidates.Has(static_cast<PointingTerm>(t)))
+      modelled.Add(static_cast<PointingTerm>(t));
+  const bool alt_az = modelled.Count() > (modelled.Has(PointingTerm::kSBeta) ? 1 : 0);
+  const double floor_rad = modelled.Has(PointingTerm::kRefraction)
+                               ? config.min_refraction_elevation_rad
+                               : (alt_az ? 0.0 : -kPi / 2.0);
   for (std::size_t p = 0; p < passes.size(); ++p) {
     PassRows pr;
     pr.rows.reserve(passes[p].size());
     pr.basis.reserve(passes[p].size());
     for (const Sample& s : passes[p]) {
-      if (!(s.beta_rad > 0.0 && s.beta_rad < kPi / 2.0)) {
+      if (!(s.beta_rad > floor_rad && s.beta_rad < kPi / 2.0)) {
         ++fit->samples_left_out;
         continue;
       }

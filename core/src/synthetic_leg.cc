@@ -59,6 +59,18 @@ std::vector<Sample> MakeStraightLeg(const StraightLegSpec& spec, std::mt19937_64
   return out;
 }
 
+StraightLegSpec RandomStationLeg(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  StraightLegSpec s;
+  const double r0 = 10e3 + 30e3 * u01(rng), b0 = 2.0 * kPi * u01(rng);
+  s.start_enu_m = {r0 * std::sin(b0), r0 * std::cos(b0), 1.5e3 + 7.5e3 * u01(rng)};
+  const double h = b0 + kPi + (-0.9 + 1.8 * u01(rng));
+  s.velocity_enu_mps = {200.0 * std::sin(h), 200.0 * std::cos(h), -8.0 + 16.0 * u01(rng)};
+  s.duration_s = 180.0 + 120.0 * u01(rng);
+  s.sigma_beta_rad = s.sigma_alpha_rad = 5.0 * kArcsecToRad;
+  return s;
+}
+
 std::array<double, 3> StraightLegNormal(const StraightLegSpec& spec) {
   // (north, east, up) components of start and velocity.
   const double p[3] = {spec.start_enu_m[1], spec.start_enu_m[0], spec.start_enu_m[2]};

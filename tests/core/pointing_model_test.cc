@@ -32,22 +32,14 @@ PointingTerms FiveTerms() {
   return t;
 }
 
-// Straight legs of varied geometry, as a station sees them: starting 10-40 km out at 1.5-9 km
-// height, flying roughly towards the sensor at 200 m/s for 3-5 minutes at `rate_hz`.
+// Straight legs of varied geometry, as a station sees them (RandomStationLeg), at `rate_hz`.
 std::vector<StraightLegSpec> StationLegs(int n, std::uint64_t seed, double rate_hz = 10.0) {
   std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u01(0.0, 1.0);
   std::vector<StraightLegSpec> legs;
   for (int i = 0; i < n; ++i) {
-    StraightLegSpec s;
-    const double r0 = 10e3 + 30e3 * u01(rng), b0 = 2.0 * kPi * u01(rng);
-    s.start_enu_m = {r0 * std::sin(b0), r0 * std::cos(b0), 1.5e3 + 7.5e3 * u01(rng)};
-    const double h = b0 + kPi + (-0.9 + 1.8 * u01(rng));
-    s.velocity_enu_mps = {200.0 * std::sin(h), 200.0 * std::cos(h), -8.0 + 16.0 * u01(rng)};
-    s.duration_s = 180.0 + 120.0 * u01(rng);
+    StraightLegSpec s = RandomStationLeg(rng);
     s.dt_ns = static_cast<std::int64_t>(1e9 / rate_hz);
     s.t0_ns = static_cast<std::int64_t>(i) * 3'600'000'000'000LL;
-    s.sigma_beta_rad = s.sigma_alpha_rad = 5.0 * kAs;
     legs.push_back(s);
   }
   return legs;
@@ -71,7 +63,7 @@ PointingFit Fit(const std::vector<std::vector<Sample>>& passes, const PointingFi
 
 TEST(PointingModel, ApplyIsTheInverseOfCorrectUpToTheZenith) {
   const PointingTerms t = FiveTerms();
-  for (const double el_deg : {2.0, 10.0, 45.0, 80.0, 88.0, 89.5}) {
+  for (const double el_deg : {0.1, 0.3, 2.0, 10.0, 45.0, 80.0, 88.0, 89.5}) {
     for (const double az_deg : {-170.0, 0.0, 33.0, 179.9}) {
       const double el = el_deg * kDegToRad, az = az_deg * kDegToRad;
       const PointingDirection m = ApplyPointing(t, el, az);
@@ -153,6 +145,38 @@ TEST(PointingModel, RecoversAllFiveTermsExactlyFromNoiseFreePasses) {
   EXPECT_EQ(fit.passes_used, 12);
   EXPECT_EQ(fit.estimated_order.size(), 5u);
   EXPECT_EQ(fit.covariance_rad2.size(), 25u);
+}
+
+// A leg that descends to the horizon: there R cot(beta) is steep and the noise of beta_hat
+// reaches the corrected direction amplified (9x at 0.2 deg for R = 20"), which the Sampson weight
+// does not carry. Without the elevation floor one such leg made a 61-pass fit a misfit (chi2/dof
+// 155); with it the low samples are left out, counted, and the fit is ok and within its sigmas.
+TEST(PointingModel, SamplesLowOnTheHorizonAreLeftOutWhenRefractionIsModelled) {
+  std::mt19937_64 rng(6);
+  std::vector<StraightLegSpec> legs = StationLegs(12, 16, 2.0);
+  StraightLegSpec low;
+  // Descending to the horizon: the last samples are a few arcseconds above it.
+  low.start_enu_m = {-30'000.0, 2'000.0, 600.0};
+  low.velocity_enu_mps = {200.0, 0.0, -2.5};
+  low.duration_s = 300.0;
+  low.sigma_beta_rad = low.sigma_alpha_rad = 5.0 * kAs;
+  legs.push_back(low);
+  const auto passes = Measure(legs, FiveTerms(), true, rng);
+  double min_el = 1.0;
+  for (const Sample& x : passes.back()) min_el = std::min(min_el, x.beta_rad);
+  ASSERT_LT(min_el, 0.1 * kDegToRad);
+  PointingFitConfig config;
+  config.terms = PointingTermSet::All();
+  const PointingFit fit = Fit(passes, config);
+  ASSERT_EQ(fit.status, PointingFitStatus::kOk) << fit.reason << " chi2/dof " << fit.chi2 / fit.dof;
+  EXPECT_GT(fit.samples_left_out, 0);
+  for (int t = 0; t < kPointingTermCount; ++t)
+    EXPECT_NEAR(fit.terms.rad[t], FiveTerms().rad[t], 4.0 * fit.term[t].sigma_rad);
+  // The same fit with the floor at the horizon is what the fit did before it had one.
+  config.min_refraction_elevation_rad = 0.0;
+  EXPECT_EQ(Fit(passes, config).status, PointingFitStatus::kMisfit);
+  // With s_beta alone no sample is left out: the default model is today's.
+  EXPECT_EQ(Fit(passes, {}).samples_left_out, 0);
 }
 
 // A small rotation of the sensor frame (an azimuth zero with a tilt of the azimuth axis) maps

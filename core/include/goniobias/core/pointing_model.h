@@ -152,6 +152,12 @@ struct PointingFitConfig {
   int max_iterations = 50;
   // A pass with fewer samples than this is left out (its plane takes two of them).
   int min_samples_per_pass = 5;
+  // When refraction is fitted or a candidate, samples below this elevation are left out, in
+  // every fit of the selection alike: R cot(beta) is steep there, so the noise of beta_hat
+  // reaches the corrected direction amplified by 1 + R csc^2(beta) (9x at 0.2 deg for R = 20"),
+  // which the Sampson weight does not carry, and the real atmosphere leaves the cot(beta) form
+  // below a few degrees anyway. 5 deg keeps the amplification near 1 % for R of tens of arcsec.
+  double min_refraction_elevation_rad = 5.0 * kDegToRad;
 };
 
 enum class TermState : std::uint8_t {
@@ -225,7 +231,9 @@ struct PointingFit {
   double chi2_threshold = kNaN;  // upper quantile of chi-square(dof) at misfit_false_alarm
   int passes_used = 0;
   std::int64_t samples_used = 0;
-  std::int64_t samples_left_out = 0;  // elevation not in (0, pi/2): outside the model
+  // At a pole, at or below the horizon with an alt-az term modelled, or below
+  // min_refraction_elevation_rad with refraction modelled.
+  std::int64_t samples_left_out = 0;
   int iterations = 0;
   // Each used pass's fitted plane normal (unit, in the corrected frame), in input order; passes
   // left out are absent (pass_used[i] says which).
@@ -233,10 +241,10 @@ struct PointingFit {
   std::vector<bool> pass_used;
 };
 
-// The model's fit over a sensor's passes (each a span of its samples or bins: valid, sigmas > 0,
-// elevation in (0, pi/2)). The configured terms are fitted; terms the passes cannot separate are
-// held (the last in PointingTerm order first) and the fit repeated; then candidates are added by
-// the selection test. Allocates.
+// The model's fit over a sensor's passes (each a span of its samples or bins: valid, sigmas > 0;
+// samples outside the model's range are left out and counted). The configured terms are fitted;
+// terms the passes cannot separate are held (the last in PointingTerm order first) and the fit
+// repeated; then candidates are added by the selection test. Allocates.
 PointingFit FitPointingModel(std::span<const std::span<const Sample>> passes,
                              const PointingFitConfig& config = {});
 

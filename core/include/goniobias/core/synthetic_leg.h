@@ -47,6 +47,12 @@ StraightLegSpec PeakingLeg(double peak_elevation_rad, double height_m, double he
 // normalised. A sample at the exact zenith has azimuth 0 before noise (it is undefined there).
 std::vector<Sample> MakeStraightLeg(const StraightLegSpec& spec, std::mt19937_64& rng);
 
+// A leg of a station's traffic, drawn from `rng`: it starts 10-40 km out in any direction at
+// 1.5-9 km height and flies roughly towards the sensor (heading within 0.9 rad of it) at
+// 200 m/s, climbing or sinking up to 8 m/s, for 3-5 minutes at 10 Hz with 5" noise; many pass
+// close to overhead, some sink to the horizon. The pointing-model tests and benchmark draw these.
+StraightLegSpec RandomStationLeg(std::mt19937_64& rng);
+
 // Unit normal (north, east, up) of the leg's plane through the sensor: start x velocity.
 std::array<double, 3> StraightLegNormal(const StraightLegSpec& spec);
 
