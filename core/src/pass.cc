@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "internal/expects.h"
 #include "internal/pass_bins.h"
@@ -146,10 +147,11 @@ void PassTracker::Close(PassEnd end, std::vector<PassEstimate>* finished) {
     }
     p.n_bins = range.last - range.first;
     p.end = last ? end : PassEnd::kManoeuvre;
-    p.estimate = EstimateBias(
-        all.subspan(static_cast<std::size_t>(range.first), static_cast<std::size_t>(p.n_bins)),
-        config_.estimator);
-    if (finished != nullptr) finished->push_back(p);
+    const std::span<const Sample> points =
+        all.subspan(static_cast<std::size_t>(range.first), static_cast<std::size_t>(p.n_bins));
+    p.estimate = EstimateBias(points, config_.estimator);
+    if (config_.keep_bins) p.bins.assign(points.begin(), points.end());
+    if (finished != nullptr) finished->push_back(std::move(p));
   }
   bins_.clear();
   counts_.clear();

@@ -28,6 +28,7 @@ namespace {
 core::PassConfig PassConfigOf(const EstimateSettings& settings) {
   core::PassConfig config = settings.passes;
   config.estimator = settings.estimator;
+  config.keep_bins = core::ModelsPointing(settings.sensor);  // the sensor's pointing model
   return config;
 }
 

@@ -7,13 +7,13 @@
 
 namespace goniobias::cli {
 
-core::SensorEstimate CombinePasses(std::vector<LabelledPass>* passes,
-                                   const core::SensorCombinerConfig& config) {
+SensorCombination CombinePasses(std::vector<LabelledPass>* passes,
+                                const core::SensorCombinerConfig& config) {
   std::stable_sort(passes->begin(), passes->end(),
                    [](const LabelledPass& a, const LabelledPass& b) { return a.close < b.close; });
   service::SensorPipeline sensor(config);
   for (const LabelledPass& p : *passes) (void)sensor.Add(*p.pass);
-  return sensor.Estimate();
+  return {sensor.Estimate(), sensor.model()};
 }
 
 ChannelSummary SummarisePasses(const std::string& channel_id, int n_samples,
@@ -26,7 +26,10 @@ ChannelSummary SummarisePasses(const std::string& channel_id, int n_samples,
   for (std::size_t i = 0; i < passes.size(); ++i) {
     out.passes.push_back({&channel_id, &passes[i], closes[i]});
   }
-  out.combination = CombinePasses(&out.passes, config);
+  // A channel's summary is its passes' S_beta; the sensor's pointing model is the sensor's.
+  core::SensorCombinerConfig s_beta_only = config;
+  s_beta_only.pointing = {};
+  out.combination = CombinePasses(&out.passes, s_beta_only).estimate;
   core::BiasEstimate& e = out.estimate;
   e.sigma_source = passes.front().estimate.sigma_source;
   e.n_samples_window = n_samples;

@@ -15,12 +15,14 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "goniobias/core/estimator.h"
 #include "goniobias/core/pass.h"
+#include "goniobias/core/pointing_model.h"
 #include "goniobias/core/sensor_estimate.h"
 #include "goniobias/core/types.h"
 #include "pipeline/pass_order.h"
@@ -34,11 +36,17 @@ struct LabelledPass {
   service::PassCloseKey close;
 };
 
+// What one sensor pipeline makes of a set of passes: its estimate and, when the config models
+// pointing (core::ModelsPointing), the pointing model after the last pass.
+struct SensorCombination {
+  core::SensorEstimate estimate;
+  std::optional<core::PointingFit> model;
+};
+
 // Sorts `passes` into the order a live service's sensor takes them (pipeline/pass_order.h;
-// stable) and adds them to one sensor pipeline, the pass at position i under label i; returns its
-// estimate.
-core::SensorEstimate CombinePasses(std::vector<LabelledPass>* passes,
-                                   const core::SensorCombinerConfig& config);
+// stable) and adds them to one sensor pipeline, the pass at position i under label i.
+SensorCombination CombinePasses(std::vector<LabelledPass>* passes,
+                                const core::SensorCombinerConfig& config);
 
 struct ChannelSummary {
   core::BiasEstimate estimate;  // the channel's status and numbers

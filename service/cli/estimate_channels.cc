@@ -13,6 +13,7 @@
 #include "cli/estimate_command.h"
 #include "cli/estimate_report.h"
 #include "cli/joint_tracks.h"
+#include "cli/pointing_json.h"
 
 namespace goniobias::cli {
 namespace {
@@ -65,9 +66,14 @@ json ReportChannels(const std::vector<const ChannelStream*>& streams,
         passes.push_back({&streams[c]->channel_id(), &own[k], streams[c]->pass_closes()[k]});
       }
     }
-    const core::SensorEstimate e = CombinePasses(&passes, settings.sensor);
+    const SensorCombination combined = CombinePasses(&passes, settings.sensor);
     json j = {{"sensor_id", sensor}, {"channels", ids}};
-    j.update(CombinationToJson(e, passes, settings.sensor));
+    j.update(CombinationToJson(combined.estimate, passes, settings.sensor));
+    if (core::ModelsPointing(settings.sensor)) {
+      j["pointing_model"] = combined.model
+                                ? PointingModelToJson(*combined.model, settings.sensor.pointing)
+                                : json(nullptr);
+    }
     sensors.push_back(std::move(j));
   }
   return {{"channels", channels}, {"sensors", sensors}};

@@ -130,6 +130,16 @@ void RegisterEstimateCommand(CLI::App& app, int* exit_code) {
                   "bias (inverse-variance mean). (10 arcsec)^2 per day = 2.7e-14")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--pointing-terms", args->pointing_terms,
+                  "each sensor's pointing model (docs/method.md §10): comma-separated terms of "
+                  "s_beta, refraction, flexure, collimation, axis_skew (alt-az sensors), fitted "
+                  "over the bins of its ok passes; beyond s_beta each sensor gains "
+                  "\"pointing_model\"")
+      ->capture_default_str();
+  cmd->add_option("--pointing-candidates", args->pointing_candidates,
+                  "terms added to --pointing-terms only when a likelihood-ratio test at 1e-3 asks "
+                  "for them (same names); \"\" = none")
+      ->capture_default_str();
   cmd->add_option("--sensor-map", args->sensor_map,
                   "JSON file {\"CHANNEL_ID\": \"SENSOR_ID\", ...}: channels assigned to sensors "
                   "explicitly; others belong to the part of their id before the first '/'");

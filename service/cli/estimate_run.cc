@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "cli/corrected_writer.h"
+#include "common/pointing_terms.h"
 #include "config/service_config.h"
 #include "io/tdm_reader.h"
 #include "io/tdm_writer.h"
@@ -109,6 +110,19 @@ bool MakeEstimateSettings(const EstimateArgs& args, bool beta_declared, bool alp
   settings->passes.gap_ns = static_cast<std::int64_t>(std::llround(args.pass_gap_s * 1e9));
   settings->passes.max_pass_bins = args.max_pass_bins;
   settings->sensor.process_noise_rad2_per_s = args.sensor_process_noise_rad2_per_s;
+  {
+    std::string error;
+    if (!ParsePointingTerms(args.pointing_terms, &settings->sensor.pointing.terms, &error) ||
+        !ParsePointingTerms(args.pointing_candidates, &settings->sensor.pointing.candidates,
+                            &error)) {
+      std::fprintf(stderr, "estimate: %s\n", error.c_str());
+      return false;
+    }
+    if (settings->sensor.pointing.terms.Count() == 0) {
+      std::fprintf(stderr, "estimate: --pointing-terms names no term (s_beta at least)\n");
+      return false;
+    }
+  }
   settings->sensor_map = std::move(sensor_map);
   settings->default_sigma_beta_rad = args.sigma_beta_arcsec * core::kArcsecToRad;
   settings->default_sigma_alpha_rad = args.sigma_alpha_arcsec * core::kArcsecToRad;

@@ -35,6 +35,8 @@ struct EstimateArgs {
   double pass_gap_s = 60.0;
   std::size_t max_pass_bins = core::PassConfig{}.max_pass_bins;
   double sensor_process_noise_rad2_per_s = 0.0;
+  std::string pointing_terms = "s_beta";
+  std::string pointing_candidates;
   std::string sensor_map;
   std::string corrected_out;
   std::string station;

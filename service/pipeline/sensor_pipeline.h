@@ -7,17 +7,22 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
+#include <optional>
 #include <span>
+#include <vector>
 
 #include "goniobias/core/compensation.h"
 #include "goniobias/core/pass.h"
+#include "goniobias/core/pointing_model.h"
 #include "goniobias/core/sensor_estimate.h"
 
 namespace goniobias::service {
 
 class SensorPipeline {
  public:
-  explicit SensorPipeline(const core::SensorCombinerConfig& config) : combiner_(config) {}
+  explicit SensorPipeline(const core::SensorCombinerConfig& config)
+      : config_(config), combiner_(config) {}
 
   // A restart: the stored passes replayed in their label order (the combiner is deterministic, so
   // the same config gives the state before the restart), and the labels and the estimate
@@ -37,8 +42,24 @@ class SensorPipeline {
   // The latest estimate as a correction (valid once a pass had status ok), for compensation.
   [[nodiscard]] const core::CorrectionEstimate& correction() const { return correction_; }
 
+  // The pointing model (core::ModelsPointing configs only): refitted in Add over the bins of the
+  // newest max_model_passes passes (any status: see Add), once there is one; nullopt before, and
+  // always with s_beta alone. Its cost is the fit's (bench/pointing_benchmark.cc: 0.2 s at 1,000
+  // passes); its memory the bins kept, up to max_model_passes x max_pass_bins samples.
+  [[nodiscard]] const std::optional<core::PointingFit>& model() const { return model_; }
+  [[nodiscard]] std::size_t model_passes() const { return model_bins_.size(); }
+
  private:
+  void Refit();
+
+  core::SensorCombinerConfig config_;
   core::SensorCombiner combiner_;
+  struct ModelPass {
+    std::int64_t t_first_ns = 0;
+    std::vector<core::Sample> bins;
+  };
+  std::deque<ModelPass> model_bins_;  // oldest first
+  std::optional<core::PointingFit> model_;
   int next_pass_id_ = 0;
   std::uint64_t seq_ = 0;
   core::CorrectionEstimate correction_;

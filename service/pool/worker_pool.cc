@@ -58,6 +58,8 @@ WorkerPool::WorkerPool(const PoolOptions& options, EstimateSink* sink)
       throw std::invalid_argument("pool: passes.idle_timeout_ms must be >= 0");
     }
     options_.passes.config.estimator = options_.channel.estimator;
+    // The sensor's pointing model refits over its passes' bins.
+    options_.passes.config.keep_bins = core::ModelsPointing(options_.passes.sensor);
     // A channel's window never spans two passes (core/channel_estimator.h).
     if (options_.channel.pass_gap_ns == 0) options_.channel.pass_gap_ns = pc.gap_ns;
     pass_rules_ = {options_.passes.config, false, options_.passes.max_pass_samples};

@@ -55,6 +55,9 @@ struct PassConfig {
   double split_false_alarm = 1e-7;  // per scan, on planar data (chi-square(3) quantile)
   int max_manoeuvres_per_pass = 8;  // nested splits handled per pass
   EstimatorOptions estimator;       // the per-pass estimate
+  // Hand each closed pass's bins out with its estimate (PassEstimate::bins): the sensor's
+  // pointing model refits over them (pointing_model.h). Off: no copy is made.
+  bool keep_bins = false;
 };
 
 enum class PassEnd : std::uint8_t {
@@ -81,7 +84,8 @@ struct PassEstimate {
   int n_bins = 0;                  // points the estimate was computed from
   int bin_size = 1;                // raw samples in its largest bin (1: unbinned)
   PassEnd end = PassEnd::kOpen;
-  BiasEstimate estimate;  // over the whole pass
+  BiasEstimate estimate;     // over the whole pass
+  std::vector<Sample> bins;  // the points the estimate came from, when PassConfig::keep_bins
   [[nodiscard]] std::int64_t mid_t_ns() const { return t_first_ns + (t_last_ns - t_first_ns) / 2; }
 };
 

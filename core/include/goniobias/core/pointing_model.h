@@ -42,6 +42,7 @@
 #include <array>
 #include <cstdint>
 #include <initializer_list>
+#include <optional>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -73,6 +74,14 @@ constexpr std::string_view ToString(PointingTerm t) {
       return "axis_skew";
   }
   return "unknown";
+}
+
+// The term of a stable name (ToString), if any.
+constexpr std::optional<PointingTerm> PointingTermFromName(std::string_view name) {
+  for (int i = 0; i < kPointingTermCount; ++i) {
+    if (ToString(static_cast<PointingTerm>(i)) == name) return static_cast<PointingTerm>(i);
+  }
+  return std::nullopt;
 }
 
 // A set of terms as a bit mask (bit i = PointingTerm(i)).

@@ -33,6 +33,7 @@
 
 #include "goniobias/core/estimator.h"
 #include "goniobias/core/pass.h"
+#include "goniobias/core/pointing_model.h"
 
 namespace goniobias::core {
 
@@ -40,7 +41,18 @@ struct SensorCombinerConfig {
   double process_noise_rad2_per_s = 0.0;  // q: variance growth of S per second (0 = constant)
   double pass_false_alarm = 1e-3;         // per-pass innovation gate (chi-square(1))
   double consistency_false_alarm = 1e-3;  // the sensor's chi-square test over its passes
+  // The sensor's pointing model (pointing_model.h). Beyond s_beta alone (the default, which fits
+  // nothing: the combiner above is that model), it is refitted over the bins of the sensor's ok
+  // passes, the newest max_model_passes, whenever a pass closes (service/pipeline).
+  PointingFitConfig pointing;
+  int max_model_passes = 1000;
 };
+
+// True when `config` asks for more than s_beta alone: the passes then keep their bins.
+inline bool ModelsPointing(const SensorCombinerConfig& config) {
+  return config.pointing.terms != PointingTermSet{PointingTerm::kSBeta} ||
+         config.pointing.candidates.Count() > 0;
+}
 
 enum class SensorStatus : std::uint8_t {
   kOk,            // the passes agree within their sigmas
