@@ -15,10 +15,10 @@
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 #include <vector>
 
+#include "integration/netns_lab.h"
 #include "integration/process_util.h"
 
 namespace goniobias::service {
@@ -27,125 +27,11 @@ namespace {
 using nlohmann::json;
 using std::chrono::seconds;
 using testing::Child;
+using testing::kIp;
+using testing::NetnsLab;
 
 const std::string kExe = GONIOBIAS_EXE;
-const std::string kIp = "/usr/sbin/ip";
 const std::string kDiscoveryServer = "/usr/bin/fast-discovery-server";
-
-// Runs a short command to completion; returns its exit code (-1 on timeout) and keeps stderr.
-int Run(const std::vector<std::string>& args, const std::string& dir, std::string* err = nullptr) {
-  Child c(args, dir + "/cmd.out", dir + "/cmd.err");
-  const int rc = c.Wait(seconds(20)).value_or(-1);
-  if (err != nullptr) *err = c.Stderr() + c.Stdout();
-  return rc;
-}
-
-// Hosts 10.231.0.<i+1>/24, namespace <prefix>-<name>, each with eth0 on a bridge in <prefix>-br.
-class NetnsLab {
- public:
-  NetnsLab(const std::vector<std::string>& hosts, const std::string& dir)
-      : prefix_(
-            "gb" + std::to_string(::getpid()) + "x" +
-            std::to_string(std::chrono::steady_clock::now().time_since_epoch().count() % 100000)),
-        dir_(dir) {
-    RemoveStale();
-    if (!Add(prefix_ + "-br")) return;
-    const std::string br = prefix_ + "-br";
-    if (!Ok({kIp, "-n", br, "link", "set", "lo", "up"}) ||
-        !Ok({kIp, "-n", br, "link", "add", "br0", "type", "bridge"}) ||
-        !Ok({kIp, "-n", br, "link", "set", "br0", "up"})) {
-      return;
-    }
-    for (std::size_t i = 0; i < hosts.size(); ++i) {
-      const std::string ns = prefix_ + "-" + hosts[i];
-      const std::string addr = "10.231.0." + std::to_string(i + 1);
-      const std::string v = "v" + std::to_string(i);
-      if (!Add(ns) ||
-          !Ok({kIp, "-n", br, "link", "add", v, "type", "veth", "peer", "name", "eth0", "netns",
-               ns}) ||
-          !Ok({kIp, "-n", br, "link", "set", v, "master", "br0", "up"}) ||
-          !Ok({kIp, "-n", ns, "addr", "add", addr + "/24", "dev", "eth0"}) ||
-          !Ok({kIp, "-n", ns, "link", "set", "eth0", "multicast", "off", "up"}) ||
-          !Ok({kIp, "-n", ns, "link", "set", "lo", "up"})) {
-        return;
-      }
-      ns_[hosts[i]] = ns;
-      addr_[hosts[i]] = addr;
-    }
-    ok_ = true;
-  }
-  ~NetnsLab() {
-    // Reverse order; deleting a namespace also deletes its end of every veth pair.
-    for (auto it = created_.rbegin(); it != created_.rend(); ++it) {
-      Run({kIp, "netns", "del", *it}, dir_);
-    }
-  }
-  NetnsLab(const NetnsLab&) = delete;
-  NetnsLab& operator=(const NetnsLab&) = delete;
-
-  bool ok() const { return ok_; }
-  const std::string& error() const { return error_; }
-  const std::string& ns(const std::string& host) const { return ns_.at(host); }
-  const std::string& addr(const std::string& host) const { return addr_.at(host); }
-
-  // argv that runs `args` inside host's namespace with `env` (NAME=VALUE) set.
-  std::vector<std::string> Exec(const std::string& host, const std::vector<std::string>& env,
-                                const std::vector<std::string>& args) const {
-    std::vector<std::string> a = {kIp, "netns", "exec", ns(host), "env"};  // ip execs, no fork
-    a.insert(a.end(), env.begin(), env.end());
-    a.insert(a.end(), args.begin(), args.end());
-    return a;
-  }
-
-  // Bytes received on host's eth0 (from `ip -s -j link`), or -1.
-  double RxBytes(const std::string& host) const {
-    std::string out;
-    if (Run({kIp, "-n", ns(host), "-s", "-j", "link", "show", "eth0"}, dir_, &out) != 0) return -1;
-    const json j = json::parse(out.substr(out.find('[')), nullptr, false);
-    if (j.is_discarded() || j.empty()) return -1;
-    return j[0].at("stats64").at("rx").at("bytes").get<double>();
-  }
-
- private:
-  // Namespaces of earlier runs whose test process died without its destructors (SIGKILL, a
-  // crash): named gb<pid>x..., removed when that pid no longer exists.
-  void RemoveStale() {
-    std::string out;
-    if (Run({kIp, "netns", "list"}, dir_, &out) != 0) return;
-    std::istringstream in(out);
-    std::string name;
-    while (in >> name) {
-      if (name.rfind("gb", 0) != 0) continue;
-      const auto x = name.find('x');
-      if (x == std::string::npos || x == 2) continue;
-      const std::string pid = name.substr(2, x - 2);
-      if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
-      if (std::filesystem::exists("/proc/" + pid)) continue;
-      Run({kIp, "netns", "del", name}, dir_);
-    }
-  }
-
-  bool Add(const std::string& ns) {
-    std::string err;
-    if (Run({kIp, "netns", "add", ns}, dir_, &err) != 0) {
-      error_ = "ip netns add " + ns + ": " + err;
-      return false;
-    }
-    created_.push_back(ns);
-    return true;
-  }
-  bool Ok(const std::vector<std::string>& args) {
-    std::string err;
-    if (Run(args, dir_, &err) == 0) return true;
-    error_ = args[3] + " ...: " + err;
-    return false;
-  }
-
-  std::string prefix_, dir_, error_;
-  bool ok_ = false;
-  std::vector<std::string> created_;
-  std::map<std::string, std::string> ns_, addr_;
-};
 
 // 60 channels: the service in one namespace, the simulator in another, the discovery server in a
 // third, the monitor in a fourth. Every channel's final estimate within 4 sigma of the truth, the
