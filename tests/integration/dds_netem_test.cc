@@ -91,7 +91,11 @@ constexpr const char* kSimSeed = "20261224";
 // channels at 25 Hz for 10 s in batches of kBatch: 250 samples, 25 datagrams per channel, one
 // datagram every ~17 ms out of the simulator, so a 50 ms jitter lets most of them be overtaken
 // (as a congested link does). `writer_history` > 0: the simulator's writer is RELIABLE and keeps
-// that many samples per channel, the service reads RELIABLE (dds.refill_history_depth).
+// that many samples per channel, the service reads RELIABLE (dds.refill_history_depth), and the
+// simulator stays 3 s after its last write: it does not wait for acknowledgments, and its last
+// samples may need repair rounds over both impaired directions (heartbeat 50 ms, each way
+// 25 +- 50 ms, 5 % loss per try; with the default 200 ms one run of four lost 14 channels' last
+// datagram).
 void RunOverImpairedLinks(const std::string& name, int writer_history, NetemRun* out) {
   if (::geteuid() != 0) GTEST_SKIP() << "needs root for ip netns and tc (CAP_NET_ADMIN)";
   if (!std::filesystem::exists(testing::kIp)) GTEST_SKIP() << testing::kIp << " not found";
@@ -149,6 +153,8 @@ void RunOverImpairedLinks(const std::string& name, int writer_history, NetemRun*
                       kSimSeed,
                       "--writer-history",
                       std::to_string(writer_history),
+                      "--linger-ms",
+                      writer_history > 0 ? "3000" : "200",
                       "--wait-match-s",
                       "30",
                       "--truth-out",
