@@ -20,7 +20,9 @@
 // * the RELIABLE estimate topic arrives whole: the monitor sees every channel's estimate_seq from
 //   1 to the estimates_published of its final ChannelStatus;
 // * with reliable input (a writer that keeps its samples, the service reading RELIABLE) the same
-//   link costs nothing: every sample arrives once, no gap.
+//   link costs nothing: every sample arrives once, no gap;
+// * the publisher's own swaps and repeats, through the same lossy link, are each counted once by
+//   their own counter (seq_reordered, duplicate_seq), never more than were injected.
 //
 // Needs root; skipped with the reason where the lab, or both netem and NFQUEUE, are missing.
 // Fixed seeds (truth, noise, the user-space impairer's draws); which datagrams the jitter lets be
@@ -74,17 +76,20 @@ struct NetemRun {
   std::string log;
   LinkCounts to_service, to_monitor;
   std::string how;
+  bool faults = false;  // the simulator also reordered, repeated and skipped samples itself
 };
 
 // Totals over the channels of a run, after the checks every run must pass.
 struct NetemTotals {
   std::uint64_t sent = 0, received = 0, gaps = 0, reordered = 0, duplicates = 0, not_seen = 0;
   std::uint64_t checked = 0, seq_missing = 0;
+  std::uint64_t injected_duplicate = 0, injected_reordered = 0;  // by the simulator
   double worst_z = 0;
 };
 
 constexpr int kChannels = 24;
 constexpr std::uint64_t kBatch = 10;
+constexpr std::uint64_t kSeqsPerChannel = 250;  // 25 Hz for 10 s: one seq per tick
 constexpr const char* kSimSeed = "20261224";
 
 // The lab, both impaired links, discovery server, serve, monitor and a simulator of kChannels
@@ -94,9 +99,10 @@ constexpr const char* kSimSeed = "20261224";
 // that many samples per channel, the service reads RELIABLE (dds.refill_history_depth), and the
 // simulator stays 3 s after its last write: it does not wait for acknowledgments, and its last
 // samples may need repair rounds over both impaired directions (heartbeat 50 ms, each way
-// 25 +- 50 ms, 5 % loss per try; with the default 200 ms one run of four lost 14 channels' last
-// datagram).
-void RunOverImpairedLinks(const std::string& name, int writer_history, NetemRun* out) {
+// 25 +- 50 ms, 5 % loss per try; with the default 200 ms one run of three lost 14 datagrams at the
+// channels' tails). `faults` (simulate --faults) on every channel at 8 % when not empty.
+void RunOverImpairedLinks(const std::string& name, int writer_history, const std::string& faults,
+                          NetemRun* out) {
   if (::geteuid() != 0) GTEST_SKIP() << "needs root for ip netns and tc (CAP_NET_ADMIN)";
   if (!std::filesystem::exists(testing::kIp)) GTEST_SKIP() << testing::kIp << " not found";
   if (!std::filesystem::exists(kDiscoveryServer)) {
@@ -113,6 +119,7 @@ void RunOverImpairedLinks(const std::string& name, int writer_history, NetemRun*
   const ImpairedLink estimates_link(lab, "svc", "mon", 1, LinkImpairment{.seed = 20261226});
   ASSERT_TRUE(estimates_link.ok()) << estimates_link.error();
   out->how = samples_link.how();
+  out->faults = !faults.empty();
   {
     std::ofstream cfg(dir + "/config.json");
     cfg << R"({"dds": {"refill_history_depth": )" << writer_history << "}}";
@@ -134,33 +141,36 @@ void RunOverImpairedLinks(const std::string& name, int writer_history, NetemRun*
                {kExe, "monitor", "--domain", std::to_string(domain), "--profile", "goniobias_udp",
                 "--json", "--status", "--until-shutdown", "--duration-s", "120"}),
       dir + "/monitor.out", dir + "/monitor.err");
-  Child sim(lab.Exec("sim", env,
-                     {kExe,
-                      "simulate",
-                      "--domain",
-                      std::to_string(domain),
-                      "--profile",
-                      "goniobias_udp",
-                      "--channels",
-                      std::to_string(kChannels),
-                      "--rate-hz",
-                      "25",
-                      "--duration-s",
-                      "10",
-                      "--batch",
-                      std::to_string(kBatch),
-                      "--seed",
-                      kSimSeed,
-                      "--writer-history",
-                      std::to_string(writer_history),
-                      "--linger-ms",
-                      writer_history > 0 ? "3000" : "200",
-                      "--wait-match-s",
-                      "30",
-                      "--truth-out",
-                      dir + "/truth.json",
-                      "--no-truth-stdout"}),
-            dir + "/sim.out", dir + "/sim.err");
+  std::vector<std::string> sim_args = {kExe,
+                                       "simulate",
+                                       "--domain",
+                                       std::to_string(domain),
+                                       "--profile",
+                                       "goniobias_udp",
+                                       "--channels",
+                                       std::to_string(kChannels),
+                                       "--rate-hz",
+                                       "25",
+                                       "--duration-s",
+                                       "10",
+                                       "--batch",
+                                       std::to_string(kBatch),
+                                       "--seed",
+                                       kSimSeed,
+                                       "--writer-history",
+                                       std::to_string(writer_history),
+                                       "--linger-ms",
+                                       writer_history > 0 ? "3000" : "200",
+                                       "--wait-match-s",
+                                       "30",
+                                       "--truth-out",
+                                       dir + "/truth.json",
+                                       "--no-truth-stdout"};
+  if (out->faults) {
+    sim_args.insert(sim_args.end(), {"--faults", faults, "--fault-channels",
+                                     std::to_string(kChannels), "--fault-rate", "0.08"});
+  }
+  Child sim(lab.Exec("sim", env, sim_args), dir + "/sim.out", dir + "/sim.err");
   ASSERT_EQ(sim.Wait(seconds(60)).value_or(-1), 0) << sim.Stderr() << serve.Stderr();
   out->to_service = samples_link.Counts();
   serve.Signal(SIGTERM);
@@ -207,24 +217,32 @@ NetemTotals CheckRun(const NetemRun& run) {
     std::uint64_t rejected = 0;
     for (const auto& [k, v] : r.items()) rejected += v.get<std::uint64_t>();
     const std::uint64_t n_sent = U64(t, "samples_sent"), n_received = U64(s, "samples_received");
-    const std::uint64_t n_gaps = U64(s, "seq_gaps");
+    const std::uint64_t n_gaps = U64(s, "seq_gaps"), n_dup = U64(r, "duplicate_seq");
     EXPECT_EQ(n_received, U64(s, "samples_accepted") + rejected) << id << ": " << s.dump();
-    // Nothing counted twice: what arrived and what is known missing fit in what was sent, and
-    // both the gaps and the missing head and tail are whole datagrams.
-    if (n_received + n_gaps > n_sent) {
-      ADD_FAILURE() << id << ": received + seq_gaps > sent " << n_sent << ": " << s.dump();
+    // Nothing counted twice: the distinct seqs that arrived and the ones known missing fit in the
+    // seqs the simulator used, one per tick (a repeat re-sends a used one, a dropout or a swapped
+    // sample still held at the end uses one unsent).
+    const json& inj = t.at("injected");
+    if (n_dup > n_received || n_received - n_dup + n_gaps > kSeqsPerChannel) {
+      ADD_FAILURE() << id << ": received - duplicate_seq + seq_gaps > " << kSeqsPerChannel
+                    << " seqs used: " << s.dump() << " " << t.dump();
       continue;
     }
-    EXPECT_EQ(n_gaps % kBatch, 0u) << id << ": " << s.dump();
-    EXPECT_EQ((n_sent - n_received - n_gaps) % kBatch, 0u) << id << ": " << s.dump();
+    if (!run.faults) {  // a datagram holds kBatch seqs: gaps and the unseen head and tail are whole
+      EXPECT_EQ(n_gaps % kBatch, 0u) << id << ": " << s.dump();
+      EXPECT_EQ(n_sent, kSeqsPerChannel) << id;
+      EXPECT_EQ((n_sent - n_received - n_gaps) % kBatch, 0u) << id << ": " << s.dump();
+    }
     EXPECT_EQ(U64(r, "time_backwards"), 0u) << id << ": " << s.dump();
     EXPECT_LE(U64(r, "out_of_order"), U64(s, "seq_reordered")) << id << ": " << s.dump();
     n.sent += n_sent;
     n.received += n_received;
     n.gaps += n_gaps;
     n.reordered += U64(s, "seq_reordered");
-    n.duplicates += U64(r, "duplicate_seq");
-    n.not_seen += n_sent - n_received - n_gaps;
+    n.duplicates += n_dup;
+    n.not_seen += kSeqsPerChannel - (n_received - n_dup) - n_gaps;
+    n.injected_duplicate += U64(inj, "duplicate");
+    n.injected_reordered += U64(inj, "reordered");
 
     if (run.estimates.count(id) == 0) {
       ADD_FAILURE() << id << " has no estimate";
@@ -282,7 +300,7 @@ NetemTotals CheckRun(const NetemRun& run) {
 TEST(DdsNetem,
      BestEffortInputCountsEachLostOrOvertakenDatagramOnceAsGapsWithEstimatesWithin4Sigma) {
   NetemRun run;
-  RunOverImpairedLinks("netem_best_effort", 0, &run);
+  RunOverImpairedLinks("netem_best_effort", 0, "", &run);
   if (IsSkipped() || HasFatalFailure()) return;
   const NetemTotals n = CheckRun(run);
   const LinkCounts& link = run.to_service;
@@ -307,7 +325,7 @@ TEST(DdsNetem,
 // loses nothing the service could have had. Every sample arrives once and in order.
 TEST(DdsNetem, ReliableInputArrivesWholeOverTheSameLinkWithEstimatesWithin4Sigma) {
   NetemRun run;
-  RunOverImpairedLinks("netem_reliable", 300, &run);
+  RunOverImpairedLinks("netem_reliable", 300, "", &run);
   if (IsSkipped() || HasFatalFailure()) return;
   const NetemTotals n = CheckRun(run);
   EXPECT_EQ(n.received, n.sent);
@@ -316,6 +334,27 @@ TEST(DdsNetem, ReliableInputArrivesWholeOverTheSameLinkWithEstimatesWithin4Sigma
   EXPECT_EQ(n.duplicates, 0u);
   EXPECT_EQ(U64(run.service, "dds_samples_lost"), 0u) << run.service.dump();
   EXPECT_GT(run.to_service.dropped, 0u);
+}
+
+// The publisher's own faults through the same lossy link (simulate --faults reorder,dup,dropout at
+// 8 % on every channel): what arrives of them is still counted by its own counter, once. A repeat
+// is duplicate_seq (never a gap, never a second receipt of a new seq), a swapped sample that
+// arrives after its successor is seq_reordered and refused out_of_order; neither exceeds what the
+// simulator injected.
+TEST(DdsNetem, PublisherReorderingAndRepeatsOverTheLossyLinkAreEachCountedOnceByTheirOwnCounter) {
+  NetemRun run;
+  RunOverImpairedLinks("netem_faults", 0, "reorder,dup,dropout", &run);
+  if (IsSkipped() || HasFatalFailure()) return;
+  const NetemTotals n = CheckRun(run);
+  EXPECT_GT(n.gaps, 0u);
+  EXPECT_GT(n.duplicates, 0u);
+  EXPECT_LE(n.duplicates, n.injected_duplicate);
+  EXPECT_GT(n.reordered, 0u);
+  // A repeat whose original was lost can arrive after a later seq: late, not a duplicate.
+  EXPECT_LE(n.reordered, n.injected_reordered + n.injected_duplicate);
+  std::printf("[ info ] injected by the simulator: %llu repeats, %llu swapped\n",
+              static_cast<unsigned long long>(n.injected_duplicate),
+              static_cast<unsigned long long>(n.injected_reordered));
 }
 
 }  // namespace
