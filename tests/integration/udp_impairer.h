@@ -29,10 +29,13 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <future>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <queue>
 #include <random>
@@ -44,6 +47,9 @@
 #include "integration/netns_lab.h"
 
 namespace goniobias::service::testing {
+
+inline const std::string kTc = "/usr/sbin/tc";
+inline const std::string kIptables = "/usr/sbin/iptables";
 
 struct LinkImpairment {
   double loss = 0.05;       // probability a datagram is dropped
@@ -294,16 +300,23 @@ class ImpairedLink {
     const auto pct = [](double share) { return std::to_string(share * 100.0) + "%"; };
     const auto ms = [](double v) { return std::to_string(v) + "ms"; };
     std::string out;
-    if (lab.RunIn(host,
-                  {"/usr/sbin/tc", "qdisc", "add", "dev", "eth0", "root", "netem", "loss",
-                   pct(spec.loss), "delay", ms(spec.delay_ms), ms(spec.jitter_ms), "distribution",
-                   "normal", "duplicate", pct(spec.duplicate), "reorder", pct(spec.reorder)},
-                  &out) == 0) {
+    if (!std::filesystem::exists(kTc)) {
+      netem_error_ = kTc + " not found (iproute2)";
+    } else if (lab.RunIn(
+                   host,
+                   {kTc, "qdisc", "add", "dev", "eth0", "root", "netem", "loss", pct(spec.loss),
+                    "delay", ms(spec.delay_ms), ms(spec.jitter_ms), "distribution", "normal",
+                    "duplicate", pct(spec.duplicate), "reorder", pct(spec.reorder)},
+                   &out) == 0) {
       netem_ = true;
       how_ = "tc netem";
       return;
     }
-    netem_error_ = out;
+    if (netem_error_.empty()) netem_error_ = Trim(out);
+    if (!std::filesystem::exists(kIptables)) {
+      error_ = "tc netem: " + netem_error_ + "; " + kIptables + " not found";
+      return;
+    }
     const std::string every = std::to_string(std::max(1L, std::lround(1.0 / spec.duplicate)));
     impairer_ = std::make_unique<NfqueueImpairer>(lab.NetnsPath(host), queue, spec);
     if (!impairer_->ok()) {
@@ -311,37 +324,19 @@ class ImpairedLink {
       return;
     }
     // The TEE rule comes first: its copy passes through the queue like the original.
-    if (lab.RunIn(host,
-                  {"/usr/sbin/iptables",
-                   "-A",
-                   "OUTPUT",
-                   "-o",
-                   "eth0",
-                   "-p",
-                   "udp",
-                   "-d",
-                   lab.addr(peer),
-                   "-m",
-                   "statistic",
-                   "--mode",
-                   "nth",
-                   "--every",
-                   every,
-                   "--packet",
-                   "0",
-                   "-j",
-                   "TEE",
-                   "--gateway",
-                   lab.addr(peer)},
+    if (lab.RunIn(host, {kIptables, "-A",        "OUTPUT",       "-o",       "eth0",      "-p",
+                         "udp",     "-d",        lab.addr(peer), "-m",       "statistic", "--mode",
+                         "nth",     "--every",   every,          "--packet", "0",         "-j",
+                         "TEE",     "--gateway", lab.addr(peer)},
                   &out) != 0 ||
         lab.RunIn(host,
-                  {"/usr/sbin/iptables", "-A", "OUTPUT", "-o", "eth0", "-p", "udp", "-j", "NFQUEUE",
+                  {kIptables, "-A", "OUTPUT", "-o", "eth0", "-p", "udp", "-j", "NFQUEUE",
                    "--queue-num", std::to_string(queue)},
                   &out) != 0) {
       error_ = "tc netem: " + netem_error_ + "; iptables: " + out;
       return;
     }
-    how_ = "user-space impairer (NFQUEUE; this kernel has no netem: " + Trim(netem_error_) + ")";
+    how_ = "user-space impairer (NFQUEUE; this kernel has no netem: " + netem_error_ + ")";
   }
 
   bool ok() const { return error_.empty(); }
@@ -354,8 +349,7 @@ class ImpairedLink {
     LinkCounts c;
     std::string out;
     if (netem_) {
-      if (lab_.RunIn(host_, {"/usr/sbin/tc", "-s", "-j", "qdisc", "show", "dev", "eth0"}, &out) ==
-          0) {
+      if (lab_.RunIn(host_, {kTc, "-s", "-j", "qdisc", "show", "dev", "eth0"}, &out) == 0) {
         const auto open = out.find('[');
         const nlohmann::json j = open == std::string::npos
                                      ? nlohmann::json()
@@ -371,7 +365,7 @@ class ImpairedLink {
     if (!impairer_) return c;
     c = impairer_->counts();
     // The TEE rule's packet count: the duplicates made.
-    if (lab_.RunIn(host_, {"/usr/sbin/iptables", "-L", "OUTPUT", "-v", "-x", "-n"}, &out) == 0) {
+    if (lab_.RunIn(host_, {kIptables, "-L", "OUTPUT", "-v", "-x", "-n"}, &out) == 0) {
       std::istringstream in(out);
       std::string line;
       while (std::getline(in, line)) {
