@@ -17,7 +17,7 @@ build_pkgs=(
   libspdlog-dev libfmt-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libsqlite3-dev
   libconcurrentqueue-dev libcpp-httplib-dev libcli11-dev libtinyxml2-dev
-  yamllint libxml2-utils iproute2 procps python3 gnuplot-nox openssl
+  yamllint libxml2-utils iproute2 iptables procps python3 gnuplot-nox openssl
 )
 runtime_pkgs=(libfastrtps2.9 libspdlog1.10 libcpp-httplib0.11 libtinyxml2-9 libsqlite3-0
   fastdds-tools
