@@ -4,8 +4,10 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 #include "app/security_flags.h"
+#include "common/pointing_terms.h"
 
 namespace goniobias::service {
 
@@ -76,6 +78,12 @@ void AddServeFlags(CLI::App* cmd, ServeFlags* flags) {
   cmd->add_option("--sensor-process-noise-rad2-per-s", flags->sensor_process_noise_rad2_per_s,
                   "random-walk variance rate of a sensor's S_beta across passes; 0 = constant "
                   "(sensors.process_noise_rad2_per_s)");
+  cmd->add_option("--pointing-terms", flags->pointing_terms,
+                  "each sensor's pointing model, as `estimate --pointing-terms`: comma-separated "
+                  "s_beta, refraction, flexure, collimation, axis_skew (sensors.pointing_terms)");
+  cmd->add_option("--pointing-candidates", flags->pointing_candidates,
+                  "terms a likelihood-ratio test may add, as `estimate --pointing-candidates` "
+                  "(sensors.pointing_candidates)");
   cmd->add_option("--compensation", flags->compensation,
                   "republish every accepted sample on CorrectedAngleSamples with beta - S_beta of "
                   "its sensor, else of its channel (compensation.enabled; true/false)");
@@ -117,6 +125,19 @@ ServiceConfig ResolveServeConfig(const ServeFlags& f) {
     cfg.sensors.process_noise_rad2_per_s = *f.sensor_process_noise_rad2_per_s;
   }
   if (f.store_dir) cfg.store.dir = *f.store_dir;
+  for (const auto& [flag, value, out, allow_empty] :
+       {std::tuple{"--pointing-terms", &f.pointing_terms, &cfg.sensors.pointing_terms, false},
+        std::tuple{"--pointing-candidates", &f.pointing_candidates,
+                   &cfg.sensors.pointing_candidates, true}}) {
+    if (!*value) continue;
+    std::string error;
+    core::PointingTermSet set;
+    if (!ParsePointingTerms(**value, &set, &error) || (!allow_empty && set.Count() == 0)) {
+      throw std::runtime_error(std::string(flag) + ": " +
+                               (error.empty() ? "names no term (s_beta at least)" : error));
+    }
+    *out = set;
+  }
   if (!f.sensor_map_file.empty()) {
     std::ifstream in(f.sensor_map_file);
     std::stringstream text;

@@ -35,6 +35,7 @@ struct ServeFlags {
   bool exclusive_ownership = false;  // true sets ownership.exclusive; false leaves the config's
   // Passes and sensors (passes.*, sensors.*).
   std::optional<double> pass_gap_s, sensor_process_noise_rad2_per_s;
+  std::optional<std::string> pointing_terms, pointing_candidates;  // sensors.pointing_*
   std::optional<std::int64_t> pass_idle_timeout_ms;
   std::optional<bool> passes;
   std::optional<bool> compensation;      // compensation.enabled

@@ -157,6 +157,8 @@ bool ParseServiceConfig(const std::string& json_text, ServiceConfig* c, std::str
     r.GetDouble("process_noise_rad2_per_s", &c->sensors.process_noise_rad2_per_s, 0.0, 1.0, false);
     r.GetDouble("pass_false_alarm", &c->sensors.pass_false_alarm, 0.0, 0.5, true);
     r.GetDouble("consistency_false_alarm", &c->sensors.consistency_false_alarm, 0.0, 0.5, true);
+    r.GetPointingTerms("pointing_terms", &c->sensors.pointing_terms, false);
+    r.GetPointingTerms("pointing_candidates", &c->sensors.pointing_candidates, true);
   });
   root.GetObject("checkpoint", [&](ObjectReader& r) {
     r.GetString("dir", &c->checkpoint.dir, true);

@@ -10,6 +10,7 @@
 #include "config/security.h"
 #include "config/station.h"
 #include "goniobias/core/channel_estimator.h"
+#include "goniobias/core/pointing_model.h"
 #include "goniobias/core/two_sensor.h"
 #include "pool/worker_pool.h"
 
@@ -94,6 +95,10 @@ struct SensorsConfig {
   double process_noise_rad2_per_s = 0.0;  // random walk of S_beta across passes; 0 = constant
   double pass_false_alarm = 1e-3;
   double consistency_false_alarm = 1e-3;
+  // Each sensor's pointing model (docs/sensors.md "Pointing model"): the terms fitted and the
+  // candidates a likelihood-ratio test may add; s_beta alone fits nothing beyond the combination.
+  core::PointingTermSet pointing_terms = {core::PointingTerm::kSBeta};
+  core::PointingTermSet pointing_candidates;
 };
 
 // Compensated angles (docs/service.md): every accepted sample republished on CorrectedAngleSamples

@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/pointing_terms.h"
 #include "config/service_config.h"
 
 namespace goniobias::service::config_internal {
@@ -88,6 +89,25 @@ class ObjectReader {
   }
 
   // An object of strings, e.g. {"CHANNEL": "SENSOR"}: every value a non-empty string.
+  // A comma-separated list of pointing-model terms (common/pointing_terms.h).
+  void GetPointingTerms(const char* key, core::PointingTermSet* out, bool allow_empty) {
+    const json* v = Take(key);
+    if (v == nullptr) return;
+    if (!v->is_string()) {
+      Error(key, "must be a string of comma-separated term names");
+      return;
+    }
+    std::string error;
+    core::PointingTermSet set;
+    if (!ParsePointingTerms(v->get<std::string>(), &set, &error)) {
+      Error(key, error);
+    } else if (!allow_empty && set.Count() == 0) {
+      Error(key, "names no term (s_beta at least)");
+    } else {
+      *out = set;
+    }
+  }
+
   void GetStringMap(const char* key, core::SensorMap* out) {
     const json* v = Take(key);
     if (v == nullptr) return;

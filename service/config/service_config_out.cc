@@ -5,6 +5,7 @@
 #include <string>
 #include <thread>
 
+#include "common/pointing_terms.h"
 #include "config/service_config.h"
 #include "config/service_config_internal.h"
 
@@ -42,6 +43,8 @@ PoolOptions ToPoolOptions(const ServiceConfig& c) {
   p.passes.idle_timeout_ms = c.passes.idle_timeout_ms;
   p.passes.sensor.process_noise_rad2_per_s = c.sensors.process_noise_rad2_per_s;
   p.passes.sensor.pass_false_alarm = c.sensors.pass_false_alarm;
+  p.passes.sensor.pointing.terms = c.sensors.pointing_terms;
+  p.passes.sensor.pointing.candidates = c.sensors.pointing_candidates;
   p.passes.sensor.consistency_false_alarm = c.sensors.consistency_false_alarm;
   p.compensation = c.compensation.enabled;
   if (c.passes.enabled) {
@@ -113,7 +116,9 @@ std::string ToJson(const ServiceConfig& c) {
   j["sensors"] = {{"map", sensor_map},
                   {"process_noise_rad2_per_s", c.sensors.process_noise_rad2_per_s},
                   {"pass_false_alarm", c.sensors.pass_false_alarm},
-                  {"consistency_false_alarm", c.sensors.consistency_false_alarm}};
+                  {"consistency_false_alarm", c.sensors.consistency_false_alarm},
+                  {"pointing_terms", PointingTermNames(c.sensors.pointing_terms)},
+                  {"pointing_candidates", PointingTermNames(c.sensors.pointing_candidates)}};
   j["compensation"] = {{"enabled", c.compensation.enabled}};
   j["store"] = {{"dir", c.store.dir}};
   json station_sensors = json::object();

@@ -7,6 +7,7 @@
 // NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE, and mapped in dds/wire.cc.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -217,6 +218,16 @@ struct SensorEstimateRecord {
   double joint_chi2_threshold = 0;
   double joint_s_beta_rad = 0, joint_sigma_s_beta_rad = 0;  // of the latest ok joint fit
   std::uint32_t joint_fits = 0, joint_fits_ok = 0;
+  // The pointing model (core::SensorEstimate::pointing; docs/sensors.md): status "" when the
+  // sensor models s_beta alone. Arrays in core::PointingTerm order, 0 where not estimated.
+  std::string pointing_status;
+  std::uint32_t pointing_estimated_mask = 0, pointing_held_mask = 0;
+  std::array<double, core::kPointingTermCount> pointing_terms_rad{}, pointing_sigmas_rad{};
+  std::array<double, core::kPointingTermCount * core::kPointingTermCount>
+      pointing_covariance_rad2{};
+  double pointing_chi2 = 0, pointing_chi2_threshold = 0;
+  std::uint64_t pointing_dof = 0;
+  std::uint32_t pointing_passes_used = 0;
   std::string publisher;  // reader side only, as in EstimateRecord
 };
 
@@ -260,15 +271,16 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(CorrectedSampleRecord, channel_id, sensor_id,
                                    beta_corrected_rad, sigma_beta_corrected_rad, source,
                                    estimate_id, estimate_seq, estimate_t_ns, estimate_s_beta_rad,
                                    estimate_sigma_s_beta_rad, publisher)
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorEstimateRecord, sensor_id, status, reason, s_beta_rad,
-                                   sigma_s_beta_rad, filter_sigma_s_beta_rad, passes_seen,
-                                   passes_used, consistency_chi2, consistency_dof,
-                                   consistency_threshold, n_disagreeing_passes, steps_detected,
-                                   step_t_ns, t_first_ns, t_last_ns, t_ns, estimate_seq,
-                                   published_t_ns, s_alpha_rad, sigma_s_alpha_rad, method,
-                                   joint_status, joint_reason, joint_partner_sensor_id, joint_chi2,
-                                   joint_dof, joint_chi2_threshold, joint_s_beta_rad,
-                                   joint_sigma_s_beta_rad, joint_fits, joint_fits_ok, publisher)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(
+    SensorEstimateRecord, sensor_id, status, reason, s_beta_rad, sigma_s_beta_rad,
+    filter_sigma_s_beta_rad, passes_seen, passes_used, consistency_chi2, consistency_dof,
+    consistency_threshold, n_disagreeing_passes, steps_detected, step_t_ns, t_first_ns, t_last_ns,
+    t_ns, estimate_seq, published_t_ns, s_alpha_rad, sigma_s_alpha_rad, method, joint_status,
+    joint_reason, joint_partner_sensor_id, joint_chi2, joint_dof, joint_chi2_threshold,
+    joint_s_beta_rad, joint_sigma_s_beta_rad, joint_fits, joint_fits_ok, pointing_status,
+    pointing_estimated_mask, pointing_held_mask, pointing_terms_rad, pointing_sigmas_rad,
+    pointing_covariance_rad2, pointing_chi2, pointing_dof, pointing_chi2_threshold,
+    pointing_passes_used, publisher)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(PassEstimateRecord, channel_id, pass_index, sensor_id,
                                    t_first_ns, t_last_ns, n_raw_samples, n_bins, bin_size, end,
                                    status, method, s_beta_rad, sigma_s_beta_rad,

@@ -68,6 +68,38 @@ core::PassEnd FromWire(idl::PassEnd e) {
 
 }  // namespace
 
+namespace {
+
+// A pointing model into the record: NaN-free, the covariance spread over all five terms.
+void ApplyPointingModel(const core::PointingFit& fit, SensorEstimateRecord* r) {
+  r->pointing_status = std::string(core::ToString(fit.status));
+  for (int t = 0; t < core::kPointingTermCount; ++t) {
+    const core::PointingTermResult& term = fit.term[static_cast<std::size_t>(t)];
+    if (term.state == core::TermState::kEstimated) {
+      r->pointing_estimated_mask |= 1u << t;
+      r->pointing_terms_rad[static_cast<std::size_t>(t)] = Finite(term.value_rad);
+      r->pointing_sigmas_rad[static_cast<std::size_t>(t)] = Finite(term.sigma_rad);
+    } else if (term.state != core::TermState::kNotModelled) {
+      r->pointing_held_mask |= 1u << t;
+    }
+  }
+  const std::size_t n = fit.estimated_order.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t j = 0; j < n; ++j) {
+      const auto ti = static_cast<std::size_t>(fit.estimated_order[i]);
+      const auto tj = static_cast<std::size_t>(fit.estimated_order[j]);
+      r->pointing_covariance_rad2[ti * core::kPointingTermCount + tj] =
+          Finite(fit.covariance_rad2[i * n + j]);
+    }
+  }
+  r->pointing_chi2 = Finite(fit.chi2);
+  r->pointing_dof = fit.dof > 0 ? static_cast<std::uint64_t>(fit.dof) : 0u;
+  r->pointing_chi2_threshold = Finite(fit.chi2_threshold);
+  r->pointing_passes_used = NonNegative(fit.passes_used);
+}
+
+}  // namespace
+
 SensorEstimateRecord ToRecord(std::string_view sensor_id, const core::SensorEstimate& e,
                               std::uint64_t estimate_seq, std::int64_t published_t_ns) {
   SensorEstimateRecord r;
@@ -90,6 +122,7 @@ SensorEstimateRecord ToRecord(std::string_view sensor_id, const core::SensorEsti
   r.t_ns = e.t_estimate_ns;
   r.estimate_seq = estimate_seq;
   r.published_t_ns = published_t_ns;
+  if (e.pointing) ApplyPointingModel(*e.pointing, &r);
   return r;
 }
 
@@ -163,6 +196,19 @@ void ToWire(const SensorEstimateRecord& r, idl::SensorBiasEstimate* w) {
   w->joint_sigma_s_beta_rad(joint_beta ? r.joint_sigma_s_beta_rad : 0.0);
   w->joint_fits(r.joint_fits);
   w->joint_fits_ok(r.joint_fits_ok);
+  Assign(w->pointing_status(), r.pointing_status);
+  w->pointing_estimated_mask(r.pointing_estimated_mask);
+  w->pointing_held_mask(r.pointing_held_mask);
+  for (std::size_t i = 0; i < r.pointing_terms_rad.size(); ++i) {
+    w->pointing_terms_rad()[i] = Finite(r.pointing_terms_rad[i]);
+    w->pointing_sigmas_rad()[i] = Finite(r.pointing_sigmas_rad[i]);
+  }
+  for (std::size_t i = 0; i < r.pointing_covariance_rad2.size(); ++i)
+    w->pointing_covariance_rad2()[i] = Finite(r.pointing_covariance_rad2[i]);
+  w->pointing_chi2(Finite(r.pointing_chi2));
+  w->pointing_dof(r.pointing_dof);
+  w->pointing_chi2_threshold(Finite(r.pointing_chi2_threshold));
+  w->pointing_passes_used(r.pointing_passes_used);
 }
 
 SensorEstimateRecord FromWire(const idl::SensorBiasEstimate& w) {
@@ -199,6 +245,19 @@ SensorEstimateRecord FromWire(const idl::SensorBiasEstimate& w) {
   r.joint_sigma_s_beta_rad = w.joint_sigma_s_beta_rad();
   r.joint_fits = w.joint_fits();
   r.joint_fits_ok = w.joint_fits_ok();
+  r.pointing_status = std::string(View(w.pointing_status()));
+  r.pointing_estimated_mask = w.pointing_estimated_mask();
+  r.pointing_held_mask = w.pointing_held_mask();
+  for (std::size_t i = 0; i < r.pointing_terms_rad.size(); ++i) {
+    r.pointing_terms_rad[i] = w.pointing_terms_rad()[i];
+    r.pointing_sigmas_rad[i] = w.pointing_sigmas_rad()[i];
+  }
+  for (std::size_t i = 0; i < r.pointing_covariance_rad2.size(); ++i)
+    r.pointing_covariance_rad2[i] = w.pointing_covariance_rad2()[i];
+  r.pointing_chi2 = w.pointing_chi2();
+  r.pointing_dof = w.pointing_dof();
+  r.pointing_chi2_threshold = w.pointing_chi2_threshold();
+  r.pointing_passes_used = w.pointing_passes_used();
   return r;
 }
 

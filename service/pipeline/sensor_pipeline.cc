@@ -27,9 +27,16 @@ core::SensorEstimate SensorPipeline::Add(const core::PassEstimate& pass) {
       model_bins_.pop_front();
     Refit();
   }
+  estimate.pointing = model_;
   correction_ = {estimate.status != core::SensorStatus::kNoPasses, estimate.s_beta_rad,
                  estimate.sigma_s_beta_rad, estimate.t_estimate_ns, seq_};
   return estimate;
+}
+
+core::SensorEstimate SensorPipeline::Estimate() const {
+  core::SensorEstimate e = combiner_.Estimate();
+  e.pointing = model_;
+  return e;
 }
 
 void SensorPipeline::Refit() {

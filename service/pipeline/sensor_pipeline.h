@@ -36,7 +36,8 @@ class SensorPipeline {
   // Allocates (the combiner keeps a record per pass; the estimate names disagreeing passes).
   core::SensorEstimate Add(const core::PassEstimate& pass);
 
-  [[nodiscard]] core::SensorEstimate Estimate() const { return combiner_.Estimate(); }
+  // The combiner's estimate, with the pointing model (model()) in its `pointing`.
+  [[nodiscard]] core::SensorEstimate Estimate() const;
   [[nodiscard]] std::uint64_t seq() const { return seq_; }  // estimates made: 1, 2, ...
   [[nodiscard]] int next_pass_id() const { return next_pass_id_; }
   // The latest estimate as a correction (valid once a pass had status ok), for compensation.

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "integration/process_util.h"
+#include "integration/station_replay.h"
 #include "integration/station_util.h"
 
 namespace goniobias::service {
@@ -36,38 +37,13 @@ constexpr double kArcsecPerRad = 206264.80624709636;
 using Channel = testing::StationChannel;
 using testing::ParseOrEmpty;
 
-// A monitor of every topic until the service's shutdown announcement.
 std::vector<std::string> MonitorArgs(int domain) {
-  return {kExe,       "monitor",   "--domain",         std::to_string(domain), "--json",
-          "--status", "--sensors", "--until-shutdown", "--duration-s",         "90"};
+  return testing::StationMonitorArgs(kExe, domain);
 }
-
-// The file replayed as fast as possible and unbatched: its rows arrive in time order (ties in the
-// file's order), the order in which offline the sensors take their passes.
 std::vector<std::string> ReplayArgs(const std::string& csv, int domain) {
-  return {kExe,
-          "replay",
-          "--input",
-          csv,
-          "--domain",
-          std::to_string(domain),
-          "--as-fast-as-possible",
-          "--batch",
-          "1",
-          "--wait-match-s",
-          "30"};
+  return testing::UnbatchedReplayArgs(kExe, csv, domain);
 }
-
-// The samples the service accepted, summed over the latest channel_status of each channel.
-std::uint64_t Accepted(const Child& monitor) {
-  std::map<std::string, std::uint64_t> accepted;
-  for (const json& j : ReadJsonLines(monitor.Stdout())) {
-    if (j.value("type", "") == "channel_status") accepted[j["channel_id"]] = j["samples_accepted"];
-  }
-  std::uint64_t n = 0;
-  for (const auto& [id, k] : accepted) n += k;
-  return n;
-}
+std::uint64_t Accepted(const Child& monitor) { return testing::AcceptedSamples(monitor); }
 
 // Two passes per channel (seed fixed): the station of station_util.h.
 std::string WriteNight(const std::string& path, const std::vector<Channel>& channels) {
@@ -269,13 +245,7 @@ TEST(SensorsLive, PassesReachTheSensorInTheOrderTheServiceClosesThem) {
   serve.Signal(SIGTERM);
   ASSERT_EQ(serve.Wait(seconds(20)), 0) << serve.Stderr();
   ASSERT_TRUE(monitor.Wait(seconds(30)).has_value()) << "monitor did not see the shutdown";
-  json live;
-  for (const json& j : ReadJsonLines(monitor.Stdout())) {
-    if (j.value("type", "") == "sensor_estimate" &&
-        (live.is_null() || live["estimate_seq"] < j["estimate_seq"])) {
-      live = j;
-    }
-  }
+  const json live = testing::LatestSensorEstimate(monitor);
   ASSERT_FALSE(live.is_null()) << "no live sensor estimate";
   const json& os = off["sensors"][0];
   EXPECT_EQ(live["passes_seen"], 4);

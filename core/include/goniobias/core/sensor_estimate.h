@@ -28,6 +28,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string_view>
 #include <vector>
 
@@ -98,6 +99,10 @@ struct SensorEstimate {
   std::int64_t step_t_ns = 0;  // first sample of the first pass after the latest step
   std::int64_t t_first_ns = 0, t_last_ns = 0;  // span of the passes used
   std::int64_t t_estimate_ns = 0;
+  // The sensor's pointing model after the same pass, when it models more than s_beta
+  // (SensorCombinerConfig::pointing): set by the service's sensor pipeline, never by the
+  // combiner, whose numbers above stay the s_beta-only combination.
+  std::optional<PointingFit> pointing;
 };
 
 class SensorCombiner {
