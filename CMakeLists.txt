@@ -17,6 +17,10 @@ option(GONIOBIAS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(GONIOBIAS_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(GONIOBIAS_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; instruments everything)" OFF)
 option(GONIOBIAS_SANITIZE "Sanitizer set: '', 'address' (ASan+UBSan) or 'thread' (TSan)" "")
+# Test suites as unity batches: a test file's cost is mostly GoogleTest's and nlohmann/json's
+# templates instantiated and optimised again in every file, so a batch of four compiles in about
+# half the time of its files alone (tests/CMakeLists.txt). The product's sources stay one per file.
+option(GONIOBIAS_UNITY_TESTS "Compile each GoogleTest suite in unity batches of 4 files" ON)
 
 set(GONIOBIAS_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 

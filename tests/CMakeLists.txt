@@ -19,6 +19,11 @@ function(goniobias_add_test name)
   target_compile_options(${name} PRIVATE ${GONIOBIAS_WARNINGS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main GTest::gmock)
+  # Unity batches (GONIOBIAS_UNITY_TESTS): test files of a suite share one translation unit, so a
+  # file's file-local names (anonymous namespace) must not clash with its neighbours'.
+  if(GONIOBIAS_UNITY_TESTS)
+    set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
+  endif()
   target_compile_definitions(${name} PRIVATE
     GONIOBIAS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     GONIOBIAS_BINARY_DIR="${PROJECT_BINARY_DIR}")

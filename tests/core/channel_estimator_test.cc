@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "goniobias/core/synthetic.h"
+#include "test_units.h"
 
 namespace goniobias::core {
 namespace {
@@ -164,7 +165,7 @@ TEST(ChannelEstimator, RestartEmptiesTheWindowForANewTimeline) {
 // Three passes of a station channel, 8 h apart, each 4-6 minutes at 1 Hz on its own plane (random
 // inclination 25-65 deg and node), 4" noise, a bias of -75".
 std::vector<Sample> ThreeStationPasses(unsigned seed) {
-  constexpr std::int64_t kSecondNs = 1'000'000'000LL;
+  using test_units::kSecondNs;
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<Sample> out;

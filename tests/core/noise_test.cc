@@ -19,7 +19,7 @@
 namespace goniobias::core {
 namespace {
 
-bool Flagged(EstimateStatus s) {
+bool IsFlagged(EstimateStatus s) {
   return s == EstimateStatus::kNonPlanar || s == EstimateStatus::kSegmented ||
          s == EstimateStatus::kModelSensitive;
 }
@@ -61,7 +61,7 @@ TEST(Noise, DeclaredAlphaNoiseFarAboveTheRealOneDoesNotFlagCleanPlanarChannels) 
       const BiasEstimate e = EstimateBias(samples);
       ASSERT_TRUE(HasEstimate(e.status)) << "n " << n << " channel " << c;
       ++trials;
-      if (Flagged(e.status)) {
+      if (IsFlagged(e.status)) {
         ++flagged;
         std::printf(
             "[ flagged  ] n %d channel %d: %s chi2/dof %.3f (thr %.3f) score %.2f lr %.2f "
@@ -104,7 +104,7 @@ TEST(Noise, FalseAlarmRateHoldsWhenTheDeclaredSigmaIsOffByTwoPerAxis) {
             MisDeclaredTrack(spec, true_beta, true_alpha, kb * true_beta, ka * true_alpha, rng);
         const BiasEstimate e = EstimateBias(samples);
         ASSERT_TRUE(HasEstimate(e.status)) << "seed " << seed << " cell " << kb << "," << ka;
-        flagged += Flagged(e.status);
+        flagged += IsFlagged(e.status);
       }
       std::printf("[ MC       ] declared/true beta %.1f alpha %.1f: %d of %d flagged\n", kb, ka,
                   flagged, kTrialsPerCell);

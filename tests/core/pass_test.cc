@@ -14,12 +14,13 @@
 #include "goniobias/core/fit.h"
 #include "goniobias/core/synthetic.h"
 #include "goniobias/core/synthetic_nonplanar.h"
+#include "test_units.h"
 
 namespace goniobias::core {
 namespace {
 
-constexpr std::int64_t kSecondNs = 1'000'000'000LL;
-constexpr std::int64_t kDayNs = 86'400 * kSecondNs;
+using test_units::kDayNs;
+using test_units::kSecondNs;
 
 // A station's passes: `n` passes of 4-6 minutes at 1 Hz, a few hours apart over days, each on its
 // own plane, 3-5 arcsec noise, one bias.

@@ -12,7 +12,7 @@
 namespace goniobias::core {
 namespace {
 
-PlanGeometry Geometry(double theta_deg, double arc_deg, int n) {
+PlanGeometry MakePlanGeometry(double theta_deg, double arc_deg, int n) {
   PlanGeometry g;
   g.inclination_rad = theta_deg * kDegToRad;
   g.arc_rad = arc_deg * kDegToRad;
@@ -21,7 +21,7 @@ PlanGeometry Geometry(double theta_deg, double arc_deg, int n) {
 }
 
 TEST(Plan, AchievableSigmaIsTheBoundAndScalesWithTheNoise) {
-  const PlanGeometry g = Geometry(30, 60, 201);
+  const PlanGeometry g = MakePlanGeometry(30, 60, 201);
   auto sut = PlanAchievableSigma(g, 10 * kArcsecToRad, 10 * kArcsecToRad);
   ASSERT_TRUE(sut.ok());
   PassGeometry pass;
@@ -35,7 +35,7 @@ TEST(Plan, AchievableSigmaIsTheBoundAndScalesWithTheNoise) {
 }
 
 TEST(Plan, MaxSensorNoiseInvertsTheAchievableSigma) {
-  const PlanGeometry g = Geometry(45, 40, 300);
+  const PlanGeometry g = MakePlanGeometry(45, 40, 300);
   auto sut = PlanMaxSensorNoise(g, 5 * kArcsecToRad, 3.0);
   ASSERT_TRUE(sut.ok());
   EXPECT_NEAR(sut->sigma_alpha_rad / sut->sigma_beta_rad, 3.0, 1e-12);
@@ -44,7 +44,7 @@ TEST(Plan, MaxSensorNoiseInvertsTheAchievableSigma) {
 }
 
 TEST(Plan, RateAndDurationGiveTheSampleCount) {
-  PlanGeometry g = Geometry(30, 60, 0);
+  PlanGeometry g = MakePlanGeometry(30, 60, 0);
   g.rate_hz = 2.0;
   g.duration_s = 100.0;
   EXPECT_EQ(PlanSamples(g), 201);
@@ -54,18 +54,19 @@ TEST(Plan, RateAndDurationGiveTheSampleCount) {
 }
 
 TEST(Plan, NamesWeakGeometryAndRefusesTheUnobservable) {
-  EXPECT_FALSE(PlanAchievableSigma(Geometry(1, 60, 200), 1e-5, 1e-5)->weak_reason.empty());
-  EXPECT_FALSE(PlanAchievableSigma(Geometry(30, 2, 200), 1e-5, 1e-5)->weak_reason.empty());
-  EXPECT_EQ(PlanAchievableSigma(Geometry(90, 60, 200), 1e-5, 1e-5).error().code,
+  EXPECT_FALSE(PlanAchievableSigma(MakePlanGeometry(1, 60, 200), 1e-5, 1e-5)->weak_reason.empty());
+  EXPECT_FALSE(PlanAchievableSigma(MakePlanGeometry(30, 2, 200), 1e-5, 1e-5)->weak_reason.empty());
+  EXPECT_EQ(PlanAchievableSigma(MakePlanGeometry(90, 60, 200), 1e-5, 1e-5).error().code,
             ErrorCode::kDegenerateGeometry);
-  EXPECT_EQ(PlanAchievableSigma(Geometry(30, 60, 200), -1.0, 1e-5).error().code,
+  EXPECT_EQ(PlanAchievableSigma(MakePlanGeometry(30, 60, 200), -1.0, 1e-5).error().code,
             ErrorCode::kInvalidSigma);
-  EXPECT_EQ(PlanMaxSensorNoise(Geometry(30, 60, 200), 0.0).error().code, ErrorCode::kInvalidSigma);
+  EXPECT_EQ(PlanMaxSensorNoise(MakePlanGeometry(30, 60, 200), 0.0).error().code,
+            ErrorCode::kInvalidSigma);
 }
 
 TEST(Plan, SensorAtTheMaximumNoiseMeetsTheTargetInMonteCarlo) {
   // The engineering promise: a sensor with the planned noise gives the target sigma with the fit.
-  const PlanGeometry g = Geometry(35, 70, 150);
+  const PlanGeometry g = MakePlanGeometry(35, 70, 150);
   const double target_rad = 20 * kArcsecToRad;
   auto plan = PlanMaxSensorNoise(g, target_rad, 2.0);
   ASSERT_TRUE(plan.ok());

@@ -12,12 +12,13 @@
 #include "goniobias/core/sensor_estimate.h"
 #include "goniobias/core/sensor_id.h"
 #include "goniobias/core/synthetic.h"
+#include "test_units.h"
 
 namespace goniobias::core {
 namespace {
 
-constexpr std::int64_t kSecondNs = 1'000'000'000LL;
-constexpr std::int64_t kHourNs = 3600 * kSecondNs;
+using test_units::kHourNs;
+using test_units::kSecondNs;
 
 TEST(SensorId, DefaultIsThePrefixBeforeTheFirstSlash) {
   EXPECT_EQ(DefaultSensorId("THEO-2/FLIGHT-17"), "THEO-2");

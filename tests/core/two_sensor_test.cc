@@ -56,7 +56,7 @@ TwoSensorPlanInput PlanFor(const TwoSensorScenario& sc) {
   return in;
 }
 
-std::array<double, 4> Truth(const TwoSensorScenario& sc) {
+std::array<double, 4> TrueBiases(const TwoSensorScenario& sc) {
   return {sc.s_beta_rad[0], sc.s_alpha_rad[0], sc.s_beta_rad[1], sc.s_alpha_rad[1]};
 }
 std::array<double, 4> Biases(const TwoSensorEstimate& e) {
@@ -92,7 +92,7 @@ TEST(TwoSensor, RecoversAllFourBiasesExactlyWithoutNoise) {
     ASSERT_TRUE(sut.ok()) << ToString(sut.error().code);
     EXPECT_EQ(sut->status, EstimateStatus::kOk) << sut->reason;
     for (int i = 0; i < 4; ++i) {
-      EXPECT_NEAR(Biases(*sut)[i], Truth(sc)[i], 1e-9) << kBiasNames[i];
+      EXPECT_NEAR(Biases(*sut)[i], TrueBiases(sc)[i], 1e-9) << kBiasNames[i];
     }
     EXPECT_LT(sut->chi2, 1e-6);
     // The trajectory at t_ref.
@@ -117,7 +117,7 @@ TEST(TwoSensor, ConvergesFromZeroStartsWithDegreeSizeBiases) {
     ASSERT_TRUE(sut.ok()) << "seed " << seed << " trial " << trial;
     EXPECT_EQ(sut->status, EstimateStatus::kOk) << "seed " << seed << " trial " << trial;
     for (int i = 0; i < 4; ++i) {
-      EXPECT_LT(std::abs(Biases(*sut)[i] - Truth(sc)[i]), 5.0 * Sigmas(*sut)[i])
+      EXPECT_LT(std::abs(Biases(*sut)[i] - TrueBiases(sc)[i]), 5.0 * Sigmas(*sut)[i])
           << kBiasNames[i] << " seed " << seed << " trial " << trial;
     }
   }
@@ -134,7 +134,8 @@ TEST(TwoSensor, QuadraticModelRecoversACurvedSpanExactly) {
   options.model = TrajectoryModel::kQuadratic;
   const Result<TwoSensorEstimate> sut = FitScenario(sc, tracks, options);
   ASSERT_TRUE(sut.ok()) << ToString(sut.error().code);
-  for (int i = 0; i < 4; ++i) EXPECT_NEAR(Biases(*sut)[i], Truth(sc)[i], 1e-9) << kBiasNames[i];
+  for (int i = 0; i < 4; ++i)
+    EXPECT_NEAR(Biases(*sut)[i], TrueBiases(sc)[i], 1e-9) << kBiasNames[i];
   const StationFrame f0 = MakeStationFrame(sc.sensors[0]);
   EXPECT_LT((sut->acceleration_ecef_mps2 - f0.enu_to_ecef * sc.leg.acceleration_enu_mps2).norm(),
             1e-6);
@@ -244,7 +245,7 @@ void CheckMonteCarlo(const char* name, const TwoSensorScenario& sc, unsigned see
     if (sut->status == EstimateStatus::kNonPlanar) ++n_rejected;
     max_iterations = std::max(max_iterations, sut->iterations);
     for (int i = 0; i < 4; ++i) {
-      const double err = Biases(*sut)[i] - Truth(sc)[i];
+      const double err = Biases(*sut)[i] - TrueBiases(sc)[i];
       sum_sq[i] += err * err;
       sum_nees[i] += err * err / (Sigmas(*sut)[i] * Sigmas(*sut)[i]);
     }
@@ -264,16 +265,16 @@ void CheckMonteCarlo(const char* name, const TwoSensorScenario& sc, unsigned see
   EXPECT_LE(n_rejected, 3) << name << " seed " << seed;
 }
 
-constexpr int kTrials = 400;
+constexpr int kMonteCarloTrials = 400;
 
 TEST(TwoSensorMonteCarlo, TypicalCaseReachesTheCramerRaoBound) {
-  CheckMonteCarlo("8km_EW_east_leg", TypicalScenario(), 101, kTrials);
+  CheckMonteCarlo("8km_EW_east_leg", TypicalScenario(), 101, kMonteCarloTrials);
 }
 TEST(TwoSensorMonteCarlo, CrossingLegReachesTheCramerRaoBound) {
-  CheckMonteCarlo("8km_EW_NW_leg", CrossingLegScenario(), 202, kTrials);
+  CheckMonteCarlo("8km_EW_NW_leg", CrossingLegScenario(), 202, kMonteCarloTrials);
 }
 TEST(TwoSensorMonteCarlo, ShortBaselineReachesTheCramerRaoBound) {
-  CheckMonteCarlo("2km_NS_east_leg", ShortBaselineScenario(), 303, kTrials);
+  CheckMonteCarlo("2km_NS_east_leg", ShortBaselineScenario(), 303, kMonteCarloTrials);
 }
 
 TEST(TwoSensorObservability, VerticalBaselineIsDegenerate) {
@@ -411,7 +412,7 @@ TEST(TwoSensorModelTest, ClockOffsetOptionRecoversTheOffset) {
     EXPECT_LT(std::abs(sut->clock_offset_s - 0.5), 4.0 * sut->sigma_clock_offset_s)
         << "seed " << seed;
     for (int i = 0; i < 4; ++i) {
-      EXPECT_LT(std::abs(Biases(*sut)[i] - Truth(sc)[i]), 4.0 * Sigmas(*sut)[i])
+      EXPECT_LT(std::abs(Biases(*sut)[i] - TrueBiases(sc)[i]), 4.0 * Sigmas(*sut)[i])
           << kBiasNames[i] << " seed " << seed;
     }
   }

@@ -24,7 +24,7 @@ using std::chrono::milliseconds;
 using std::chrono::seconds;
 using testing::Child;
 
-const std::string kExe = GONIOBIAS_EXE;
+using testing::kExe;
 
 double Metric(int port, const std::string& name) {
   return testing::MetricValue(testing::HttpGet(port, "/metrics"), name);
@@ -66,13 +66,7 @@ void WaitForAFreshCheckpoint(const std::string& ckpt, const Child& serve) {
   }
 }
 
-std::uint64_t SamplesSent(const json& truth) {
-  std::uint64_t sent = 0;
-  for (const auto& [id, t] : truth.at("channels").items()) {
-    sent += t.at("samples_sent").get<std::uint64_t>();
-  }
-  return sent;
-}
+using testing::SamplesSent;
 
 // The monitor must have matched the restarted service before it stops: a service that lives
 // 0.1 s can end before the monitor's discovery, and then the monitor never sees its shutdown

@@ -19,7 +19,7 @@ namespace {
 using std::chrono::seconds;
 using testing::Child;
 
-const std::string kExe = GONIOBIAS_EXE;
+using testing::kExe;
 
 // VmRSS of a process in kB, 0 when unreadable.
 std::int64_t ResidentKb(pid_t pid) {

@@ -28,7 +28,7 @@ using std::chrono::seconds;
 using testing::Child;
 using testing::ReadJsonLines;
 
-const std::string kExe = GONIOBIAS_EXE;
+using testing::kExe;
 
 bool HasNumbers(const std::string& status) {
   return status == "ok" || status == "weak_geometry" || status == "non_planar" ||

@@ -28,9 +28,9 @@ using nlohmann::json;
 using std::chrono::seconds;
 using testing::Child;
 
-const std::string kExe = GONIOBIAS_EXE;
+using testing::kExe;
 const std::string kIp = "/usr/sbin/ip";
-const std::string kDiscoveryServer = "/usr/bin/fast-discovery-server";
+using testing::kDiscoveryServer;
 
 // Runs a short command to completion; returns its exit code (-1 on timeout) and keeps stderr.
 int Run(const std::vector<std::string>& args, const std::string& dir, std::string* err = nullptr) {

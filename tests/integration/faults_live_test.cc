@@ -23,7 +23,7 @@ using nlohmann::json;
 using std::chrono::seconds;
 using testing::Child;
 
-const std::string kExe = GONIOBIAS_EXE;
+using testing::kExe;
 
 // serve + monitor + simulate on loopback: 20 channels at 25 Hz for 8 s, the first 6 with the
 // given faults at 8 % (none when `faults` is empty); what the monitor saw of the channels and the

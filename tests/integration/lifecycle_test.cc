@@ -23,7 +23,7 @@ using std::chrono::milliseconds;
 using std::chrono::seconds;
 using testing::Child;
 
-const std::string kExe = GONIOBIAS_EXE;
+using testing::kExe;
 
 // Polls /metrics until `name` reads `want` (or the deadline); returns the last value read.
 double WaitForMetric(int port, const std::string& name, double want, seconds deadline) {
@@ -49,12 +49,7 @@ double RejectedSum(const std::string& metrics) {
   return sum;
 }
 
-std::uint64_t SamplesSent(const json& truth) {
-  std::uint64_t n = 0;
-  for (const auto& [id, t] : truth.at("channels").items())
-    n += t.at("samples_sent").get<std::uint64_t>();
-  return n;
-}
+using testing::SamplesSent;
 
 // Before channel expiry the registry was insert-only: the eight flood ids (one NaN sample each)
 // held every slot until restart and every good channel was refused channel_limit.

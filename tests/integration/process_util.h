@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -24,6 +25,21 @@
 extern char** environ;
 
 namespace goniobias::service::testing {
+
+#ifdef GONIOBIAS_EXE
+// The goniobias binary the live tests start (its path: tests/CMakeLists.txt).
+inline const std::string kExe = GONIOBIAS_EXE;
+#endif
+inline const std::string kDiscoveryServer = "/usr/bin/fast-discovery-server";
+
+// Samples the simulator says it sent, over every channel of its truth JSON.
+inline std::uint64_t SamplesSent(const nlohmann::json& truth) {
+  std::uint64_t sent = 0;
+  for (const auto& [id, t] : truth.at("channels").items()) {
+    sent += t.at("samples_sent").get<std::uint64_t>();
+  }
+  return sent;
+}
 
 class Child {
  public:

@@ -19,8 +19,8 @@ using std::chrono::milliseconds;
 using std::chrono::seconds;
 using testing::Child;
 
-const std::string kExe = GONIOBIAS_EXE;
-const std::string kDiscoveryServer = "/usr/bin/fast-discovery-server";
+using testing::kDiscoveryServer;
+using testing::kExe;
 
 // The HTTP status line of GET path, "" while nothing answers.
 std::string StatusOf(int port, const std::string& path) {

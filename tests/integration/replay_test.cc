@@ -12,6 +12,7 @@
 #include <string>
 
 #include "integration/process_util.h"
+#include "integration/station_util.h"
 
 namespace goniobias::service {
 namespace {
@@ -21,12 +22,9 @@ using std::chrono::seconds;
 using testing::Child;
 using testing::ReadJsonLines;
 
-const std::string kExe = GONIOBIAS_EXE;
+using testing::kExe;
 
-json ParseOrEmpty(const std::string& text) {
-  json j = json::parse(text, nullptr, false);
-  return j.is_discarded() ? json::object() : j;
-}
+using testing::ParseOrEmpty;
 
 // A recorded file (`goniobias example`: 6 good channels, one with unusable rows, one whose plane
 // contains the pole axis) is estimated offline, then replayed into `serve` whose window holds the

@@ -19,7 +19,7 @@ namespace {
 using std::chrono::seconds;
 using testing::Child;
 
-const std::string kExe = GONIOBIAS_EXE;
+using testing::kExe;
 
 class Security : public ::testing::Test {
  protected:

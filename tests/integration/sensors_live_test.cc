@@ -21,6 +21,7 @@
 
 #include "integration/process_util.h"
 #include "integration/station_util.h"
+#include "test_units.h"
 
 namespace goniobias::service {
 namespace {
@@ -30,8 +31,8 @@ using std::chrono::seconds;
 using testing::Child;
 using testing::ReadJsonLines;
 
-const std::string kExe = GONIOBIAS_EXE;
-constexpr double kArcsecPerRad = 206264.80624709636;
+using test_units::kArcsecPerRad;
+using testing::kExe;
 
 using Channel = testing::StationChannel;
 using testing::ParseOrEmpty;

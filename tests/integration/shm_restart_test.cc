@@ -20,7 +20,7 @@ using std::chrono::milliseconds;
 using std::chrono::seconds;
 using testing::Child;
 
-const std::string kExe = GONIOBIAS_EXE;
+using testing::kExe;
 
 std::vector<std::string> ShmServe(int domain, int port) {
   return {kExe,

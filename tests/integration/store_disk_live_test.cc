@@ -27,7 +27,7 @@ using nlohmann::json;
 using std::chrono::seconds;
 using testing::Child;
 
-const std::string kExe = GONIOBIAS_EXE;
+using testing::kExe;
 
 int Count(const std::string& text, const std::string& needle) {
   int n = 0;

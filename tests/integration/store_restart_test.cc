@@ -29,7 +29,7 @@ using std::chrono::seconds;
 using testing::Child;
 using testing::ReadJsonLines;
 
-const std::string kExe = GONIOBIAS_EXE;
+using testing::kExe;
 // The latest sensor_estimate per sensor in a monitor's output.
 std::map<std::string, json> LatestSensors(const std::string& monitor_out) {
   std::map<std::string, json> out;

@@ -16,6 +16,7 @@
 
 #include "integration/process_util.h"
 #include "integration/station_util.h"
+#include "test_units.h"
 
 namespace goniobias::service {
 namespace {
@@ -26,8 +27,8 @@ using testing::Child;
 using testing::ParseOrEmpty;
 using testing::ReadJsonLines;
 
-const std::string kExe = GONIOBIAS_EXE;
-constexpr double kArcsecPerRad = 206264.80624709636;
+using test_units::kArcsecPerRad;
+using testing::kExe;
 
 TEST(TwoSensorLive, JointBiasesOfBothSensorsArePublishedWithin4Sigma) {
   // Every integration test runs serially (RUN_SERIAL): sharing k with the other live tests is

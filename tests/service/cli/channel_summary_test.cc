@@ -22,6 +22,7 @@
 #include "io/csv_reader.h"
 #include "service/cli/command_runner.h"
 #include "service/cli/samples_csv.h"
+#include "test_units.h"
 
 namespace goniobias::cli {
 namespace {
@@ -35,8 +36,8 @@ using io::CsvError;
 using io::ReadCsv;
 using nlohmann::json;
 
-constexpr std::int64_t kSecondNs = 1'000'000'000LL;
-constexpr std::int64_t kHourNs = 3600 * kSecondNs;
+using test_units::kHourNs;
+using test_units::kSecondNs;
 constexpr double kTruthArcsec = -75.0;
 
 // A station's passes of one channel: `biases_arcsec.size()` passes of 4-6 minutes at 1 Hz, 8 h
@@ -65,7 +66,7 @@ std::vector<core::Sample> Passes(const std::vector<double>& biases_arcsec, std::
 
 // Two sensors: S1 with a channel of five passes and one of a single pass, S2 with a channel of
 // three passes whose middle one is 60" off (another target under the same label, say).
-std::map<std::string, std::vector<core::Sample>> Station(unsigned seed) {
+std::map<std::string, std::vector<core::Sample>> StationSamples(unsigned seed) {
   std::mt19937_64 rng(seed);
   const double t = kTruthArcsec;
   return {{"S1/TGT-1", Passes({t, t, t, t, t}, 600 * kSecondNs, rng)},
@@ -93,7 +94,7 @@ const json& Channel(const json& report, const std::string& id) {
 TEST(ChannelSummary, ChannelOfSeveralPassesIsTheCombinationOfItsPassesNotOneFitAcrossThem) {
   for (unsigned seed = 1; seed <= 5; ++seed) {
     SCOPED_TRACE("seed " + std::to_string(seed));
-    const auto station = Station(seed);
+    const auto station = StationSamples(seed);
     const json sut = Channel(Estimate(station), "S1/TGT-1");
     // What the sensor combiner makes of the same passes (core::EstimatePasses, as the service).
     const auto samples = AsRead("S1/TGT-1", station.at("S1/TGT-1"));
@@ -147,7 +148,7 @@ TEST(ChannelSummary, AChannelWhoseOneFitWasAWrongOkIsSummarisedFromItsPasses) {
 }
 
 TEST(ChannelSummary, PassesThatDisagreeGiveMultiPassWithNoNumber) {
-  const json report = Estimate(Station(2));
+  const json report = Estimate(StationSamples(2));
   const json& sut = Channel(report, "S2/TGT-1");
   EXPECT_EQ(sut["n_passes"], 3);
   EXPECT_EQ(sut["status"], "multi_pass");
@@ -168,7 +169,7 @@ TEST(ChannelSummary, PassesThatDisagreeGiveMultiPassWithNoNumber) {
 }
 
 TEST(ChannelSummary, ChannelOfOnePassKeepsItsOneFit) {
-  const auto station = Station(3);
+  const auto station = StationSamples(3);
   const json sut = Channel(Estimate(station), "S1/TGT-2");
   const core::BiasEstimate want = core::EstimateBias(AsRead("S1/TGT-2", station.at("S1/TGT-2")));
   EXPECT_EQ(sut["n_passes"], 1);
@@ -181,7 +182,7 @@ TEST(ChannelSummary, ChannelOfOnePassKeepsItsOneFit) {
 
 TEST(GoniobiasEstimate, TableAndTdmOutShowEachChannelsSummary) {
   const std::string csv = TempPath("summary.csv"), tdm = TempPath("summary.tdm");
-  std::ofstream(csv) << ToCsv(Station(2));
+  std::ofstream(csv) << ToCsv(StationSamples(2));
   const auto r = RunCommand(std::string(GONIOBIAS_EXE) + " estimate --table --input " + csv +
                             " --tdm-out " + tdm + " --tdm-t0 2020-01-01T00:00:00");
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -18,6 +18,7 @@
 #include "goniobias/core/synthetic.h"
 #include "io/csv_reader.h"
 #include "service/cli/command_runner.h"
+#include "test_units.h"
 
 namespace goniobias::cli {
 namespace {
@@ -29,7 +30,7 @@ using io::CsvError;
 using io::ReadCsv;
 using nlohmann::json;
 
-constexpr std::int64_t kHourNs = 3'600'000'000'000LL;
+using test_units::kHourNs;
 constexpr double kSigmaArcsec = 4.0;
 
 struct Station {

@@ -20,6 +20,7 @@
 #include "io/csv_reader.h"
 #include "service/cli/command_runner.h"
 #include "service/cli/samples_csv.h"
+#include "test_units.h"
 
 namespace goniobias::cli {
 namespace {
@@ -33,12 +34,12 @@ using io::CsvRow;
 using io::ReadCsv;
 using nlohmann::json;
 
-constexpr std::int64_t kHourNs = 3'600'000'000'000LL;
+using test_units::kHourNs;
 
 // Channel -> samples: two sensors, THEO-1 with two channels, THEO-2 with one; three passes per
 // channel a few hours apart, each on its own plane. Times are whole milliseconds so that the CSV
 // round trip is exact.
-std::map<std::string, std::vector<core::Sample>> Station(unsigned seed) {
+std::map<std::string, std::vector<core::Sample>> StationOfSensors(unsigned seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> incl_deg(25.0, 65.0), node_deg(-90.0, 90.0);
   const std::map<std::string, double> bias_arcsec = {
@@ -63,7 +64,7 @@ std::map<std::string, std::vector<core::Sample>> Station(unsigned seed) {
 }
 
 TEST(EstimateSensors, PassesAndSensorsMatchTheCoreForTheSameSamples) {
-  const auto station = Station(5);
+  const auto station = StationOfSensors(5);
   CsvData data;
   CsvError err;
   std::istringstream in(ToCsv(station));
@@ -128,7 +129,7 @@ TEST(EstimateSensors, PassesAndSensorsMatchTheCoreForTheSameSamples) {
 TEST(GoniobiasEstimate, SensorMapAndPassGapFlags) {
   const std::string csv = TempPath("sensors.csv"), map = TempPath("sensor_map.json"),
                     bad_map = TempPath("bad_map.json");
-  std::ofstream(csv) << ToCsv(Station(6));
+  std::ofstream(csv) << ToCsv(StationOfSensors(6));
   std::ofstream(map) << R"({"THEO-2/SAT-A": "THEO-1"})";
   std::ofstream(bad_map) << R"({"THEO-2/SAT-A": 3})";
   const std::string exe = std::string(GONIOBIAS_EXE) + " estimate --input " + csv;
@@ -168,7 +169,7 @@ TEST(GoniobiasEstimate, SensorMapAndPassGapFlags) {
     const auto r = RunCommand(exe + " --max-pass-bins 64");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json out = json::parse(r.out);
-    const auto station = Station(6);
+    const auto station = StationOfSensors(6);
     core::PassConfig config;
     config.max_pass_bins = 64;
     for (const json& ch : out["channels"]) {

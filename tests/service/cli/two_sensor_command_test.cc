@@ -110,7 +110,7 @@ TEST(StationFile, LoadNamesTheFile) {
 
 constexpr std::int64_t kS = 1'000'000'000;
 
-StationSensors Station(std::initializer_list<const char*> ids) {
+StationSensors StationOf(std::initializer_list<const char*> ids) {
   StationSensors s;
   double lon_deg = 7.0;
   for (const char* id : ids) s[id] = {45.0, lon_deg += 0.05, 300.0};
@@ -121,7 +121,7 @@ TEST(Association, PairsChannelsOfTwoSensorsThatShareATargetAndOverlap) {
   const std::vector<ChannelSpan> channels = {{"A/TGT-1", 0, 300 * kS, true},
                                              {"A/TGT-2", 0, 300 * kS, true},
                                              {"B/TGT-1", 100 * kS, 500 * kS, true}};
-  const Association sut = AssociateChannels(channels, {}, Station({"A", "B"}));
+  const Association sut = AssociateChannels(channels, {}, StationOf({"A", "B"}));
   ASSERT_EQ(sut.pairs.size(), 1u);
   EXPECT_EQ(sut.pairs[0].target_id, "TGT-1");
   EXPECT_EQ(sut.pairs[0].channel[0], 0u);
@@ -137,7 +137,7 @@ TEST(Association, PairsChannelsOfTwoSensorsThatShareATargetAndOverlap) {
 TEST(Association, NoOverlapNoJointTrack) {
   const std::vector<ChannelSpan> channels = {{"A/TGT-1", 0, 300 * kS, true},
                                              {"B/TGT-1", 300 * kS, 500 * kS, true}};
-  const Association sut = AssociateChannels(channels, {}, Station({"A", "B"}));
+  const Association sut = AssociateChannels(channels, {}, StationOf({"A", "B"}));
   EXPECT_TRUE(sut.pairs.empty());
   ASSERT_EQ(sut.not_joint.size(), 2u);
   for (const NotJointTracked& n : sut.not_joint) {
@@ -148,7 +148,7 @@ TEST(Association, NoOverlapNoJointTrack) {
 TEST(Association, SensorNotInTheStationFileIsNotJointTracked) {
   const std::vector<ChannelSpan> channels = {
       {"A/TGT-1", 0, 300 * kS, true}, {"C/TGT-1", 0, 300 * kS, true}, {"LONE", 0, 300 * kS, true}};
-  const Association sut = AssociateChannels(channels, {}, Station({"A", "B"}));
+  const Association sut = AssociateChannels(channels, {}, StationOf({"A", "B"}));
   EXPECT_TRUE(sut.pairs.empty());
   ASSERT_EQ(sut.not_joint.size(), 3u);
   EXPECT_EQ(sut.not_joint[0].reason, R"(no other sensor in the station file sees target "TGT-1")");
@@ -160,7 +160,7 @@ TEST(Association, SensorNotInTheStationFileIsNotJointTracked) {
 TEST(Association, ThreeSensorsOnOneTargetGiveEveryPair) {
   const std::vector<ChannelSpan> channels = {
       {"A/T", 0, 300 * kS, true}, {"B/T", 0, 300 * kS, true}, {"C/T", 0, 300 * kS, true}};
-  const Association sut = AssociateChannels(channels, {}, Station({"A", "B", "C"}));
+  const Association sut = AssociateChannels(channels, {}, StationOf({"A", "B", "C"}));
   ASSERT_EQ(sut.pairs.size(), 3u);
   EXPECT_EQ(sut.pairs[0].channel, (std::array<std::size_t, 2>{0, 1}));
   EXPECT_EQ(sut.pairs[1].channel, (std::array<std::size_t, 2>{0, 2}));
@@ -173,7 +173,7 @@ TEST(Association, FollowsTheSensorMapAndNeverPairsOneSensorWithItself) {
   const core::SensorMap map = {{"X/T", "B"}, {"A2/T", "A"}};
   const std::vector<ChannelSpan> channels = {
       {"A/T", 0, 300 * kS, true}, {"A2/T", 0, 300 * kS, true}, {"X/T", 0, 300 * kS, true}};
-  const Association sut = AssociateChannels(channels, map, Station({"A", "B"}));
+  const Association sut = AssociateChannels(channels, map, StationOf({"A", "B"}));
   ASSERT_EQ(sut.pairs.size(), 2u);
   EXPECT_EQ(sut.pairs[0].sensor_id[1], "B");
   EXPECT_EQ(sut.pairs[1].channel, (std::array<std::size_t, 2>{1, 2}));

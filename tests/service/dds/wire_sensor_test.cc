@@ -6,11 +6,12 @@
 #include <string>
 
 #include "dds/wire.h"
+#include "test_units.h"
 
 namespace goniobias::service::wire {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+using test_units::kNaN;
 
 SensorEstimateRecord DistinctSensor() {
   SensorEstimateRecord r;

@@ -9,10 +9,12 @@
 #include <string>
 #include <vector>
 
+#include "test_units.h"
+
 namespace goniobias::service::wire {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+using test_units::kNaN;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Every status core knows (core/include/goniobias/core/estimator.h, in declaration order).

@@ -24,6 +24,7 @@
 #include "io/tdm_reader.h"
 #include "service/cli/command_runner.h"
 #include "service/io/tdm_writer.h"
+#include "test_units.h"
 
 namespace goniobias::io {
 namespace {
@@ -34,7 +35,7 @@ using nlohmann::json;
 using testing::RunGoniobias;
 using testing::TempPath;
 
-constexpr std::int64_t kNs = 1'000'000'000;
+using test_units::kSecondNs;
 
 std::string ReadAll(const std::string& path) {
   std::ifstream in(path);
@@ -43,7 +44,7 @@ std::string ReadAll(const std::string& path) {
   return s.str();
 }
 
-std::string DataPath(const std::string& name) {
+std::string TdmDataPath(const std::string& name) {
   return std::string(GONIOBIAS_SOURCE_DIR) + "/tests/data/tdm/" + name;
 }
 
@@ -76,15 +77,16 @@ TEST(TdmEpochOut, RoundTripsAcrossALeapSecondShowingSecond60) {
   const auto before = EpochToTaiNs("2016-12-31T23:59:58", "UTC", &reason);
   ASSERT_TRUE(before);
   // Every quarter second over 4 SI seconds: 23:59:58, :59, :60, 00:00:00, :01.
-  for (std::int64_t t = *before; t < *before + 4 * kNs; t += kNs / 4) {
+  for (std::int64_t t = *before; t < *before + 4 * kSecondNs; t += kSecondNs / 4) {
     const auto text = TaiNsToEpoch(t, "UTC", &reason);
     ASSERT_TRUE(text) << t;
     EXPECT_EQ(EpochToTaiNs(*text, "UTC", &reason), t) << *text;
   }
-  EXPECT_EQ(TaiNsToEpoch(*before + 2 * kNs + kNs / 2, "UTC", &reason),
+  EXPECT_EQ(TaiNsToEpoch(*before + 2 * kSecondNs + kSecondNs / 2, "UTC", &reason),
             "2016-12-31T23:59:60.500000000");
-  EXPECT_EQ(TaiNsToEpoch(*before + 3 * kNs, "UTC", &reason), "2017-01-01T00:00:00.000000000");
-  EXPECT_EQ(TaiNsToEpoch(*before + 2 * kNs - 1, "UTC", &reason), "2016-12-31T23:59:59.999999999");
+  EXPECT_EQ(TaiNsToEpoch(*before + 3 * kSecondNs, "UTC", &reason), "2017-01-01T00:00:00.000000000");
+  EXPECT_EQ(TaiNsToEpoch(*before + 2 * kSecondNs - 1, "UTC", &reason),
+            "2016-12-31T23:59:59.999999999");
   // The first leap second of the table (1972-06-30) and the table's start.
   const auto leap72 = EpochToTaiNs("1972-06-30T23:59:60", "UTC", &reason);
   ASSERT_TRUE(leap72);
@@ -143,7 +145,7 @@ TEST(TdmWriter, FixturesReadBackToTheSameSamplesInTheirOwnTimeSystems) {
   for (const char* name : {"azel_utc_v2.kvn", "radec_tai_v1.kvn", "xeyn_gps_v1.xml",
                            "xsye_tt_v2.xml", "refusals.kvn"}) {
     SCOPED_TRACE(name);
-    const std::string input = ReadAll(DataPath(name));
+    const std::string input = ReadAll(TdmDataPath(name));
     RecordedData data;
     ReadError err;
     ASSERT_TRUE(ReadTdm(std::string_view(input), &data, &err)) << err.message;
@@ -177,11 +179,11 @@ TEST(TdmWriter, FixturesReadBackToTheSameSamplesInTheirOwnTimeSystems) {
   }
   RecordedData data;
   ReadError err;
-  const std::string utc = ReadAll(DataPath("azel_utc_v2.kvn"));
+  const std::string utc = ReadAll(TdmDataPath("azel_utc_v2.kvn"));
   ASSERT_TRUE(ReadTdm(std::string_view(utc), &data, &err));
   EXPECT_EQ(TdmChannelTimeSystems(utc, data),
             (std::map<std::string, std::string>{{"STATION-A/OBJECT-7", "UTC"}}));
-  const std::string gps = ReadAll(DataPath("xeyn_gps_v1.xml"));
+  const std::string gps = ReadAll(TdmDataPath("xeyn_gps_v1.xml"));
   data = {};
   ASSERT_TRUE(ReadTdm(std::string_view(gps), &data, &err));
   EXPECT_EQ(TdmChannelTimeSystems(gps, data).begin()->second, "GPS");
@@ -229,7 +231,7 @@ TEST(TdmWriter, ChannelOverSeveralTimeSystemsIsWrittenInTai) {
 }
 
 TEST(TdmWriter, InputCorrectionsStayInTheAnglesAndAreNotRepeated) {
-  const std::string input = ReadAll(DataPath("radec_tai_v1.kvn"));
+  const std::string input = ReadAll(TdmDataPath("radec_tai_v1.kvn"));
   ASSERT_NE(input.find("CORRECTIONS_APPLIED = NO"), std::string::npos);
   RecordedData data;
   ReadError err;

@@ -12,6 +12,7 @@
 #include "pool/worker_pool.h"
 #include "pool_test_util.h"
 #include "test_clock.h"
+#include "test_units.h"
 
 namespace goniobias::service {
 namespace {
@@ -241,7 +242,7 @@ TEST(ChannelLifecycle, ASensorQuotaKeepsOneSourceFromTakingEverySlot) {
 }
 
 constexpr std::int64_t kWallNs = 1'767'225'600'000'000'000;  // 2026-01-01 UTC
-constexpr std::int64_t kHourNs = 3'600'000'000'000;
+using test_units::kHourNs;
 
 InputSample StampedAt(const PlanarChannel& c, std::uint64_t i, std::int64_t t_ns,
                       std::mt19937_64& rng) {

@@ -12,6 +12,7 @@
 #include "pool/worker_pool.h"
 #include "pool_test_util.h"
 #include "test_clock.h"
+#include "test_units.h"
 
 namespace goniobias::service {
 namespace {
@@ -22,11 +23,11 @@ using testing::Processed;
 using testing::TestClock;
 using testing::WaitFor;
 
-constexpr std::int64_t kHourNs = 3'600'000'000'000;
+using test_units::kHourNs;
 constexpr std::int64_t kEpochNs = 1'767'225'600'000'000'000;  // 2026-01-01 UTC
 constexpr std::int64_t kPeriodNs = 50'000'000;                // 20 Hz per channel
 constexpr std::int64_t kYear2100Ns = 4'102'444'800LL * 1'000'000'000LL;
-constexpr int kChannels = 6;
+constexpr int kClockChannels = 6;
 constexpr int kRounds = 400;
 constexpr std::int64_t kIdlePassTimeoutMs = 20'000;
 constexpr std::int64_t kExpiryNs = 40'000'000'000;
@@ -76,21 +77,21 @@ std::uint64_t Passes(const WorkerPool& pool) {
   return n;
 }
 
-// kChannels channels at 20 Hz for 20 s, stamped by their publishers' clock (which does not step);
-// the service's wall clock steps by `step_ns` halfway. One sample stamped 2100 (refused in every
-// run). Then nothing for the idle pass timeout, then for the expiry.
+// kClockChannels channels at 20 Hz for 20 s, stamped by their publishers' clock (which does not
+// step); the service's wall clock steps by `step_ns` halfway. One sample stamped 2100 (refused in
+// every run). Then nothing for the idle pass timeout, then for the expiry.
 Counted RunStepped(std::int64_t step_ns) {
   TestClock clock(kEpochNs);
   WorkerPool pool(StepOptions(&clock), nullptr);
   pool.Start();
   std::mt19937_64 rng(808);
   std::vector<PlanarChannel> ch;
-  for (int k = 0; k < kChannels; ++k) ch.push_back(MakeChannel(rng));
+  for (int k = 0; k < kClockChannels; ++k) ch.push_back(MakeChannel(rng));
   std::uint64_t queued = 0;
   for (int i = 0; i < kRounds; ++i) {
     clock.Advance(kPeriodNs);
     if (i == kRounds / 2) clock.StepWall(step_ns);
-    for (int k = 0; k < kChannels; ++k) {
+    for (int k = 0; k < kClockChannels; ++k) {
       InputSample s = ch[k].At(static_cast<std::uint64_t>(i), rng);
       s.sample.t_ns = kEpochNs + i * kPeriodNs;  // the publisher's clock: 50 ms transport
       if (k == 0 && i == 300) s.sample.t_ns = kYear2100Ns;
@@ -105,12 +106,12 @@ Counted RunStepped(std::int64_t step_ns) {
   c.passes_while_streaming = Passes(pool);
   c.expired_while_streaming = pool.ingest_counters().channels_expired;
   clock.Advance((kIdlePassTimeoutMs + 1000) * 1'000'000);
-  EXPECT_TRUE(WaitFor([&] { return Passes(pool) >= kChannels; }));
+  EXPECT_TRUE(WaitFor([&] { return Passes(pool) >= kClockChannels; }));
   c.passes_after_quiet = Passes(pool);
   clock.Advance(kExpiryNs);
   EXPECT_TRUE(WaitFor([&] {
     pool.Reclaim();
-    return pool.ingest_counters().channels_expired >= kChannels;
+    return pool.ingest_counters().channels_expired >= kClockChannels;
   }));
   c.expired_after_quiet = pool.ingest_counters().channels_expired;
   pool.StopAndDrain();
@@ -124,13 +125,13 @@ Counted RunStepped(std::int64_t step_ns) {
 
 TEST(ClockSteps, WithoutAStepOnlyTheSampleFrom2100IsRefusedAndIdleChannelsGoOnTime) {
   const Counted c = RunStepped(0);
-  EXPECT_EQ(c.accepted, std::uint64_t{kChannels} * kRounds - 1);
+  EXPECT_EQ(c.accepted, std::uint64_t{kClockChannels} * kRounds - 1);
   EXPECT_EQ(c.rejected, 1u);
   EXPECT_EQ(c.time_in_future, 1u);
   EXPECT_EQ(c.passes_while_streaming, 0u);
   EXPECT_EQ(c.expired_while_streaming, 0u);
-  EXPECT_EQ(c.passes_after_quiet, std::uint64_t{kChannels});
-  EXPECT_EQ(c.expired_after_quiet, std::uint64_t{kChannels});
+  EXPECT_EQ(c.passes_after_quiet, std::uint64_t{kClockChannels});
+  EXPECT_EQ(c.expired_after_quiet, std::uint64_t{kClockChannels});
 }
 
 // Stepped back, the receive clock is an hour behind the publishers: judged against it alone,

@@ -71,7 +71,8 @@ PoolOptions JointOptions() {
 
 // Sample i of pass `pass`: passes an hour apart in sample time; sigma 0 on odd samples (the
 // channel's default fills it in), alpha a turn away from the principal value.
-InputSample PassSample(const PlanarChannel& c, int pass, std::uint64_t i, std::mt19937_64& rng) {
+InputSample StationPassSample(const PlanarChannel& c, int pass, std::uint64_t i,
+                              std::mt19937_64& rng) {
   InputSample s = c.At(i, rng);
   s.seq = static_cast<std::uint64_t>(pass) * 1'000'000 + i + 1;
   s.sample.t_ns += static_cast<std::int64_t>(pass) * 3'600'000'000'000LL;
@@ -91,12 +92,12 @@ TEST(WorkerPoolJoint, StationChannelsHandOverEachClosedPassWithItsSamples) {
   // B/T1: one pass of 400 samples, beyond max_pass_samples; C/T1: not a station sensor.
   for (int pass = 0; pass < 2; ++pass) {
     for (std::uint64_t i = 0; i < 120; ++i) {
-      ASSERT_EQ(sut.Submit("A/T1", PassSample(c, pass, i, rng), 1), SubmitResult::kQueued);
+      ASSERT_EQ(sut.Submit("A/T1", StationPassSample(c, pass, i, rng), 1), SubmitResult::kQueued);
     }
   }
   for (std::uint64_t i = 0; i < 400; ++i) {
-    ASSERT_EQ(sut.Submit("B/T1", PassSample(c, 0, i, rng), 1), SubmitResult::kQueued);
-    ASSERT_EQ(sut.Submit("C/T1", PassSample(c, 0, i, rng), 1), SubmitResult::kQueued);
+    ASSERT_EQ(sut.Submit("B/T1", StationPassSample(c, 0, i, rng), 1), SubmitResult::kQueued);
+    ASSERT_EQ(sut.Submit("C/T1", StationPassSample(c, 0, i, rng), 1), SubmitResult::kQueued);
   }
   sut.StopAndDrain();
 

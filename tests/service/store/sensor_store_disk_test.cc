@@ -61,7 +61,7 @@ void StoreWithPasses(const std::string& dir, std::uint64_t n) {
 }
 
 // A fresh directory on the ordinary temporary disk (no tmpfs needed).
-std::string FreshDir(const std::string& name) {
+std::string FreshDiskDir(const std::string& name) {
   const fs::path p =
       fs::temp_directory_path() / ("goniobias_store_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(p);
@@ -155,7 +155,7 @@ TEST(SensorStoreDisk, ReadOnlyDiskAtStartNeverMovesTheFileAsideAndWritesWhenWrit
 }
 
 TEST(SensorStoreDisk, FileRemovedUnderTheOpenStoreIsWrittenAgainWithEveryRow) {
-  const std::string dir = FreshDir("removed");
+  const std::string dir = FreshDiskDir("removed");
   {
     SensorStore::OpenReport r;
     auto sut = SensorStore::Open(dir, &r);
@@ -177,7 +177,7 @@ TEST(SensorStoreDisk, FileRemovedUnderTheOpenStoreIsWrittenAgainWithEveryRow) {
 }
 
 TEST(SensorStoreDisk, SecondStoreOnOneDirectoryIsRefusedNamingTheHolder) {
-  const std::string dir = FreshDir("twice");
+  const std::string dir = FreshDiskDir("twice");
   SensorStore::OpenReport r;
   auto first = SensorStore::Open(dir, &r);
   ASSERT_TRUE(Write(*first, 1));
