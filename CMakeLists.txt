@@ -20,6 +20,8 @@ option(GONIOBIAS_SANITIZE "Sanitizer set: '', 'address' (ASan+UBSan) or 'thread'
 # Test suites as unity batches: a test file's cost is mostly GoogleTest's and nlohmann/json's
 # templates instantiated and optimised again in every file, so a batch of four compiles in about
 # half the time of its files alone (tests/CMakeLists.txt). The product's sources stay one per file.
+# The price: an edit to one test file recompiles its batch, and a batch (its #includes are
+# absolute paths) is not shared through ccache with another checkout; OFF compiles each file alone.
 option(GONIOBIAS_UNITY_TESTS "Compile each GoogleTest suite in unity batches of 4 files" ON)
 
 set(GONIOBIAS_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
