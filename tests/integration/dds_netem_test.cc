@@ -57,8 +57,8 @@ using testing::LinkCounts;
 using testing::LinkImpairment;
 using testing::NetnsLab;
 
-const std::string kExe = GONIOBIAS_EXE;
-const std::string kDiscoveryServer = "/usr/bin/fast-discovery-server";
+using testing::kExe;
+using testing::kDiscoveryServer;
 
 // The statuses whose estimate carries S_beta and its sigma (the others publish 0 for both).
 const std::set<std::string> kWithNumbers = {"ok", "weak_geometry", "non_planar", "segmented",

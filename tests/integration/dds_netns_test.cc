@@ -30,8 +30,8 @@ using testing::Child;
 using testing::kIp;
 using testing::NetnsLab;
 
-const std::string kExe = GONIOBIAS_EXE;
-const std::string kDiscoveryServer = "/usr/bin/fast-discovery-server";
+using testing::kDiscoveryServer;
+using testing::kExe;
 
 // 60 channels: the service in one namespace, the simulator in another, the discovery server in a
 // third, the monitor in a fourth. Every channel's final estimate within 4 sigma of the truth, the

@@ -30,7 +30,7 @@ using std::chrono::seconds;
 using testing::Child;
 using testing::ParseOrEmpty;
 
-const std::string kExe = GONIOBIAS_EXE;
+using testing::kExe;
 constexpr double kAs = core::kArcsecToRad;
 
 // Ten station legs of one sensor, alternating between its two channels an hour apart, at 2 Hz;

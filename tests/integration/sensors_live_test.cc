@@ -22,6 +22,7 @@
 #include "integration/process_util.h"
 #include "integration/station_replay.h"
 #include "integration/station_util.h"
+#include "test_units.h"
 
 namespace goniobias::service {
 namespace {
@@ -31,8 +32,8 @@ using std::chrono::seconds;
 using testing::Child;
 using testing::ReadJsonLines;
 
-const std::string kExe = GONIOBIAS_EXE;
-constexpr double kArcsecPerRad = 206264.80624709636;
+using test_units::kArcsecPerRad;
+using testing::kExe;
 
 using Channel = testing::StationChannel;
 using testing::ParseOrEmpty;
