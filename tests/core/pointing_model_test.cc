@@ -168,7 +168,8 @@ TEST(PointingModel, SamplesLowOnTheHorizonAreLeftOutWhenRefractionIsModelled) {
   PointingFitConfig config;
   config.terms = PointingTermSet::All();
   const PointingFit fit = Fit(passes, config);
-  ASSERT_EQ(fit.status, PointingFitStatus::kOk) << fit.reason << " chi2/dof " << fit.chi2 / fit.dof;
+  ASSERT_EQ(fit.status, PointingFitStatus::kOk)
+      << fit.reason << " chi2/dof " << fit.chi2 / static_cast<double>(fit.dof);
   EXPECT_GT(fit.samples_left_out, 0);
   for (int t = 0; t < kPointingTermCount; ++t)
     EXPECT_NEAR(fit.terms.rad[t], FiveTerms().rad[t], 4.0 * fit.term[t].sigma_rad);

@@ -57,8 +57,8 @@ using testing::LinkCounts;
 using testing::LinkImpairment;
 using testing::NetnsLab;
 
-using testing::kExe;
 using testing::kDiscoveryServer;
+using testing::kExe;
 
 // The statuses whose estimate carries S_beta and its sigma (the others publish 0 for both).
 const std::set<std::string> kWithNumbers = {"ok", "weak_geometry", "non_planar", "segmented",
@@ -87,12 +87,12 @@ struct NetemTotals {
   double worst_z = 0;
 };
 
-constexpr int kChannels = 24;
+constexpr int kNetemChannels = 24;
 constexpr std::uint64_t kBatch = 10;
 constexpr std::uint64_t kSeqsPerChannel = 250;  // 25 Hz for 10 s: one seq per tick
 constexpr const char* kSimSeed = "20261224";
 
-// The lab, both impaired links, discovery server, serve, monitor and a simulator of kChannels
+// The lab, both impaired links, discovery server, serve, monitor and a simulator of kNetemChannels
 // channels at 25 Hz for 10 s in batches of kBatch: 250 samples, 25 datagrams per channel, one
 // datagram every ~17 ms out of the simulator, so a 50 ms jitter lets most of them be overtaken
 // (as a congested link does). `writer_history` > 0: the simulator's writer is RELIABLE and keeps
@@ -148,7 +148,7 @@ void RunOverImpairedLinks(const std::string& name, int writer_history, const std
                                        "--profile",
                                        "goniobias_udp",
                                        "--channels",
-                                       std::to_string(kChannels),
+                                       std::to_string(kNetemChannels),
                                        "--rate-hz",
                                        "25",
                                        "--duration-s",
@@ -168,7 +168,7 @@ void RunOverImpairedLinks(const std::string& name, int writer_history, const std
                                        "--no-truth-stdout"};
   if (out->faults) {
     sim_args.insert(sim_args.end(), {"--faults", faults, "--fault-channels",
-                                     std::to_string(kChannels), "--fault-rate", "0.08"});
+                                     std::to_string(kNetemChannels), "--fault-rate", "0.08"});
   }
   Child sim(lab.Exec("sim", env, sim_args), dir + "/sim.out", dir + "/sim.err");
   ASSERT_EQ(sim.Wait(seconds(60)).value_or(-1), 0) << sim.Stderr() << serve.Stderr();
@@ -270,7 +270,7 @@ NetemTotals CheckRun(const NetemRun& run) {
     }
   }
   EXPECT_EQ(n.seq_missing, 0u);
-  EXPECT_GT(n.checked, static_cast<std::uint64_t>(kChannels));
+  EXPECT_GT(n.checked, static_cast<std::uint64_t>(kNetemChannels));
   std::printf(
       "[ info ] impairment: %s\n"
       "[ info ] link to the service: %llu datagrams, %llu dropped, %llu duplicated, %llu "
