@@ -329,7 +329,6 @@ void Report(const FitRun& run, PointingTermSet set, const PointingFitConfig& con
   for (const Vec3& n : run.state.normals) fit->normals.push_back({n[0], n[1], n[2]});
   fit->chi2 = run.normal.cost;
   fit->dof = fit->samples_used - k - 2 * static_cast<std::int64_t>(fit->passes_used);
-  fit->iterations = run.iterations;
 }
 
 }  // namespace
@@ -384,11 +383,9 @@ PointingFit FitPointingModel(std::span<const std::span<const Sample>> passes,
         }
       }
       if (best < 0) break;
-      const double drop = fit.term[best].selection_chi2_drop;
       run = std::move(best_run);
       set = best_set;
       open.Remove(static_cast<PointingTerm>(best));
-      fit.term[best].selection_chi2_drop = drop;
     }
   }
   for (int t = 0; t < kPointingTermCount; ++t)

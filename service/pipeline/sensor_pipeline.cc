@@ -22,7 +22,7 @@ core::SensorEstimate SensorPipeline::Add(const core::PassEstimate& pass) {
   // they come from the same s_beta-only view (distortion read as steps); a real re-mount shows
   // as the model's misfit.
   if (core::ModelsPointing(config_) && !pass.bins.empty()) {
-    model_bins_.push_back({pass.t_first_ns, pass.bins});
+    model_bins_.push_back(pass.bins);
     while (model_bins_.size() > static_cast<std::size_t>(std::max(1, config_.max_model_passes)))
       model_bins_.pop_front();
     Refit();
@@ -42,7 +42,7 @@ core::SensorEstimate SensorPipeline::Estimate() const {
 void SensorPipeline::Refit() {
   std::vector<std::span<const core::Sample>> passes;
   passes.reserve(model_bins_.size());
-  for (const ModelPass& p : model_bins_) passes.emplace_back(p.bins);
+  for (const std::vector<core::Sample>& bins : model_bins_) passes.emplace_back(bins);
   model_ = core::FitPointingModel(passes, config_.pointing);
 }
 

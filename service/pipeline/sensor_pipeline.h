@@ -55,11 +55,7 @@ class SensorPipeline {
 
   core::SensorCombinerConfig config_;
   core::SensorCombiner combiner_;
-  struct ModelPass {
-    std::int64_t t_first_ns = 0;
-    std::vector<core::Sample> bins;
-  };
-  std::deque<ModelPass> model_bins_;  // oldest first
+  std::deque<std::vector<core::Sample>> model_bins_;  // each pass's bins, oldest first
   std::optional<core::PointingFit> model_;
   int next_pass_id_ = 0;
   std::uint64_t seq_ = 0;
