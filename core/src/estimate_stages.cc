@@ -74,9 +74,15 @@ void ApplyObservability(BiasEstimate& e, const EstimatorOptions& o) {
 }
 
 WindowRefitter::WindowRefitter(std::span<const Sample> samples, std::vector<Sample>& rescaled,
-                               const FitOptions& fit_options, FitWorkspace& ws)
-    : samples_(samples), rescaled_(rescaled), fit_options_(fit_options), ws_(ws) {
+                               FitWorkspace& trig, const FitOptions& fit_options, FitWorkspace& ws)
+    : samples_(samples), rescaled_(rescaled), trig_(trig), fit_options_(fit_options), ws_(ws) {
   rescaled_.assign(samples.begin(), samples.end());
+  trig.Prepare(samples);
+}
+
+Result<PlaneFit> WindowRefitter::FitDeclared(double s_start_rad) {
+  return FitPlaneWithTrig(samples_, trig_.rows, s_start_rad,
+                          AlgebraicPlaneNormalOfRows(trig_.rows, s_start_rad), fit_options_, ws_);
 }
 
 std::optional<PlaneFit> WindowRefitter::operator()(double kb, double ka, const PlaneFit& from) {
@@ -84,7 +90,7 @@ std::optional<PlaneFit> WindowRefitter::operator()(double kb, double ka, const P
     rescaled_[i].sigma_beta_rad = samples_[i].sigma_beta_rad * kb;
     rescaled_[i].sigma_alpha_rad = samples_[i].sigma_alpha_rad * ka;
   }
-  auto r = FitPlane(rescaled_, from.s_beta_rad, from.normal, fit_options_, ws_);
+  auto r = FitPlaneWithTrig(rescaled_, trig_.rows, from.s_beta_rad, from.normal, fit_options_, ws_);
   if (!r) return std::nullopt;
   return *r;
 }

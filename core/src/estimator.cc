@@ -84,8 +84,15 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
   FitOptions fit_options = options.fit;
   fit_options.max_abs_bias_rad = options.window.max_abs_bias_rad;
   FitWorkspace& ws = ThreadWorkspace();
-  auto fit = FitPlane(samples, triples->s_beta_rad,
-                      AlgebraicPlaneNormal(samples, triples->s_beta_rad), fit_options, ws);
+  // Thread-local like the fit's workspace (no allocation once warm), one per split depth: a
+  // segment is estimated while its parent's samples are still in use. The refitter holds the
+  // window's trigonometry, which every fit below reuses.
+  thread_local std::vector<Sample> rescaled_at_depth[kMaxSplitDepth + 1];
+  thread_local FitWorkspace trig_at_depth[kMaxSplitDepth + 1];
+  thread_local std::vector<double> noise_scratch;
+  internal::WindowRefitter refit(samples, rescaled_at_depth[depth], trig_at_depth[depth],
+                                 fit_options, ws);
+  auto fit = refit.FitDeclared(triples->s_beta_rad);
   if (!fit) {
     // Without a converged fit the triples' number stands only if the triples agree with each
     // other within their sigmas: a window spanning several planes gives disagreeing triples
@@ -107,11 +114,6 @@ BiasEstimate EstimateWindow(std::span<const Sample> samples, const EstimatorOpti
   // The drift tests are only as good as the weights (internal::EstimateNoiseLevel): the noise is
   // estimated per axis from the residuals, the plane refitted with it, and every validity test
   // below runs on that refit and its samples.
-  // Thread-local like the fit's workspace (no allocation once warm), one per split depth: a
-  // segment is estimated while its parent's samples are still in use.
-  thread_local std::vector<Sample> rescaled_at_depth[kMaxSplitDepth + 1];
-  thread_local std::vector<double> noise_scratch;
-  internal::WindowRefitter refit(samples, rescaled_at_depth[depth], fit_options, ws);
   internal::NoiseLevel noise;
   std::optional<PlaneFit> tested = internal::EstimateNoiseLevel(*fit, refit, noise_scratch, &noise);
   if (!tested) return internal::ReportTriplesWithoutFit(options, out);

@@ -105,15 +105,10 @@ LmOutcome RunPlanar(std::span<const Row> rows, const FitOptions& o, PlanarState*
       acc, iterations);
 }
 
-}  // namespace
-
-Result<PlaneFit> FitPlane(std::span<const Sample> samples, double s_start_rad,
-                          const Eigen::Vector3d& normal_start, const FitOptions& options,
-                          FitWorkspace& ws) {
-  GONIOBIAS_EXPECTS(internal::IsTimeOrdered(samples));
-  GONIOBIAS_EXPECTS(internal::AreValidWithResolvedSigmas(samples));
-  if (samples.size() < 4) return Error{ErrorCode::kTooFewSamples, -1};
-  ws.Prepare(samples);
+// FitPlane on the rows already in ws (Prepare'd from the samples).
+Result<PlaneFit> FitPreparedPlane(std::span<const Sample> samples, double s_start_rad,
+                                  const Eigen::Vector3d& normal_start, const FitOptions& options,
+                                  FitWorkspace& ws) {
   const std::span<const Row> rows(ws.rows);
   PlanarState st{s_start_rad, normal_start.normalized()};
   PlanarAccum acc;
@@ -226,6 +221,29 @@ Result<PlaneFit> FitPlane(std::span<const Sample> samples, double s_start_rad,
     out.arc_rad = Angle(a, m) + Angle(m, b);
   }
   return out;
+}
+
+}  // namespace
+
+Result<PlaneFit> FitPlane(std::span<const Sample> samples, double s_start_rad,
+                          const Eigen::Vector3d& normal_start, const FitOptions& options,
+                          FitWorkspace& ws) {
+  GONIOBIAS_EXPECTS(internal::IsTimeOrdered(samples));
+  GONIOBIAS_EXPECTS(internal::AreValidWithResolvedSigmas(samples));
+  if (samples.size() < 4) return Error{ErrorCode::kTooFewSamples, -1};
+  ws.Prepare(samples);
+  return FitPreparedPlane(samples, s_start_rad, normal_start, options, ws);
+}
+
+Result<PlaneFit> internal::FitPlaneWithTrig(std::span<const Sample> samples,
+                                            std::span<const Row> trig, double s_start_rad,
+                                            const Eigen::Vector3d& normal_start,
+                                            const FitOptions& options, FitWorkspace& ws) {
+  GONIOBIAS_EXPECTS(internal::IsTimeOrdered(samples));
+  GONIOBIAS_EXPECTS(internal::AreValidWithResolvedSigmas(samples));
+  if (samples.size() < 4) return Error{ErrorCode::kTooFewSamples, -1};
+  ws.Prepare(samples, trig);
+  return FitPreparedPlane(samples, s_start_rad, normal_start, options, ws);
 }
 
 }  // namespace goniobias::core

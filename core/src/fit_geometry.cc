@@ -46,7 +46,12 @@ internal::SampsonResidual internal::EvaluateSampsonResidual(const Sample& sample
   return out;
 }
 
-void FitWorkspace::Prepare(std::span<const Sample> samples) {
+namespace {
+
+// Fills ws.rows from the samples, each row from make(i, tau) with tau the time normalised to
+// [-1, 1] over the window (by index when the window has no time span).
+template <typename MakeAt>
+void FillRows(std::span<const Sample> samples, std::vector<Row>& rows, MakeAt make) {
   rows.resize(samples.size());
   if (samples.empty()) return;
   const double t0 = static_cast<double>(samples.front().t_ns);
@@ -56,8 +61,26 @@ void FitWorkspace::Prepare(std::span<const Sample> samples) {
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const double f = by_time ? (static_cast<double>(samples[i].t_ns) - t0) / (t1 - t0)
                              : static_cast<double>(i) / n_minus_1;
-    rows[i] = MakeRow(samples[i], 2.0 * f - 1.0);
+    rows[i] = make(i, 2.0 * f - 1.0);
   }
+}
+
+}  // namespace
+
+void FitWorkspace::Prepare(std::span<const Sample> samples) {
+  FillRows(samples, rows, [&](std::size_t i, double tau) { return MakeRow(samples[i], tau); });
+}
+
+void FitWorkspace::Prepare(std::span<const Sample> samples, std::span<const Row> trig) {
+  GONIOBIAS_EXPECTS(trig.size() == samples.size());
+  FillRows(samples, rows, [&](std::size_t i, double tau) {
+    Row w = trig[i];
+    w.var_b = samples[i].sigma_beta_rad * samples[i].sigma_beta_rad;
+    w.var_a = samples[i].sigma_alpha_rad * samples[i].sigma_alpha_rad;
+    w.tau = tau;
+    w.weight = 1.0;
+    return w;
+  });
 }
 
 Eigen::Vector3d PlaneNormalFromAngles(double inclination_rad, double node_rad) {
@@ -73,22 +96,44 @@ void PlaneAnglesFromNormal(const Eigen::Vector3d& normal, double* inclination_ra
   *node_rad = std::atan2(n[0], n[1]);
 }
 
-Eigen::Vector3d AlgebraicPlaneNormal(std::span<const Sample> samples, double s_beta_rad) {
+namespace {
+
+// The smallest eigenvector of the scatter of the n directions direction(i), oriented along the
+// motion (the first, middle and last direction).
+template <typename DirectionAt>
+Vec3 AlgebraicNormalOf(std::size_t n, DirectionAt direction) {
   Mat3 scatter = Mat3::Zero();
   Vec3 first = Vec3::Zero(), mid = Vec3::Zero(), last = Vec3::Zero();
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    const double b = samples[i].beta_rad - s_beta_rad, a = samples[i].alpha_rad;
-    const Vec3 u(std::cos(b) * std::cos(a), std::cos(b) * std::sin(a), std::sin(b));
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 u = direction(i);
     scatter.noalias() += u * u.transpose();
     if (i == 0) first = u;
-    if (i == samples.size() / 2) mid = u;
-    if (i + 1 == samples.size()) last = u;
+    if (i == n / 2) mid = u;
+    if (i + 1 == n) last = u;
   }
   Eigen::SelfAdjointEigenSolver<Mat3> eig;
   eig.computeDirect(scatter);
-  Vec3 n = eig.eigenvectors().col(0);
-  if (n.dot(first.cross(mid) + mid.cross(last)) < 0.0) n = -n;
-  return n;
+  Vec3 normal = eig.eigenvectors().col(0);
+  if (normal.dot(first.cross(mid) + mid.cross(last)) < 0.0) normal = -normal;
+  return normal;
 }
+
+}  // namespace
+
+Eigen::Vector3d AlgebraicPlaneNormal(std::span<const Sample> samples, double s_beta_rad) {
+  return AlgebraicNormalOf(samples.size(), [&](std::size_t i) {
+    const double b = samples[i].beta_rad - s_beta_rad, a = samples[i].alpha_rad;
+    return Vec3(std::cos(b) * std::cos(a), std::cos(b) * std::sin(a), std::sin(b));
+  });
+}
+
+namespace internal {
+
+Eigen::Vector3d AlgebraicPlaneNormalOfRows(std::span<const Row> rows, double s_beta_rad) {
+  const double cs = std::cos(s_beta_rad), ss = std::sin(s_beta_rad);
+  return AlgebraicNormalOf(rows.size(), [&](std::size_t i) { return Correct(rows[i], cs, ss).u; });
+}
+
+}  // namespace internal
 
 }  // namespace goniobias::core

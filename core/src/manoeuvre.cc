@@ -6,10 +6,13 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "goniobias/core/fit.h"
 #include "goniobias/core/pass.h"
 #include "internal/expects.h"
+#include "internal/fit.h"
+#include "internal/sampson_kernel.h"
 #include "internal/validity.h"
 
 namespace goniobias::core {
@@ -20,14 +23,30 @@ namespace {
 // planar).
 constexpr int kRelocations = 4;
 
+using internal::Row;
+
 FitWorkspace& ThreadWorkspace() {
   thread_local FitWorkspace ws;
   return ws;
 }
 
-Eigen::Vector3d Direction(double beta_rad, double alpha_rad) {
-  const double cb = std::cos(beta_rad);
-  return {cb * std::cos(alpha_rad), cb * std::sin(alpha_rad), std::sin(beta_rad)};
+// A stretch of the closed pass: its samples and their rows' trigonometry, computed once for the
+// whole pass (FitWorkspace::Prepare) and shared by every scan and fit of the scan's recursion.
+struct Stretch {
+  std::span<const Sample> samples;
+  std::span<const Row> trig;
+  Stretch Sub(int first, int n) const {
+    const auto f = static_cast<std::size_t>(first), k = static_cast<std::size_t>(n);
+    return {samples.subspan(f, k), trig.subspan(f, k)};
+  }
+  int size() const { return static_cast<int>(samples.size()); }
+};
+
+Result<PlaneFit> FitStretch(const Stretch& st, double s_rad, const FitOptions& options,
+                            FitWorkspace& ws) {
+  return internal::FitPlaneWithTrig(st.samples, st.trig, s_rad,
+                                    internal::AlgebraicPlaneNormalOfRows(st.trig, s_rad), options,
+                                    ws);
 }
 
 // Weighted scatter u u^T / w^2 of the corrected directions, as running sums (6 entries), so that
@@ -49,21 +68,19 @@ struct Scan {
 
 // The best single split of `seg` at S (every index with both sides >= min_side), with Sampson
 // weights at the one-plane normal.
-Scan ScanPlaneChange(std::span<const Sample> seg, double s_rad, int min_side,
-                     std::vector<Scatter>& prefix) {
-  const int n = static_cast<int>(seg.size());
-  const Eigen::Vector3d normal = AlgebraicPlaneNormal(seg, s_rad);
+Scan ScanPlaneChange(const Stretch& seg, double s_rad, int min_side, std::vector<Scatter>& prefix) {
+  const int n = seg.size();
+  const Eigen::Vector3d normal = internal::AlgebraicPlaneNormalOfRows(seg.trig, s_rad);
+  const double cs = std::cos(s_rad), ss = std::sin(s_rad);
   prefix.assign(static_cast<std::size_t>(n) + 1, Scatter{});
   for (int i = 0; i < n; ++i) {
-    const Sample& x = seg[static_cast<std::size_t>(i)];
-    const double b = x.beta_rad - s_rad;
-    const double a = x.alpha_rad;
-    const Eigen::Vector3d u = Direction(b, a);
-    const Eigen::Vector3d ub(-std::sin(b) * std::cos(a), -std::sin(b) * std::sin(a), std::cos(b));
-    const Eigen::Vector3d ea(-std::sin(a), std::cos(a), 0.0);
-    const double vb = x.sigma_beta_rad * x.sigma_beta_rad;
-    const double va = x.sigma_alpha_rad * x.sigma_alpha_rad * std::cos(b) * std::cos(b);
-    const double gb = normal.dot(ub), ga = normal.dot(ea);
+    const Row& row = seg.trig[static_cast<std::size_t>(i)];
+    const internal::Corrected c = internal::Correct(row, cs, ss);  // at beta - S
+    const Eigen::Vector3d& u = c.u;
+    const Eigen::Vector3d ea(row.ea[0], row.ea[1], 0.0);
+    const double vb = row.var_b;
+    const double va = row.var_a * c.cb * c.cb;
+    const double gb = normal.dot(c.ub), ga = normal.dot(ea);
     // Floor: where the one-plane normal is far from this sample's plane, the gradient weight
     // loses meaning; never weight a sample above 1000x its isotropic weight.
     const double w2 = std::max(vb * gb * gb + va * ga * ga, 1e-3 * (vb + va));
@@ -88,30 +105,37 @@ Scan ScanPlaneChange(std::span<const Sample> seg, double s_rad, int min_side,
   return best;
 }
 
-void SplitRange(std::span<const Sample> all, int first, int last, const PassConfig& config,
-                int* budget, std::vector<Scatter>& prefix, std::vector<SampleRange>* out) {
+void SplitRange(const Stretch& all, int first, int last, const PassConfig& config, int* budget,
+                std::vector<Scatter>& prefix, std::vector<SampleRange>* out) {
   const int n = last - first;
   if (*budget <= 0 || n < 2 * config.min_segment_samples) {
     out->push_back({first, last});
     return;
   }
-  const std::span<const Sample> seg =
-      all.subspan(static_cast<std::size_t>(first), static_cast<std::size_t>(n));
+  const Stretch seg = all.Sub(first, n);
   FitOptions fit_options = config.estimator.fit;
   fit_options.max_abs_bias_rad = config.estimator.window.max_abs_bias_rad;
   FitWorkspace& ws = ThreadWorkspace();
   double s_rad = 0.0;
   Scan scan;
+  // The last relocation's side fits at scan.split, kept when neither dropped a sample: a fit that
+  // rejected nothing is the plain least-squares minimum of its side, which is what the decision
+  // below fits again (from another start, to the same minimum within the fit's tolerance).
+  std::optional<PlaneFit> kept_left, kept_right;
   for (int pass = 0; pass < kRelocations; ++pass) {
     const Scan next = ScanPlaneChange(seg, s_rad, config.min_segment_samples, prefix);
     const bool same = next.split == scan.split;
     scan = next;
     if (scan.split < 0 || same) break;
-    const auto left = seg.first(static_cast<std::size_t>(scan.split));
-    const auto right = seg.subspan(static_cast<std::size_t>(scan.split));
-    auto fl = FitPlane(left, s_rad, AlgebraicPlaneNormal(left, s_rad), fit_options, ws);
-    auto fr = FitPlane(right, s_rad, AlgebraicPlaneNormal(right, s_rad), fit_options, ws);
+    kept_left.reset();
+    kept_right.reset();
+    auto fl = FitStretch(seg.Sub(0, scan.split), s_rad, fit_options, ws);
+    auto fr = FitStretch(seg.Sub(scan.split, n - scan.split), s_rad, fit_options, ws);
     if (!fl || !fr) break;
+    if (fl->n_outliers == 0 && fr->n_outliers == 0) {
+      kept_left = *fl;
+      kept_right = *fr;
+    }
     const double wl = 1.0 / (fl->sigma_s_beta_rad * fl->sigma_s_beta_rad);
     const double wr = 1.0 / (fr->sigma_s_beta_rad * fr->sigma_s_beta_rad);
     const double s_next = (wl * fl->s_beta_rad + wr * fr->s_beta_rad) / (wl + wr);
@@ -126,12 +150,13 @@ void SplitRange(std::span<const Sample> all, int first, int last, const PassConf
   bool split = false;
   if (scan.split > 0) {
     fit_options.outlier_threshold = 0.0;
-    const auto left = seg.first(static_cast<std::size_t>(scan.split));
-    const auto right = seg.subspan(static_cast<std::size_t>(scan.split));
-    auto fl = FitPlane(left, s_rad, AlgebraicPlaneNormal(left, s_rad), fit_options, ws);
-    auto fr = FitPlane(right, s_rad, AlgebraicPlaneNormal(right, s_rad), fit_options, ws);
+    const Result<PlaneFit> fl =
+        kept_left ? *kept_left : FitStretch(seg.Sub(0, scan.split), s_rad, fit_options, ws);
+    const Result<PlaneFit> fr =
+        kept_right ? *kept_right
+                   : FitStretch(seg.Sub(scan.split, n - scan.split), s_rad, fit_options, ws);
     const double threshold = internal::ChiSquareUpperQuantile(3, config.split_false_alarm);
-    auto whole = FitPlane(seg, s_rad, AlgebraicPlaneNormal(seg, s_rad), fit_options, ws);
+    auto whole = FitStretch(seg, s_rad, fit_options, ws);
     if (fl && fr) {
       // A single plane that does not even converge across the split is beaten by two that do.
       const double chi2_one = whole ? whole->chi2 : std::numeric_limits<double>::infinity();
@@ -155,17 +180,14 @@ void SplitRange(std::span<const Sample> all, int first, int last, const PassConf
 // not always at one of their boundaries, and the recursion then finds the true boundaries on both
 // sides of the cut. So neighbouring stretches that one plane explains as well as two (the same
 // likelihood ratio as the split) are merged again.
-void MergeCoplanar(std::span<const Sample> all, const PassConfig& config,
-                   std::vector<SampleRange>* ranges) {
+void MergeCoplanar(const Stretch& all, const PassConfig& config, std::vector<SampleRange>* ranges) {
   FitOptions fit_options = config.estimator.fit;
   fit_options.max_abs_bias_rad = config.estimator.window.max_abs_bias_rad;
   fit_options.outlier_threshold = 0.0;
   FitWorkspace& ws = ThreadWorkspace();
   const double threshold = internal::ChiSquareUpperQuantile(3, config.split_false_alarm);
   const auto fit = [&](const SampleRange& r, double s_rad) {
-    const auto seg =
-        all.subspan(static_cast<std::size_t>(r.first), static_cast<std::size_t>(r.last - r.first));
-    return FitPlane(seg, s_rad, AlgebraicPlaneNormal(seg, s_rad), fit_options, ws);
+    return FitStretch(all.Sub(r.first, r.last - r.first), s_rad, fit_options, ws);
   };
   std::size_t i = 0;
   while (i + 1 < ranges->size()) {
@@ -200,9 +222,16 @@ std::vector<SampleRange> SplitAtManoeuvres(std::span<const Sample> samples,
   const int n = static_cast<int>(samples.size());
   if (n == 0) return out;
   int budget = config.split_manoeuvres ? config.max_manoeuvres_per_pass : 0;
+  if (budget <= 0 || n < 2 * config.min_segment_samples) {
+    out.push_back({0, n});
+    return out;
+  }
+  thread_local FitWorkspace trig;
+  trig.Prepare(samples);
+  const Stretch all{samples, trig.rows};
   std::vector<Scatter> prefix;
-  SplitRange(samples, 0, n, config, &budget, prefix, &out);
-  if (out.size() > 1) MergeCoplanar(samples, config, &out);
+  SplitRange(all, 0, n, config, &budget, prefix, &out);
+  if (out.size() > 1) MergeCoplanar(all, config, &out);
   return out;
 }
 

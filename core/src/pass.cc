@@ -21,7 +21,9 @@ using internal::FrameOf;
 using internal::Represent;
 
 PassTracker::PassTracker(const PassConfig& config)
-    : config_(config), extent_limit_rad_(config.max_bin_extent_rad) {
+    : config_(config),
+      extent_limit_rad_(config.max_bin_extent_rad),
+      extent_limit_cos_(std::cos(std::min(extent_limit_rad_, kPi))) {
   GONIOBIAS_EXPECTS(config.max_pass_bins >= 64 && config.max_pass_bins % 2 == 0);
   GONIOBIAS_EXPECTS(config.gap_ns > 0 && config.gap_ns <= kMaxAbsTimeNs);
   GONIOBIAS_EXPECTS(config.max_bin_extent_rad > 0.0);
@@ -95,6 +97,7 @@ void PassTracker::Compact() {
     extent_limit_rad_ = std::max(extent_limit_rad_, static_cast<double>(scratch_[need - 1]));
     MergeNeighbours(extent_limit_rad_);
   }
+  extent_limit_cos_ = std::cos(std::min(extent_limit_rad_, kPi));
   bin_size_ *= 2;
 }
 
@@ -109,7 +112,7 @@ bool PassTracker::Add(const Sample& sample, std::vector<PassEstimate>* finished)
   const Frame f = FrameOf(sample.beta_rad, sample.alpha_rad);
   if (pending_.count > 0) {
     const double c = FrameCos(pending_first_frame_, f);
-    if (c < std::cos(std::min(extent_limit_rad_, kPi))) {
+    if (c < extent_limit_cos_) {
       FlushBin();  // this sample would carry the bin past its extent limit
     } else {
       pending_min_cos_ = std::min(pending_min_cos_, c);
@@ -158,6 +161,7 @@ void PassTracker::Close(PassEnd end, std::vector<PassEstimate>* finished) {
   extents_.clear();
   bin_size_ = 1;
   extent_limit_rad_ = config_.max_bin_extent_rad;
+  extent_limit_cos_ = std::cos(std::min(extent_limit_rad_, kPi));
   raw_in_pass_ = 0;
 }
 

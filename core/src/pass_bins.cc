@@ -62,6 +62,16 @@ void AddBinToBin(const Sample& bin, int count, BinSums* sums) {
 }
 
 Sample Represent(const BinSums& sums, const Sample& first) {
+  // A bin of one sample is that sample: its sum is its own unit vector and its covariance its
+  // own, so the general path below would give back its angles and sigmas to rounding, at the cost
+  // of five trigonometric calls; until the first compaction every sample of a pass is such a bin.
+  // Not within kMinCosBeta of the zenith, where the general path floors cos(beta).
+  // Its azimuth is wrapped as atan2 would give it, so that every bin reads alike.
+  if (sums.count == 1 && std::hypot(sums.u[0], sums.u[1]) >= kMinCosBeta) {
+    Sample out = first;
+    out.alpha_rad = std::remainder(first.alpha_rad, 2.0 * kPi);
+    return out;
+  }
   Sample out;
   out.t_ns = sums.t0_ns + static_cast<std::int64_t>(sums.dt_sum_ns / sums.count);
   const double norm = std::sqrt(Dot(sums.u, sums.u));

@@ -5,7 +5,10 @@
 #include <Eigen/LU>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <random>
+#include <span>
+#include <vector>
 
 #include "goniobias/core/synthetic.h"
 #include "goniobias/core/window.h"
@@ -78,6 +81,51 @@ TEST(FitPlane, RecoversBiasAndPlaneExactlyWithoutNoise) {
     EXPECT_NEAR(sut->arc_rad, spec.arc_rad, 1e-9);
     EXPECT_EQ(sut->n_outliers, 0);
   }
+}
+
+// Refits copy the window's trigonometry (FitWorkspace::Prepare with rows, FitPlaneWithTrig): for
+// other sigmas and for a sub-window of the rows they were made for, the rows and the fit must be
+// the same bits as a fresh Prepare gives, or the live and offline paths could drift apart.
+TEST(FitPlane, ReusedTrigonometryGivesTheSameBitsAsAFreshPrepare) {
+  const unsigned seed = 23;
+  std::mt19937_64 rng(seed);
+  TrackSpec spec;
+  spec.inclination_rad = 55.0 * kDegToRad;
+  spec.arc_rad = 80.0 * kDegToRad;
+  spec.n_samples = 400;
+  spec.s_beta_rad = 120.0 * kArcsecToRad;
+  const std::vector<Sample> samples = MakeTrack(spec, rng);
+  FitWorkspace trig;
+  trig.Prepare(samples);
+  std::vector<Sample> rescaled = samples;
+  for (Sample& x : rescaled) {
+    x.sigma_beta_rad *= 1.7;
+    x.sigma_alpha_rad *= 0.6;
+  }
+  const std::span<const Sample> sub = std::span<const Sample>(rescaled).subspan(100, 200);
+  const std::span<const FitWorkspace::Row> sub_trig =
+      std::span<const FitWorkspace::Row>(trig.rows).subspan(100, 200);
+  FitWorkspace fresh, reused;
+  fresh.Prepare(sub);
+  reused.Prepare(sub, sub_trig);
+  ASSERT_EQ(fresh.rows.size(), reused.rows.size());
+  for (std::size_t i = 0; i < sub.size(); ++i) {
+    EXPECT_EQ(std::memcmp(&fresh.rows[i], &reused.rows[i], sizeof(FitWorkspace::Row)), 0)
+        << "row " << i;
+  }
+  const Eigen::Vector3d start = AlgebraicPlaneNormal(sub, 0.0);
+  const FitOptions opts;
+  auto a = FitPlane(sub, 0.0, start, opts, fresh);
+  auto b = internal::FitPlaneWithTrig(sub, sub_trig, 0.0, start, opts, reused);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->s_beta_rad, b->s_beta_rad);
+  EXPECT_EQ(a->sigma_s_beta_rad, b->sigma_s_beta_rad);
+  EXPECT_EQ(a->chi2, b->chi2);
+  EXPECT_EQ(a->iterations, b->iterations);
+  // The algebraic start from rows agrees with the one from angles to rounding.
+  EXPECT_LT((internal::AlgebraicPlaneNormalOfRows(sub_trig, 1e-3) - AlgebraicPlaneNormal(sub, 1e-3))
+                .norm(),
+            1e-12);
 }
 
 // The exact Fisher information of the full Gaussian model, independent of the Sampson form:

@@ -23,12 +23,17 @@ namespace goniobias::core::internal {
 
 // The planar fit of one window with its declared sigmas scaled per axis. The scaled samples stay
 // in the caller's buffer between refits: the drift fits and the split run on the samples of the
-// last refit (rescaled()). Not thread-safe (one per window and thread); allocates only to grow the
-// buffer and the workspace.
+// last refit (rescaled()). The window's trigonometry is computed once, into the caller's `trig`
+// workspace, and every fit of the window copies it (FitPlaneWithTrig): only the sigmas change
+// between refits. Not thread-safe (one per window and thread); allocates only to grow the
+// buffers and the workspaces.
 class WindowRefitter {
  public:
-  WindowRefitter(std::span<const Sample> samples, std::vector<Sample>& rescaled,
+  WindowRefitter(std::span<const Sample> samples, std::vector<Sample>& rescaled, FitWorkspace& trig,
                  const FitOptions& fit_options, FitWorkspace& ws);
+  // FitPlane on the samples with their declared sigmas, started at (s_start_rad, its algebraic
+  // normal).
+  Result<PlaneFit> FitDeclared(double s_start_rad);
   // FitPlane on the samples with sigma_beta x kb and sigma_alpha x ka, started at `from`;
   // nullopt when it fails.
   std::optional<PlaneFit> operator()(double kb, double ka, const PlaneFit& from);
@@ -39,6 +44,7 @@ class WindowRefitter {
  private:
   std::span<const Sample> samples_;
   std::vector<Sample>& rescaled_;
+  const FitWorkspace& trig_;
   const FitOptions& fit_options_;
   FitWorkspace& ws_;
 };

@@ -8,6 +8,7 @@
 #include <span>
 #include <vector>
 
+#include "goniobias/core/fit.h"
 #include "goniobias/core/types.h"
 
 namespace goniobias::core::internal {
@@ -16,6 +17,17 @@ namespace goniobias::core::internal {
 // are n' = normalise(n + c1 t1 + c2 t2). Deterministic and continuous away from ties.
 // Preconditions: t1, t2 not null; n not zero. Thread-safe, never allocates.
 void TangentBasis(const Eigen::Vector3d& n, Eigen::Vector3d* t1, Eigen::Vector3d* t2);
+
+// FitPlane (fit.h) with the rows' trigonometry taken from `trig` (FitWorkspace::Prepare's
+// overload): for refits of the same angles. Same preconditions and results as FitPlane.
+Result<PlaneFit> FitPlaneWithTrig(std::span<const Sample> samples,
+                                  std::span<const FitWorkspace::Row> trig, double s_start_rad,
+                                  const Eigen::Vector3d& normal_start, const FitOptions& options,
+                                  FitWorkspace& ws);
+
+// AlgebraicPlaneNormal (fit.h) of the samples whose rows these are, at bias S.
+Eigen::Vector3d AlgebraicPlaneNormalOfRows(std::span<const FitWorkspace::Row> rows,
+                                           double s_beta_rad);
 
 // One sample's Sampson residual r at (S, n) and its exact gradient with respect to (S, c1, c2) in
 // the basis TangentBasis(n). Precondition: the sample's sigmas > 0. Never allocates.

@@ -73,6 +73,13 @@ struct FitWorkspace {
   };
   std::vector<Row> rows;
   void Prepare(std::span<const Sample> samples);  // fills rows (allocates only to grow)
+  // As Prepare(samples), with each row's trigonometry (u, ub, ea, cb, sb) copied from `trig`:
+  // rows an earlier Prepare made from samples with the same angles in the same order (the same
+  // window with other sigmas, or a longer window this one is a sub-span of). Only tau, the
+  // variances and the weight are computed, so refits skip the per-sample sines and cosines; the
+  // rows are the same bits as Prepare(samples) gives. Precondition: trig.size() ==
+  // samples.size() and trig does not alias rows.
+  void Prepare(std::span<const Sample> samples, std::span<const Row> trig);
 };
 
 // Unit normal from eq. (5)'s plane angles and back (see the orientation rule above). The output

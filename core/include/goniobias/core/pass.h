@@ -140,6 +140,7 @@ class PassTracker {
   std::vector<float> pair_extents_, scratch_;
   int bin_size_ = 1;
   double extent_limit_rad_;  // max_bin_extent_rad, raised when a pass outgrows the buffer
+  double extent_limit_cos_;  // its cosine (capped at pi), what every Add compares against
   // The unfinished bin: its sums, its first sample and frame, and how far its members turned.
   PassBinSums pending_;
   Sample pending_first_;
