@@ -12,8 +12,13 @@ stops the service (SIGTERM), checks the accounting identity on /metrics and in t
 against the generator's truth, and writes soak.json and soak.png (RSS and store size against time,
 gnuplot). The figures are in docs/performance.md "Soak".
 
-Usage: bench/soak.py [--build-dir build] [--duration-s 7200] [--sensors 500] [--passes-per-sensor 12]
-                     [--sample-s 30] [--seed 1] [--out DIR]
+Usage: bench/soak.py [--build-dir build] [--duration-s 7200] [--speed 1] [--sensors 500]
+                     [--passes-per-sensor 12] [--sample-s 30] [--seed 1] [--out DIR] [--check]
+
+--speed S replays the station S times faster than it was recorded (its span is then duration x S);
+--check exits non-zero unless the identity holds, every sample sent was received, the descriptors
+stayed within 4 of their first value and every `ok` sensor is within 4 sigma of its truth (the
+short form in ctest, SoakShort).
 """
 import argparse
 import json
@@ -102,7 +107,11 @@ def main():
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--build-dir", default=os.path.join(os.path.dirname(__file__), "..", "build"))
     ap.add_argument("--duration-s", type=float, default=7200.0,
-                    help="span of the station's passes, replayed in real time (default 2 h)")
+                    help="how long the replay runs (default 2 h)")
+    ap.add_argument("--speed", type=float, default=1.0,
+                    help="replay speed: the station's span is duration x speed (default 1: real time)")
+    ap.add_argument("--check", action="store_true",
+                    help="exit 1 unless the identity, the descriptors and the sensors hold")
     ap.add_argument("--sensors", type=int, default=500, help="sensors (two channels each)")
     ap.add_argument("--passes-per-sensor", type=int, default=12)
     ap.add_argument("--sample-s", type=float, default=30.0, help="seconds between resource samples")
@@ -110,12 +119,15 @@ def main():
     ap.add_argument("--domain", type=int, default=93)
     ap.add_argument("--http-port", type=int, default=18093)
     ap.add_argument("--out", help="folder for the files (default: a new temp folder)")
+    ap.add_argument("--finish", metavar="DIR", help="only score the finished run in DIR")
     a = ap.parse_args()
+    if a.finish:
+        return finish(a.finish, a.check)
     exe = os.path.join(a.build_dir, "service", "goniobias")
     out = a.out or tempfile.mkdtemp(prefix="goniobias_soak_")
     os.makedirs(out, exist_ok=True)
     csv, truth_path = os.path.join(out, "station.csv"), os.path.join(out, "truth.json")
-    days = a.duration_s / 86400.0
+    days = a.duration_s * a.speed / 86400.0
     subprocess.run([exe, "example", "--station-scale", "-o", csv, "--truth-out", truth_path,
                     "--sensors", str(a.sensors), "--passes-per-sensor", str(a.passes_per_sensor),
                     "--days", repr(days), "--seed", str(a.seed)], check=True)
@@ -138,7 +150,8 @@ def main():
     monitor = subprocess.Popen([exe, "monitor", "--domain", dom, "--json", "--sensors",
                                 "--until-shutdown", "--duration-s", str(a.duration_s + 3600)],
                                stdout=logs["monitor.out"], stderr=logs["monitor.err"])
-    replay_cmd = [exe, "replay", "--input", csv, "--domain", dom, "--batch", "10", "--speed", "1",
+    replay_cmd = [exe, "replay", "--input", csv, "--domain", dom, "--batch", "10", "--speed",
+                  repr(a.speed),
                   "--wait-match-s", "60", "--progress-s", "300"]
     replay = subprocess.Popen(replay_cmd, stdout=logs["replay.out"], stderr=logs["replay.err"])
     t0 = time.monotonic()
@@ -193,34 +206,62 @@ def main():
     with open(os.path.join(out, "serve.err")) as f:
         stop_line = next((line.strip() for line in f if "stopped after drain" in line), "")
 
+    with open(os.path.join(out, "commands.json"), "w") as f:
+        json.dump({"serve": serve_cmd, "replay": replay_cmd}, f)
+    return finish(out, a.check)
+
+
+def finish(out, check):
+    """Scores a finished run from its files (also on its own: --finish DIR)."""
+    with open(os.path.join(out, "truth.json")) as f:
+        truth = json.load(f)
+    with open(os.path.join(out, "metrics.txt")) as f:
+        metrics = f.read()
+    with open(os.path.join(out, "replay.out")) as f:
+        sent = json.load(f)["samples_sent"]
+    with open(os.path.join(out, "serve.err")) as f:
+        stop_line = next((line.strip() for line in f if "stopped after drain" in line), "")
+    rows = []
+    with open(os.path.join(out, "soak.csv")) as f:
+        next(f)
+        rows = [[float(v) for v in line.split(",")] for line in f if line.strip()]
+    commands = {}
+    if os.path.exists(os.path.join(out, "commands.json")):
+        with open(os.path.join(out, "commands.json")) as f:
+            commands = json.load(f)
     received = metric(metrics, "goniobias_samples_received_total")
     accepted = metric(metrics, "goniobias_samples_accepted_total")
     rejected = rejected_total(metrics)
     # The latest sensor estimate of each sensor, as the monitor saw it.
-    sensors = {}
+    sensors, passes_published = {}, 0
     with open(os.path.join(out, "monitor.out")) as f:
         for line in f:
             try:
                 j = json.loads(line)
             except ValueError:
                 continue
+            passes_published += j.get("type") == "pass_estimate"
             if j.get("type") == "sensor_estimate":
                 s = sensors.get(j["sensor_id"])
                 if s is None or s["estimate_seq"] < j["estimate_seq"]:
                     sensors[j["sensor_id"]] = j
-    truth_sensors = {s["sensor_id"]: s for s in truth["sensors"]}
-    statuses, within, z2 = {}, 0, []
+    truth_sensors = truth["sensors"]
+    statuses, within, z2, ok = {}, 0, [], 0
     for sid, s in sensors.items():
         statuses[s["status"]] = statuses.get(s["status"], 0) + 1
         t = truth_sensors.get(sid)
         if s["status"] == "ok" and t:
+            ok += 1
             z = (s["s_beta_rad"] * RAD_TO_ARCSEC - t["s_beta_arcsec"]) / (
                 s["sigma_s_beta_rad"] * RAD_TO_ARCSEC)
             within += abs(z) <= 4.0
             z2.append(z * z)
     warm = [r for r in rows if r[0] >= 600.0]  # after 10 minutes
+    serving = [r for r in rows if r[7] > 0]  # from the first sample received
+    checkpoint_written = os.path.exists(os.path.join(out, "checkpoint", "windows.ckpt"))
     result = {
-        "serve_command": " ".join(serve_cmd), "replay_command": " ".join(replay_cmd),
+        "serve_command": " ".join(commands.get("serve", [])),
+        "replay_command": " ".join(commands.get("replay", [])),
         "duration_s": rows[-1][0] if rows else 0.0, "samples_sent": sent,
         "samples_received": received, "samples_accepted": accepted, "samples_rejected": rejected,
         "identity_holds": received is not None and accepted is not None and
@@ -229,7 +270,13 @@ def main():
         "rss_mb_first_last_max": [rows[0][1], rows[-1][1], max(r[1] for r in rows)] if rows else None,
         "rss_mb_after_10_min_min_max": [min(r[1] for r in warm), max(r[1] for r in warm)]
         if warm else None,
-        "fds_min_max": [min(r[3] for r in rows), max(r[3] for r in rows)] if rows else None,
+        "fds_first_min_max": [serving[0][3], min(r[3] for r in serving), max(r[3] for r in serving)]
+        if serving else None,
+        "threads_min_max": [min(r[2] for r in serving), max(r[2] for r in serving)]
+        if serving else None,
+        "passes_published": passes_published,
+        "store_bytes_per_pass": rows[-1][4] / passes_published if passes_published else None,
+        "checkpoint_written_at_stop": checkpoint_written,
         "store_mb_end": rows[-1][4] / 1e6 if rows else None,
         "checkpoint_bytes_end": rows[-1][5] if rows else None,
         "serve_cpu_s": rows[-1][6] if rows else None,
@@ -241,7 +288,27 @@ def main():
         json.dump(result, f, indent=2)
     plot(out)
     print(json.dumps(result, indent=2))
-    return 0 if result["identity_holds"] else 1
+    if not check:
+        return 0 if result["identity_holds"] else 1
+    failed = []
+    if not result["identity_holds"]:
+        failed.append("the identity received = accepted + rejected does not hold")
+    if received is None or received < sent:
+        failed.append(f"received {received} of {sent} samples sent")
+    if not stop_line:
+        failed.append("no stop line")
+    fds = result["fds_first_min_max"]
+    if not fds or fds[2] - fds[0] > 4:
+        failed.append(f"descriptors grew: first, min, max {fds}")
+    if not checkpoint_written:
+        failed.append("no window checkpoint written at the stop")
+    if not passes_published:
+        failed.append("no pass published")
+    if within != ok or ok == 0:
+        failed.append(f"{ok - within} of {ok} ok sensors beyond 4 sigma")
+    for f in failed:
+        print("soak check failed: " + f, file=sys.stderr)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

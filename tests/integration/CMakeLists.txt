@@ -18,3 +18,14 @@ else()
            COMMAND sh -c "echo 'idlc not found: scripts/install-deps.sh --dev installs Cyclone DDS'; exit 1")
 endif()
 set_tests_properties(interop_cyclone PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 180)
+
+# The soak's short form: bench/soak.py with everything on (passes, the store, compensation,
+# checkpoints) on a 20-sensor station replayed 120 times faster than recorded for 10 s; fails
+# unless the identity holds, every sample arrives, the descriptors stay flat, a checkpoint is
+# written at the stop and every ok sensor is within 4 sigma. The 2-hour run is in
+# docs/performance.md "Soak".
+add_test(NAME SoakShort
+         COMMAND python3 ${PROJECT_SOURCE_DIR}/bench/soak.py --build-dir ${PROJECT_BINARY_DIR}
+                 --duration-s 10 --speed 120 --sensors 20 --passes-per-sensor 2 --sample-s 1
+                 --domain 91 --http-port 18091 --check)
+set_tests_properties(SoakShort PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 180)
