@@ -109,6 +109,21 @@ bool PassTracker::Add(const Sample& sample, std::vector<PassEstimate>* finished)
     closed = true;
   }
   if (raw_in_pass_ == 0) pass_first_ns_ = sample.t_ns;
+  ++raw_in_pass_;
+  last_t_ns_ = sample.t_ns;
+  has_last_ = true;
+  if (bin_size_ == 1 && pending_.count == 0 &&
+      std::abs(sample.beta_rad) <= 0.5 * kPi - internal::kMinCosBeta) {
+    // Until the first compaction every sample is a bin of its own, and such a bin is the sample
+    // (Represent): no frame, no sums. Away from the zenith, as there.
+    Sample bin = sample;
+    bin.alpha_rad = std::remainder(sample.alpha_rad, 2.0 * kPi);
+    bins_.push_back(bin);
+    counts_.push_back(1);
+    extents_.push_back(0.0f);
+    if (bins_.size() >= config_.max_pass_bins) Compact();
+    return closed;
+  }
   const Frame f = FrameOf(sample.beta_rad, sample.alpha_rad);
   if (pending_.count > 0) {
     const double c = FrameCos(pending_first_frame_, f);
@@ -124,9 +139,6 @@ bool PassTracker::Add(const Sample& sample, std::vector<PassEstimate>* finished)
     pending_min_cos_ = 1.0;
   }
   AddToBin(sample, f, &pending_);
-  ++raw_in_pass_;
-  last_t_ns_ = sample.t_ns;
-  has_last_ = true;
   if (pending_.count >= bin_size_) FlushBin();
   return closed;
 }
