@@ -319,7 +319,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\nUsage:")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--build-dir", default=os.path.join(os.path.dirname(__file__), "..", "build"),
-                    help="the build tree holding service/goniobias (default: ../build)")
+                    help="the build tree (default: the one beside bench/)")
     ap.add_argument("--sensors", type=int, default=100, help="sensors of the station")
     ap.add_argument("--channels-per-sensor", type=int, default=2,
                     help="channels (targets) per sensor")
