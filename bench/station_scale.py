@@ -2,8 +2,8 @@
 """The station of real scale, offline and live: generates it with `goniobias example
 --station-scale`, runs `goniobias estimate` on it under /usr/bin/time -v (peak RSS, wall time,
 rows/s) and scores the report against the truth: sensors ok and within 4 sigma, sensor sigma /
-combined CRLB, ok passes beyond 4 sigma, manoeuvre splits of straight legs (docs/sensors.md
-"Station scale").
+combined CRLB, ok passes and channels beyond 4 sigma, manoeuvre splits of straight legs
+(docs/sensors.md "Station scale").
 
 With --live the same file also goes through the service: `goniobias serve --store-dir DIR` (its CPU
 time and peak RSS from wait4; passes binned at 2048 like `estimate`, a reader history deep enough
@@ -232,7 +232,7 @@ def run_live(a, exe, out, csv, rows, report, truth):
                           if "stopped after drain" in line), None)
 
     # Live answers: each sensor's latest estimate (monitor), each pass as the store holds it.
-    live_sensors, monitor_passes, channel_status = {}, 0, {}
+    live_sensors, monitor_passes, channel_status, live_channels = {}, 0, {}, {}
     for j in json_lines(os.path.join(out, "monitor.out")):
         kind = j.get("type")
         if kind == "sensor_estimate":
@@ -243,6 +243,10 @@ def run_live(a, exe, out, csv, rows, report, truth):
             monitor_passes += 1
         elif kind == "channel_status":
             channel_status[j["channel_id"]] = j
+        elif kind == "estimate":
+            c = live_channels.get(j["channel_id"])
+            if c is None or c["estimate_seq"] < j["estimate_seq"]:
+                live_channels[j["channel_id"]] = j
     stored = {}  # (channel_id, pass_index) -> stored pass
     channel_sensor = {ch["channel_id"]: ch["sensor_id"] for ch in report["channels"]}
     for sid in sorted({ch["sensor_id"] for ch in report["channels"]}):
@@ -263,6 +267,11 @@ def run_live(a, exe, out, csv, rows, report, truth):
                     sigma_s_beta_arcsec=s["sigma_s_beta_rad"] * RAD_TO_ARCSEC)
                for s in live_sensors.values()]
     live = score({"channels": list(channels.values()), "sensors": sensors}, truth)
+    live.update(channel_score(
+        [dict(c, sensor_id=channel_sensor.get(c["channel_id"], c["channel_id"].split("/")[0]),
+              s_beta_arcsec=c["s_beta_rad"] * RAD_TO_ARCSEC,
+              sigma_s_beta_arcsec=c["sigma_s_beta_rad"] * RAD_TO_ARCSEC)
+         for c in live_channels.values()], truth))
 
     # Against offline, bit for bit.
     same_sensors, worst_sensor = 0, 0.0
@@ -313,6 +322,19 @@ def run_live(a, exe, out, csv, rows, report, truth):
         "serve_cpu_s": cpu_s, "serve_peak_rss_mb": usage.ru_maxrss / 1024.0,
         "load_average_1min": os.getloadavg()[0]})
     return live
+
+
+def channel_score(channels, truth):
+    """Channels `ok` and those beyond 4 sigma of their sensor's truth (offline: the channel's
+    passes combined; live: its latest window estimate on BiasEstimates)."""
+    ok = beyond = 0
+    for c in channels:
+        if c["status"] != "ok":
+            continue
+        ok += 1
+        want = truth["sensors"][c["sensor_id"]]["s_beta_arcsec"]
+        beyond += abs(c["s_beta_arcsec"] - want) > 4.0 * c["sigma_s_beta_arcsec"]
+    return {"channels": len(channels), "channels_ok": ok, "channels_ok_beyond_4_sigma": beyond}
 
 
 def main():
@@ -376,6 +398,7 @@ def main():
               "bytes_per_row": rss_mb * 1024 * 1024 / rows if rows else None,
               "load_average_1min": os.getloadavg()[0]}
     result.update(score(report, truth))
+    result.update(channel_score(report["channels"], truth))
     if a.live:
         result["live"] = run_live(a, exe, out, csv, rows, report, truth)
     with open(os.path.join(out, "result.json"), "w") as f:

@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -118,7 +119,7 @@ TEST(StationLive, ReplayedStationGivesTheOfflineSensorsAndPassesAndMeetsTheTruth
                                 std::to_string(in_file) + " rejected 0"),
             std::string::npos)
       << serve.Stderr();
-  std::map<std::string, json> live_sensors, channel_status;
+  std::map<std::string, json> live_sensors, channel_status, live_channels;
   std::map<std::pair<std::string, int>, json> live_passes;
   for (const json& j : ReadJsonLines(monitor.Stdout())) {
     const std::string type = j.value("type", "");
@@ -129,6 +130,9 @@ TEST(StationLive, ReplayedStationGivesTheOfflineSensorsAndPassesAndMeetsTheTruth
       if (s.is_null() || s["estimate_seq"] < j["estimate_seq"]) s = j;
     } else if (type == "channel_status") {
       channel_status[j["channel_id"]] = j;
+    } else if (type == "estimate") {
+      json& c = live_channels[j["channel_id"]];
+      if (c.is_null() || c["estimate_seq"] < j["estimate_seq"]) c = j;
     }
   }
   for (const json& oc : off["channels"]) {
@@ -184,6 +188,30 @@ TEST(StationLive, ReplayedStationGivesTheOfflineSensorsAndPassesAndMeetsTheTruth
     }
   }
   EXPECT_EQ(live_passes.size(), std::size_t{kStationLiveLegs}) << "one record per pass";
+
+  // Channels: no `ok` one beyond 4 sigma, offline (the channel's passes combined) nor live (its
+  // latest window estimate on BiasEstimates: another estimate, not compared with offline's).
+  int ok_channels_offline = 0, ok_channels_live = 0;
+  for (const json& oc : off["channels"]) {
+    const std::string id = oc["channel_id"];
+    const double truth = truth_rad.at(oc["sensor_id"].get<std::string>());
+    if (oc["status"] == "ok") {
+      ++ok_channels_offline;
+      EXPECT_LT(std::abs(oc["s_beta_rad"].get<double>() - truth),
+                4.0 * oc["sigma_s_beta_rad"].get<double>())
+          << id << " offline, seed " << kStationLiveSeed;
+    }
+    ASSERT_TRUE(live_channels.count(id)) << id << ": no live channel estimate";
+    const json& lc = live_channels[id];
+    if (lc["status"] == "ok") {
+      ++ok_channels_live;
+      EXPECT_LT(std::abs(lc["s_beta_rad"].get<double>() - truth),
+                4.0 * lc["sigma_s_beta_rad"].get<double>())
+          << id << " live, seed " << kStationLiveSeed;
+    }
+  }
+  EXPECT_GT(ok_channels_offline, 0);
+  EXPECT_GT(ok_channels_live, 0);
   EXPECT_EQ(manoeuvre_splits, 0);
   EXPECT_EQ(ok_beyond_4_sigma, 0);
   EXPECT_GE(ok_passes, 60) << "of " << kStationLiveLegs;
@@ -233,6 +261,7 @@ TEST(StationLive, ReplayedStationGivesTheOfflineSensorsAndPassesAndMeetsTheTruth
       "station live: %llu samples, %d of %d passes ok, sensors within %.2f sigma of the truth at "
       "<= %.3f x the CRLB of their ok legs, all as offline\n",
       static_cast<unsigned long long>(in_file), ok_passes, kStationLiveLegs, worst_z, worst_ratio);
+  std::filesystem::remove(csv);  // 13 MB; the rest of the folder stays for a look after a failure
 }
 
 }  // namespace
