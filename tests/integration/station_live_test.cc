@@ -5,9 +5,9 @@
 // sensor's latest live estimate and every pass the offline numbers bit for bit (one pipeline,
 // passes fed to each sensor in the order the service closes them: pipeline/pass_order.h), every
 // sample accepted, every pass in the store; and the live answers meet the truth (every sensor
-// `ok` within 4 sigma at <= 1.1x its combined CRLB, no `ok` pass beyond 4 sigma, no manoeuvre
-// split). The full-size station live is `bench/station_scale.py --live`. Real processes on
-// loopback UDP, a test-only domain; waits are on conditions with generous deadlines.
+// `ok` within 4 sigma at <= 1.1x its combined CRLB, no `ok` pass or channel beyond 4 sigma, no
+// manoeuvre split). The full-size station live is `bench/station_scale.py --live`. Real
+// processes on loopback UDP, a test-only domain; waits are on conditions with generous deadlines.
 #include <gtest/gtest.h>
 
 #include <algorithm>
