@@ -149,8 +149,11 @@
       </times>
     </data_writer>
 
-    <!-- SensorBiasEstimates (KEEP_LAST 1 per sensor) and PassBiasEstimates (KEEP_LAST 8 per
-         channel), set in code: as the estimates, a late joiner gets the latest of each. -->
+    <!-- SensorBiasEstimates (KEEP_LAST 16 per sensor) and PassBiasEstimates (KEEP_LAST 8 per
+         channel), set in code: every sample is a state a consumer must see, so a sensor's burst
+         (one estimate per channel at the drain) stays in the history until acknowledged instead
+         of overwriting an unrepaired one (docs/fastdds.md §5); a late joiner gets the latest of
+         each, last. -->
     <data_writer profile_name="goniobias_sensors_writer">
       <qos>
         <reliability>

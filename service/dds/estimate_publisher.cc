@@ -80,7 +80,7 @@ EstimatePublisher::EstimatePublisher(Participant& participant,
     if (options.passes) {
       // A sensor has at least one channel: the channel bound bounds the sensors too.
       d.sensor_writer = make(options.topics.sensor_estimates, d.e.sensor_estimate_type,
-                             "goniobias_sensors_writer", channels);
+                             "goniobias_sensors_writer", channels, kSensorHistoryDepth);
       d.pass_writer = make(options.topics.pass_estimates, d.e.pass_estimate_type,
                            "goniobias_passes_writer", channels, kPassHistoryDepth);
     }

@@ -1,7 +1,8 @@
 // The service's output: writers of BiasEstimates, ChannelStatus and ServiceStatus (RELIABLE,
 // TRANSIENT_LOCAL, KEEP_LAST 1 per channel, from the XML profiles), with the configured ownership;
-// with passes on, SensorBiasEstimates (KEEP_LAST 1 per sensor) and PassBiasEstimates (KEEP_LAST
-// kPassHistoryDepth per channel: a late joiner gets each channel's latest passes).
+// with passes on, SensorBiasEstimates (KEEP_LAST kSensorHistoryDepth per sensor) and
+// PassBiasEstimates (KEEP_LAST kPassHistoryDepth per channel: a late joiner gets each channel's
+// latest passes).
 //
 // Threads: every Write* is thread-safe; writes are serialised per writer by a mutex (one
 // generated PubSubType is not safe for concurrent key computation, docs/fastdds.md). They run at
@@ -41,6 +42,16 @@ struct EstimatePublisherOptions {
 
 // Passes of one channel a PassBiasEstimates writer keeps for late joiners.
 inline constexpr std::int32_t kPassHistoryDepth = 8;
+// Estimates of one sensor the SensorBiasEstimates writer keeps. Every one is a state a consumer
+// must see (one per finished pass), not a latest value that supersedes the last: a KEEP_LAST
+// writer drops its oldest sample of the instance at the next write whether or not every reader
+// acknowledged it, and a sample lost on the wire is then never repaired. A sensor writes in bursts
+// (at the drain one estimate per channel with an open pass, within a millisecond), while a repair
+// over a lossy link takes a heartbeat (50 ms) and a round trip: at depth 1, 13 of 72 estimates
+// never reached a monitor across 5 % loss and 50 ms jitter (DdsNetemSensors.*, six channels per
+// sensor). 16 holds the drain of a sensor of 16 channels with nothing acknowledged yet; a late
+// joiner receives up to 16 per sensor, in order, the latest last.
+inline constexpr std::int32_t kSensorHistoryDepth = 16;
 // Corrected batches of one channel the CorrectedAngleSamples writer holds (best effort: a write
 // goes out at once; the history only has to hold what one write() is sending).
 inline constexpr std::int32_t kCorrectedHistoryDepth = 4;

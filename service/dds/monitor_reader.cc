@@ -59,8 +59,9 @@ MonitorReader::MonitorReader(Participant& participant, const MonitorReaderOption
         make(options.topics.channel_status, d.e.channel_status_type, 1, channels, nullptr);
     d.service_status_reader =
         make(options.topics.service_status, d.e.service_status_type, 1, 64, nullptr);
-    d.sensor_reader =
-        make(options.topics.sensor_estimates, d.e.sensor_estimate_type, 4, channels, nullptr);
+    // As deep as the writer: a burst of one sensor between two takes must not overwrite itself.
+    d.sensor_reader = make(options.topics.sensor_estimates, d.e.sensor_estimate_type,
+                           kSensorHistoryDepth, channels, nullptr);
     d.pass_reader = make(options.topics.pass_estimates, d.e.pass_estimate_type, kPassHistoryDepth,
                          channels, nullptr);
     if (options.corrected) {

@@ -1,6 +1,7 @@
 // A consumer of the service's output: readers of BiasEstimates, ChannelStatus, ServiceStatus,
 // SensorBiasEstimates and PassBiasEstimates (TRANSIENT_LOCAL: a late joiner receives the latest
-// sample of every instance, the latest kPassHistoryDepth passes of every channel), polled.
+// sample of every instance, the latest kSensorHistoryDepth estimates of every sensor and
+// kPassHistoryDepth passes of every channel), polled.
 //
 // Consumer-side order: with order_estimates an estimate is delivered only when it is newer than
 // the last delivered one of its channel by the rule of dds/estimate_order.h (the same service
