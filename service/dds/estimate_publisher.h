@@ -47,10 +47,11 @@ inline constexpr std::int32_t kPassHistoryDepth = 8;
 // writer drops its oldest sample of the instance at the next write whether or not every reader
 // acknowledged it, and a sample lost on the wire is then never repaired. A sensor writes in bursts
 // (at the drain one estimate per channel with an open pass, within a millisecond), while a repair
-// over a lossy link takes a heartbeat (50 ms) and a round trip: at depth 1, 13 of 72 estimates
+// over a lossy link takes a heartbeat (50 ms) and a round trip: at depth 1, 10-13 of 72 estimates
 // never reached a monitor across 5 % loss and 50 ms jitter (DdsNetemSensors.*, six channels per
-// sensor). 16 holds the drain of a sensor of 16 channels with nothing acknowledged yet; a late
-// joiner receives up to 16 per sensor, in order, the latest last.
+// sensor; docs/fastdds.md §5). 16 holds the drain of a sensor of 16 channels with nothing
+// acknowledged yet; a late joiner receives up to 16 per sensor, in order, the latest last. A
+// reader that must see every estimate is as deep (MonitorReader).
 inline constexpr std::int32_t kSensorHistoryDepth = 16;
 // Corrected batches of one channel the CorrectedAngleSamples writer holds (best effort: a write
 // goes out at once; the history only has to hold what one write() is sending).
