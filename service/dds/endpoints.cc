@@ -197,6 +197,15 @@ void DeleteReader(const Participant::Entities& e, fdds::DataReader* reader) noex
 void DeleteWriter(const Participant::Entities& e, fdds::DataWriter* writer) noexcept {
   if (writer == nullptr) return;
   writer->set_listener(nullptr);
+  // The history is emptied first, under the writer's mutex (clear_history): Fast DDS 2.9's writer
+  // destructor releases the changes of a non-empty history without that mutex and removes them
+  // only afterwards, and a reliable writer's periodic heartbeat that falls in between walks
+  // changes already reset to sequence number 0 and never ends, holding the mutex the destructor
+  // waits for. The heartbeat runs as long as a matched reader has not acknowledged everything: a
+  // killed reader stays matched until its participant's lease runs out (docs/fastdds.md §5).
+  // Deleting discards the history anyway; an empty one returns RETCODE_ERROR (nothing removed).
+  std::size_t removed = 0;
+  (void)writer->clear_history(&removed);
   if (e.publisher->delete_datawriter(writer) != ReturnCode_t::RETCODE_OK) {
     spdlog::error("dds: delete_datawriter failed");
   }
