@@ -32,7 +32,8 @@ constexpr std::int32_t kTeardownHistory = 4000;
 // A heartbeat every 1 ms instead of the profile's 50 ms, so that one falls inside the
 // destructor's release loop most of the time: without the fix one round hung in 9 of 12 runs.
 constexpr std::int64_t kTeardownHeartbeatNs = 1'000'000;
-// Writers deleted in turn: a miss per round of about 1 in 4 leaves about 1 in 1,000 for five.
+// Writers deleted in turn: one round misses the race about 1 time in 4; five hung in 30 of 30
+// runs without the fix.
 constexpr int kTeardownRounds = 5;
 // The child is killed (SIGALRM) if it has not finished by then: a hang fails the test instead of
 // blocking the suite. A pass takes about half a second; five slow matches (up to ~3 s each on a
