@@ -52,7 +52,7 @@ ParticipantOptions TeardownOptions(int domain) {
 // to the full reader, kTeardownHistory samples written, deleted by endpoints::DeleteWriter.
 // Returns "" once the writer is deleted, else why the round tests nothing: no match, or a
 // history acknowledged (then no heartbeat is due).
-std::string WriteAndDeleteAnUnacknowledgedWriter(Participant& writer_side, int round) {
+std::string WriteAndDeleteAnUnacknowledgedWriter(Participant& writer_side) {
   Participant::Entities& e = writer_side.entities();
   fdds::DataWriterQos qos =
       endpoints::WriterQos(e, "goniobias_samples_writer_history", kTeardownHistory, 1);
@@ -68,7 +68,9 @@ std::string WriteAndDeleteAnUnacknowledgedWriter(Participant& writer_side, int r
     return "the writer matched no reader within 20 s";
   }
   wire::idl::AngleSample wire_sample;
-  const std::string channel = "teardown" + std::to_string(round);
+  // One channel in every round: the reader's one instance, full since the first round. A new
+  // channel per round was refused by the reader's instance limit and then acknowledged at times.
+  const std::string channel = "teardown";
   for (std::int32_t k = 0; k < kTeardownHistory; ++k) {
     InputSample s;
     s.seq = static_cast<std::uint64_t>(k) + 1;
@@ -102,7 +104,7 @@ int RunTeardownRounds() {
       endpoints::MakeReader(r, r.Topic(kTeardownTopic, r.sample_type), rq, nullptr, kTeardownTopic);
   int code = 0;
   for (int round = 0; round < kTeardownRounds && code == 0; ++round) {
-    const std::string failed = WriteAndDeleteAnUnacknowledgedWriter(writer_side, round);
+    const std::string failed = WriteAndDeleteAnUnacknowledgedWriter(writer_side);
     if (!failed.empty()) {
       std::fprintf(stderr, "round %d: %s\n", round, failed.c_str());
       code = 3;
