@@ -42,9 +42,9 @@ phase "build and ctest ($build_dir)"
 # are RUN_SERIAL (tests/CMakeLists.txt, SERIAL) and still run alone.
 # A test that fails is run once more, alone, and the phase fails only if it fails again; the
 # first failure stays in the log above and the retry is said on its own line, so a flaky test is
-# seen, not hidden. Known: CheckpointRestart.APublishersHistoryRefillsTheOutageOfAKilledService,
-# whose simulator (a reliable writer that keeps its history) sometimes does not finish within 60 s
-# after the service it fed is killed (1 of 4 full runs on this host; under investigation).
+# seen, not hidden. The one flake it was added for (a reliable writer's deletion hanging in Fast
+# DDS 2.9.1 while a killed reader was still matched) is fixed in dds/endpoints.cc DeleteWriter
+# (docs/fastdds.md); the retry stays as a guard against load on a shared host.
 if ! (cd "$build_dir" && ctest --output-on-failure --timeout 900 -j"$(nproc)" "$@"); then
   phase "ctest: retrying the failed tests once (the failures above are kept)"
   (cd "$build_dir" && ctest --rerun-failed --output-on-failure --timeout 900 "$@")
