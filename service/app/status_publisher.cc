@@ -15,8 +15,11 @@ StatusPublisher::StatusPublisher(std::string service_name, std::int64_t stale_af
       service_name_(std::move(service_name)),
       stale_ns_(stale_after_ms * 1'000'000),
       pool_(pool),
+      clock_(pool.clock()),
       publisher_(publisher),
       last_(pool.registry().capacity()),
+      activity_(pool.registry().capacity()),
+      last_look_steady_ns_(clock_.SteadyNs()),
       retain_expired_(pool.registry().capacity() + 256) {}
 
 void StatusPublisher::Expired(Snapshot& s) {
@@ -28,8 +31,28 @@ void StatusPublisher::Expired(Snapshot& s) {
   }
 }
 
+bool StatusPublisher::Stale(Activity& a, std::uint32_t generation, std::uint64_t received,
+                            std::int64_t receive_wall_ns, std::int64_t wall_now_ns,
+                            std::int64_t steady_now_ns, std::int64_t since_last_look_ns) const {
+  if (!a.valid || a.generation != generation || a.received != received) {
+    // The latest receipt is new to this look, so it happened since the previous one; its wall
+    // age says when. An age outside that span crossed a wall step (or raced the ingest thread's
+    // two stores): the previous look is then the earliest the receipt can have been.
+    const std::int64_t age_ns = wall_now_ns - receive_wall_ns;
+    const bool age_fits = age_ns >= 0 && age_ns <= since_last_look_ns;
+    a.valid = true;
+    a.generation = generation;
+    a.received = received;
+    a.receipt_steady_ns = steady_now_ns - (age_fits ? age_ns : since_last_look_ns);
+  }
+  return received == 0 || steady_now_ns - a.receipt_steady_ns > stale_ns_;
+}
+
 void StatusPublisher::PublishChannels(bool force) {
-  const std::int64_t now = WallNs();
+  const std::int64_t now = clock_.WallNs();
+  const std::int64_t steady_now_ns = clock_.SteadyNs();
+  const std::int64_t since_last_look_ns = steady_now_ns - last_look_steady_ns_;
+  last_look_steady_ns_ = steady_now_ns;
   const std::uint32_t n = pool_.registry().size();
   for (std::uint32_t i = 0; i < n; ++i) {
     // A slot may be freed and reused under us (channel expiry): copy the id with its
@@ -57,7 +80,6 @@ void StatusPublisher::PublishChannels(bool force) {
     r.estimates_published = c.estimates.load(std::memory_order_acquire);
     r.last_sample_t_ns = c.last_sample_t_ns.load(std::memory_order_acquire);
     r.last_receive_t_ns = c.last_receive_wall_ns.load(std::memory_order_acquire);
-    r.stale = r.last_receive_t_ns == 0 || now - r.last_receive_t_ns > stale_ns_;
     const std::uint8_t status = c.last_estimate_status.load(std::memory_order_acquire);
     if (status != 0xFF) r.last_estimate_status = static_cast<core::EstimateStatus>(status);
     r.worker = pool_.WorkerOf(i);
@@ -78,6 +100,8 @@ void StatusPublisher::PublishChannels(bool force) {
     // Acquire loads pair with the release stores that zero a freed slot's counters
     // (WorkerPool::FreeSlot): a counter read as zeroed implies the generation below has moved.
     if (pool_.registry().generation(i) != id.generation) continue;
+    r.stale = Stale(activity_[i], id.generation, r.samples_received, r.last_receive_t_ns, now,
+                    steady_now_ns, since_last_look_ns);
     Snapshot& s = last_[i];
     if (!force && s.valid && s.generation == id.generation && s.received == r.samples_received &&
         s.rejected == rejected_total && s.estimates == r.estimates_published &&
@@ -119,7 +143,7 @@ void StatusPublisher::PublishService(bool shutting_down) {
   ServiceStatusRecord r;
   SetServiceTotals(SumPoolCounters(pool_, in.samples_sensor_not_permitted), &r);
   r.service_name = service_name_;
-  r.published_t_ns = WallNs();
+  r.published_t_ns = clock_.WallNs();
   r.max_channels = pool_.registry().capacity();
   r.shutting_down = shutting_down;
   r.dds_samples_lost = in.samples_lost;

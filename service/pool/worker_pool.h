@@ -215,6 +215,9 @@ class WorkerPool {
   // The worker that owns every channel of `sensor_id`. Any thread, never allocates.
   std::uint32_t WorkerOfSensor(std::string_view sensor_id) const;
   const PoolOptions& options() const { return options_; }
+  // The pool's clocks (PoolOptions::clock, else the host's): for the components that judge its
+  // channels by time alongside it (the status publisher's staleness). Never null.
+  const Clock& clock() const { return *clock_; }
 
  private:
   class Worker;

@@ -29,8 +29,10 @@ endif()
 file(GLOB STORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/store/*_test.cc)
 goniobias_add_test(store_tests SOURCES ${STORE_TEST_SOURCES} LIBS goniobias::store LABELS pool)
 
-# The Fast DDS adapter: real participants on loopback, test-only domains.
+# The Fast DDS adapter: real participants on loopback, test-only domains. With them the status
+# publisher's test (service/app, but it needs the adapter's participants, so it runs serially).
 file(GLOB DDS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dds/*_test.cc)
+list(APPEND DDS_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/app/status_publisher_test.cc)
 # goniobias::idl: wire_test.cc converts to and from the generated types.
 goniobias_add_test(dds_tests SOURCES ${DDS_TEST_SOURCES} LIBS goniobias::service goniobias::idl
                    LABELS dds SERIAL)
@@ -39,4 +41,5 @@ target_compile_definitions(dds_tests PRIVATE GONIOBIAS_EXE="$<TARGET_FILE:goniob
 
 # The serve command's own logic (service/app): no DDS entity is created here.
 file(GLOB APP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*_test.cc)
+list(FILTER APP_TEST_SOURCES EXCLUDE REGEX "/status_publisher_test\\.cc$")  # in dds_tests
 goniobias_add_test(app_tests SOURCES ${APP_TEST_SOURCES} LIBS goniobias::service LABELS dds)
