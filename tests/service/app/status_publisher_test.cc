@@ -49,75 +49,109 @@ StaleByLook ExpectedStale() {
   return v;
 }
 
+// A pool and a status publisher on one TestClock, the statuses read back through DDS.
+struct StaleBench {
+  explicit StaleBench(std::int64_t channel_expiry_ns = 0)
+      : pool(Options(&clock, channel_expiry_ns), nullptr),
+        service(ParticipantAt()),
+        publisher(service, EstimatePublisherOptions{}),
+        consumer(ParticipantAt()),
+        monitor(consumer, MonitorReaderOptions{}),
+        sut("stale_test", kStaleAfterMs, pool, publisher) {
+    pool.Start();
+    EXPECT_TRUE(monitor.WaitEstimateWritersMatched(1, 20000));
+  }
+  ~StaleBench() { pool.StopAndDrain(); }
+  static PoolOptions Options(const Clock* clock, std::int64_t channel_expiry_ns) {
+    PoolOptions o;
+    o.max_channels = 8;
+    o.queue_capacity = 1024;
+    o.idle_wait_us = 1000;
+    o.estimate_period_ms = 0;  // no estimate falls due by time: a due channel does not expire
+    o.channel_expiry_ns = channel_expiry_ns;
+    o.clock = clock;
+    return o;
+  }
+  static ParticipantOptions ParticipantAt() {
+    ParticipantOptions o;
+    o.domain_id = testing::TestDomain(6);
+    o.participant_profile = "goniobias_udp_loopback";
+    return o;
+  }
+  void Submit(std::string_view id, std::uint64_t seq, std::int64_t elapsed_ns) {
+    InputSample s;
+    s.seq = seq;
+    s.sample.t_ns = kStaleEpochNs + elapsed_ns;  // the publishers' clock does not step
+    s.sample.alpha_rad = 0.01 * static_cast<double>(seq);
+    s.sample.beta_rad = 0.2;
+    s.sample.sigma_alpha_rad = s.sample.sigma_beta_rad = 1e-5;
+    EXPECT_EQ(pool.Submit(id, s, clock.WallNs()), SubmitResult::kQueued);
+  }
+  // Takes the monitor's records into `latest` until `seen` holds (false after 20 s).
+  template <typename Seen>
+  bool TakeUntil(Seen seen) {
+    return testing::WaitUntil(
+        [&] {
+          monitor.TakeChannelStatus(
+              [&](const ChannelStatusRecord& r) { latest[r.channel_id] = r; });
+          return seen();
+        },
+        std::chrono::seconds(20));
+  }
+  // A look, then the monitor's records until `written` (a channel whose status this look
+  // writes, the last slot so written) arrived with this look's time: the rest of it came before.
+  void Look(std::string_view written) {
+    sut.PublishChannels(false);
+    const std::int64_t published_t_ns = clock.WallNs();
+    EXPECT_TRUE(TakeUntil([&] {
+      return latest[std::string(written)].published_t_ns == published_t_ns;
+    })) << written;
+  }
+
+  testing::TestClock clock{kStaleEpochNs};
+  WorkerPool pool;
+  Participant service;
+  EstimatePublisher publisher;
+  Participant consumer;
+  MonitorReader monitor;
+  StatusPublisher sut;
+  std::map<std::string, ChannelStatusRecord> latest;  // by channel, as the monitor saw them
+};
+
 // The three channels for kStaleLooks seconds; the wall clock steps by step_ns once steady time
 // reaches step_at_ns (after that instant's samples, before its look). Also checks that every
 // published time is the stepped wall clock's.
 StaleByLook RunStale(std::int64_t step_ns, std::int64_t step_at_ns) {
-  testing::TestClock clock(kStaleEpochNs);
-  PoolOptions po;
-  po.max_channels = 8;
-  po.queue_capacity = 1024;
-  po.idle_wait_us = 1000;
-  po.clock = &clock;
-  WorkerPool pool(po, nullptr);
-  pool.Start();
-  ParticipantOptions participant;
-  participant.domain_id = testing::TestDomain(6);
-  participant.participant_profile = "goniobias_udp_loopback";
-  Participant service(participant);
-  EstimatePublisher publisher(service, EstimatePublisherOptions{});
-  Participant consumer(participant);
-  MonitorReader monitor(consumer, MonitorReaderOptions{});
-  EXPECT_TRUE(monitor.WaitEstimateWritersMatched(1, 20000));
-  StatusPublisher sut("stale_test", kStaleAfterMs, pool, publisher);
-
-  std::map<std::string, ChannelStatusRecord> latest;
+  StaleBench bench;
   StaleByLook stale;
   std::int64_t elapsed_ns = 0;
   std::uint64_t seq = 0;
   bool stepped = false;
   for (int look = 1; look <= kStaleLooks; ++look) {
     for (int i = 0; i < kStaleSamplesPerLook; ++i) {
-      clock.Advance(kStaleSampleNs);
+      bench.clock.Advance(kStaleSampleNs);
       elapsed_ns += kStaleSampleNs;
       ++seq;
       for (const std::string_view id : kStaleChannels) {
         if (id == "silent" && elapsed_ns > kSilentLastNs) continue;
-        InputSample s;
-        s.seq = seq;
-        s.sample.t_ns = kStaleEpochNs + elapsed_ns;  // the publishers' clock does not step
-        s.sample.alpha_rad = 0.01 * static_cast<double>(seq);
-        s.sample.beta_rad = 0.2;
-        s.sample.sigma_alpha_rad = s.sample.sigma_beta_rad = 1e-5;
-        EXPECT_EQ(pool.Submit(id, s, clock.WallNs()), SubmitResult::kQueued);
+        bench.Submit(id, seq, elapsed_ns);
       }
       if (!stepped && elapsed_ns >= step_at_ns) {
-        clock.StepWall(step_ns);
+        bench.clock.StepWall(step_ns);
         stepped = true;
       }
     }
-    sut.PublishChannels(false);
-    // A fed channel's status goes out at every look (its count moved), after the silent one's:
-    // once it is in, so is the rest of the look.
-    const std::int64_t published_t_ns = clock.WallNs();
-    EXPECT_TRUE(testing::WaitUntil(
-        [&] {
-          monitor.TakeChannelStatus(
-              [&](const ChannelStatusRecord& r) { latest[r.channel_id] = r; });
-          return latest["fed2"].published_t_ns == published_t_ns;
-        },
-        std::chrono::seconds(20)))
-        << "look " << look;
+    // A fed channel's status goes out at every look (its count moved), after the silent one's.
+    bench.Look("fed2");
     std::string ids;
     for (const std::string_view id : kStaleChannels) {
-      if (!latest[std::string(id)].stale) continue;
+      if (!bench.latest[std::string(id)].stale) continue;
       ids += (ids.empty() ? "" : ",") + std::string(id);
     }
     stale.push_back(ids);
   }
   // last_receive_t_ns stays the wall time of the receipt: the stepped clock's.
-  EXPECT_EQ(latest["fed1"].last_receive_t_ns, clock.WallNs());
-  pool.StopAndDrain();
+  EXPECT_EQ(bench.latest["fed1"].last_receive_t_ns, bench.clock.WallNs());
   return stale;
 }
 
@@ -143,6 +177,39 @@ TEST(StatusPublisherStale, AWallClockSteppedBackAnHourStillMarksTheSilentChannel
 TEST(StatusPublisherStale, AStepBeforeTheLookThatSeesTheLastSampleMovesTheFlagByLessThanALook) {
   EXPECT_EQ(RunStale(kHourNs, kSilentLastNs), ExpectedStale());
   EXPECT_EQ(RunStale(-kHourNs, kSilentLastNs), ExpectedStale());
+}
+
+// A channel that takes an expired channel's slot with the same count (1 sample each) is a new
+// generation: it starts from its own receipt. Judged by the count alone it would inherit the old
+// channel's, 10 s old, and read stale at once.
+TEST(StatusPublisherStale, AChannelInAnExpiredChannelsSlotStartsFreshThoughItsCountIsTheSame) {
+  StaleBench bench(8 * kSecondNs);  // > stale_after + a look, as the config requires
+  bench.Submit("gone", 1, 0);
+  bench.Look("gone");
+  // Its worker takes it at this steady time (the idle clock of its expiry starts there).
+  EXPECT_TRUE(
+      testing::WaitUntil([&] { return bench.pool.worker_counters(0).processed.load() == 1; },
+                         std::chrono::seconds(20)));
+  for (int look = 1; look <= 9; ++look) {
+    bench.clock.Advance(kSecondNs);
+    bench.sut.PublishChannels(false);
+  }
+  // Its stale status went out (at 6 s) before the slot goes.
+  EXPECT_TRUE(bench.TakeUntil([&] { return bench.latest["gone"].stale; }));
+  EXPECT_TRUE(testing::WaitUntil(
+      [&] {
+        bench.pool.Reclaim();
+        return bench.pool.ingest_counters().channels_expired.load() == 1;
+      },
+      std::chrono::seconds(20)));
+  bench.clock.Advance(kSecondNs);
+  bench.Submit("new", 1, 10 * kSecondNs);
+  ChannelIdCopy slot0;
+  ASSERT_TRUE(bench.pool.registry().CopyId(0, &slot0));
+  ASSERT_EQ(slot0.view(), "new") << "the test needs the reused slot";
+  bench.Look("new");
+  EXPECT_EQ(bench.latest["new"].samples_received, 1u);
+  EXPECT_FALSE(bench.latest["new"].stale);
 }
 
 }  // namespace
