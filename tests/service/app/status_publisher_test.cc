@@ -4,7 +4,8 @@
 // at 10 Hz, one of them silent after 9.9 s, stale_after_ms 5000, a look every second: stepped
 // forward or back, before or after the look that first sees the silent channel's last sample,
 // only the silent channel is stale, from the first look more than 5 s after that sample (15 s).
-// Built into dds_tests (real participants, run serially).
+// And a channel in an expired channel's slot starts from its own receipt. Built into dds_tests
+// (real participants, run serially).
 #include "app/status_publisher.h"
 
 #include <gtest/gtest.h>
