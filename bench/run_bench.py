@@ -307,7 +307,8 @@ def bench_latency(exe, tb, out, quick, cases=None, pki=None):
                                     *tb_security(pki, "service")],
                                    stdout=subprocess.PIPE, text=True)
             run_json([tb, "pub", *common, "--duration-s", str(seconds), "--rate-hz", str(rate),
-                      "--wait-readers", "2", *tb_security(pki, "sensor_A")], timeout=seconds + 60)
+                      "--wait-readers", "2", "--wait-timeout-s", "90",
+                      *tb_security(pki, "sensor_A")], timeout=seconds + 120)
             bare = json.loads(sub.communicate(timeout=seconds + 30)[0].strip().splitlines()[-1])
             e = json.loads(est.communicate(timeout=seconds + 30)[0].strip().splitlines()[-1])
         finally:
