@@ -30,30 +30,15 @@ import subprocess
 import sys
 import tempfile
 import time
-import urllib.request
+
+from station_scale import http_get, metric  # the same folder: the /metrics helpers
 
 RAD_TO_ARCSEC = 180.0 / math.pi * 3600.0
-
-
-def metric(text, name):
-    """The value of a metric line `name value` (name may carry labels), else None."""
-    for line in text.splitlines():
-        if line.startswith(name + " "):
-            return float(line.split()[-1])
-    return None
 
 
 def rejected_total(text):
     return sum(float(v) for v in
                re.findall(r'^goniobias_samples_rejected_total\{[^}]*\} (\S+)$', text, re.M))
-
-
-def http_get(port, path):
-    try:
-        with urllib.request.urlopen(f"http://127.0.0.1:{port}{path}", timeout=5) as r:
-            return r.read().decode()
-    except OSError:
-        return ""
 
 
 def proc_status(pid):
